@@ -1,0 +1,50 @@
+//! After construction, FK, Jacobians and the damped solve allocate nothing.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use nalgebra::{Point3, Vector6};
+use recell_kin::{ChainData, DampingSchedule, Jacobian, ResolvedRateIk, Robot, dls_solve, forward_kinematics, point_jacobian, tcp_jacobian};
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn hot_path_allocates_nothing() {
+    for robot in Robot::ALL {
+        let chain = robot.chain();
+        let reduced = if robot == Robot::Fr3 { chain.lock(7, 0.0).unwrap() } else { chain.clone() };
+        let mut data = ChainData::new(&reduced);
+        let mut jac = Jacobian::zeros();
+        let mut q = robot.home();
+        q.truncate(reduced.dof());
+        let mut qdot = vec![0.0; reduced.dof()];
+        let ik = ResolvedRateIk::default();
+        forward_kinematics(&reduced, &mut data, &q).unwrap();
+        let target = data.base_from_tcp();
+        let before = ALLOCS.load(Ordering::SeqCst);
+        for i in 0..1000 {
+            q[0] += 1e-4 * i as f64;
+            forward_kinematics(&reduced, &mut data, &q).unwrap();
+            tcp_jacobian(&reduced, &data, &mut jac).unwrap();
+            point_jacobian(&reduced, &data, 3, &Point3::new(0.1, 0.0, 0.3), &mut jac).unwrap();
+            dls_solve(&jac, reduced.dof(), &Vector6::repeat(0.1), DampingSchedule::default(), &mut qdot);
+            ik.velocity(&reduced, &data, &mut jac, &target, &Vector6::zeros(), &mut qdot).unwrap();
+        }
+        let after = ALLOCS.load(Ordering::SeqCst);
+        assert_eq!(after - before, 0, "{} allocated", robot.name());
+    }
+}
