@@ -1,1 +1,57 @@
-fn main() {}
+//! `recell`: plan, simulate and run a collaborative battery-disassembly cell.
+//!
+//! Exit codes: 0 success, 1 failure while running, 2 bad usage or bad input.
+
+mod cmd;
+mod output;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+use output::{BadInput, Output};
+
+/// recell: a collaborative EV-battery disassembly cell (planning, navigation,
+/// arm safety, vision, gaze, dynamics), in simulation or on ROS 2 robots.
+#[derive(Debug, Parser)]
+#[command(name = "recell", version, about, propagate_version = true)]
+struct Cli {
+    /// Print one JSON document on stdout instead of the human summary.
+    #[arg(long, global = true)]
+    json: bool,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run the bundled demonstration in the simulator and write out/demo/.
+    Demo(cmd::demo::DemoArgs),
+    /// Kinematics of the catalog robots (UR5, UR5e, FR3) or a URDF chain.
+    #[command(subcommand)]
+    Kin(cmd::kin::KinCommand),
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            // clap prints help/version with exit 0 and usage errors with 2.
+            let code = e.exit_code();
+            e.print().ok();
+            return ExitCode::from(code as u8);
+        }
+    };
+    let out = Output::new(cli.json);
+    let result = match cli.command {
+        Command::Demo(args) => cmd::demo::run(args, &out),
+        Command::Kin(c) => cmd::kin::run(c, &out),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            if e.downcast_ref::<BadInput>().is_some() { ExitCode::from(2) } else { ExitCode::from(1) }
+        }
+    }
+}

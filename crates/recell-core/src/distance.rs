@@ -33,21 +33,12 @@ pub struct Proximity {
 impl Proximity {
     /// The same proximity seen from B: witness points swapped, normal flipped.
     pub fn swapped(&self) -> Self {
-        Self {
-            distance: self.distance,
-            point_on_a: self.point_on_b,
-            point_on_b: self.point_on_a,
-            normal: -self.normal,
-        }
+        Self { distance: self.distance, point_on_a: self.point_on_b, point_on_b: self.point_on_a, normal: -self.normal }
     }
 }
 
 fn check_point(p: &Point3<f64>, what: &'static str) -> Result<(), GeometryError> {
-    if p.x.is_finite() && p.y.is_finite() && p.z.is_finite() {
-        Ok(())
-    } else {
-        Err(GeometryError::NonFinite(what))
-    }
+    if p.x.is_finite() && p.y.is_finite() && p.z.is_finite() { Ok(()) } else { Err(GeometryError::NonFinite(what)) }
 }
 
 fn check_radius(r: f64, what: &'static str) -> Result<(), GeometryError> {
@@ -89,12 +80,7 @@ fn any_perpendicular(axis: &Vector3<f64>) -> Vector3<f64> {
 fn ball_ball(ca: &Point3<f64>, ra: f64, cb: &Point3<f64>, rb: f64, fallback: Vector3<f64>) -> Proximity {
     let d = cb - ca;
     let n = unit_or(d, fallback);
-    Proximity {
-        distance: d.norm() - ra - rb,
-        point_on_a: ca + n * ra,
-        point_on_b: cb - n * rb,
-        normal: n,
-    }
+    Proximity { distance: d.norm() - ra - rb, point_on_a: ca + n * ra, point_on_b: cb - n * rb, normal: n }
 }
 
 /// Distance from a point (shape A, radius zero) to a sphere (shape B).
@@ -165,7 +151,9 @@ pub fn closest_parameters_segment_segment(p: &Segment, q: &Segment) -> (f64, f64
 
 /// Distance between two segments.
 pub fn segment_segment(p: &Segment, q: &Segment) -> Result<Proximity, GeometryError> {
-    for (pt, what) in [(&p.a, "segment end a"), (&p.b, "segment end b"), (&q.a, "segment end a"), (&q.b, "segment end b")] {
+    for (pt, what) in
+        [(&p.a, "segment end a"), (&p.b, "segment end b"), (&q.a, "segment end a"), (&q.b, "segment end b")]
+    {
         check_point(pt, what)?;
     }
     let (s, t) = closest_parameters_segment_segment(p, q);

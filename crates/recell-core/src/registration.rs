@@ -13,11 +13,7 @@ const MIN_SINE: f64 = 1e-3;
 /// The auxiliary frame spanned by three points, expressed in the frame the
 /// points are given in (eq. 3.52–3.55): origin at A, x towards B, z normal to
 /// the plane ABC, y = z × x. Returns `points_frame_from_aux`.
-pub fn three_point_frame(
-    a: &Point3<f64>,
-    b: &Point3<f64>,
-    c: &Point3<f64>,
-) -> Result<Isometry3<f64>, GeometryError> {
+pub fn three_point_frame(a: &Point3<f64>, b: &Point3<f64>, c: &Point3<f64>) -> Result<Isometry3<f64>, GeometryError> {
     for p in [a, b, c] {
         if !p.coords.iter().all(|v| v.is_finite()) {
             return Err(GeometryError::NonFinite("three-point frame point"));
@@ -37,10 +33,7 @@ pub fn three_point_frame(
     let z = normal.normalize();
     let y = z.cross(&x);
     let rot = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
-    Ok(Isometry3::from_parts(
-        Translation3::from(a.coords),
-        UnitQuaternion::from_rotation_matrix(&rot),
-    ))
+    Ok(Isometry3::from_parts(Translation3::from(a.coords), UnitQuaternion::from_rotation_matrix(&rot)))
 }
 
 /// The transform between two frames from the same three physical points
@@ -127,11 +120,7 @@ pub fn rigid_fit(source: &[Point3<f64>], target: &[Point3<f64>]) -> Result<Rigid
     let rot = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
     let t = ct - rot * cs;
     let target_from_source = Isometry3::from_parts(Translation3::from(t), rot);
-    let residuals: Vec<f64> = source
-        .iter()
-        .zip(target)
-        .map(|(s, t)| (t - target_from_source * s).norm())
-        .collect();
+    let residuals: Vec<f64> = source.iter().zip(target).map(|(s, t)| (t - target_from_source * s).norm()).collect();
     let rms = (residuals.iter().map(|r| r * r).sum::<f64>() * inv_n).sqrt();
     Ok(RigidFit { target_from_source, residuals, rms, reflection_corrected, conditioning })
 }
@@ -165,7 +154,9 @@ mod tests {
 
     #[test]
     fn three_point_frame_axes_follow_the_definition() {
-        let f = three_point_frame(&Point3::new(1.0, 1.0, 0.0), &Point3::new(3.0, 1.0, 0.0), &Point3::new(1.0, 2.0, 0.0)).unwrap();
+        let f =
+            three_point_frame(&Point3::new(1.0, 1.0, 0.0), &Point3::new(3.0, 1.0, 0.0), &Point3::new(1.0, 2.0, 0.0))
+                .unwrap();
         let x = f.rotation * Vector3::x();
         let z = f.rotation * Vector3::z();
         assert!((x - Vector3::x()).norm() < 1e-12);

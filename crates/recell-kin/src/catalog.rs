@@ -68,7 +68,9 @@ impl Robot {
     /// too; for the FR3 Franka's "ready" pose (0, −π/4, 0, −3π/4, 0, π/2, π/4).
     pub fn home(self) -> Vec<f64> {
         match self {
-            Self::Ur5 | Self::Ur5e => [-180.0_f64, -70.0, -100.0, -90.0, 90.0, 0.0].iter().map(|d| d.to_radians()).collect(),
+            Self::Ur5 | Self::Ur5e => {
+                [-180.0_f64, -70.0, -100.0, -90.0, 90.0, 0.0].iter().map(|d| d.to_radians()).collect()
+            }
             Self::Fr3 => vec![0.0, -FRAC_PI_4, 0.0, -3.0 * FRAC_PI_4, 0.0, FRAC_PI_2, FRAC_PI_4],
         }
     }
@@ -133,9 +135,8 @@ pub fn fr3() -> Chain {
         (0.0, 0.0, FRAC_PI_2),
         (0.088, 0.0, FRAC_PI_2),
     ];
-    let limits: Vec<JointLimits> = (0..7)
-        .map(|i| JointLimits { lower: FR3_Q_MIN[i], upper: FR3_Q_MAX[i], velocity: FR3_DQ_MAX[i] })
-        .collect();
+    let limits: Vec<JointLimits> =
+        (0..7).map(|i| JointLimits { lower: FR3_Q_MIN[i], upper: FR3_Q_MAX[i], velocity: FR3_DQ_MAX[i] }).collect();
     Chain::from_dh("fr3", DhConvention::Modified, &rows, &limits)
         .expect("catalog chain is valid")
         .with_flange(translation_z(0.107))

@@ -116,7 +116,8 @@ impl Chain {
         }
         for (i, j) in joints.iter().enumerate() {
             let l = &j.limits;
-            if !(l.lower <= l.upper) || !(l.velocity > 0.0) {
+            let ordered = l.lower <= l.upper && !l.lower.is_nan() && !l.upper.is_nan();
+            if !ordered || l.velocity.is_nan() || l.velocity <= 0.0 {
                 return Err(KinError::InvalidJoint {
                     joint: i + 1,
                     reason: format!("limits [{}, {}] with velocity {} are inconsistent", l.lower, l.upper, l.velocity),

@@ -1,6 +1,8 @@
 //! Forward kinematics and geometric Jacobians, allocation-free.
 
-use nalgebra::{Isometry3, IsometryMatrix3, Matrix3, Point3, Rotation3, SMatrix, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{
+    Isometry3, IsometryMatrix3, Matrix3, Point3, Rotation3, SMatrix, Translation3, UnitQuaternion, Vector3,
+};
 
 use crate::chain::{DhConvention, JointGeometry, JointKind, MAX_DOF};
 use crate::{Chain, KinError};
@@ -138,13 +140,13 @@ pub fn forward_kinematics(chain: &Chain, data: &mut ChainData, q: &[f64]) -> Res
             }
             (JointGeometry::Urdf { parent_from_joint, axis }, kind) => {
                 let motion = match kind {
-                    JointKind::Revolute => IsometryMatrix3::from_parts(
-                        Translation3::identity(),
-                        Rotation3::from_axis_angle(axis, value),
-                    ),
-                    JointKind::Prismatic => {
-                        IsometryMatrix3::from_parts(Translation3::from(axis.into_inner() * value), Rotation3::identity())
+                    JointKind::Revolute => {
+                        IsometryMatrix3::from_parts(Translation3::identity(), Rotation3::from_axis_angle(axis, value))
                     }
+                    JointKind::Prismatic => IsometryMatrix3::from_parts(
+                        Translation3::from(axis.into_inner() * value),
+                        Rotation3::identity(),
+                    ),
                 };
                 // The axis is fixed in the joint frame, before the motion.
                 let base_from_joint = current * parent_from_joint;

@@ -107,7 +107,13 @@ impl ResolvedRateIk {
             error = pose_error(target, &data.base_from_tcp());
             let (ep, eo) = (error.fixed_rows::<3>(0).norm(), error.fixed_rows::<3>(3).norm());
             if ep <= self.tolerance_position && eo <= self.tolerance_orientation {
-                return Ok(IkSolution { q, converged: true, iterations: it, position_error: ep, orientation_error: eo });
+                return Ok(IkSolution {
+                    q,
+                    converged: true,
+                    iterations: it,
+                    position_error: ep,
+                    orientation_error: eo,
+                });
             }
             if it == self.max_iterations {
                 break;

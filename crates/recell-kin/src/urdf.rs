@@ -93,8 +93,8 @@ pub fn chain_from_urdf_str(text: &str, root: Option<&str>, tip: Option<&str>) ->
             ref other => return Err(KinError::Urdf(format!("joint '{}' has unsupported type {other:?}", j.name))),
         };
         let axis = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
-        let axis = Unit::try_new(axis, 1e-9)
-            .ok_or_else(|| KinError::Urdf(format!("joint '{}' has a zero axis", j.name)))?;
+        let axis =
+            Unit::try_new(axis, 1e-9).ok_or_else(|| KinError::Urdf(format!("joint '{}' has a zero axis", j.name)))?;
         let (lower, upper) = if matches!(j.joint_type, urdf_rs::JointType::Continuous) {
             (f64::NEG_INFINITY, f64::INFINITY)
         } else {

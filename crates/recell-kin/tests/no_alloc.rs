@@ -4,7 +4,10 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use nalgebra::{Point3, Vector6};
-use recell_kin::{ChainData, DampingSchedule, Jacobian, ResolvedRateIk, Robot, dls_solve, forward_kinematics, point_jacobian, tcp_jacobian};
+use recell_kin::{
+    ChainData, DampingSchedule, Jacobian, ResolvedRateIk, Robot, dls_solve, forward_kinematics, point_jacobian,
+    tcp_jacobian,
+};
 
 struct Counting;
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);

@@ -1,0 +1,4 @@
+//! Outputs of recell for people: SVG plots.
+#![warn(missing_docs)]
+
+pub mod plot;
