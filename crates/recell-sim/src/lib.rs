@@ -1,0 +1,4 @@
+//! The recell simulator: a deterministic fixed-step world with mobile bases,
+//! arms, people and sensor models, the dissertation's experiments as bundled
+//! scenarios, their metrics, and Monte Carlo sweeps.
+#![warn(missing_docs)]
