@@ -118,7 +118,7 @@ fn locked_chain_equals_full_chain_with_that_value() {
 #[test]
 fn urdf_and_dh_give_the_same_fk() {
     let mut rng = ChaCha8Rng::seed_from_u64(3);
-    for (file, robot) in [("fr3.urdf", Robot::Fr3), ("ur5.urdf", Robot::Ur5)] {
+    for (file, robot) in [("fr3.urdf", Robot::Fr3), ("ur5.urdf", Robot::Ur5), ("ur5e.urdf", Robot::Ur5e)] {
         let urdf = chain_from_urdf_file(&data_file(file), None, None).unwrap();
         let dh = robot.chain();
         assert_eq!(urdf.dof(), dh.dof());
@@ -139,7 +139,7 @@ fn urdf_and_dh_give_the_same_fk() {
 #[test]
 fn fk_matches_the_k_crate() {
     let mut rng = ChaCha8Rng::seed_from_u64(8);
-    for (file, robot) in [("fr3.urdf", Robot::Fr3), ("ur5.urdf", Robot::Ur5)] {
+    for (file, robot) in [("fr3.urdf", Robot::Fr3), ("ur5.urdf", Robot::Ur5), ("ur5e.urdf", Robot::Ur5e)] {
         let kchain = k::Chain::<f64>::from_urdf_file(data_file(file)).unwrap();
         let dh = robot.chain();
         for _ in 0..100 {
