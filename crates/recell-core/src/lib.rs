@@ -8,10 +8,13 @@
 #![warn(missing_docs)]
 
 pub mod distance;
+pub mod distance_box;
 pub mod error;
 pub mod frames;
+pub mod handeye;
 pub mod registration;
 pub mod shapes;
+pub mod skeleton;
 
 pub use error::GeometryError;
 pub use nalgebra::{Isometry3, Matrix3, Point3, Translation3, UnitQuaternion, Vector3};
