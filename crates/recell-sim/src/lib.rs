@@ -2,3 +2,7 @@
 //! arms, people and sensor models, the dissertation's experiments as bundled
 //! scenarios, their metrics, and Monte Carlo sweeps.
 #![warn(missing_docs)]
+
+pub mod sensor;
+
+pub use sensor::{Noisy, Reading, Sensor, SensorError, SensorSpec};

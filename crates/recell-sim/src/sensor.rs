@@ -1,0 +1,356 @@
+//! Sensor models: a true value sampled at a fixed rate, corrupted by Gaussian
+//! noise, delivered after a latency, sometimes lost (dropout), and declared
+//! stale when nothing new has arrived for too long.
+//!
+//! One [`Sensor`] type serves every measured quantity (a base pose from SLAM, a
+//! skeleton joint from a Kinect, a marker pose from a camera, a joint state):
+//! the value type only has to say how noise is added to it ([`Noisy`]). The
+//! delivery queue is allocated once, in [`Sensor::new`]; [`Sensor::update`]
+//! and [`Sensor::latest`] allocate nothing, so a sensor can sit inside a
+//! control tick.
+//!
+//! Timing model. Samples are taken at `t = k / rate_hz` (k = 0, 1, …); a
+//! sample taken at `t` becomes visible at `t + latency_s`. Each sample is lost
+//! with probability `dropout`. A reading is stale when the newest visible
+//! sample was *taken* more than `stale_after_s` ago; a stale or missing reading
+//! is `None`, and the consumer must stop.
+
+use std::collections::VecDeque;
+
+use nalgebra::{Point2, Point3, Vector2, Vector3};
+use rand::Rng;
+use rand_distr::StandardNormal;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// A sensor specification that cannot be used.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum SensorError {
+    /// A field has a value outside its range.
+    #[error("sensor field `{field}` = {value}: {expected}")]
+    Invalid {
+        /// Name of the field.
+        field: &'static str,
+        /// The rejected value.
+        value: f64,
+        /// What was expected.
+        expected: &'static str,
+    },
+}
+
+/// Rate, latency, noise and dropout of one sensor.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorSpec {
+    /// Sampling rate, Hz (> 0).
+    pub rate_hz: f64,
+    /// Delay from sampling to delivery, s (≥ 0).
+    #[serde(default)]
+    pub latency_s: f64,
+    /// Standard deviation of the additive Gaussian noise on linear components
+    /// (metres for positions), ≥ 0.
+    #[serde(default)]
+    pub noise_std: f64,
+    /// Standard deviation of the noise on angular components, rad (≥ 0).
+    #[serde(default)]
+    pub angle_noise_std_rad: f64,
+    /// Probability that a sample is lost, in [0, 1).
+    #[serde(default)]
+    pub dropout: f64,
+    /// Age (since sampling) after which the last reading is stale, s (> 0).
+    /// Defaults to five sample periods plus the latency.
+    #[serde(default)]
+    pub stale_after_s: Option<f64>,
+}
+
+impl SensorSpec {
+    /// A perfect sensor: sampled at `rate_hz`, no latency, noise or dropout.
+    pub fn ideal(rate_hz: f64) -> Self {
+        Self { rate_hz, latency_s: 0.0, noise_std: 0.0, angle_noise_std_rad: 0.0, dropout: 0.0, stale_after_s: None }
+    }
+
+    /// A Kinect V2 skeleton stream: 30 Hz, about 60 ms end to end, 1 cm of
+    /// joint noise, 1 % lost frames (typical figures, not from the dissertation).
+    pub fn kinect_skeleton() -> Self {
+        Self { rate_hz: 30.0, latency_s: 0.06, noise_std: 0.01, angle_noise_std_rad: 0.0, dropout: 0.01, stale_after_s: None }
+    }
+
+    /// A SLAM pose (AMCL on a TIAGo): 20 Hz, 50 ms, 2 cm and 1° of noise.
+    pub fn slam_pose() -> Self {
+        Self {
+            rate_hz: 20.0,
+            latency_s: 0.05,
+            noise_std: 0.02,
+            angle_noise_std_rad: 1f64.to_radians(),
+            dropout: 0.0,
+            stale_after_s: None,
+        }
+    }
+
+    /// A camera reading a fiducial marker (RealSense D435 and ArUco, section
+    /// 4.4.3): 30 Hz, 40 ms, 0.01 m repeatability as measured in the
+    /// dissertation (used as the noise standard deviation), 2 % lost frames.
+    pub fn camera_marker() -> Self {
+        Self {
+            rate_hz: 30.0,
+            latency_s: 0.04,
+            noise_std: 0.01,
+            angle_noise_std_rad: 1f64.to_radians(),
+            dropout: 0.02,
+            stale_after_s: None,
+        }
+    }
+
+    /// The age after which a reading is stale, s.
+    pub fn stale_after(&self) -> f64 {
+        self.stale_after_s.unwrap_or(5.0 / self.rate_hz + self.latency_s)
+    }
+
+    /// Checks every field's range.
+    pub fn validate(&self) -> Result<(), SensorError> {
+        let bad = |field, value, expected| Err(SensorError::Invalid { field, value, expected });
+        if !(self.rate_hz.is_finite() && self.rate_hz > 0.0) {
+            return bad("rate_hz", self.rate_hz, "a positive number of samples per second");
+        }
+        if !(self.latency_s.is_finite() && self.latency_s >= 0.0) {
+            return bad("latency_s", self.latency_s, "a non-negative delay in seconds");
+        }
+        if !(self.noise_std.is_finite() && self.noise_std >= 0.0) {
+            return bad("noise_std", self.noise_std, "a non-negative standard deviation");
+        }
+        if !(self.angle_noise_std_rad.is_finite() && self.angle_noise_std_rad >= 0.0) {
+            return bad("angle_noise_std_rad", self.angle_noise_std_rad, "a non-negative standard deviation");
+        }
+        if !(self.dropout.is_finite() && (0.0..1.0).contains(&self.dropout)) {
+            return bad("dropout", self.dropout, "a probability in [0, 1)");
+        }
+        if let Some(s) = self.stale_after_s {
+            if !(s.is_finite() && s > 0.0) {
+                return bad("stale_after_s", s, "a positive age in seconds");
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A value a sensor can measure: it knows how to add Gaussian noise to itself.
+pub trait Noisy: Copy {
+    /// The value plus independent zero-mean Gaussian noise: `linear_std` on
+    /// linear components, `angle_std` on angular ones.
+    fn with_noise<R: Rng + ?Sized>(&self, linear_std: f64, angle_std: f64, rng: &mut R) -> Self;
+}
+
+fn gauss<R: Rng + ?Sized>(std: f64, rng: &mut R) -> f64 {
+    if std == 0.0 {
+        return 0.0;
+    }
+    let z: f64 = rng.sample(StandardNormal);
+    std * z
+}
+
+impl Noisy for f64 {
+    fn with_noise<R: Rng + ?Sized>(&self, linear_std: f64, _: f64, rng: &mut R) -> Self {
+        self + gauss(linear_std, rng)
+    }
+}
+
+impl Noisy for Vector2<f64> {
+    fn with_noise<R: Rng + ?Sized>(&self, s: f64, _: f64, rng: &mut R) -> Self {
+        Vector2::new(self.x + gauss(s, rng), self.y + gauss(s, rng))
+    }
+}
+
+impl Noisy for Point2<f64> {
+    fn with_noise<R: Rng + ?Sized>(&self, s: f64, a: f64, rng: &mut R) -> Self {
+        Point2::from(self.coords.with_noise(s, a, rng))
+    }
+}
+
+impl Noisy for Vector3<f64> {
+    fn with_noise<R: Rng + ?Sized>(&self, s: f64, _: f64, rng: &mut R) -> Self {
+        Vector3::new(self.x + gauss(s, rng), self.y + gauss(s, rng), self.z + gauss(s, rng))
+    }
+}
+
+impl Noisy for Point3<f64> {
+    fn with_noise<R: Rng + ?Sized>(&self, s: f64, a: f64, rng: &mut R) -> Self {
+        Point3::from(self.coords.with_noise(s, a, rng))
+    }
+}
+
+impl<T: Noisy, const N: usize> Noisy for [T; N] {
+    fn with_noise<R: Rng + ?Sized>(&self, s: f64, a: f64, rng: &mut R) -> Self {
+        let mut out = *self;
+        for v in out.iter_mut() {
+            *v = v.with_noise(s, a, rng);
+        }
+        out
+    }
+}
+
+/// One delivered measurement.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reading<T> {
+    /// The measured (noisy) value.
+    pub value: T,
+    /// When the sample was taken, s.
+    pub sampled_at_s: f64,
+}
+
+/// A sensor: samples a true value, queues it for its latency, delivers it.
+#[derive(Debug, Clone)]
+pub struct Sensor<T> {
+    spec: SensorSpec,
+    period_s: f64,
+    /// Index of the next sample to take.
+    next_sample: u64,
+    /// Samples taken but not yet delivered (capacity fixed at construction).
+    in_flight: VecDeque<Reading<T>>,
+    latest: Option<Reading<T>>,
+    lost: u64,
+}
+
+impl<T: Noisy> Sensor<T> {
+    /// A sensor with an empty queue sized for its latency.
+    pub fn new(spec: SensorSpec) -> Result<Self, SensorError> {
+        spec.validate()?;
+        let capacity = (spec.latency_s * spec.rate_hz).ceil() as usize + 2;
+        Ok(Self {
+            spec,
+            period_s: 1.0 / spec.rate_hz,
+            next_sample: 0,
+            in_flight: VecDeque::with_capacity(capacity),
+            latest: None,
+            lost: 0,
+        })
+    }
+
+    /// The specification.
+    pub fn spec(&self) -> &SensorSpec {
+        &self.spec
+    }
+
+    /// Advances the sensor to time `now_s` given the true value at `now_s`:
+    /// takes every sample due by now (all carry this true value: call
+    /// `update` at least as often as the sensor samples) and delivers every
+    /// sample whose latency has passed.
+    pub fn update<R: Rng + ?Sized>(&mut self, now_s: f64, truth: &T, rng: &mut R) {
+        // Small tolerance so that a sample due at exactly `now` is taken.
+        while (self.next_sample as f64) * self.period_s <= now_s + 1e-9 {
+            let sampled_at_s = self.next_sample as f64 * self.period_s;
+            self.next_sample += 1;
+            if self.spec.dropout > 0.0 && rng.random::<f64>() < self.spec.dropout {
+                self.lost += 1;
+                continue;
+            }
+            let value = truth.with_noise(self.spec.noise_std, self.spec.angle_noise_std_rad, rng);
+            if self.in_flight.len() == self.in_flight.capacity() {
+                // Cannot happen when `update` is called at least once per
+                // period; deliver the oldest rather than grow the queue.
+                self.latest = self.in_flight.pop_front();
+            }
+            self.in_flight.push_back(Reading { value, sampled_at_s });
+        }
+        while let Some(front) = self.in_flight.front() {
+            if front.sampled_at_s + self.spec.latency_s <= now_s + 1e-9 {
+                self.latest = self.in_flight.pop_front();
+            } else {
+                break;
+            }
+        }
+    }
+
+    /// The newest delivered reading, or `None` when there is none yet or it
+    /// is stale at `now_s`.
+    pub fn latest(&self, now_s: f64) -> Option<Reading<T>> {
+        self.latest.filter(|r| now_s - r.sampled_at_s <= self.spec.stale_after() + 1e-9)
+    }
+
+    /// How many samples were lost to dropout so far.
+    pub fn lost_samples(&self) -> u64 {
+        self.lost
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn latency_delays_and_rate_holds() {
+        let spec = SensorSpec { latency_s: 0.1, ..SensorSpec::ideal(10.0) };
+        let mut s = Sensor::<f64>::new(spec).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let dt = 0.01;
+        for k in 0..=100 {
+            let t = k as f64 * dt;
+            s.update(t, &t, &mut rng);
+            let r = s.latest(t);
+            if t < 0.1 - 1e-9 {
+                assert!(r.is_none(), "nothing before the latency, t = {t}");
+            } else {
+                let r = r.unwrap();
+                // The value is the truth when it was sampled, 0.1–0.2 s ago.
+                assert!((r.value - r.sampled_at_s).abs() < 1e-12);
+                let age = t - r.sampled_at_s;
+                assert!((0.1 - 1e-9..0.2 + 1e-9).contains(&age), "age {age} at {t}");
+            }
+        }
+    }
+
+    #[test]
+    fn total_dropout_goes_stale_and_noise_has_its_std() {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let mut s = Sensor::<f64>::new(SensorSpec { noise_std: 0.5, ..SensorSpec::ideal(100.0) }).unwrap();
+        let (mut sum, mut sum2, mut n) = (0.0, 0.0, 0.0);
+        for k in 0..20000 {
+            let t = k as f64 * 0.01;
+            s.update(t, &2.0, &mut rng);
+            let v = s.latest(t).unwrap().value - 2.0;
+            sum += v;
+            sum2 += v * v;
+            n += 1.0;
+        }
+        let mean = sum / n;
+        let std = (sum2 / n - mean * mean).sqrt();
+        assert!(mean.abs() < 0.02 && (std - 0.5).abs() < 0.02, "mean {mean} std {std}");
+
+        let spec = SensorSpec { dropout: 0.999_999, ..SensorSpec::ideal(10.0) };
+        let mut s = Sensor::<Point2<f64>>::new(spec).unwrap();
+        s.update(0.0, &Point2::origin(), &mut rng);
+        for k in 1..100 {
+            s.update(k as f64 * 0.1, &Point2::origin(), &mut rng);
+        }
+        assert!(s.latest(10.0).is_none());
+        assert!(s.lost_samples() > 90);
+    }
+
+    #[test]
+    fn bad_specs_are_named() {
+        let e = Sensor::<f64>::new(SensorSpec { dropout: 1.0, ..SensorSpec::ideal(30.0) }).unwrap_err();
+        assert!(e.to_string().contains("dropout"));
+        let e = Sensor::<f64>::new(SensorSpec::ideal(0.0)).unwrap_err();
+        assert!(e.to_string().contains("rate_hz"));
+        let e = Sensor::<f64>::new(SensorSpec { latency_s: f64::NAN, ..SensorSpec::ideal(30.0) }).unwrap_err();
+        assert!(e.to_string().contains("latency_s"));
+    }
+
+    #[test]
+    fn same_seed_same_readings() {
+        let run = |seed| {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let mut s = Sensor::<[Point3<f64>; 2]>::new(SensorSpec::kinect_skeleton()).unwrap();
+            let mut out = Vec::new();
+            for k in 0..300 {
+                let t = k as f64 / 60.0;
+                s.update(t, &[Point3::new(t, 0.0, 1.0); 2], &mut rng);
+                out.push(s.latest(t).map(|r| r.value[1].x));
+            }
+            out
+        };
+        assert_eq!(run(3), run(3));
+        assert_ne!(run(3), run(4));
+    }
+}
