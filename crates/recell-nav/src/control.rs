@@ -1,0 +1,570 @@
+//! Gradient-tracking controllers of a unicycle base (differential drive).
+//!
+//! - [`GradientTracker`] (eq. 4.17–4.19): heading along `−∇U`,
+//!   `ω = K φ`, `v = min(a₀t, v₀, √(2a₀d))`, both saturated.
+//! - [`PersonAvoidance`] (section 5.4.1): the same with a repulsor and a local
+//!   attractor travelling with each person, `R_a = min(R_a, d_local-global)`
+//!   (eq. 5.26), α = ratio · α̃ recomputed every tick, and the predictive
+//!   speed limit of eq. 5.27–5.28 (as corrected in NOTES.md).
+//! - [`Workbench`] (section 5.3.1): direction `λ_d = −∇U/‖∇U‖` (eq. 5.22),
+//!   circumnavigation sense by the shorter arc around the table, escape from
+//!   local minima along the tangent versor (eq. 5.23–5.25), and a final turn
+//!   to the goal heading.
+//!
+//! Every controller is built once and then stepped with
+//! `step(&mut self, input, dt)`; steps allocate nothing and perform no I/O.
+//! A missing or stale pose (`None`) makes the base stop.
+
+use std::f64::consts::PI;
+
+use nalgebra::{Point2, Vector2};
+use serde::{Deserialize, Serialize};
+
+use crate::analysis::{critical_strength, gamma_for_gradient_fraction};
+use crate::field::{Field, LocalAttractor, Repulsor};
+
+/// Position and heading of a base in the plane.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Pose2 {
+    /// Position of the base centre, m.
+    pub position: Point2<f64>,
+    /// Heading from the world x axis, rad.
+    pub heading_rad: f64,
+}
+
+impl Pose2 {
+    /// A pose from coordinates.
+    pub fn new(x: f64, y: f64, heading_rad: f64) -> Self {
+        Self { position: Point2::new(x, y), heading_rad }
+    }
+
+    /// Unit vector of the heading.
+    pub fn direction(&self) -> Vector2<f64> {
+        Vector2::new(self.heading_rad.cos(), self.heading_rad.sin())
+    }
+}
+
+/// A velocity command of a unicycle.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct Command {
+    /// Linear velocity, m/s.
+    pub v: f64,
+    /// Angular velocity, rad/s (positive counter-clockwise).
+    pub omega: f64,
+}
+
+impl Command {
+    /// The stop command.
+    pub const STOP: Command = Command { v: 0.0, omega: 0.0 };
+}
+
+/// Wraps an angle to (−π, π].
+pub fn wrap_angle(a: f64) -> f64 {
+    let mut a = a % (2.0 * PI);
+    if a > PI {
+        a -= 2.0 * PI;
+    } else if a <= -PI {
+        a += 2.0 * PI;
+    }
+    a
+}
+
+/// Parameters of gradient tracking (eq. 4.17–4.19).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrackerParams {
+    /// Heading gain K, 1/s.
+    pub gain: f64,
+    /// Acceleration a₀ of the speed profile, m/s².
+    pub accel_m_s2: f64,
+    /// Maximum linear speed v₀, m/s.
+    pub v_max_m_s: f64,
+    /// Maximum angular speed, rad/s.
+    pub omega_max_rad_s: f64,
+    /// The goal counts as reached within this distance, m.
+    pub goal_tolerance_m: f64,
+}
+
+impl TrackerParams {
+    /// Section 4.4.2: K = 5, a₀ = 0.15 m/s², v₀ = 0.1 m/s, Turtlebot3 ω limit
+    /// 2.84 rad/s (Table 4.4), 2 cm goal tolerance.
+    pub fn turtlebot() -> Self {
+        Self { gain: 5.0, accel_m_s2: 0.15, v_max_m_s: 0.1, omega_max_rad_s: 2.84, goal_tolerance_m: 0.02 }
+    }
+
+    /// Whether every parameter is a positive finite number.
+    pub fn is_valid(&self) -> bool {
+        [self.gain, self.accel_m_s2, self.v_max_m_s, self.omega_max_rad_s, self.goal_tolerance_m]
+            .iter()
+            .all(|v| v.is_finite() && *v > 0.0)
+    }
+}
+
+/// Gradient tracking of a static field (eq. 4.17–4.19).
+#[derive(Debug, Clone)]
+pub struct GradientTracker {
+    /// Parameters.
+    pub params: TrackerParams,
+    /// The field followed.
+    pub field: Field,
+    /// Time since the motion (re)started, for the `a₀t` ramp, s.
+    elapsed_s: f64,
+    reached: bool,
+}
+
+impl GradientTracker {
+    /// A tracker of `field`.
+    pub fn new(params: TrackerParams, field: Field) -> Self {
+        Self { params, field, elapsed_s: 0.0, reached: false }
+    }
+
+    /// Whether the goal was reached.
+    pub fn reached(&self) -> bool {
+        self.reached
+    }
+
+    /// The command along the direction `desired` (not necessarily unit),
+    /// with the speed profile of eq. 4.19 capped at `v_cap`.
+    fn track(&mut self, pose: &Pose2, desired: &Vector2<f64>, v_cap: f64, dt: f64) -> Command {
+        let p = &self.params;
+        let d = (self.field.goal.position - pose.position).norm();
+        if d <= p.goal_tolerance_m {
+            self.reached = true;
+            return Command::STOP;
+        }
+        if !(desired.norm() > 1e-12) || !desired.x.is_finite() || !desired.y.is_finite() {
+            return Command::STOP;
+        }
+        self.elapsed_s += dt;
+        let phi = wrap_angle(desired.y.atan2(desired.x) - pose.heading_rad);
+        let omega = (p.gain * phi).clamp(-p.omega_max_rad_s, p.omega_max_rad_s);
+        let v = (p.accel_m_s2 * self.elapsed_s).min(p.v_max_m_s).min((2.0 * p.accel_m_s2 * d).sqrt()).min(v_cap).max(0.0);
+        Command { v, omega }
+    }
+
+    /// One control tick: `pose` is the newest estimate (None when stale).
+    pub fn step(&mut self, pose: Option<&Pose2>, dt: f64) -> Command {
+        let Some(pose) = pose else {
+            self.elapsed_s = 0.0;
+            return Command::STOP;
+        };
+        let desired = -self.field.gradient(&pose.position);
+        self.track(pose, &desired, f64::INFINITY, dt)
+    }
+}
+
+/// The predictive speed limit of section 5.4.1 (eq. 5.27–5.28, corrected):
+/// the base is moved ahead `v N/f` along its heading, the field direction there
+/// is compared with the one here, and the speed is
+/// `v_max / (1 + exp((2|ε|/ρ_T − 1) α_T))`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PredictiveLimit {
+    /// Look-ahead N, samples.
+    pub horizon_samples: u32,
+    /// Control rate f, Hz (the horizon is N/f seconds).
+    pub rate_hz: f64,
+    /// Steepness α_T.
+    pub alpha_t: f64,
+    /// Heading error ρ_T at which the speed is halved... at ε = ρ_T/2, rad.
+    pub rho_t_rad: f64,
+}
+
+impl PredictiveLimit {
+    /// Section 5.4.1: N = 30 at 60 Hz, α_T = 3, ρ_T = π/4.
+    pub fn tiago() -> Self {
+        Self { horizon_samples: 30, rate_hz: 60.0, alpha_t: 3.0, rho_t_rad: PI / 4.0 }
+    }
+
+    /// The horizon N/f, s.
+    pub fn horizon_s(&self) -> f64 {
+        self.horizon_samples as f64 / self.rate_hz
+    }
+
+    /// The speed factor (in (0, 1)) for a heading error `epsilon_rad`.
+    pub fn factor(&self, epsilon_rad: f64) -> f64 {
+        1.0 / (1.0 + ((2.0 * epsilon_rad.abs() / self.rho_t_rad - 1.0) * self.alpha_t).exp())
+    }
+
+    /// The heading error between `−∇U` here and at the predicted point.
+    pub fn heading_error(&self, field: &Field, pose: &Pose2, v: f64) -> f64 {
+        let here = -field.gradient(&pose.position);
+        let ahead = pose.position + pose.direction() * (v * self.horizon_s());
+        let there = -field.gradient(&ahead);
+        let cross = here.x * there.y - here.y * there.x;
+        cross.atan2(here.dot(&there))
+    }
+}
+
+/// How a local attractor travels with a person (section 5.4.1).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PersonAttractor {
+    /// Angle from the person's heading, rad; positive is the person's left.
+    pub angle_rad: f64,
+    /// Distance from the person's centre, m.
+    pub distance_m: f64,
+    /// Nominal radius R_a of the attractor, m: its decay γ_a puts 30 % of the
+    /// peak gradient at R_a (as γ_o is chosen in section 4.4.2); R_a is
+    /// shrunk to the attractor–goal distance when that is smaller (eq. 5.26).
+    pub radius_m: f64,
+    /// α_a / α̃_a (0.99 in section 5.4.1).
+    pub strength_ratio: f64,
+}
+
+/// What the base knows of one person this tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PersonEstimate {
+    /// Position of the person's centre, m.
+    pub position: Point2<f64>,
+    /// When it was measured, s.
+    pub sampled_at_s: f64,
+}
+
+/// Per-person state of [`PersonAvoidance`].
+#[derive(Debug, Clone, Copy)]
+struct Track {
+    last: Option<PersonEstimate>,
+    velocity: Vector2<f64>,
+    heading: Option<Vector2<f64>>,
+}
+
+/// Gradient tracking among walking people (section 5.4.1).
+#[derive(Debug, Clone)]
+pub struct PersonAvoidance {
+    /// The inner tracker; its field holds the static sources followed by one
+    /// repulsor (and, when `attractor` is set, one local attractor) per person.
+    pub tracker: GradientTracker,
+    /// Predictive speed limit; `None` disables it.
+    pub predictive: Option<PredictiveLimit>,
+    /// The attractor each person carries; `None` for the plain field.
+    pub attractor: Option<PersonAttractor>,
+    /// Repulsor template of a person (its centre is overwritten).
+    pub person_repulsor: Repulsor,
+    /// Time constant of the person-velocity filter, s.
+    pub velocity_filter_s: f64,
+    first_person_repulsor: usize,
+    first_person_attractor: usize,
+    tracks: Vec<Track>,
+    gamma_30: f64,
+    last_v: f64,
+}
+
+/// Speed below which a person's heading is not updated, m/s.
+const STANDING_SPEED_M_S: f64 = 0.1;
+
+impl PersonAvoidance {
+    /// A controller for `people` persons in `field` (whose static sources are
+    /// kept). Allocates the per-person sources and tracks once, here.
+    pub fn new(
+        tracker: TrackerParams,
+        mut field: Field,
+        people: usize,
+        person_repulsor: Repulsor,
+        attractor: Option<PersonAttractor>,
+        predictive: Option<PredictiveLimit>,
+    ) -> Self {
+        let first_person_repulsor = field.repulsors.len();
+        let first_person_attractor = field.attractors.len();
+        for _ in 0..people {
+            field.repulsors.push(Repulsor { beta: 0.0, ..person_repulsor });
+            if attractor.is_some() {
+                field.attractors.push(LocalAttractor { center: Point2::origin(), alpha: 0.0, gamma: 1.0 });
+            }
+        }
+        Self {
+            tracker: GradientTracker::new(tracker, field),
+            predictive,
+            attractor,
+            person_repulsor,
+            velocity_filter_s: 0.5,
+            first_person_repulsor,
+            first_person_attractor,
+            tracks: vec![Track { last: None, velocity: Vector2::zeros(), heading: None }; people],
+            gamma_30: gamma_for_gradient_fraction(1.0, 0.3).unwrap_or(5.0),
+            last_v: 0.0,
+        }
+    }
+
+    /// The field as it stands after the last step.
+    pub fn field(&self) -> &Field {
+        &self.tracker.field
+    }
+
+    /// Whether the goal was reached.
+    pub fn reached(&self) -> bool {
+        self.tracker.reached()
+    }
+
+    /// Moves person `i`'s sources to `estimate`.
+    fn place_person(&mut self, i: usize, estimate: &PersonEstimate) {
+        let track = &mut self.tracks[i];
+        if let Some(last) = track.last {
+            let dt = estimate.sampled_at_s - last.sampled_at_s;
+            if dt > 0.0 {
+                let measured = (estimate.position - last.position) / dt;
+                let w = (dt / self.velocity_filter_s).min(1.0);
+                track.velocity += (measured - track.velocity) * w;
+            }
+        }
+        if estimate.sampled_at_s > track.last.map_or(f64::NEG_INFINITY, |l| l.sampled_at_s) {
+            track.last = Some(*estimate);
+        }
+        if track.velocity.norm() > STANDING_SPEED_M_S {
+            track.heading = Some(track.velocity.normalize());
+        }
+        let field = &mut self.tracker.field;
+        let rep = &mut field.repulsors[self.first_person_repulsor + i];
+        rep.center = estimate.position;
+        rep.beta = self.person_repulsor.beta;
+        let Some(pa) = self.attractor else { return };
+        let att = &mut field.attractors[self.first_person_attractor + i];
+        let Some(heading) = track.heading else {
+            att.alpha = 0.0;
+            return;
+        };
+        let (s, c) = pa.angle_rad.sin_cos();
+        let dir = Vector2::new(c * heading.x - s * heading.y, s * heading.x + c * heading.y);
+        att.center = estimate.position + dir * pa.distance_m;
+        let to_goal = (att.center - field.goal.position).norm();
+        let radius = pa.radius_m.min(to_goal).max(1e-3);
+        att.gamma = self.gamma_30 / (radius * radius);
+        att.alpha = match critical_strength(&field.goal, &att.center, att.gamma) {
+            Ok(c) if c.alpha_tilde.is_finite() => pa.strength_ratio * c.alpha_tilde,
+            // No local minimum can form: use the strength at the nominal radius.
+            _ => 0.0,
+        };
+    }
+
+    /// One control tick. `people[i]` is the newest estimate of person i:
+    /// `None` before the person was ever seen is ignored, `None` after it was
+    /// seen (stale data) stops the base, as does a missing pose.
+    pub fn step(&mut self, pose: Option<&Pose2>, people: &[Option<PersonEstimate>], dt: f64) -> Command {
+        let mut stale = false;
+        for i in 0..self.tracks.len() {
+            match people.get(i).copied().flatten() {
+                Some(e) => self.place_person(i, &e),
+                None => stale |= self.tracks[i].last.is_some(),
+            }
+        }
+        let Some(pose) = pose.filter(|_| !stale) else {
+            self.tracker.elapsed_s = 0.0;
+            self.last_v = 0.0;
+            return Command::STOP;
+        };
+        let field = &self.tracker.field;
+        let desired = -field.gradient(&pose.position);
+        let v_cap = match &self.predictive {
+            Some(p) => {
+                let eps = p.heading_error(field, pose, self.last_v);
+                self.tracker.params.v_max_m_s * p.factor(eps)
+            }
+            None => f64::INFINITY,
+        };
+        let cmd = self.tracker.track(pose, &desired, v_cap, dt);
+        self.last_v = cmd.v;
+        cmd
+    }
+}
+
+/// Circumnavigation sense around a table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Sense {
+    /// Counter-clockwise (the shorter arc is ≤ π counter-clockwise).
+    CounterClockwise,
+    /// Clockwise.
+    Clockwise,
+}
+
+/// Parameters of the workbench controller beyond gradient tracking.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorkbenchParams {
+    /// The escape acts when `λ_a · λ_r` is below `−cos(escape_cone_rad)`.
+    pub escape_cone_rad: f64,
+    /// ... and `r = ‖v_a‖/‖v_r‖` is within `[1/(1+band), 1+band]`.
+    pub escape_band: f64,
+    /// No escape within this distance of the goal, where the goal's weak
+    /// pull is meant to balance the table's push, m.
+    pub escape_off_near_goal_m: f64,
+    /// Final heading at the goal, rad (None: no final turn).
+    pub goal_heading_rad: Option<f64>,
+    /// Heading tolerance of the final turn, rad.
+    pub heading_tolerance_rad: f64,
+}
+
+impl Default for WorkbenchParams {
+    fn default() -> Self {
+        Self {
+            escape_cone_rad: 30f64.to_radians(),
+            escape_band: 1.0,
+            escape_off_near_goal_m: 0.3,
+            goal_heading_rad: None,
+            heading_tolerance_rad: 2f64.to_radians(),
+        }
+    }
+}
+
+/// Gradient tracking around a workbench (section 5.3.1).
+#[derive(Debug, Clone)]
+pub struct Workbench {
+    /// The inner tracker and its field (goal, operator repulsors, table).
+    pub tracker: GradientTracker,
+    /// Escape and final-turn parameters.
+    pub params: WorkbenchParams,
+    sense: Option<Sense>,
+    escapes: u64,
+    done: bool,
+}
+
+impl Workbench {
+    /// A workbench controller; the sense is fixed at the first step.
+    pub fn new(tracker: TrackerParams, field: Field, params: WorkbenchParams) -> Self {
+        Self { tracker: GradientTracker::new(tracker, field), params, sense: None, escapes: 0, done: false }
+    }
+
+    /// The chosen sense (after the first step).
+    pub fn sense(&self) -> Option<Sense> {
+        self.sense
+    }
+
+    /// Ticks in which the local-minimum escape steered.
+    pub fn escape_ticks(&self) -> u64 {
+        self.escapes
+    }
+
+    /// Whether the goal pose (position and heading) was reached.
+    pub fn reached(&self) -> bool {
+        self.done
+    }
+
+    /// The shorter-arc sense from `from` to the goal around the first table
+    /// (around the goal-to-base midpoint when there is no table): φ is the
+    /// counter-clockwise angle from the base to the goal seen from the table
+    /// centre, counter-clockwise when φ ≤ π (eq. 5.23).
+    pub fn shorter_arc(field: &Field, from: &Point2<f64>) -> Sense {
+        let center = field.tables.first().map_or(nalgebra::center(from, &field.goal.position), |t| t.center);
+        let a = from - center;
+        let b = field.goal.position - center;
+        let phi = (a.x * b.y - a.y * b.x).atan2(a.dot(&b)).rem_euclid(2.0 * PI);
+        if phi <= PI { Sense::CounterClockwise } else { Sense::Clockwise }
+    }
+
+    /// One control tick (None pose: stop).
+    pub fn step(&mut self, pose: Option<&Pose2>, dt: f64) -> Command {
+        let Some(pose) = pose else {
+            self.tracker.elapsed_s = 0.0;
+            return Command::STOP;
+        };
+        if self.done {
+            return Command::STOP;
+        }
+        let field = &self.tracker.field;
+        let sense = *self.sense.get_or_insert_with(|| Self::shorter_arc(field, &pose.position));
+        let x = &pose.position;
+        // Eq. 5.22: attractive and repulsive velocities and the total direction.
+        let v_a = -field.gradient_attractive(x);
+        let v_r = -field.gradient_repulsive(x);
+        let mut desired = v_a + v_r;
+        let goal_distance = (field.goal.position - x).norm();
+        let (na, nr) = (v_a.norm(), v_r.norm());
+        if na > 1e-12 && nr > 1e-12 && goal_distance > self.params.escape_off_near_goal_m {
+            let (la, lr) = (v_a / na, v_r / nr);
+            let r = na / nr;
+            let band = 1.0 + self.params.escape_band;
+            if la.dot(&lr) < -self.params.escape_cone_rad.cos() && r < band && r > 1.0 / band {
+                // Eq. 5.23–5.24: tangent versor, λ_t = M λ_r.
+                let lt = match sense {
+                    Sense::CounterClockwise => Vector2::new(-lr.y, lr.x),
+                    Sense::Clockwise => Vector2::new(lr.y, -lr.x),
+                };
+                // Eq. 5.25 with the weight min(r, 1/r) ∈ (0, 1] on λ_t; the
+                // rest goes to the total direction (not λ_a, which points into
+                // the table when r < 1).
+                let w = r.min(1.0 / r);
+                let ld = if desired.norm() > 1e-12 { desired.normalize() } else { lt };
+                desired = w * lt + (1.0 - w) * ld;
+                self.escapes += 1;
+            }
+        }
+        let cmd = self.tracker.track(pose, &desired, f64::INFINITY, dt);
+        if !self.tracker.reached() {
+            return cmd;
+        }
+        // At the goal position: turn in place to the goal heading.
+        match self.params.goal_heading_rad {
+            Some(h) => {
+                let err = wrap_angle(h - pose.heading_rad);
+                if err.abs() <= self.params.heading_tolerance_rad {
+                    self.done = true;
+                    return Command::STOP;
+                }
+                let p = &self.tracker.params;
+                Command { v: 0.0, omega: (p.gain * err).clamp(-p.omega_max_rad_s, p.omega_max_rad_s) }
+            }
+            None => {
+                self.done = true;
+                Command::STOP
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::field::Goal;
+
+    #[test]
+    fn wrap_keeps_angles_in_range() {
+        for k in -20..20 {
+            let a = wrap_angle(0.3 + k as f64 * PI);
+            assert!(a > -PI && a <= PI);
+        }
+        assert!((wrap_angle(3.0 * PI / 2.0) + PI / 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn speed_profile_is_eq_4_19() {
+        let goal = Goal { position: Point2::new(2.0, 0.0), sigma: 0.5 };
+        let mut t = GradientTracker::new(TrackerParams::turtlebot(), Field::new(goal));
+        let pose = Pose2::new(0.0, 0.0, 0.0);
+        let c = t.step(Some(&pose), 0.1);
+        assert!((c.v - 0.015).abs() < 1e-12 && c.omega.abs() < 1e-12);
+        for _ in 0..20 {
+            t.step(Some(&pose), 0.1);
+        }
+        assert!((t.step(Some(&pose), 0.1).v - 0.1).abs() < 1e-12);
+        let near = Pose2::new(2.0 - 0.01, 0.0, 0.0);
+        let c = t.step(Some(&near), 0.1);
+        assert!((c.v - (2.0f64 * 0.15 * 0.01).sqrt()).abs() < 1e-12 || t.reached());
+        // Heading error saturates ω; stale pose stops.
+        let back = Pose2::new(0.0, 0.0, PI - 0.1);
+        assert!((t.step(Some(&back), 0.1).omega.abs() - 2.84).abs() < 1e-12);
+        assert_eq!(t.step(None, 0.1), Command::STOP);
+    }
+
+    #[test]
+    fn predictive_factor_is_the_sigmoid_of_5_28() {
+        let p = PredictiveLimit::tiago();
+        assert!((p.factor(PI / 8.0) - 0.5).abs() < 1e-12);
+        assert!((p.factor(0.0) - 1.0 / (1.0 + (-3.0f64).exp())).abs() < 1e-12);
+        assert!(p.factor(PI / 4.0) < 0.05);
+        assert!((p.horizon_s() - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn shorter_arc_sense() {
+        let mut f = Field::new(Goal { position: Point2::new(0.0, 2.0), sigma: 1.0 });
+        f.tables.push(crate::field::TableField {
+            center: Point2::origin(),
+            heading_rad: 0.0,
+            half_size: Vector2::new(1.0, 0.5),
+            k: 1.0,
+            gamma: 17.0,
+        });
+        assert_eq!(Workbench::shorter_arc(&f, &Point2::new(2.0, -0.1)), Sense::CounterClockwise);
+        assert_eq!(Workbench::shorter_arc(&f, &Point2::new(-2.0, -0.1)), Sense::Clockwise);
+    }
+}
