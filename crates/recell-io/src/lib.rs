@@ -1,4 +1,7 @@
-//! Outputs of recell for people: SVG plots.
+//! Outputs of recell: SVG plots for people, MCAP recordings (Foxglove
+//! schemas) for viewers and for rebuilding reports.
 #![warn(missing_docs)]
 
+pub mod foxglove;
 pub mod plot;
+pub mod recording;
