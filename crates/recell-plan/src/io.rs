@@ -1,0 +1,243 @@
+//! File formats: task tables as CSV, XLSX (or any spreadsheet calamine reads)
+//! and TOML; the cell as TOML.
+//!
+//! **Task table columns** (CSV and spreadsheets, first row = header, any
+//! order, other columns ignored): `id`, `zone`, `predecessors` (ids separated
+//! by `;`, `,` or spaces; empty = none), `human_s` and `human_tool` (empty =
+//! humans cannot do it), `robot_s` and `robot_tool` (empty = robots cannot),
+//! optional `description`, `na`, `taa`.
+//!
+//! **Task TOML**: `[[task]]` tables with `id`, `zone`, `predecessors = [..]`,
+//! optional `description`, `na`, `taa`, and `human = { duration_s, tool }`,
+//! `robot = { duration_s, tool }`.
+//!
+//! **Cell TOML**: `[[zone]]` (`id`, `x_m`, `y_m`, optional `z_m`),
+//! `[[agent]]` (`id`, `kind = "human" | "robot"`, `start_zone`,
+//! `speed_m_per_s`, `tool_change_s`), optional `[travel_time_s]` with `zones =
+//! [..]` and `time_s = [[..], ..]` (seconds, row = from, column = to).
+
+use std::path::Path;
+
+use serde::Deserialize;
+
+use crate::error::PlanError;
+use crate::model::{CellSpec, ModeSpec, TaskSpec};
+
+/// One spreadsheet or CSV cell.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Cell {
+    /// No value.
+    Empty,
+    /// Text (CSV cells are always text).
+    Text(String),
+    /// A number stored as a number (spreadsheets).
+    Number(f64),
+}
+
+impl Cell {
+    fn text(&self) -> String {
+        match self {
+            Cell::Empty => String::new(),
+            Cell::Text(s) => s.trim().to_string(),
+            Cell::Number(x) => {
+                if x.fract() == 0.0 && x.abs() < 1e15 {
+                    format!("{}", *x as i64)
+                } else {
+                    format!("{x}")
+                }
+            }
+        }
+    }
+}
+
+/// Builds task specs from a header and rows of cells. `source` names the file
+/// in messages; `first_data_row` is the row number of `rows[0]` (2 when the
+/// header is row 1).
+pub fn tasks_from_rows(source: &str, header: &[String], rows: &[Vec<Cell>], first_data_row: usize) -> Result<Vec<TaskSpec>, PlanError> {
+    let col = |name: &str| header.iter().position(|h| h.trim().eq_ignore_ascii_case(name));
+    let required = |name: &str| {
+        col(name).ok_or_else(|| PlanError::Parse {
+            source_name: source.to_string(),
+            row: Some(1),
+            field: Some(name.to_string()),
+            message: format!("missing column `{name}` in the header"),
+        })
+    };
+    let c_id = required("id")?;
+    let c_zone = required("zone")?;
+    let c_pred = required("predecessors")?;
+    let c_hs = required("human_s")?;
+    let c_ht = required("human_tool")?;
+    let c_rs = required("robot_s")?;
+    let c_rt = required("robot_tool")?;
+    let (c_desc, c_na, c_taa) = (col("description"), col("na"), col("taa"));
+    let mut out = Vec::with_capacity(rows.len());
+    for (k, row) in rows.iter().enumerate() {
+        let row_no = first_data_row + k;
+        let get = |c: usize| row.get(c).cloned().unwrap_or(Cell::Empty);
+        if row.iter().all(|c| c.text().is_empty()) {
+            continue;
+        }
+        let err = |field: &str, message: String| PlanError::Parse {
+            source_name: source.to_string(),
+            row: Some(row_no),
+            field: Some(field.to_string()),
+            message,
+        };
+        let number = |c: usize, field: &str| -> Result<Option<f64>, PlanError> {
+            match get(c) {
+                Cell::Empty => Ok(None),
+                Cell::Number(x) => Ok(Some(x)),
+                Cell::Text(s) if s.trim().is_empty() => Ok(None),
+                Cell::Text(s) => s
+                    .trim()
+                    .parse::<f64>()
+                    .map(Some)
+                    .map_err(|_| err(field, format!("expected a number, found `{}`", s.trim()))),
+            }
+        };
+        let text_only = |c: usize, field: &str| -> Result<String, PlanError> {
+            match get(c) {
+                Cell::Number(x) => Err(err(field, format!("expected text, found the number {x}"))),
+                other => Ok(other.text()),
+            }
+        };
+        let id = get(c_id).text();
+        if id.is_empty() {
+            return Err(err("id", "empty task id".into()));
+        }
+        let zone = text_only(c_zone, "zone")?;
+        if zone.is_empty() {
+            return Err(err("zone", format!("task {id} has no zone")));
+        }
+        let predecessors = text_only(c_pred, "predecessors")?
+            .split(|c: char| c == ';' || c == ',' || c.is_whitespace())
+            .filter(|s| !s.is_empty())
+            .map(str::to_string)
+            .collect();
+        let mode = |cs: usize, ct: usize, fs: &str, ft: &str| -> Result<Option<ModeSpec>, PlanError> {
+            let d = number(cs, fs)?;
+            let tool = text_only(ct, ft)?;
+            match d {
+                None if tool.is_empty() => Ok(None),
+                None => Err(err(fs, format!("task {id} has a {ft} but no duration"))),
+                Some(_) if tool.is_empty() => Err(err(ft, format!("task {id} has a duration but no tool"))),
+                Some(d) => Ok(Some(ModeSpec { duration_s: d, tool })),
+            }
+        };
+        let human = mode(c_hs, c_ht, "human_s", "human_tool")?;
+        let robot = mode(c_rs, c_rt, "robot_s", "robot_tool")?;
+        out.push(TaskSpec {
+            description: c_desc.map(|c| get(c).text()).unwrap_or_default(),
+            zone,
+            predecessors,
+            human,
+            robot,
+            na: c_na.map(|c| number(c, "na")).transpose()?.flatten(),
+            taa: c_taa.map(|c| number(c, "taa")).transpose()?.flatten(),
+            id,
+        });
+    }
+    Ok(out)
+}
+
+/// Parses a CSV task table from text.
+pub fn tasks_from_csv_str(source: &str, text: &str) -> Result<Vec<TaskSpec>, PlanError> {
+    let mut reader = csv::ReaderBuilder::new().flexible(true).from_reader(text.as_bytes());
+    let header: Vec<String> = reader
+        .headers()
+        .map_err(|e| PlanError::Parse { source_name: source.into(), row: Some(1), field: None, message: e.to_string() })?
+        .iter()
+        .map(str::to_string)
+        .collect();
+    // Check the header even when there are no rows.
+    tasks_from_rows(source, &header, &[], 2)?;
+    let mut rows = Vec::new();
+    for record in reader.records() {
+        let record = record.map_err(|e| PlanError::Parse {
+            source_name: source.into(),
+            row: e.position().map(|p| p.line() as usize),
+            field: None,
+            message: e.to_string(),
+        })?;
+        let line = record.position().map(|p| p.line() as usize).unwrap_or(rows.len() + 2);
+        // Keep row numbers exact even with multi-line quoted cells: one call per row.
+        let cells: Vec<Cell> = record.iter().map(|s| Cell::Text(s.to_string())).collect();
+        let mut one = tasks_from_rows(source, &header, &[cells], line)?;
+        rows.append(&mut one);
+    }
+    Ok(rows)
+}
+
+/// Parses a TOML task file (`[[task]]` tables) from text.
+pub fn tasks_from_toml_str(source: &str, text: &str) -> Result<Vec<TaskSpec>, PlanError> {
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct TaskFile {
+        task: Vec<TaskSpec>,
+    }
+    let file: TaskFile = toml::from_str(text).map_err(|e| toml_error(source, text, e))?;
+    Ok(file.task)
+}
+
+/// Parses a cell file from TOML text.
+pub fn cell_from_toml_str(source: &str, text: &str) -> Result<CellSpec, PlanError> {
+    toml::from_str(text).map_err(|e| toml_error(source, text, e))
+}
+
+fn toml_error(source: &str, text: &str, e: toml::de::Error) -> PlanError {
+    let row = e.span().map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
+    PlanError::Parse { source_name: source.into(), row, field: None, message: e.message().to_string() }
+}
+
+/// Reads the first worksheet of a spreadsheet (XLSX, XLSM, XLS, ODS).
+pub fn tasks_from_spreadsheet(path: &Path) -> Result<Vec<TaskSpec>, PlanError> {
+    use calamine::{Data, Reader, open_workbook_auto};
+    let source = path.display().to_string();
+    let mut wb = open_workbook_auto(path)
+        .map_err(|e| PlanError::Io { path: source.clone(), message: format!("cannot open spreadsheet: {e}") })?;
+    let range = wb
+        .worksheet_range_at(0)
+        .ok_or_else(|| PlanError::Parse { source_name: source.clone(), row: None, field: None, message: "no worksheet".into() })?
+        .map_err(|e| PlanError::Parse { source_name: source.clone(), row: None, field: None, message: e.to_string() })?;
+    let first_row = range.start().map(|(r, _)| r as usize + 1).unwrap_or(1);
+    let cell = |d: &Data| match d {
+        Data::Empty => Cell::Empty,
+        Data::String(s) => Cell::Text(s.clone()),
+        Data::Float(x) => Cell::Number(*x),
+        Data::Int(i) => Cell::Number(*i as f64),
+        Data::Bool(b) => Cell::Text(b.to_string()),
+        other => Cell::Text(other.to_string()),
+    };
+    let mut rows = range.rows();
+    let header: Vec<String> = rows.next().map(|r| r.iter().map(|d| cell(d).text()).collect()).unwrap_or_default();
+    let data: Vec<Vec<Cell>> = rows.map(|r| r.iter().map(cell).collect()).collect();
+    tasks_from_rows(&source, &header, &data, first_row + 1)
+}
+
+fn read(path: &Path) -> Result<String, PlanError> {
+    std::fs::read_to_string(path).map_err(|e| PlanError::Io { path: path.display().to_string(), message: e.to_string() })
+}
+
+/// Loads a task table, choosing the format by extension (`.csv`, `.toml`,
+/// `.xlsx`/`.xlsm`/`.xls`/`.ods`).
+pub fn load_tasks(path: &Path) -> Result<Vec<TaskSpec>, PlanError> {
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let source = path.display().to_string();
+    match ext.as_str() {
+        "csv" => tasks_from_csv_str(&source, &read(path)?),
+        "toml" => tasks_from_toml_str(&source, &read(path)?),
+        "xlsx" | "xlsm" | "xls" | "xlsb" | "ods" => tasks_from_spreadsheet(path),
+        _ => Err(PlanError::Parse {
+            source_name: source,
+            row: None,
+            field: None,
+            message: "unknown task-table format: use .csv, .toml or .xlsx".into(),
+        }),
+    }
+}
+
+/// Loads a cell file (TOML).
+pub fn load_cell(path: &Path) -> Result<CellSpec, PlanError> {
+    cell_from_toml_str(&path.display().to_string(), &read(path)?)
+}
