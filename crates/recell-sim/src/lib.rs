@@ -6,3 +6,10 @@
 pub mod sensor;
 
 pub use sensor::{Noisy, Reading, Sensor, SensorError, SensorSpec};
+pub mod base;
+pub mod people;
+pub mod scenario;
+pub mod world;
+
+pub use scenario::{Scenario, ScenarioError, Source};
+pub use world::{RunMetrics, RunOptions, RunResult, World};

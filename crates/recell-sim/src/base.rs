@@ -1,0 +1,123 @@
+//! Differential-drive bases as kinematic unicycles with speed and
+//! acceleration limits.
+
+use recell_nav::{Command, Pose2};
+use serde::Serialize;
+
+/// The limits and footprint of a base.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct BaseModel {
+    /// Catalog name.
+    pub name: &'static str,
+    /// Radius of the circular footprint, m.
+    pub radius_m: f64,
+    /// Linear speed limit, m/s.
+    pub v_max_m_s: f64,
+    /// Angular speed limit, rad/s.
+    pub omega_max_rad_s: f64,
+    /// Linear acceleration limit, m/s².
+    pub accel_max_m_s2: f64,
+    /// Angular acceleration limit, rad/s².
+    pub angular_accel_max_rad_s2: f64,
+}
+
+impl BaseModel {
+    /// Turtlebot3 Burger: 0.22 m/s and 2.84 rad/s (Table 4.4), outer radius
+    /// 0.105 m (fig. 4.20); acceleration limits are typical values, not from
+    /// the dissertation.
+    pub const TURTLEBOT3: BaseModel = BaseModel {
+        name: "turtlebot3",
+        radius_m: 0.105,
+        v_max_m_s: 0.22,
+        omega_max_rad_s: 2.84,
+        accel_max_m_s2: 1.0,
+        angular_accel_max_rad_s2: 10.0,
+    };
+
+    /// PAL TIAGo base: radius 0.32 m as in section 5.4.1, 1 m/s; ω and
+    /// acceleration limits are typical values, not from the dissertation.
+    pub const TIAGO: BaseModel = BaseModel {
+        name: "tiago",
+        radius_m: 0.32,
+        v_max_m_s: 1.0,
+        omega_max_rad_s: 1.5,
+        accel_max_m_s2: 1.0,
+        angular_accel_max_rad_s2: 4.0,
+    };
+
+    /// A catalog base by name.
+    pub fn by_name(name: &str) -> Option<BaseModel> {
+        [Self::TURTLEBOT3, Self::TIAGO].into_iter().find(|b| b.name == name)
+    }
+}
+
+/// A base's true state in the world.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Base {
+    /// Limits.
+    pub model: BaseModel,
+    /// True pose.
+    pub pose: Pose2,
+    /// Current linear velocity, m/s.
+    pub v: f64,
+    /// Current angular velocity, rad/s.
+    pub omega: f64,
+}
+
+impl Base {
+    /// A base at rest at `pose`.
+    pub fn new(model: BaseModel, pose: Pose2) -> Self {
+        Self { model, pose, v: 0.0, omega: 0.0 }
+    }
+
+    /// Applies `cmd` for `dt` seconds: velocities move towards the command
+    /// within the acceleration limits, then are clamped to the speed limits
+    /// (a non-finite command counts as stop); the pose advances along the
+    /// exact arc of constant (v, ω).
+    pub fn step(&mut self, cmd: &Command, dt: f64) {
+        let m = &self.model;
+        let target_v = if cmd.v.is_finite() { cmd.v.clamp(-m.v_max_m_s, m.v_max_m_s) } else { 0.0 };
+        let target_w = if cmd.omega.is_finite() { cmd.omega.clamp(-m.omega_max_rad_s, m.omega_max_rad_s) } else { 0.0 };
+        let dv = m.accel_max_m_s2 * dt;
+        let dw = m.angular_accel_max_rad_s2 * dt;
+        self.v += (target_v - self.v).clamp(-dv, dv);
+        self.omega += (target_w - self.omega).clamp(-dw, dw);
+        let th = self.pose.heading_rad;
+        let dth = self.omega * dt;
+        let (dx, dy) = if dth.abs() < 1e-9 {
+            (self.v * dt * th.cos(), self.v * dt * th.sin())
+        } else {
+            let r = self.v / self.omega;
+            (r * ((th + dth).sin() - th.sin()), r * (th.cos() - (th + dth).cos()))
+        };
+        self.pose.position.x += dx;
+        self.pose.position.y += dy;
+        self.pose.heading_rad = recell_nav::control::wrap_angle(th + dth);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn limits_hold_and_arcs_close() {
+        let mut b = Base::new(BaseModel::TURTLEBOT3, Pose2::new(0.0, 0.0, 0.0));
+        b.step(&Command { v: 5.0, omega: 50.0 }, 0.01);
+        assert!((b.v - 0.01).abs() < 1e-12 && (b.omega - 0.1).abs() < 1e-12);
+        for _ in 0..1000 {
+            b.step(&Command { v: 5.0, omega: 50.0 }, 0.01);
+        }
+        assert_eq!((b.v, b.omega), (0.22, 2.84));
+        // A full circle at constant (v, ω) returns to its start.
+        let mut c = Base { v: 0.2, omega: 1.0, ..Base::new(BaseModel::TURTLEBOT3, Pose2::new(1.0, 2.0, 0.3)) };
+        let n = 1000;
+        let dt = 2.0 * std::f64::consts::PI / n as f64;
+        for _ in 0..n {
+            c.step(&Command { v: 0.2, omega: 1.0 }, dt);
+        }
+        assert!((c.pose.position - nalgebra::Point2::new(1.0, 2.0)).norm() < 1e-9);
+        c.step(&Command { v: f64::NAN, omega: f64::INFINITY }, 10.0);
+        assert_eq!((c.v, c.omega), (0.0, 0.0));
+    }
+}
