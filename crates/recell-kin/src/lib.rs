@@ -17,6 +17,7 @@ pub mod dls;
 pub mod error;
 pub mod fk;
 pub mod ik;
+pub mod rnea;
 pub mod urdf;
 
 pub use catalog::{Robot, fr3, ur5, ur5e};
