@@ -1,0 +1,318 @@
+//! Filters of the gaze point on its timestamped stream.
+//!
+//! OpenFace's frame rate is irregular, so both filters take the sample's
+//! timestamp: the moving mean resets after a gap or a clock jump, the One
+//! Euro filter computes its smoothing factors from the actual interval.
+//! Both are fixed-size and allocate nothing.
+
+use std::fmt;
+use std::str::FromStr;
+
+use nalgebra::Vector2;
+use serde::Serialize;
+
+use crate::GazeError;
+
+/// Largest moving-mean window.
+pub const MAX_WINDOW: usize = 64;
+
+/// Mean of the last N samples (the dissertation's "moving mean filter",
+/// N = 5 and 10). For samples `T` apart its lag is `(N − 1) T / 2`.
+#[derive(Debug, Clone)]
+pub struct MovingMean {
+    window: usize,
+    reset_gap_s: f64,
+    buffer: [Vector2<f64>; MAX_WINDOW],
+    len: usize,
+    head: usize,
+    last_t: f64,
+}
+
+impl MovingMean {
+    /// A window of `window` samples (1..=[`MAX_WINDOW`]); a gap between
+    /// samples longer than `reset_gap_s` (or time going back) starts afresh.
+    pub fn new(window: usize, reset_gap_s: f64) -> Result<Self, GazeError> {
+        if window == 0 || window > MAX_WINDOW {
+            return Err(GazeError::BadConfig { field: "window", reason: format!("{window} is not in 1..={MAX_WINDOW}") });
+        }
+        Ok(Self {
+            window,
+            reset_gap_s,
+            buffer: [Vector2::zeros(); MAX_WINDOW],
+            len: 0,
+            head: 0,
+            last_t: f64::NAN,
+        })
+    }
+
+    /// Adds the sample taken at `t` and returns the mean of the window.
+    pub fn filter(&mut self, t: f64, x: Vector2<f64>) -> Vector2<f64> {
+        if !(t - self.last_t >= 0.0 && t - self.last_t <= self.reset_gap_s) {
+            self.len = 0;
+        }
+        self.last_t = t;
+        self.buffer[self.head] = x;
+        self.head = (self.head + 1) % self.window;
+        self.len = (self.len + 1).min(self.window);
+        let sum: Vector2<f64> = if self.len == self.window {
+            self.buffer[..self.window].iter().sum()
+        } else {
+            // Before the window fills, the newest `len` samples end at head.
+            (0..self.len).map(|k| self.buffer[(self.head + self.window - 1 - k) % self.window]).sum()
+        };
+        sum / self.len as f64
+    }
+}
+
+/// The One Euro filter (Casiez, Roussel, Vogel, CHI 2012): a first-order
+/// low-pass whose cutoff rises with the signal's speed,
+/// `f_c = min_cutoff + β |ẋ|`, with `ẋ` itself low-passed at `d_cutoff`.
+/// At rest it smooths like a low cutoff; in a saccade it follows with
+/// little lag. The smoothing factor for an interval `Δt` is
+/// `α = 1 / (1 + τ/Δt)`, `τ = 1 / (2π f_c)`.
+#[derive(Debug, Clone)]
+pub struct OneEuro {
+    params: OneEuroParams,
+    estimate: Vector2<f64>,
+    speed: Vector2<f64>,
+    last_t: f64,
+    started: bool,
+}
+
+/// Parameters of the One Euro filter.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct OneEuroParams {
+    /// Cutoff at rest, Hz.
+    pub min_cutoff_hz: f64,
+    /// Cutoff increase per m/s of speed, Hz·s/m.
+    pub beta: f64,
+    /// Cutoff of the speed estimate, Hz (1 Hz in the paper).
+    pub d_cutoff_hz: f64,
+    /// A longer gap (or time going back) restarts the filter, s.
+    pub reset_gap_s: f64,
+}
+
+fn smoothing(cutoff_hz: f64, dt: f64) -> f64 {
+    let tau = 1.0 / (2.0 * std::f64::consts::PI * cutoff_hz);
+    1.0 / (1.0 + tau / dt)
+}
+
+impl OneEuro {
+    /// A filter with these parameters (cutoffs must be positive, β ≥ 0).
+    pub fn new(params: OneEuroParams) -> Result<Self, GazeError> {
+        let bad = |field, v: f64| GazeError::BadConfig { field, reason: format!("{v} must be positive and finite") };
+        if !(params.min_cutoff_hz > 0.0 && params.min_cutoff_hz.is_finite()) {
+            return Err(bad("min_cutoff_hz", params.min_cutoff_hz));
+        }
+        if !(params.d_cutoff_hz > 0.0 && params.d_cutoff_hz.is_finite()) {
+            return Err(bad("d_cutoff_hz", params.d_cutoff_hz));
+        }
+        if !(params.beta >= 0.0 && params.beta.is_finite()) {
+            return Err(GazeError::BadConfig { field: "beta", reason: format!("{} must be ≥ 0", params.beta) });
+        }
+        Ok(Self { params, estimate: Vector2::zeros(), speed: Vector2::zeros(), last_t: f64::NAN, started: false })
+    }
+
+    /// Adds the sample taken at `t` and returns the filtered value.
+    pub fn filter(&mut self, t: f64, x: Vector2<f64>) -> Vector2<f64> {
+        let dt = t - self.last_t;
+        if !self.started || !(dt >= 0.0) || dt > self.params.reset_gap_s {
+            self.started = true;
+            self.last_t = t;
+            self.estimate = x;
+            self.speed = Vector2::zeros();
+            return x;
+        }
+        if dt == 0.0 {
+            // A repeated timestamp carries no time to filter over.
+            return self.estimate;
+        }
+        self.last_t = t;
+        let raw_speed = (x - self.estimate) / dt;
+        // Written as x̂ + α (x − x̂) so that a constant passes exactly.
+        self.speed += (raw_speed - self.speed) * smoothing(self.params.d_cutoff_hz, dt);
+        let cutoff = self.params.min_cutoff_hz + self.params.beta * self.speed.norm();
+        self.estimate += (x - self.estimate) * smoothing(cutoff, dt);
+        self.estimate
+    }
+}
+
+/// Which filter to apply, as the CLI spells it:
+/// `none`, `mean:N`, `one-euro:MIN_CUTOFF,BETA`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum FilterSpec {
+    /// The raw gaze point.
+    None,
+    /// Moving mean of `window` samples.
+    Mean {
+        /// Samples in the window.
+        window: usize,
+    },
+    /// One Euro filter.
+    OneEuro {
+        /// Cutoff at rest, Hz.
+        min_cutoff_hz: f64,
+        /// Speed coefficient, Hz·s/m.
+        beta: f64,
+    },
+}
+
+impl fmt::Display for FilterSpec {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::None => write!(f, "none"),
+            Self::Mean { window } => write!(f, "mean:{window}"),
+            Self::OneEuro { min_cutoff_hz, beta } => write!(f, "one-euro:{min_cutoff_hz},{beta}"),
+        }
+    }
+}
+
+impl FromStr for FilterSpec {
+    type Err = GazeError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let bad = |reason: &str| GazeError::BadFilter { spec: s.to_string(), reason: reason.to_string() };
+        let (kind, args) = s.split_once(':').unwrap_or((s, ""));
+        match kind.trim() {
+            "none" | "raw" if args.is_empty() => Ok(Self::None),
+            "mean" => {
+                let window: usize = args.trim().parse().map_err(|_| bad("expected mean:N with N a whole number"))?;
+                if window == 0 || window > MAX_WINDOW {
+                    return Err(bad(&format!("N must be in 1..={MAX_WINDOW}")));
+                }
+                Ok(Self::Mean { window })
+            }
+            "one-euro" | "one_euro" | "1euro" => {
+                let (a, b) = args.split_once(',').ok_or_else(|| bad("expected one-euro:MIN_CUTOFF,BETA"))?;
+                let min_cutoff_hz: f64 = a.trim().parse().map_err(|_| bad("MIN_CUTOFF is not a number"))?;
+                let beta: f64 = b.trim().parse().map_err(|_| bad("BETA is not a number"))?;
+                if !(min_cutoff_hz > 0.0 && min_cutoff_hz.is_finite()) {
+                    return Err(bad("MIN_CUTOFF must be positive (Hz)"));
+                }
+                if !(beta >= 0.0 && beta.is_finite()) {
+                    return Err(bad("BETA must be ≥ 0"));
+                }
+                Ok(Self::OneEuro { min_cutoff_hz, beta })
+            }
+            _ => Err(bad("expected none, mean:N or one-euro:MIN_CUTOFF,BETA")),
+        }
+    }
+}
+
+/// A filter built from a [`FilterSpec`].
+#[derive(Debug, Clone)]
+pub enum GazeFilter {
+    /// Passes samples through.
+    None,
+    /// Moving mean.
+    Mean(MovingMean),
+    /// One Euro.
+    OneEuro(OneEuro),
+}
+
+impl GazeFilter {
+    /// Builds the filter; a gap longer than `reset_gap_s` restarts it.
+    pub fn new(spec: FilterSpec, reset_gap_s: f64) -> Result<Self, GazeError> {
+        Ok(match spec {
+            FilterSpec::None => Self::None,
+            FilterSpec::Mean { window } => Self::Mean(MovingMean::new(window, reset_gap_s)?),
+            FilterSpec::OneEuro { min_cutoff_hz, beta } => {
+                Self::OneEuro(OneEuro::new(OneEuroParams { min_cutoff_hz, beta, d_cutoff_hz: 1.0, reset_gap_s })?)
+            }
+        })
+    }
+
+    /// Filters one sample.
+    pub fn filter(&mut self, t: f64, x: Vector2<f64>) -> Vector2<f64> {
+        match self {
+            Self::None => x,
+            Self::Mean(f) => f.filter(t, x),
+            Self::OneEuro(f) => f.filter(t, x),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn moving_mean_lags_a_ramp_by_half_its_window() {
+        // Irregular timestamps would blur the known lag; use T = 40 ms.
+        for window in [5, 10] {
+            let mut f = MovingMean::new(window, 1.0).unwrap();
+            let speed = 0.2;
+            let period = 0.04;
+            for k in 0..100 {
+                let t = k as f64 * period;
+                let y = f.filter(t, Vector2::new(speed * t, -speed * t));
+                if k >= window {
+                    let lag = (window as f64 - 1.0) * period / 2.0;
+                    assert!((y.x - speed * (t - lag)).abs() < 1e-12, "N={window} k={k}");
+                    assert!((y.y + speed * (t - lag)).abs() < 1e-12);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn moving_mean_reaches_a_step_after_n_samples() {
+        let mut f = MovingMean::new(5, 1.0).unwrap();
+        for k in 0..5 {
+            f.filter(k as f64 * 0.04, Vector2::zeros());
+        }
+        let outs: Vec<f64> = (5..11).map(|k| f.filter(k as f64 * 0.04, Vector2::new(1.0, 0.0)).x).collect();
+        for (i, &o) in outs.iter().enumerate().take(5) {
+            assert!((o - (i + 1) as f64 / 5.0).abs() < 1e-12, "{outs:?}");
+        }
+        assert_eq!(outs[5], 1.0);
+    }
+
+    #[test]
+    fn moving_mean_restarts_after_a_gap() {
+        let mut f = MovingMean::new(5, 0.5).unwrap();
+        f.filter(0.0, Vector2::new(10.0, 10.0));
+        f.filter(0.04, Vector2::new(10.0, 10.0));
+        let y = f.filter(2.0, Vector2::new(1.0, 2.0));
+        assert_eq!(y, Vector2::new(1.0, 2.0));
+        let y = f.filter(1.0, Vector2::new(3.0, 4.0)); // time went back
+        assert_eq!(y, Vector2::new(3.0, 4.0));
+    }
+
+    #[test]
+    fn one_euro_passes_a_constant_exactly() {
+        let mut f = OneEuro::new(OneEuroParams { min_cutoff_hz: 0.5, beta: 3.0, d_cutoff_hz: 1.0, reset_gap_s: 1.0 })
+            .unwrap();
+        let c = Vector2::new(-0.4123456789, 0.1987654321);
+        let mut t = 0.0;
+        for k in 0..500 {
+            t += 0.03 + 0.01 * ((k * 7919) % 13) as f64 / 13.0;
+            assert_eq!(f.filter(t, c), c);
+        }
+    }
+
+    #[test]
+    fn one_euro_follows_a_step_faster_with_beta() {
+        let step_time = |beta: f64| {
+            let mut f =
+                OneEuro::new(OneEuroParams { min_cutoff_hz: 0.5, beta, d_cutoff_hz: 1.0, reset_gap_s: 1.0 }).unwrap();
+            f.filter(0.0, Vector2::zeros());
+            (1..1000).find(|&k| f.filter(k as f64 * 0.04, Vector2::new(0.3, 0.0)).x > 0.27).unwrap()
+        };
+        let slow = step_time(0.0);
+        let fast = step_time(20.0);
+        // β = 0 is a 0.5 Hz low-pass: 90 % after ln(10) τ = 0.73 s ≈ 19 samples.
+        assert!((17..=21).contains(&slow), "{slow}");
+        assert!(fast < slow / 3, "{fast} vs {slow}");
+    }
+
+    #[test]
+    fn specs_parse_and_print() {
+        for s in ["none", "mean:5", "mean:10", "one-euro:0.8,2.5"] {
+            assert_eq!(s.parse::<FilterSpec>().unwrap().to_string(), s);
+        }
+        for bad in ["mean", "mean:0", "mean:x", "one-euro:1", "one-euro:-1,0", "one-euro:1,-2", "kalman", "mean:65"] {
+            assert!(bad.parse::<FilterSpec>().is_err(), "{bad}");
+        }
+    }
+}

@@ -1,0 +1,27 @@
+//! Gaze-driven arm control (dissertation sections 4.1 and 4.3).
+//!
+//! - [`openface`]: the CSV OpenFace 2.0's FeatureExtraction writes, from a
+//!   finished file, standard input, or a file still being written.
+//! - [`target`]: from a sample to the gaze point on the work plane in the
+//!   robot base frame (gaze ray and camera calibration, or the angle mapping).
+//! - [`filter`]: moving mean and One Euro filter on the timestamped stream.
+//! - [`controller`]: the gaze-following UR5 controller (`step` allocates nothing).
+//! - [`sim`]: a simulated UR5; [`synth`]: a synthetic operator writing
+//!   OpenFace-format rows; [`eval`]: the experiment loop and its metrics.
+#![warn(missing_docs)]
+
+pub mod controller;
+pub mod error;
+pub mod eval;
+pub mod filter;
+pub mod openface;
+pub mod sim;
+pub mod synth;
+pub mod target;
+
+pub use controller::{FollowerConfig, FollowerOutput, GazeFollower, GazeInput, Mode};
+pub use error::GazeError;
+pub use filter::{FilterSpec, GazeFilter, MovingMean, OneEuro, OneEuroParams};
+pub use openface::{Columns, GazeSample, ReadResult, ReaderConfig, SkipCounts, TailReader, read_all};
+pub use sim::SimUr5;
+pub use target::{AngleMapping, GazeRayMapping, GazeTarget, SetupGeometry};

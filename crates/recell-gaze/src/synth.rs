@@ -1,0 +1,470 @@
+//! A synthetic operator and OpenFace 2.0: the operator traces a rectangle on
+//! the bench by fixations joined by saccades (as in the experiments of
+//! 4.3.4), looks away between laps, and a model of OpenFace turns the true
+//! gaze into rows of a FeatureExtraction CSV at an irregular rate.
+//!
+//! Noise model (per eye, per axis, in gaze angle): a vergence error that is
+//! independent per frame and opposite in the two eyes, a common frame-to-
+//! frame error, a slow common drift (Ornstein–Uhlenbeck), rare outlier
+//! frames, tracking failures (`success = 0`, values zero as OpenFace writes
+//! them), low-confidence frames and rare NaN gaze. The defaults give a
+//! per-eye mean angular error near the 9° that OpenFace 2.0 reports
+//! (Table 4.1); the binocular mean the mapping uses is much steadier,
+//! because the vergence part cancels.
+
+use std::f64::consts::PI;
+use std::io::Write;
+
+use nalgebra::{Point2, Point3, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use serde::{Deserialize, Serialize};
+
+use crate::target::SetupGeometry;
+
+/// Action units OpenFace 2.0 estimates as intensities (`_r`), sorted.
+const AU_REGRESSION: [&str; 17] = [
+    "AU01", "AU02", "AU04", "AU05", "AU06", "AU07", "AU09", "AU10", "AU12", "AU14", "AU15", "AU17", "AU20", "AU23",
+    "AU25", "AU26", "AU45",
+];
+/// Action units OpenFace 2.0 classifies as present (`_c`), sorted.
+const AU_CLASS: [&str; 18] = [
+    "AU01", "AU02", "AU04", "AU05", "AU06", "AU07", "AU09", "AU10", "AU12", "AU14", "AU15", "AU17", "AU20", "AU23",
+    "AU25", "AU26", "AU28", "AU45",
+];
+/// Eye landmarks per face (28 per eye).
+const EYE_LANDMARKS: usize = 56;
+
+/// Errors of the OpenFace model, degrees and fractions of frames.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct NoiseModel {
+    /// Per-axis std of the vergence error (+ on eye 0, − on eye 1), deg.
+    pub vergence_deg: f64,
+    /// Per-axis std of the common frame-to-frame error, deg.
+    pub common_deg: f64,
+    /// Per-axis std of the slow common drift, deg.
+    pub drift_deg: f64,
+    /// Correlation time of the drift, s.
+    pub drift_tau_s: f64,
+    /// Fraction of frames with a gross common error.
+    pub outlier_fraction: f64,
+    /// Per-axis std of a gross error, deg.
+    pub outlier_deg: f64,
+    /// Fraction of frames where tracking fails (`success = 0`).
+    pub failure_fraction: f64,
+    /// Fraction of frames with a confidence below 0.75.
+    pub low_confidence_fraction: f64,
+    /// Fraction of frames with NaN gaze values.
+    pub nan_fraction: f64,
+}
+
+impl Default for NoiseModel {
+    fn default() -> Self {
+        Self {
+            vergence_deg: 7.5,
+            common_deg: 0.5,
+            drift_deg: 0.8,
+            drift_tau_s: 3.0,
+            outlier_fraction: 0.005,
+            outlier_deg: 6.0,
+            failure_fraction: 0.02,
+            low_confidence_fraction: 0.01,
+            nan_fraction: 0.002,
+        }
+    }
+}
+
+/// What the synthetic session looks like.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SynthConfig {
+    /// Seed of every random choice.
+    pub seed: u64,
+    /// Camera, operator and work height.
+    pub geometry: SetupGeometry,
+    /// OpenFace's frame rate varies uniformly in this range, Hz (20–30).
+    pub rate_hz: [f64; 2],
+    /// Fixation durations vary uniformly in this range, s.
+    pub fixation_s: [f64; 2],
+    /// Duration of a saccade, s.
+    pub saccade_s: f64,
+    /// Bench x range of the rectangle, m.
+    pub rectangle_x_m: [f64; 2],
+    /// Bench y range of the rectangle, m.
+    pub rectangle_y_m: [f64; 2],
+    /// Bench point looked at between laps (outside the workspace), m.
+    pub away_xy_m: [f64; 2],
+    /// Time spent looking away at the start and between laps, s.
+    pub away_s: f64,
+    /// Fixations of the second lap (after looking away once), 0–8.
+    pub second_lap_fixations: usize,
+    /// Errors of the OpenFace model.
+    pub noise: NoiseModel,
+    /// Write `", "` between fields as OpenFace up to 2.0.x did.
+    pub spaced_header: bool,
+}
+
+impl Default for SynthConfig {
+    fn default() -> Self {
+        Self {
+            seed: 1,
+            geometry: SetupGeometry::default(),
+            rate_hz: [20.0, 30.0],
+            fixation_s: [2.0, 4.0],
+            saccade_s: 0.06,
+            rectangle_x_m: [-0.75, -0.40],
+            rectangle_y_m: [-0.25, 0.25],
+            away_xy_m: [-1.75, 0.35],
+            away_s: 3.0,
+            second_lap_fixations: 4,
+            noise: NoiseModel::default(),
+            spaced_header: false,
+        }
+    }
+}
+
+impl SynthConfig {
+    /// The dissertation-loop scenario: the rows its MATLAB loop processed.
+    /// The lags of 4.3.4 (about 1 s raw, 3 s with N = 5, 4 s with N = 10)
+    /// imply a moving-mean sample period near 0.7 s, since N samples `T`
+    /// apart lag by `(N − 1) T / 2`; we model 1.2–1.8 Hz and the slow
+    /// tracing of the tests (an edge took about 20 s: fixations of 8–12 s).
+    pub fn dissertation_loop() -> Self {
+        Self { rate_hz: [1.2, 1.8], fixation_s: [8.0, 12.0], away_s: 8.0, ..Self::default() }
+    }
+}
+
+/// One phase of the operator's script.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Segment {
+    /// Fixation number (0-based), or `None` when looking away.
+    pub fixation: Option<usize>,
+    /// Start, s (the saccade into the point starts here).
+    pub start_s: f64,
+    /// End, s.
+    pub end_s: f64,
+    /// Saccade duration at the start, s (0 for the first segment).
+    pub saccade_s: f64,
+    /// The bench point looked at, base frame, m.
+    pub point_xy_m: [f64; 2],
+}
+
+/// The true gaze over time: a list of segments.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Script {
+    /// Segments in time order, contiguous.
+    pub segments: Vec<Segment>,
+}
+
+impl Script {
+    /// The operator's plan for `config`: away, one lap of 8 fixations
+    /// (corners and edge midpoints), away, part of a second lap.
+    pub fn plan(config: &SynthConfig, rng: &mut impl Rng) -> Self {
+        let [x0, x1] = config.rectangle_x_m;
+        let [y0, y1] = config.rectangle_y_m;
+        let (xm, ym) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+        let lap = [[x0, y0], [xm, y0], [x1, y0], [x1, ym], [x1, y1], [xm, y1], [x0, y1], [x0, ym]];
+        let mut points: Vec<Option<[f64; 2]>> = vec![None];
+        points.extend(lap.iter().map(|&p| Some(p)));
+        points.push(None);
+        points.extend(lap.iter().take(config.second_lap_fixations.min(8)).map(|&p| Some(p)));
+        let mut segments = Vec::new();
+        let mut t = 0.0;
+        let mut fixation = 0;
+        for (i, p) in points.iter().enumerate() {
+            let duration = match p {
+                None => config.away_s,
+                Some(_) => rng.random_range(config.fixation_s[0]..=config.fixation_s[1]),
+            };
+            let (index, point) = match p {
+                None => (None, config.away_xy_m),
+                Some(p) => {
+                    fixation += 1;
+                    (Some(fixation - 1), *p)
+                }
+            };
+            let saccade_s = if i == 0 { 0.0 } else { config.saccade_s };
+            segments.push(Segment { fixation: index, start_s: t, end_s: t + duration, saccade_s, point_xy_m: point });
+            t += duration;
+        }
+        Self { segments }
+    }
+
+    /// End of the script, s.
+    pub fn duration_s(&self) -> f64 {
+        self.segments.last().map_or(0.0, |s| s.end_s)
+    }
+
+    /// Index of the segment holding `t` (clamped to the ends).
+    pub fn segment_at(&self, t: f64) -> usize {
+        self.segments.partition_point(|s| s.end_s <= t).min(self.segments.len().saturating_sub(1))
+    }
+
+    /// The true bench point at `t`: minimum-jerk saccades between points.
+    pub fn point_at(&self, t: f64) -> Point2<f64> {
+        let i = self.segment_at(t);
+        let s = &self.segments[i];
+        let to = Point2::from(s.point_xy_m);
+        if i == 0 || t >= s.start_s + s.saccade_s {
+            return to;
+        }
+        let from = Point2::from(self.segments[i - 1].point_xy_m);
+        let u = ((t - s.start_s) / s.saccade_s).clamp(0.0, 1.0);
+        let blend = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
+        from + (to - from) * blend
+    }
+}
+
+/// What the generator wrote.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SynthSummary {
+    /// Rows written.
+    pub rows: u64,
+    /// Rows with `success = 0`.
+    pub failed_rows: u64,
+    /// Duration, s.
+    pub duration_s: f64,
+    /// Mean angular error of each eye's gaze vector (valid rows), deg.
+    pub per_eye_mean_error_deg: f64,
+    /// Mean angular error of the two eyes' mean direction, deg.
+    pub binocular_mean_error_deg: f64,
+}
+
+/// OpenFace's gaze angles of a camera-frame direction (its convention: a
+/// gaze straight into the camera is (0, 0, −1) and has angles (0, 0)).
+pub fn gaze_angles(direction: &Vector3<f64>) -> (f64, f64) {
+    (direction.x.atan2(-direction.z), direction.y.atan2(-direction.z))
+}
+
+/// The direction with the given OpenFace gaze angles (unit).
+pub fn direction_from_angles(angle_x: f64, angle_y: f64) -> Vector3<f64> {
+    Vector3::new(angle_x.tan(), angle_y.tan(), -1.0).normalize()
+}
+
+fn header(spaced: bool) -> String {
+    let mut names: Vec<String> = ["frame", "face_id", "timestamp", "confidence", "success"].map(String::from).to_vec();
+    for eye in 0..2 {
+        for axis in ["x", "y", "z"] {
+            names.push(format!("gaze_{eye}_{axis}"));
+        }
+    }
+    names.push("gaze_angle_x".into());
+    names.push("gaze_angle_y".into());
+    for axis in ["x", "y", "X", "Y", "Z"] {
+        for k in 0..EYE_LANDMARKS {
+            names.push(format!("eye_lmk_{axis}_{k}"));
+        }
+    }
+    for n in ["pose_Tx", "pose_Ty", "pose_Tz", "pose_Rx", "pose_Ry", "pose_Rz"] {
+        names.push(n.into());
+    }
+    names.extend(AU_REGRESSION.iter().map(|a| format!("{a}_r")));
+    names.extend(AU_CLASS.iter().map(|a| format!("{a}_c")));
+    names.join(if spaced { ", " } else { "," })
+}
+
+/// Writes a synthetic session as FeatureExtraction (`-gaze -pose -aus`)
+/// would: the header, then one row per frame. Returns the script (the true
+/// gaze) and a summary.
+pub fn write_session(config: &SynthConfig, out: &mut impl Write) -> std::io::Result<(Script, SynthSummary)> {
+    let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+    let script = Script::plan(config, &mut rng);
+    let sep = if config.spaced_header { ", " } else { "," };
+    writeln!(out, "{}", header(config.spaced_header))?;
+    let g = &config.geometry;
+    let camera_from_base = g.base_from_camera().inverse();
+    let eyes = g.eyes_in_base();
+    let n = config.noise;
+    let unit = Normal::new(0.0, 1.0).expect("unit normal");
+    let deg = PI / 180.0;
+    let mut drift = [0.0f64; 2];
+    let mut t = 0.0;
+    let mut frame = 0u64;
+    let (mut per_eye_sum, mut per_eye_n, mut bino_sum, mut failed) = (0.0, 0u64, 0.0, 0u64);
+    let duration = script.duration_s();
+    let mut fields: Vec<String> = Vec::with_capacity(400);
+    while t <= duration {
+        frame += 1;
+        fields.clear();
+        // The true gaze: from each eye to the bench point; head sways a little.
+        let sway = Vector3::new(0.01 * (0.7 * t).sin(), 0.015 * (0.45 * t).sin(), 0.005 * (0.3 * t).sin());
+        let head = eyes + sway;
+        let p = script.point_at(t);
+        let target = Point3::new(p.x, p.y, 0.0);
+        let lateral = camera_from_base.rotation.inverse() * Vector3::x() * 0.032;
+        // Eye 0 is the left one in the image: smaller image x.
+        let eye_pos = [head - lateral, head + lateral];
+        let true_dir: [Vector3<f64>; 2] =
+            eye_pos.map(|e| camera_from_base.rotation * (target - e).normalize());
+        // Errors.
+        let dt = 1.0 / rng.random_range(config.rate_hz[0]..=config.rate_hz[1]);
+        let decay = (-dt / n.drift_tau_s).exp();
+        for d in &mut drift {
+            *d = *d * decay + n.drift_deg * (1.0 - decay * decay).sqrt() * unit.sample(&mut rng);
+        }
+        let outlier = rng.random_bool(n.outlier_fraction);
+        let mut common = [0.0; 2];
+        for (k, c) in common.iter_mut().enumerate() {
+            *c = drift[k] + n.common_deg * unit.sample(&mut rng);
+            if outlier {
+                *c += n.outlier_deg * unit.sample(&mut rng);
+            }
+        }
+        let vergence = [n.vergence_deg * unit.sample(&mut rng), n.vergence_deg * unit.sample(&mut rng)];
+        let mut measured = [Vector3::zeros(); 2];
+        for eye in 0..2 {
+            let sign = if eye == 0 { 1.0 } else { -1.0 };
+            let (ax, ay) = gaze_angles(&true_dir[eye]);
+            measured[eye] = direction_from_angles(
+                ax + (common[0] + sign * vergence[0]) * deg,
+                ay + (common[1] + sign * vergence[1]) * deg,
+            );
+        }
+        let failure = rng.random_bool(n.failure_fraction);
+        let low_confidence = !failure && rng.random_bool(n.low_confidence_fraction);
+        let nan = !failure && rng.random_bool(n.nan_fraction);
+        let confidence: f64 = if failure {
+            rng.random_range(0.0..0.3)
+        } else if low_confidence {
+            rng.random_range(0.4..0.7)
+        } else {
+            rng.random_range(0.93..0.99)
+        };
+        let head_in_camera = camera_from_base * head;
+        if failure {
+            failed += 1;
+        } else if !nan {
+            for eye in 0..2 {
+                per_eye_sum += measured[eye].angle(&true_dir[eye]).to_degrees();
+            }
+            per_eye_n += 2;
+            let mean = measured[0] + measured[1];
+            let truth_mean = true_dir[0] + true_dir[1];
+            bino_sum += mean.angle(&truth_mean).to_degrees();
+        }
+        let zero = failure;
+        fields.push(frame.to_string());
+        fields.push("0".into());
+        fields.push(format!("{t:.3}"));
+        fields.push(format!("{confidence:.2}"));
+        fields.push(if failure { "0" } else { "1" }.into());
+        for m in &measured {
+            for v in m.iter() {
+                fields.push(if zero {
+                    "0.000000".into()
+                } else if nan {
+                    "-nan".into()
+                } else {
+                    format!("{v:.6}")
+                });
+            }
+        }
+        let (gx, gy) = gaze_angles(&(measured[0] + measured[1]));
+        for v in [gx, gy] {
+            fields.push(if zero {
+                "0.000".into()
+            } else if nan {
+                "-nan".into()
+            } else {
+                format!("{v:.3}")
+            });
+        }
+        // Eye landmarks: 28 per eye on an ellipse about each eye's image
+        // position (pinhole fx = fy = 500, 640×480), and in 3D (mm).
+        let project = |p: &Point3<f64>| (320.0 + 500.0 * p.x / p.z, 240.0 + 500.0 * p.y / p.z);
+        let mut lmk2 = Vec::with_capacity(EYE_LANDMARKS);
+        let mut lmk3 = Vec::with_capacity(EYE_LANDMARKS);
+        for k in 0..EYE_LANDMARKS {
+            let eye = k / 28;
+            let phase = 2.0 * PI * (k % 28) as f64 / 28.0;
+            let centre = camera_from_base * eye_pos[eye];
+            let offset = Vector3::new(0.014 * phase.cos(), 0.006 * phase.sin(), 0.0);
+            let p3 = centre + offset;
+            lmk2.push(project(&p3));
+            lmk3.push(p3.coords * 1000.0);
+        }
+        let fmt1 = |v: f64| if zero { "0.0".to_string() } else { format!("{v:.1}") };
+        fields.extend(lmk2.iter().map(|l| fmt1(l.0)));
+        fields.extend(lmk2.iter().map(|l| fmt1(l.1)));
+        for axis in 0..3 {
+            fields.extend(lmk3.iter().map(|l| fmt1(l[axis])));
+        }
+        // Head pose: position (mm) and a rotation facing the work area.
+        let look = camera_from_base.rotation * (target - head);
+        let (yaw, pitch) = (look.x.atan2(-look.z) * 0.3, look.y.atan2(-look.z) * 0.5);
+        for v in head_in_camera.coords.iter() {
+            fields.push(fmt1(v * 1000.0));
+        }
+        for v in [pitch, yaw, 0.02 * (0.2 * t).sin()] {
+            fields.push(if zero { "0.000".into() } else { format!("{v:.3}") });
+        }
+        for _ in AU_REGRESSION {
+            let v: f64 = if zero { 0.0 } else { rng.random_range(0.0..0.8f64).powi(2) };
+            fields.push(format!("{v:.2}"));
+        }
+        for _ in AU_CLASS {
+            let v = if !zero && rng.random_bool(0.1) { 1.0 } else { 0.0 };
+            fields.push(format!("{v:.1}"));
+        }
+        writeln!(out, "{}", fields.join(sep))?;
+        t += dt;
+    }
+    let summary = SynthSummary {
+        rows: frame,
+        failed_rows: failed,
+        duration_s: duration,
+        per_eye_mean_error_deg: per_eye_sum / per_eye_n.max(1) as f64,
+        binocular_mean_error_deg: bino_sum / (per_eye_n / 2).max(1) as f64,
+    };
+    Ok((script, summary))
+}
+
+/// Writes the script as CSV: `fixation,start_s,end_s,saccade_s,x_m,y_m`
+/// (`fixation` empty when looking away).
+pub fn write_script(script: &Script, out: &mut impl Write) -> std::io::Result<()> {
+    writeln!(out, "fixation,start_s,end_s,saccade_s,x_m,y_m")?;
+    for s in &script.segments {
+        let f = s.fixation.map(|f| f.to_string()).unwrap_or_default();
+        writeln!(
+            out,
+            "{f},{:.6},{:.6},{:.6},{:.6},{:.6}",
+            s.start_s, s.end_s, s.saccade_s, s.point_xy_m[0], s.point_xy_m[1]
+        )?;
+    }
+    Ok(())
+}
+
+/// Reads a script written by [`write_script`]; errors name the line.
+pub fn read_script(text: &str) -> Result<Script, String> {
+    let mut segments = Vec::new();
+    for (i, line) in text.lines().enumerate().skip(1) {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let f: Vec<&str> = line.split(',').map(str::trim).collect();
+        if f.len() != 6 {
+            return Err(format!("line {}: expected 6 fields, found {}", i + 1, f.len()));
+        }
+        let num = |k: usize| f[k].parse::<f64>().map_err(|_| format!("line {}: field {} is not a number", i + 1, k + 1));
+        let fixation = if f[0].is_empty() {
+            None
+        } else {
+            Some(f[0].parse::<usize>().map_err(|_| format!("line {}: bad fixation index", i + 1))?)
+        };
+        let s = Segment {
+            fixation,
+            start_s: num(1)?,
+            end_s: num(2)?,
+            saccade_s: num(3)?,
+            point_xy_m: [num(4)?, num(5)?],
+        };
+        if !(s.end_s >= s.start_s) || [s.start_s, s.end_s, s.saccade_s, s.point_xy_m[0], s.point_xy_m[1]].iter().any(|v| !v.is_finite()) {
+            return Err(format!("line {}: times or point not finite or out of order", i + 1));
+        }
+        segments.push(s);
+    }
+    if segments.is_empty() {
+        return Err("no segments".into());
+    }
+    Ok(Script { segments })
+}

@@ -1,0 +1,199 @@
+//! From an OpenFace sample to a target point on the work plane, in the robot
+//! base frame.
+//!
+//! Two mappings, as in section 4.3:
+//!
+//! - [`GazeRayMapping`] (the experiments of 4.3.4): the gaze ray starts at the
+//!   head position and points along the mean of the two eyes' gaze vectors,
+//!   both in OpenFace's camera frame (x right, y down, z forward). The
+//!   camera-to-robot calibration `base_from_camera` carries it into the base
+//!   frame, where it is intersected with the horizontal plane `z = plane_z`.
+//! - [`AngleMapping`] (the sphere test of 4.3.2): position linear in
+//!   `gaze_angle_x`, `gaze_angle_y`, with configured gains.
+//!
+//! Either way the target is lifted to the height the TCP keeps (`tcp_z`):
+//! the robot moves in the xy plane at fixed z.
+
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::openface::GazeSample;
+
+/// The gaze point of one sample, or why there is none.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum GazeTarget {
+    /// Where the operator looks, lifted to the TCP height, base frame.
+    Point(Point3<f64>),
+    /// The ray does not meet the plane in front of the operator (looking up
+    /// or parallel): the gaze is away from the work plane.
+    Away,
+}
+
+/// Gaze ray intersected with a horizontal plane.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GazeRayMapping {
+    /// Pose of the camera (OpenFace's frame) in the robot base frame.
+    pub base_from_camera: Isometry3<f64>,
+    /// Height of the plane the operator looks at (the work surface), base frame, m.
+    pub plane_z: f64,
+    /// Height at which the TCP moves, base frame, m.
+    pub tcp_z: f64,
+    /// Rays meeting the plane farther than this from the head are `Away`, m.
+    pub max_range_m: f64,
+}
+
+impl GazeRayMapping {
+    /// The gaze point for one sample.
+    pub fn target(&self, sample: &GazeSample) -> GazeTarget {
+        let direction_in_camera = sample.gaze_0_in_camera + sample.gaze_1_in_camera;
+        self.target_from_ray(&Point3::from(sample.head_in_camera_m), &direction_in_camera)
+    }
+
+    /// The gaze point of a ray given in the camera frame (direction need not
+    /// be unit).
+    pub fn target_from_ray(&self, origin_in_camera: &Point3<f64>, direction_in_camera: &Vector3<f64>) -> GazeTarget {
+        let norm = direction_in_camera.norm();
+        if !(norm > 1e-9) || !norm.is_finite() {
+            return GazeTarget::Away;
+        }
+        let origin = self.base_from_camera * origin_in_camera;
+        let direction = self.base_from_camera.rotation * (direction_in_camera / norm);
+        // The ray must go towards the plane: o.z + s d.z = plane_z, s > 0.
+        if direction.z.abs() < 1e-9 {
+            return GazeTarget::Away;
+        }
+        let s = (self.plane_z - origin.z) / direction.z;
+        if !(s > 0.0) || s > self.max_range_m {
+            return GazeTarget::Away;
+        }
+        let hit = origin + direction * s;
+        GazeTarget::Point(Point3::new(hit.x, hit.y, self.tcp_z))
+    }
+}
+
+/// Position linear in the gaze angles (the dissertation's sphere test):
+/// `x = x₀ + gain_x · gaze_angle_x`, `y = y₀ + gain_y · gaze_angle_y`,
+/// `z = tcp_z`. The gains carry the sign: with the camera facing the
+/// operator, gaze to the operator's right (positive `gaze_angle_x`) moves the
+/// target the way the set-up's axes say.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct AngleMapping {
+    /// Target for zero gaze angles, base frame (x, y), m.
+    pub origin_xy: [f64; 2],
+    /// Metres of x per radian of `gaze_angle_x`.
+    pub gain_x_m_per_rad: f64,
+    /// Metres of y per radian of `gaze_angle_y`.
+    pub gain_y_m_per_rad: f64,
+    /// Height at which the TCP moves, m.
+    pub tcp_z: f64,
+}
+
+impl AngleMapping {
+    /// The target for one sample.
+    pub fn target(&self, sample: &GazeSample) -> GazeTarget {
+        let a = sample.gaze_angle_rad;
+        GazeTarget::Point(Point3::new(
+            self.origin_xy[0] + self.gain_x_m_per_rad * a.x,
+            self.origin_xy[1] + self.gain_y_m_per_rad * a.y,
+            self.tcp_z,
+        ))
+    }
+}
+
+/// The geometry of the dissertation's set-up (4.3.1), in the UR5 base
+/// frame: the robot on the bench (bench surface `z = 0`), its work side
+/// towards −x (the home pose's TCP is at x ≈ −0.38 m); the camera on the
+/// bench 1.3 m from the base, facing the operator; the operator 0.8 m beyond
+/// the camera.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SetupGeometry {
+    /// Camera distance from the robot base along −x, m (1.3 in 4.3.1).
+    pub camera_distance_m: f64,
+    /// Camera lens height above the bench, m.
+    pub camera_height_m: f64,
+    /// Operator's eyes distance from the camera along −x, m (0.8 in 4.3.1).
+    pub operator_distance_m: f64,
+    /// Operator's eye height above the bench, m.
+    pub eye_height_m: f64,
+    /// Height at which the TCP moves, m (the home pose's TCP height with the RG2).
+    pub tcp_z: f64,
+}
+
+impl Default for SetupGeometry {
+    /// 4.3.1's distances; the heights are our model of a standing operator at
+    /// a bench (the text gives none): camera lens 0.15 m, eyes 0.7 m above it.
+    fn default() -> Self {
+        Self {
+            camera_distance_m: 1.3,
+            camera_height_m: 0.15,
+            operator_distance_m: 0.8,
+            eye_height_m: 0.7,
+            tcp_z: 0.30,
+        }
+    }
+}
+
+impl SetupGeometry {
+    /// Camera position in the base frame.
+    pub fn camera_in_base(&self) -> Point3<f64> {
+        Point3::new(-self.camera_distance_m, 0.0, self.camera_height_m)
+    }
+
+    /// Operator's eye midpoint in the base frame.
+    pub fn eyes_in_base(&self) -> Point3<f64> {
+        Point3::new(-(self.camera_distance_m + self.operator_distance_m), 0.0, self.eye_height_m)
+    }
+
+    /// The camera pose: optical axis (z) on the operator's eyes, image y
+    /// pointing down as far as that allows.
+    pub fn base_from_camera(&self) -> Isometry3<f64> {
+        let camera = self.camera_in_base();
+        let z = (self.eyes_in_base() - camera).normalize();
+        let down = -Vector3::z();
+        let y = (down - z * z.dot(&down)).normalize();
+        let x = y.cross(&z);
+        let rotation = nalgebra::Rotation3::from_basis_unchecked(&[x, y, z]);
+        Isometry3::from_parts(Translation3::from(camera.coords), UnitQuaternion::from_rotation_matrix(&rotation))
+    }
+
+    /// The ray mapping for this set-up, looking at the bench (`z = 0`).
+    pub fn ray_mapping(&self) -> GazeRayMapping {
+        GazeRayMapping { base_from_camera: self.base_from_camera(), plane_z: 0.0, tcp_z: self.tcp_z, max_range_m: 5.0 }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn camera_frame_is_right_handed_and_faces_the_operator() {
+        let g = SetupGeometry::default();
+        let pose = g.base_from_camera();
+        let r = pose.rotation.to_rotation_matrix();
+        assert!((r.matrix().determinant() - 1.0).abs() < 1e-12);
+        // The eyes are straight ahead of the camera.
+        let eyes_in_camera = pose.inverse() * g.eyes_in_base();
+        assert!(eyes_in_camera.x.abs() < 1e-12 && eyes_in_camera.y.abs() < 1e-12 && eyes_in_camera.z > 0.0);
+        // Image x (right) is +y of the base: the camera looks along −x.
+        assert!((r * Vector3::x() - Vector3::y()).norm() < 1e-12);
+    }
+
+    #[test]
+    fn ray_through_a_bench_point_hits_it() {
+        let g = SetupGeometry::default();
+        let mapping = g.ray_mapping();
+        let point = Point3::new(-0.55, 0.2, 0.0);
+        let camera_from_base = mapping.base_from_camera.inverse();
+        let eyes = camera_from_base * g.eyes_in_base();
+        let dir = camera_from_base * (point - g.eyes_in_base());
+        match mapping.target_from_ray(&eyes, &(dir * 3.0)) {
+            GazeTarget::Point(p) => assert!((p - Point3::new(-0.55, 0.2, g.tcp_z)).norm() < 1e-12, "{p}"),
+            GazeTarget::Away => panic!("missed"),
+        }
+        // Looking up never meets the bench.
+        let up = camera_from_base.rotation * Vector3::new(0.3, 0.0, 0.2);
+        assert_eq!(mapping.target_from_ray(&eyes, &up), GazeTarget::Away);
+        assert_eq!(mapping.target_from_ray(&eyes, &Vector3::new(f64::NAN, 0.0, 1.0)), GazeTarget::Away);
+    }
+}
