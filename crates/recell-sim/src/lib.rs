@@ -9,6 +9,7 @@ pub use sensor::{Noisy, Reading, Sensor, SensorError, SensorSpec};
 pub mod base;
 pub mod people;
 pub mod scenario;
+pub mod sweep;
 pub mod world;
 
 pub use scenario::{Scenario, ScenarioError, Source};

@@ -431,12 +431,19 @@ pub fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), S
     let err = |m: &str| ScenarioError::Override(assignment.into(), m.into());
     let (key, raw) = assignment.split_once('=').ok_or_else(|| err("expected key=value"))?;
     let (key, raw) = (key.trim(), raw.trim());
-    let value = parse_value(raw);
+    set_value(table, key, parse_value(raw)).map_err(|e| match e {
+        ScenarioError::Override(_, m) => err(&m),
+        other => other,
+    })
+}
+
+/// Sets the dotted `key` of a TOML tree to `value`.
+pub fn set_value(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<(), ScenarioError> {
     let parts: Vec<&str> = key.split('.').collect();
     if parts.iter().any(|p| p.is_empty()) {
-        return Err(err("empty key segment"));
+        return Err(ScenarioError::Override(key.into(), "empty key segment".into()));
     }
-    set_path(table, &parts, value).map_err(|m| err(&m))
+    set_path(table, &parts, value).map_err(|m| ScenarioError::Override(key.into(), m))
 }
 
 /// A TOML value from command-line text.

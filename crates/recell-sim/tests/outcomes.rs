@@ -18,22 +18,85 @@ fn approach<'a>(m: &'a RunMetrics, name: &str) -> &'a Approach {
 }
 
 #[test]
-fn print_all() {
-    let only = std::env::var("ONLY").unwrap_or_default();
-    for (name, _) in recell_sim::scenario::BUNDLED.iter().filter(|(n, _)| n.contains(&only)) {
-        let m = run(name);
-        println!(
-            "{name:16} reached {} t {:?} len {:.2} minclr {:.3} sides {:?} maxw {:.2} rev {} stalls {} appr {:?}",
-            m.reached_goal,
-            m.time_to_goal_s,
-            m.path_length_m,
-            m.min_clearance_m,
-            m.passed.iter().map(|p| (p.side, p.swept_deg.round())).collect::<Vec<_>>(),
-            m.max_abs_omega_rad_s,
-            m.omega_reversals,
-            m.stalls,
-            m.approaches.iter().map(|a| (a.min_distance_m * 1000.0).round() / 1000.0).collect::<Vec<_>>()
-        );
+fn simulation_tests_1_to_3() {
+    let t1 = run("turtlebot-sim-1");
+    let t2 = run("turtlebot-sim-2");
+    let t3 = run("turtlebot-sim-3");
+    // Test 1 passes on the attractor's side (the attractor is below the
+    // cylinder: the cylinder stays on the base's left, side "right").
+    assert_eq!(side(&t1, "cylinder").side, "right");
+    // Test 2, without the attractor, passes on the other side.
+    assert_eq!(side(&t2, "cylinder").side, "left");
+    // Test 3 (0.9 α̃) also passes on the attractor's side, with a sharper turn.
+    assert_eq!(side(&t3, "cylinder").side, "right");
+    assert!(t3.max_abs_omega_rad_s > t1.max_abs_omega_rad_s);
+    for m in [&t1, &t2, &t3] {
+        assert!(m.reached_goal && !m.clearance_violated, "{m:?}");
     }
-    let _ = (side, approach);
+}
+
+#[test]
+fn turtlebot_experiments() {
+    let e: Vec<RunMetrics> = (1..=7).map(|i| run(&format!("turtlebot-exp-{i}"))).collect();
+    assert_eq!(side(&e[0], "box").side, "right", "exp 1 turns right");
+    for i in [2, 3, 5] {
+        assert_eq!(side(&e[i - 1], "box").side, "left", "exp {i} turns left");
+    }
+    assert!(
+        approach(&e[3], "box").min_distance_m < approach(&e[2], "box").min_distance_m,
+        "exp 4 (0.2 m/s) comes closer than exp 3"
+    );
+    assert_ne!(side(&e[6], "box").side, "left", "exp 7 (0.7 α̃) does not turn left");
+    for m in &e {
+        assert!(m.reached_goal, "{}", m.scenario);
+    }
+}
+
+#[test]
+fn tiago_and_the_walking_person() {
+    for name in ["tiago-person-1", "tiago-person-2"] {
+        let m = run(name);
+        let a = approach(&m, "person");
+        assert!((a.safety_distance_m - 0.68).abs() < 1e-12 && a.min_distance_m > 0.68, "{name}: {a:?}");
+        assert!(!m.clearance_violated && m.reached_goal, "{name}");
+        assert!(m.max_abs_omega_rad_s <= 1.2 + 1e-9 && m.max_abs_v_m_s <= 0.3 + 1e-9);
+    }
+    let m = run("tiago-person-3");
+    assert!(approach(&m, "person").min_distance_m < 0.68 && m.clearance_violated);
+    // The same holds on other seeds (sensor noise and dropout).
+    for seed in 1..4 {
+        let s = Source::find("tiago-person-1").unwrap().load(&[]).unwrap();
+        let m = World::new(s, None).unwrap().run(RunOptions { seed, record: false }).metrics;
+        assert!(!m.clearance_violated, "seed {seed}");
+    }
+}
+
+#[test]
+fn cell_a_base_leg() {
+    let m = run("cell-a-base");
+    let table = approach(&m, "workbench");
+    assert!(table.min_clearance_m > 0.0, "the footprint never enters the table: {table:?}");
+    assert!(m.reached_goal && m.final_goal_distance_m <= 0.05, "{m:?}");
+    assert!((m.final_pose.heading_rad.abs() - std::f64::consts::PI).abs() < 0.05);
+    assert_eq!(m.sense, Some(recell_nav::Sense::CounterClockwise));
+    // Around the table counter-clockwise, the operator kept on the base's left
+    // (the base passes behind the operator, away from the table).
+    assert_eq!(side(&m, "workbench").side, "right");
+    assert_eq!(side(&m, "operator").side, "right");
+    assert!(!m.clearance_violated);
+}
+
+#[test]
+fn same_seed_same_run() {
+    let a = run("tiago-person-1");
+    let b = run("tiago-person-1");
+    assert_eq!(a.min_clearance_m, b.min_clearance_m);
+    assert_eq!(a.time_to_goal_s, b.time_to_goal_s);
+}
+
+#[test]
+fn stale_pose_stops_the_base() {
+    let s = Source::find("turtlebot-sim-1").unwrap().load(&["sensors.pose.dropout=0.999999".into()]).unwrap();
+    let m = World::new(s, None).unwrap().run(RunOptions { seed: 0, record: false }).metrics;
+    assert!(m.path_length_m < 0.01 && !m.reached_goal && m.stale_ticks > 0, "{m:?}");
 }

@@ -1,0 +1,174 @@
+//! Monte Carlo sweeps: many runs of one scenario with parameters drawn
+//! uniformly from ranges, one seed per sample, in parallel (rayon).
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::scenario::{Scenario, ScenarioError, Source, parse_value, set_value};
+use crate::world::{RunOptions, World};
+
+/// One varied parameter: a dotted key drawn uniformly in `[lo, hi]`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Vary {
+    /// Dotted key, as for `--set`.
+    pub key: String,
+    /// Lower bound.
+    pub lo: f64,
+    /// Upper bound.
+    pub hi: f64,
+}
+
+impl Vary {
+    /// Parses `key=lo..hi`.
+    pub fn parse(text: &str) -> Result<Self, ScenarioError> {
+        let err = |m: &str| ScenarioError::Override(text.into(), m.into());
+        let (key, range) = text.split_once('=').ok_or_else(|| err("expected key=lo..hi"))?;
+        let (lo, hi) = range.split_once("..").ok_or_else(|| err("expected a range lo..hi"))?;
+        let lo: f64 = lo.trim().parse().map_err(|_| err("lower bound is not a number"))?;
+        let hi: f64 = hi.trim().parse().map_err(|_| err("upper bound is not a number"))?;
+        if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+            return Err(err("expected finite bounds with lo <= hi"));
+        }
+        Ok(Self { key: key.trim().into(), lo, hi })
+    }
+}
+
+/// The outcome of one sample.
+#[derive(Debug, Clone, Serialize)]
+pub struct SampleOutcome {
+    /// Seed of the sample.
+    pub seed: u64,
+    /// Drawn values, in the order of the varied keys.
+    pub values: Vec<f64>,
+    /// Smallest footprint clearance, m.
+    pub min_clearance_m: f64,
+    /// Whether the footprints overlapped.
+    pub collided: bool,
+    /// Whether the goal was reached.
+    pub reached_goal: bool,
+}
+
+/// Summary of a sweep.
+#[derive(Debug, Clone, Serialize)]
+pub struct SweepReport {
+    /// Scenario name.
+    pub scenario: String,
+    /// Number of runs.
+    pub samples: usize,
+    /// Varied parameters.
+    pub vary: Vec<Vary>,
+    /// Fraction of runs with a clearance violation.
+    pub collision_rate: f64,
+    /// Wilson 95 % interval of the collision rate.
+    pub collision_rate_ci95: [f64; 2],
+    /// Fraction of runs that reached the goal.
+    pub reached_rate: f64,
+    /// Clearance quantiles (min, 5 %, 25 %, 50 %, 75 %, 95 %, max), m.
+    pub clearance_quantiles_m: [f64; 7],
+    /// Every sample.
+    pub outcomes: Vec<SampleOutcome>,
+}
+
+/// Wilson score interval at 95 % for `k` successes in `n` trials.
+pub fn wilson95(k: usize, n: usize) -> [f64; 2] {
+    if n == 0 {
+        return [0.0, 1.0];
+    }
+    let z = 1.959_963_984_540_054_f64;
+    let (n, p) = (n as f64, k as f64 / n as f64);
+    let denom = 1.0 + z * z / n;
+    let center = (p + z * z / (2.0 * n)) / denom;
+    let half = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / denom;
+    [(center - half).max(0.0), (center + half).min(1.0)]
+}
+
+fn quantile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let pos = q * (sorted.len() - 1) as f64;
+    let (i, f) = (pos.floor() as usize, pos - pos.floor());
+    if i + 1 < sorted.len() { sorted[i] * (1.0 - f) + sorted[i + 1] * f } else { sorted[i] }
+}
+
+/// The scenario of one sample: the base overrides, then the drawn values.
+fn sample_scenario(tree: &toml::Table, vary: &[Vary], values: &[f64], name: &str) -> Result<Scenario, ScenarioError> {
+    let mut t = tree.clone();
+    for (v, x) in vary.iter().zip(values) {
+        set_value(&mut t, &v.key, parse_value(&format!("{x}")))?;
+    }
+    Scenario::from_tree(t, name)
+}
+
+/// Runs `samples` runs of `source` with `overrides` and `vary`, seeds
+/// `seed, seed + 1, …`; `on_done` is called after each run (for a progress bar).
+pub fn sweep(
+    source: &Source,
+    overrides: &[String],
+    vary: &[Vary],
+    samples: usize,
+    seed: u64,
+    on_done: &(dyn Fn() + Sync),
+) -> Result<SweepReport, ScenarioError> {
+    let tree = source.tree(overrides)?;
+    // Check every key once before going parallel.
+    let first = vary.iter().map(|v| v.lo).collect::<Vec<_>>();
+    let checked = sample_scenario(&tree, vary, &first, &source.name)?;
+    let dir = source.dir.clone();
+    let outcomes: Result<Vec<SampleOutcome>, ScenarioError> = (0..samples)
+        .into_par_iter()
+        .map(|i| {
+            let s = seed.wrapping_add(i as u64);
+            let mut rng = ChaCha8Rng::seed_from_u64(s ^ 0x5eed_5eed);
+            let values: Vec<f64> = vary.iter().map(|v| if v.hi > v.lo { rng.random_range(v.lo..=v.hi) } else { v.lo }).collect();
+            let scenario = sample_scenario(&tree, vary, &values, &source.name)?;
+            let m = World::new(scenario, dir.as_deref())?.run(RunOptions { seed: s, record: false }).metrics;
+            on_done();
+            Ok(SampleOutcome { seed: s, values, min_clearance_m: m.min_clearance_m, collided: m.clearance_violated, reached_goal: m.reached_goal })
+        })
+        .collect();
+    let outcomes = outcomes?;
+    let n = outcomes.len();
+    let k = outcomes.iter().filter(|o| o.collided).count();
+    let mut clear: Vec<f64> = outcomes.iter().map(|o| o.min_clearance_m).collect();
+    clear.sort_by(f64::total_cmp);
+    let qs = [0.0, 0.05, 0.25, 0.5, 0.75, 0.95, 1.0].map(|q| quantile(&clear, q));
+    Ok(SweepReport {
+        scenario: checked.name,
+        samples: n,
+        vary: vary.to_vec(),
+        collision_rate: if n > 0 { k as f64 / n as f64 } else { 0.0 },
+        collision_rate_ci95: wilson95(k, n),
+        reached_rate: if n > 0 { outcomes.iter().filter(|o| o.reached_goal).count() as f64 / n as f64 } else { 0.0 },
+        clearance_quantiles_m: qs,
+        outcomes,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wilson_interval_brackets_the_rate() {
+        let [lo, hi] = wilson95(5, 100);
+        assert!(lo < 0.05 && hi > 0.05 && lo > 0.0);
+        assert_eq!(wilson95(0, 10)[0], 0.0);
+    }
+
+    #[test]
+    fn sweep_is_deterministic_and_counts_collisions() {
+        let src = Source::find("tiago-person-3").unwrap();
+        let vary = vec![Vary::parse("people.0.walk.speed_m_s=0.3..0.9").unwrap()];
+        let a = sweep(&src, &["duration_s=20".into()], &vary, 8, 1, &|| {}).unwrap();
+        let b = sweep(&src, &["duration_s=20".into()], &vary, 8, 1, &|| {}).unwrap();
+        assert_eq!(a.samples, 8);
+        assert_eq!(a.clearance_quantiles_m, b.clearance_quantiles_m);
+        // Without the attractor the person walking at the base collides.
+        assert!(a.collision_rate > 0.5, "{}", a.collision_rate);
+        assert!(Vary::parse("x=2..1").is_err() && Vary::parse("x=a..1").is_err());
+        assert!(sweep(&src, &[], &[Vary::parse("people.9.radius_m=0..1").unwrap()], 2, 0, &|| {}).is_err());
+    }
+}
