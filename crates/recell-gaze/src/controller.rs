@@ -8,7 +8,7 @@
 //!    stops it. Following stops (holds) once the TCP is within the stop
 //!    distance (40 mm) of the target and resumes beyond `resume_distance_m`.
 //! 2. Following: the TCP speed is a smooth profile of the distance,
-//!    `v(d) = v_max tanh((d − d_stop) / d_ramp)`, capped at `v_max`
+//!    `v(d) = v_max tanh(d / d_ramp)`, capped at `v_max`
 //!    (0.35 m/s), along the target direction in the xy plane; z is held at
 //!    the work height and the orientation at the home orientation by
 //!    proportional terms. The commanded TCP velocity changes by at most
@@ -70,6 +70,11 @@ pub struct FollowerConfig {
     pub resume_distance_m: f64,
     /// TCP speed cap, m/s (0.35).
     pub max_tcp_speed_m_s: f64,
+    /// Fraction of the cap kept in reserve: the command `|J_v q̇|` is
+    /// limited to `(1 − margin) v_max` because the Jacobian changes within a
+    /// tick and the arm's actual speed over the tick can be a little higher
+    /// than the command's (0.3 % seen at 125 Hz near the joint limits).
+    pub tcp_speed_margin: f64,
     /// Largest change of the commanded TCP velocity, m/s².
     pub max_tcp_accel_m_s2: f64,
     /// Distance scale of the speed profile, m.
@@ -110,6 +115,7 @@ impl Default for FollowerConfig {
             stop_distance_m: 0.04,
             resume_distance_m: 0.05,
             max_tcp_speed_m_s: 0.35,
+            tcp_speed_margin: 0.01,
             max_tcp_accel_m_s2: 1.0,
             speed_ramp_m: 0.2,
             z_gain_per_s: 2.0,
@@ -182,6 +188,9 @@ impl GazeFollower {
                 return Err(GazeError::BadConfig { field, reason: format!("{v} must be positive") });
             }
         }
+        if !(0.0..0.5).contains(&config.tcp_speed_margin) {
+            return Err(GazeError::BadConfig { field: "tcp_speed_margin", reason: "must be in [0, 0.5)".into() });
+        }
         if config.resume_distance_m < config.stop_distance_m {
             return Err(GazeError::BadConfig {
                 field: "resume_distance_m",
@@ -253,14 +262,14 @@ impl GazeFollower {
         (point - self.shoulder).norm() <= self.config.workspace_radius_m
     }
 
-    /// The speed profile: commanded TCP speed at distance `d` from the target.
+    /// The speed profile: commanded TCP speed at distance `d` from the
+    /// target, `v_max tanh(d / d_ramp)`. It is still positive at the stop
+    /// distance, so the TCP does enter the stop volume (a profile that
+    /// vanished there would only approach it), and then decelerates at the
+    /// acceleration limit: at 40 mm, 0.07 m/s stops within 3 mm.
     pub fn profile_speed(&self, distance_m: f64) -> f64 {
         let c = &self.config;
-        if distance_m <= c.stop_distance_m {
-            0.0
-        } else {
-            (c.max_tcp_speed_m_s * ((distance_m - c.stop_distance_m) / c.speed_ramp_m).tanh()).min(c.max_tcp_speed_m_s)
-        }
+        (c.max_tcp_speed_m_s * (distance_m.max(0.0) / c.speed_ramp_m).tanh()).min(c.max_tcp_speed_m_s)
     }
 
     /// One control tick: measured joint positions `q` and the gaze input;
@@ -384,13 +393,14 @@ impl GazeFollower {
             v_tcp += self.jacobian.fixed_view::<3, 1>(0, i) * v;
         }
         let mut tcp_speed = v_tcp.norm();
-        if tcp_speed > c.max_tcp_speed_m_s {
-            let s = c.max_tcp_speed_m_s / tcp_speed;
+        let cap = c.max_tcp_speed_m_s * (1.0 - c.tcp_speed_margin);
+        if tcp_speed > cap {
+            let s = cap / tcp_speed;
             for v in &mut qdot {
                 *v *= s;
             }
             v_tcp *= s;
-            tcp_speed = c.max_tcp_speed_m_s;
+            tcp_speed = cap;
         }
         if self.mode == Mode::Homing && at_home && qdot.iter().all(|v| v.abs() < 1e-3) {
             self.mode = Mode::Waiting;

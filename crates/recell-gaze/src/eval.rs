@@ -65,6 +65,8 @@ pub struct Tick {
     pub tcp: [f64; 3],
     /// Mode.
     pub mode: Mode,
+    /// Distance from the TCP to the controller's gaze point, m.
+    pub distance_m: Option<f64>,
 }
 
 /// One filtered sample as recorded.
@@ -154,7 +156,7 @@ impl FollowLoop {
             _ => None,
         };
         let raw_xy = if matches!(input, GazeInput::Stale) { None } else { self.latest_raw };
-        Tick { t: now, raw_xy, target_xy, tcp: [tcp.x, tcp.y, tcp.z], mode: out.mode }
+        Tick { t: now, raw_xy, target_xy, tcp: [tcp.x, tcp.y, tcp.z], mode: out.mode, distance_m: out.distance_m }
     }
 
     /// The simulated arm.
@@ -214,8 +216,8 @@ pub struct Metrics {
     pub tracking_error_rms_m: Option<f64>,
     /// Fixations in the script.
     pub fixations: Option<usize>,
-    /// Fixations during which the TCP came within the stop distance of the
-    /// fixation's measured point (mean raw gaze over its second half).
+    /// Fixations during which the TCP came within the stop distance (40 mm)
+    /// of the gaze point the controller was following.
     pub fixations_reached: Option<usize>,
     /// Time the TCP spent within the stop distance, per fixation, s.
     pub time_within_stop_s: Option<Vec<f64>>,
@@ -331,25 +333,21 @@ pub fn evaluate(trace: &Trace, script: Option<&Script>, follower: &GazeFollower)
     for seg in script.segments.iter().filter(|s| s.fixation.is_some()) {
         let rest_start = seg.start_s + seg.saccade_s;
         let settled = rest_start + 0.5 * (seg.end_s - rest_start);
-        let in_rest: Vec<&crate::eval::FilteredSample> =
-            trace.samples.iter().filter(|s| s.t >= settled && s.t < seg.end_s).collect();
-        if in_rest.is_empty() {
-            times.push(0.0);
-            continue;
-        }
-        let m = in_rest.len() as f64;
-        let mean_f = [0, 1].map(|c| in_rest.iter().map(|s| s.filtered_xy[c]).sum::<f64>() / m);
-        let mean_raw = [0, 1].map(|c| in_rest.iter().map(|s| s.raw_xy[c]).sum::<f64>() / m);
-        for s in &in_rest {
-            jitter_sq += (s.filtered_xy[0] - mean_f[0]).powi(2) + (s.filtered_xy[1] - mean_f[1]).powi(2);
-            jitter_n += 1;
-        }
-        let point = Point3::new(mean_raw[0], mean_raw[1], z);
         let within = ticks
             .iter()
             .filter(|t| t.t >= seg.start_s && t.t < seg.end_s)
-            .filter(|t| (Point3::from(t.tcp) - point).norm() <= stop)
+            .filter(|t| t.distance_m.is_some_and(|d| d <= stop))
             .count();
+        let in_rest: Vec<&FilteredSample> =
+            trace.samples.iter().filter(|s| s.t >= settled && s.t < seg.end_s).collect();
+        if !in_rest.is_empty() {
+            let m = in_rest.len() as f64;
+            let mean_f = [0, 1].map(|c| in_rest.iter().map(|s| s.filtered_xy[c]).sum::<f64>() / m);
+            for s in &in_rest {
+                jitter_sq += (s.filtered_xy[0] - mean_f[0]).powi(2) + (s.filtered_xy[1] - mean_f[1]).powi(2);
+                jitter_n += 1;
+            }
+        }
         times.push(within as f64 * dt);
     }
     Metrics {
