@@ -2,6 +2,8 @@
 //! schemas) for viewers and for rebuilding reports.
 #![warn(missing_docs)]
 
+pub mod contour;
 pub mod foxglove;
+pub mod gantt;
 pub mod plot;
 pub mod recording;
