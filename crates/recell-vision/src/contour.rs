@@ -1,0 +1,300 @@
+//! Connected dark regions, their outer borders and polygon approximation.
+//!
+//! Dark pixels are grouped into 8-connected components through their
+//! horizontal runs (union–find over runs of consecutive rows). The outer
+//! border of a component is then followed with Moore-neighbour tracing from
+//! its top-left pixel (stopping when the first step would repeat), visually clockwise in
+//! image coordinates, and simplified with Douglas–Peucker.
+
+/// A horizontal run of dark pixels `[x0, x1)` on row `y`.
+#[derive(Debug, Clone, Copy)]
+struct Run {
+    y: u32,
+    x0: u32,
+    x1: u32,
+}
+
+/// Bounding box and top-left pixel of one component.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Component {
+    pub min_x: u32,
+    pub max_x: u32,
+    pub min_y: u32,
+    pub max_y: u32,
+    /// The first pixel in scan order: nothing dark left of it or above it.
+    pub start: (i32, i32),
+}
+
+/// Reusable buffers for component labelling and tracing.
+#[derive(Debug, Default, Clone)]
+pub(crate) struct ContourBuffers {
+    runs: Vec<Run>,
+    parent: Vec<u32>,
+    boxes: Vec<Option<Component>>,
+}
+
+fn find(parent: &mut [u32], mut i: u32) -> u32 {
+    while parent[i as usize] != i {
+        let p = parent[i as usize];
+        parent[i as usize] = parent[p as usize];
+        i = p;
+    }
+    i
+}
+
+fn union(parent: &mut [u32], a: u32, b: u32) {
+    let (ra, rb) = (find(parent, a), find(parent, b));
+    if ra != rb {
+        // Keep the smaller index (earlier in scan order) as the root.
+        let (lo, hi) = if ra < rb { (ra, rb) } else { (rb, ra) };
+        parent[hi as usize] = lo;
+    }
+}
+
+/// Finds the 8-connected dark components whose bounding box's larger side is
+/// within `[min_extent, max_extent]` pixels.
+pub(crate) fn components(
+    dark: &[u8],
+    width: usize,
+    height: usize,
+    min_extent: u32,
+    max_extent: u32,
+    buffers: &mut ContourBuffers,
+    out: &mut Vec<Component>,
+) {
+    let runs = &mut buffers.runs;
+    let parent = &mut buffers.parent;
+    runs.clear();
+    parent.clear();
+    let mut prev = 0..0;
+    for y in 0..height {
+        let row = &dark[y * width..(y + 1) * width];
+        let row_start = runs.len();
+        let mut x = 0;
+        while x < width {
+            if row[x] == 0 {
+                x += 1;
+                continue;
+            }
+            let x0 = x;
+            while x < width && row[x] != 0 {
+                x += 1;
+            }
+            runs.push(Run { y: y as u32, x0: x0 as u32, x1: x as u32 });
+            parent.push((runs.len() - 1) as u32);
+        }
+        // Merge with the previous row's runs that touch (8-connectivity).
+        let mut p = prev.start;
+        for c in row_start..runs.len() {
+            let cur = runs[c];
+            while p < prev.end && runs[p].x1 < cur.x0 {
+                p += 1;
+            }
+            let mut q = p;
+            while q < prev.end && runs[q].x0 <= cur.x1 {
+                union(parent, q as u32, c as u32);
+                q += 1;
+            }
+        }
+        prev = row_start..runs.len();
+    }
+    let boxes = &mut buffers.boxes;
+    boxes.clear();
+    boxes.resize(runs.len(), None);
+    for i in 0..runs.len() {
+        let root = find(parent, i as u32) as usize;
+        let r = runs[i];
+        match &mut boxes[root] {
+            Some(b) => {
+                b.min_x = b.min_x.min(r.x0);
+                b.max_x = b.max_x.max(r.x1 - 1);
+                b.max_y = b.max_y.max(r.y);
+            }
+            slot => {
+                *slot = Some(Component {
+                    min_x: r.x0,
+                    max_x: r.x1 - 1,
+                    min_y: r.y,
+                    max_y: r.y,
+                    start: (r.x0 as i32, r.y as i32),
+                })
+            }
+        }
+    }
+    out.clear();
+    out.extend(boxes.iter().flatten().filter(|b| {
+        let extent = (b.max_x - b.min_x + 1).max(b.max_y - b.min_y + 1);
+        (min_extent..=max_extent).contains(&extent)
+    }));
+}
+
+/// Neighbour offsets, clockwise on screen (y down) starting east.
+const DIRS: [(i32, i32); 8] = [(1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1)];
+
+fn dir_of(dx: i32, dy: i32) -> usize {
+    const TABLE: [usize; 9] = [5, 6, 7, 4, 0, 0, 3, 2, 1];
+    TABLE[((dy + 1) * 3 + (dx + 1)) as usize]
+}
+
+/// Follows the outer border of the component whose top-left pixel is
+/// `start`. Returns false (and a partial contour) when the border is longer
+/// than `max_len` pixels.
+pub(crate) fn trace_outer(dark: &[u8], width: usize, height: usize, start: (i32, i32), max_len: usize, contour: &mut Vec<(i32, i32)>) -> bool {
+    let is_dark = |x: i32, y: i32| x >= 0 && y >= 0 && (x as usize) < width && (y as usize) < height && dark[y as usize * width + x as usize] != 0;
+    contour.clear();
+    contour.push(start);
+    let mut cur = start;
+    let mut back = 4usize; // the pixel west of the start is not dark
+    let mut second = None;
+    loop {
+        let mut next = None;
+        for k in 1..=8 {
+            let d = (back + k) % 8;
+            let (nx, ny) = (cur.0 + DIRS[d].0, cur.1 + DIRS[d].1);
+            if is_dark(nx, ny) {
+                next = Some((d, (nx, ny)));
+                break;
+            }
+        }
+        let Some((d, n)) = next else { return true };
+        // Back at the start about to repeat the first step: the border is closed.
+        if cur == start && second == Some(n) {
+            return true;
+        }
+        second.get_or_insert(n);
+        let b = DIRS[(d + 7) % 8];
+        let b_abs = (cur.0 + b.0, cur.1 + b.1);
+        if cur == start && contour.len() > 1 {
+            // Passing through the start towards a new branch: keep it once more.
+            contour.push(cur);
+        }
+        cur = n;
+        back = dir_of(b_abs.0 - cur.0, b_abs.1 - cur.1);
+        if contour.len() >= max_len {
+            return false;
+        }
+        if cur != start {
+            contour.push(cur);
+        }
+    }
+}
+
+fn point_line_distance(p: (f64, f64), a: (f64, f64), b: (f64, f64)) -> f64 {
+    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+    let len = (dx * dx + dy * dy).sqrt();
+    if len < 1e-12 {
+        return ((p.0 - a.0).powi(2) + (p.1 - a.1).powi(2)).sqrt();
+    }
+    ((p.0 - a.0) * dy - (p.1 - a.1) * dx).abs() / len
+}
+
+/// Douglas–Peucker on the open chain `points[lo..=hi]` (indices into the
+/// closed contour, taken modulo its length); pushes kept interior indices.
+fn simplify(points: &[(i32, i32)], lo: usize, hi: usize, epsilon: f64, stack: &mut Vec<(usize, usize)>, keep: &mut Vec<usize>) {
+    let n = points.len();
+    let at = |i: usize| {
+        let p = points[i % n];
+        (f64::from(p.0), f64::from(p.1))
+    };
+    stack.clear();
+    stack.push((lo, hi));
+    while let Some((a, b)) = stack.pop() {
+        let (pa, pb) = (at(a), at(b));
+        let mut best = (0.0, a);
+        for i in a + 1..b {
+            let d = point_line_distance(at(i), pa, pb);
+            if d > best.0 {
+                best = (d, i);
+            }
+        }
+        if best.0 > epsilon {
+            keep.push(best.1 % n);
+            stack.push((a, best.1));
+            stack.push((best.1, b));
+        }
+    }
+}
+
+/// Approximates a closed contour by a polygon whose vertices are contour
+/// points no farther than `epsilon` from it; vertices in contour order.
+pub(crate) fn approx_polygon(points: &[(i32, i32)], epsilon: f64, stack: &mut Vec<(usize, usize)>, keep: &mut Vec<usize>) {
+    keep.clear();
+    let n = points.len();
+    if n < 3 {
+        keep.extend(0..n);
+        return;
+    }
+    // Split the closed curve at the point farthest from the first one.
+    let p0 = points[0];
+    let far = (1..n)
+        .max_by_key(|&i| {
+            let (dx, dy) = (points[i].0 - p0.0, points[i].1 - p0.1);
+            dx * dx + dy * dy
+        })
+        .unwrap_or(0);
+    keep.push(0);
+    keep.push(far);
+    simplify(points, 0, far, epsilon, stack, keep);
+    simplify(points, far, n, epsilon, stack, keep);
+    keep.sort_unstable();
+    keep.dedup();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn square_image(w: usize, h: usize, x0: usize, y0: usize, side: usize) -> Vec<u8> {
+        let mut dark = vec![0u8; w * h];
+        for y in y0..y0 + side {
+            for x in x0..x0 + side {
+                dark[y * w + x] = 1;
+            }
+        }
+        dark
+    }
+
+    #[test]
+    fn a_square_gives_one_component_and_a_four_vertex_polygon_clockwise() {
+        let (w, h) = (50, 40);
+        let mut dark = square_image(w, h, 10, 8, 20);
+        // A hole must not matter for the outer border.
+        for y in 14..20 {
+            for x in 15..22 {
+                dark[y * w + x] = 0;
+            }
+        }
+        let mut buf = ContourBuffers::default();
+        let mut comps = Vec::new();
+        components(&dark, w, h, 5, 100, &mut buf, &mut comps);
+        assert_eq!(comps.len(), 1);
+        let c = comps[0];
+        assert_eq!((c.min_x, c.max_x, c.min_y, c.max_y, c.start), (10, 29, 8, 27, (10, 8)));
+        let mut contour = Vec::new();
+        assert!(trace_outer(&dark, w, h, c.start, 1000, &mut contour));
+        assert_eq!(contour.len(), 4 * 19);
+        let (mut stack, mut keep) = (Vec::new(), Vec::new());
+        approx_polygon(&contour, 2.0, &mut stack, &mut keep);
+        let poly: Vec<_> = keep.iter().map(|&i| contour[i]).collect();
+        assert_eq!(poly, vec![(10, 8), (29, 8), (29, 27), (10, 27)]);
+    }
+
+    #[test]
+    fn diagonal_touching_pixels_are_one_component_and_small_ones_are_filtered() {
+        let (w, h) = (10, 10);
+        let mut dark = vec![0u8; w * h];
+        for (x, y) in [(1, 1), (2, 2), (3, 3), (8, 8)] {
+            dark[y * w + x] = 1;
+        }
+        let mut buf = ContourBuffers::default();
+        let mut comps = Vec::new();
+        components(&dark, w, h, 1, 10, &mut buf, &mut comps);
+        assert_eq!(comps.len(), 2);
+        components(&dark, w, h, 2, 10, &mut buf, &mut comps);
+        assert_eq!(comps.len(), 1);
+        let mut contour = Vec::new();
+        assert!(trace_outer(&dark, w, h, (1, 1), 100, &mut contour));
+        assert_eq!(contour, vec![(1, 1), (2, 2), (3, 3), (2, 2)]);
+        assert!(!trace_outer(&dark, w, h, (1, 1), 2, &mut contour));
+    }
+}

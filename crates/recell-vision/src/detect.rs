@@ -1,0 +1,389 @@
+//! The marker detector.
+//!
+//! 1. Adaptive mean threshold (dark = below the local mean by a constant).
+//! 2. 8-connected dark components, filtered by size; outer border traced.
+//! 3. Douglas–Peucker polygon; keep convex quadrilaterals with long enough
+//!    sides, away from the image border.
+//! 4. Sub-pixel corners by edge-line fitting (see `refine`).
+//! 5. Perspective removal: a homography from the marker grid to the image;
+//!    each cell's centre region (a margin ignored) is averaged.
+//! 6. Two-class threshold of the cell means; a mostly black border; the inner
+//!    bits looked up in the dictionary with four rotations and error
+//!    correction. Corners reordered so the first is the printed top-left.
+//! 7. Nested or overlapping detections: the larger one wins.
+
+use crate::contour::{self, Component, ContourBuffers};
+use crate::dictionary::{Dictionary, DictionaryName};
+use crate::homography;
+use crate::refine::{self, RefineBuffers};
+use crate::threshold::{ThresholdBuffers, adaptive_threshold};
+use crate::{GrayImage, VisionError};
+
+/// Detector thresholds. The defaults follow OpenCV's `DetectorParameters`
+/// where the meaning is the same, and are stricter where a false positive
+/// would cost more than a missed far marker.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DetectorParams {
+    /// Side of the adaptive-threshold windows in pixels (odd, ≥ 3). Each
+    /// window is one thresholding pass; candidates of all passes are merged.
+    pub threshold_windows: Vec<usize>,
+    /// A pixel is dark when this many grey levels below its window's mean.
+    pub threshold_constant: f64,
+    /// Smallest marker perimeter as a fraction of the image's larger side.
+    pub min_perimeter_rate: f64,
+    /// Largest marker perimeter as a fraction of the image's larger side.
+    pub max_perimeter_rate: f64,
+    /// Douglas–Peucker tolerance as a fraction of the contour length.
+    pub polygon_accuracy_rate: f64,
+    /// Shortest quadrilateral side as a fraction of its perimeter.
+    pub min_corner_distance_rate: f64,
+    /// Corners closer than this to the image border (pixels) are rejected.
+    pub min_distance_to_border: f64,
+    /// Fraction of the border cells allowed to read white.
+    pub max_border_error_rate: f64,
+    /// Fraction of the dictionary's correction bits used for correction
+    /// (OpenCV's `errorCorrectionRate`).
+    pub error_correction_rate: f64,
+    /// Least difference between the mean white and black cell (grey levels).
+    pub min_contrast: f64,
+    /// Fraction of a cell's side ignored on each side when sampling bits.
+    pub cell_margin: f64,
+    /// Refine corners to sub-pixel accuracy.
+    pub refine_corners: bool,
+}
+
+impl Default for DetectorParams {
+    fn default() -> Self {
+        Self {
+            threshold_windows: vec![15],
+            threshold_constant: 7.0,
+            min_perimeter_rate: 0.03,
+            max_perimeter_rate: 4.0,
+            polygon_accuracy_rate: 0.03,
+            min_corner_distance_rate: 0.05,
+            min_distance_to_border: 3.0,
+            max_border_error_rate: 0.2,
+            error_correction_rate: 0.6,
+            min_contrast: 20.0,
+            cell_margin: 0.13,
+            refine_corners: true,
+        }
+    }
+}
+
+impl DetectorParams {
+    /// Checks every threshold for a usable value.
+    pub fn validate(&self) -> Result<(), VisionError> {
+        let bad = |field: &str, reason: &str| Err(VisionError::InvalidField { field: field.into(), reason: reason.into() });
+        if self.threshold_windows.is_empty() || self.threshold_windows.iter().any(|&w| w < 3 || w % 2 == 0) {
+            return bad("threshold_windows", "each window must be odd and at least 3");
+        }
+        let rates = [
+            ("min_perimeter_rate", self.min_perimeter_rate),
+            ("max_perimeter_rate", self.max_perimeter_rate),
+            ("polygon_accuracy_rate", self.polygon_accuracy_rate),
+            ("min_corner_distance_rate", self.min_corner_distance_rate),
+            ("min_distance_to_border", self.min_distance_to_border),
+            ("max_border_error_rate", self.max_border_error_rate),
+            ("error_correction_rate", self.error_correction_rate),
+            ("min_contrast", self.min_contrast),
+            ("threshold_constant", self.threshold_constant),
+        ];
+        for (name, v) in rates {
+            if !v.is_finite() || v < 0.0 {
+                return bad(name, "must be a finite non-negative number");
+            }
+        }
+        if !(0.0..0.5).contains(&self.cell_margin) {
+            return bad("cell_margin", "must be in [0, 0.5)");
+        }
+        if self.error_correction_rate > 1.0 {
+            return bad("error_correction_rate", "must be at most 1");
+        }
+        if self.min_perimeter_rate >= self.max_perimeter_rate {
+            return bad("min_perimeter_rate", "must be below max_perimeter_rate");
+        }
+        Ok(())
+    }
+}
+
+/// One detected marker.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Detection {
+    /// Marker id in the dictionary.
+    pub id: u32,
+    /// Corners in pixels: printed top-left, top-right, bottom-right, bottom-left.
+    pub corners: [[f64; 2]; 4],
+    /// Inner bits that were wrong and corrected.
+    pub bit_errors: u32,
+}
+
+/// Counts of what each stage kept, for tuning and tests.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct DetectStats {
+    /// Components within the size limits.
+    pub components: usize,
+    /// Convex quadrilaterals passing the geometric filters.
+    pub quads: usize,
+    /// Quadrilaterals whose bits decoded to a marker.
+    pub decoded: usize,
+}
+
+/// A detector for one dictionary with reusable buffers: after the first
+/// frame of a given size, detection allocates only for its results.
+#[derive(Debug, Clone)]
+pub struct Detector {
+    dictionary: &'static Dictionary,
+    params: DetectorParams,
+    threshold: ThresholdBuffers,
+    dark: Vec<u8>,
+    contours: ContourBuffers,
+    components: Vec<Component>,
+    contour: Vec<(i32, i32)>,
+    stack: Vec<(usize, usize)>,
+    keep: Vec<usize>,
+    refine: RefineBuffers,
+    cells: Vec<f64>,
+    /// What the last call found at each stage.
+    pub stats: DetectStats,
+}
+
+impl Detector {
+    /// A detector for `dictionary` with checked parameters.
+    pub fn new(dictionary: DictionaryName, params: DetectorParams) -> Result<Self, VisionError> {
+        params.validate()?;
+        Ok(Self {
+            dictionary: dictionary.dictionary(),
+            params,
+            threshold: ThresholdBuffers::default(),
+            dark: Vec::new(),
+            contours: ContourBuffers::default(),
+            components: Vec::new(),
+            contour: Vec::new(),
+            stack: Vec::new(),
+            keep: Vec::new(),
+            refine: RefineBuffers::default(),
+            cells: Vec::new(),
+            stats: DetectStats::default(),
+        })
+    }
+
+    /// The dictionary markers are looked up in.
+    pub fn dictionary(&self) -> &'static Dictionary {
+        self.dictionary
+    }
+
+    /// The detector's thresholds.
+    pub fn params(&self) -> &DetectorParams {
+        &self.params
+    }
+
+    /// Detects markers, sorted by id.
+    pub fn detect(&mut self, image: &GrayImage) -> Vec<Detection> {
+        self.stats = DetectStats::default();
+        let mut found: Vec<(f64, Detection)> = Vec::new();
+        if image.width < 8 || image.height < 8 {
+            return Vec::new();
+        }
+        let longest = image.width.max(image.height) as f64;
+        let min_perimeter = (self.params.min_perimeter_rate * longest).max(16.0);
+        let max_perimeter = self.params.max_perimeter_rate * longest;
+        let windows = self.params.threshold_windows.clone();
+        for window in windows {
+            adaptive_threshold(image, window / 2, self.params.threshold_constant, &mut self.threshold, &mut self.dark);
+            // A quadrilateral's bounding box side is at least a quarter of its
+            // perimeter divided by √2; at most half of it.
+            let min_extent = (min_perimeter / (4.0 * std::f64::consts::SQRT_2)).floor() as u32;
+            let max_extent = (max_perimeter / 2.0).ceil() as u32;
+            contour::components(&self.dark, image.width, image.height, min_extent, max_extent, &mut self.contours, &mut self.components);
+            self.stats.components += self.components.len();
+            for ci in 0..self.components.len() {
+                let start = self.components[ci].start;
+                if !contour::trace_outer(&self.dark, image.width, image.height, start, max_perimeter as usize + 8, &mut self.contour) {
+                    continue;
+                }
+                let length = self.contour.len() as f64;
+                if length < min_perimeter || length > max_perimeter {
+                    continue;
+                }
+                let Some(quad) = self.quad_from_contour(image, length) else { continue };
+                self.stats.quads += 1;
+                if let Some((perimeter, det)) = self.decode(image, &quad) {
+                    self.stats.decoded += 1;
+                    found.push((perimeter, det));
+                }
+            }
+        }
+        resolve_overlaps(found)
+    }
+
+    /// Polygon approximation and the geometric filters.
+    fn quad_from_contour(&mut self, image: &GrayImage, length: f64) -> Option<[[f64; 2]; 4]> {
+        let epsilon = self.params.polygon_accuracy_rate * length;
+        contour::approx_polygon(&self.contour, epsilon, &mut self.stack, &mut self.keep);
+        if self.keep.len() != 4 {
+            return None;
+        }
+        let mut quad = [[0.0; 2]; 4];
+        for (q, &i) in quad.iter_mut().zip(&self.keep) {
+            let p = self.contour[i];
+            *q = [f64::from(p.0), f64::from(p.1)];
+        }
+        // Convex and clockwise on screen (y down): every turn has a positive cross product.
+        for k in 0..4 {
+            let (a, b, c) = (quad[k], quad[(k + 1) % 4], quad[(k + 2) % 4]);
+            let cross = (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0]);
+            if cross <= 0.0 {
+                return None;
+            }
+        }
+        let min_side = self.params.min_corner_distance_rate * length;
+        for k in 0..4 {
+            let (a, b) = (quad[k], quad[(k + 1) % 4]);
+            if ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt() < min_side {
+                return None;
+            }
+        }
+        let border = self.params.min_distance_to_border;
+        let (w, h) = ((image.width - 1) as f64, (image.height - 1) as f64);
+        if quad.iter().any(|p| p[0] < border || p[1] < border || p[0] > w - border || p[1] > h - border) {
+            return None;
+        }
+        Some(quad)
+    }
+
+    /// Refinement, bit sampling and lookup. Returns the perimeter and the detection.
+    fn decode(&mut self, image: &GrayImage, quad: &[[f64; 2]; 4]) -> Option<(f64, Detection)> {
+        let n = self.dictionary.marker_size;
+        let cells_per_side = n + 2;
+        let perimeter: f64 = (0..4)
+            .map(|k| {
+                let (a, b) = (quad[k], quad[(k + 1) % 4]);
+                ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+            })
+            .sum();
+        let cell_px = perimeter / (4.0 * cells_per_side as f64);
+        let corners = if self.params.refine_corners {
+            refine::refine_corners(image, quad, cell_px, self.params.min_contrast * 0.5, &mut self.refine).unwrap_or(*quad)
+        } else {
+            *quad
+        };
+        let s = cells_per_side as f64;
+        let grid = [[0.0, 0.0], [s, 0.0], [s, s], [0.0, s]];
+        let h = homography::from_four_points(&grid, &corners)?;
+        // Cell means over a small sample grid inside each cell.
+        let per_cell = ((cell_px * (1.0 - 2.0 * self.params.cell_margin)).round() as usize).clamp(1, 4);
+        let span = 1.0 - 2.0 * self.params.cell_margin;
+        self.cells.clear();
+        for row in 0..cells_per_side {
+            for col in 0..cells_per_side {
+                let mut sum = 0.0;
+                for a in 0..per_cell {
+                    for b in 0..per_cell {
+                        let gx = col as f64 + self.params.cell_margin + span * (b as f64 + 0.5) / per_cell as f64;
+                        let gy = row as f64 + self.params.cell_margin + span * (a as f64 + 0.5) / per_cell as f64;
+                        let p = homography::apply(&h, [gx, gy]);
+                        sum += image.sample(p[0], p[1]);
+                    }
+                }
+                self.cells.push(sum / (per_cell * per_cell) as f64);
+            }
+        }
+        let threshold = two_class_threshold(&self.cells)?;
+        let (dark_mean, light_mean) = class_means(&self.cells, threshold);
+        if light_mean - dark_mean < self.params.min_contrast {
+            return None;
+        }
+        let mut border_white = 0usize;
+        let mut code = 0u64;
+        for row in 0..cells_per_side {
+            for col in 0..cells_per_side {
+                let white = self.cells[row * cells_per_side + col] > threshold;
+                let on_border = row == 0 || col == 0 || row == cells_per_side - 1 || col == cells_per_side - 1;
+                if on_border {
+                    border_white += usize::from(white);
+                } else {
+                    code = (code << 1) | u64::from(white);
+                }
+            }
+        }
+        let border_cells = 4 * (cells_per_side - 1);
+        if border_white as f64 > self.params.max_border_error_rate * border_cells as f64 {
+            return None;
+        }
+        let max_errors = (f64::from(self.dictionary.max_correction_bits) * self.params.error_correction_rate).floor() as u32;
+        let found = self.dictionary.identify(code, max_errors)?;
+        let r = found.rotation as usize;
+        let ordered = [corners[r % 4], corners[(r + 1) % 4], corners[(r + 2) % 4], corners[(r + 3) % 4]];
+        Some((perimeter, Detection { id: found.id, corners: ordered, bit_errors: found.bit_errors }))
+    }
+}
+
+/// Otsu's threshold over a small set of values (the cell means).
+fn two_class_threshold(values: &[f64]) -> Option<f64> {
+    let mut sorted: Vec<f64> = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let n = sorted.len();
+    let total: f64 = sorted.iter().sum();
+    let mut best = (f64::NEG_INFINITY, None);
+    let mut left_sum = 0.0;
+    for k in 1..n {
+        left_sum += sorted[k - 1];
+        if sorted[k] - sorted[k - 1] <= 0.0 {
+            continue;
+        }
+        let (wl, wr) = (k as f64, (n - k) as f64);
+        let (ml, mr) = (left_sum / wl, (total - left_sum) / wr);
+        let between = wl * wr * (ml - mr).powi(2);
+        if between > best.0 {
+            best = (between, Some(0.5 * (sorted[k - 1] + sorted[k])));
+        }
+    }
+    best.1
+}
+
+fn class_means(values: &[f64], threshold: f64) -> (f64, f64) {
+    let (mut dark, mut nd, mut light, mut nl) = (0.0, 0usize, 0.0, 0usize);
+    for &v in values {
+        if v > threshold {
+            light += v;
+            nl += 1;
+        } else {
+            dark += v;
+            nd += 1;
+        }
+    }
+    (dark / nd.max(1) as f64, light / nl.max(1) as f64)
+}
+
+fn inside(quad: &[[f64; 2]; 4], p: [f64; 2]) -> bool {
+    (0..4).all(|k| {
+        let (a, b) = (quad[k], quad[(k + 1) % 4]);
+        (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) >= 0.0
+    })
+}
+
+fn centre(quad: &[[f64; 2]; 4]) -> [f64; 2] {
+    [quad.iter().map(|p| p[0]).sum::<f64>() / 4.0, quad.iter().map(|p| p[1]).sum::<f64>() / 4.0]
+}
+
+/// Keeps the larger of two detections when one's centre lies in the other
+/// (the same marker found by two threshold passes, or a quad inside a marker).
+fn resolve_overlaps(mut found: Vec<(f64, Detection)>) -> Vec<Detection> {
+    found.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let mut kept: Vec<Detection> = Vec::with_capacity(found.len());
+    for (_, det) in found {
+        let c = centre(&det.corners);
+        let clockwise = |q: &[[f64; 2]; 4]| {
+            // Corners are in printed order, which is clockwise on screen
+            // unless the marker is seen mirrored; test both windings.
+            inside(q, c) || inside(&[q[3], q[2], q[1], q[0]], c)
+        };
+        if kept.iter().any(|k| clockwise(&k.corners)) {
+            continue;
+        }
+        kept.push(det);
+    }
+    kept.sort_by_key(|d| d.id);
+    kept
+}

@@ -1,0 +1,152 @@
+//! Sub-pixel corner refinement by edge-line fitting.
+//!
+//! Each side of the quadrilateral is sampled away from its corners. Along the
+//! side's normal the intensity profile is searched for the crossing of the
+//! level half-way between the dark border and the white margin (the edge of a
+//! symmetric blur of a step), with linear interpolation. A total-least-squares
+//! line is fitted to the edge points of each side (one pass of outlier
+//! rejection), and the corners are the intersections of consecutive lines.
+//! Two passes: the second searches along the normals of the first pass's lines.
+
+use crate::GrayImage;
+
+type Pt = [f64; 2];
+
+/// A line through `point` with unit `direction`.
+#[derive(Debug, Clone, Copy)]
+struct Line {
+    point: Pt,
+    direction: Pt,
+}
+
+fn intersect(a: &Line, b: &Line) -> Option<Pt> {
+    let det = a.direction[0] * b.direction[1] - a.direction[1] * b.direction[0];
+    if det.abs() < 1e-9 {
+        return None;
+    }
+    let dx = b.point[0] - a.point[0];
+    let dy = b.point[1] - a.point[1];
+    let t = (dx * b.direction[1] - dy * b.direction[0]) / det;
+    Some([a.point[0] + t * a.direction[0], a.point[1] + t * a.direction[1]])
+}
+
+/// Total-least-squares line through points.
+fn fit_line(points: &[Pt]) -> Option<Line> {
+    if points.len() < 2 {
+        return None;
+    }
+    let n = points.len() as f64;
+    let cx = points.iter().map(|p| p[0]).sum::<f64>() / n;
+    let cy = points.iter().map(|p| p[1]).sum::<f64>() / n;
+    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+    for p in points {
+        let (dx, dy) = (p[0] - cx, p[1] - cy);
+        sxx += dx * dx;
+        sxy += dx * dy;
+        syy += dy * dy;
+    }
+    // Principal direction of the 2×2 scatter matrix.
+    let angle = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    Some(Line { point: [cx, cy], direction: [angle.cos(), angle.sin()] })
+}
+
+fn distance_to(line: &Line, p: &Pt) -> f64 {
+    ((p[0] - line.point[0]) * line.direction[1] - (p[1] - line.point[1]) * line.direction[0]).abs()
+}
+
+/// Edge point along the normal through `base`, or None without contrast.
+fn edge_along_normal(image: &GrayImage, base: Pt, outward: Pt, reach: f64, min_contrast: f64, profile: &mut Vec<f64>) -> Option<Pt> {
+    const STEP: f64 = 0.25;
+    let steps = (2.0 * reach / STEP).round() as usize;
+    profile.clear();
+    for k in 0..=steps {
+        let s = -reach + k as f64 * STEP;
+        profile.push(image.sample(base[0] + s * outward[0], base[1] + s * outward[1]));
+    }
+    let inside = 0.5 * (profile[0] + profile[1]);
+    let outside = 0.5 * (profile[steps] + profile[steps - 1]);
+    if outside - inside < min_contrast {
+        return None;
+    }
+    let mid = 0.5 * (inside + outside);
+    // The crossing nearest to the current estimate (s = 0).
+    let mut best: Option<(f64, f64)> = None;
+    for k in 0..steps {
+        let (a, b) = (profile[k], profile[k + 1]);
+        if (a - mid) * (b - mid) <= 0.0 && a != b {
+            let s = -reach + (k as f64 + (mid - a) / (b - a)) * STEP;
+            if best.is_none_or(|(_, bs)| s.abs() < bs.abs()) {
+                best = Some((s.abs(), s));
+            }
+        }
+    }
+    let (_, s) = best?;
+    Some([base[0] + s * outward[0], base[1] + s * outward[1]])
+}
+
+/// Reusable buffers for [`refine_corners`].
+#[derive(Debug, Default, Clone)]
+pub(crate) struct RefineBuffers {
+    profile: Vec<f64>,
+    points: Vec<Pt>,
+}
+
+/// Refines clockwise quadrilateral corners whose dark side is inside. `cell`
+/// is the size of one marker cell in pixels (it bounds the search reach).
+/// None when an edge cannot be found or the result moves too far.
+pub(crate) fn refine_corners(image: &GrayImage, corners: &[Pt; 4], cell: f64, min_contrast: f64, buffers: &mut RefineBuffers) -> Option<[Pt; 4]> {
+    let mut current = *corners;
+    let reach = (0.6 * cell).clamp(1.0, 5.0);
+    for _pass in 0..2 {
+        let mut lines = [Line { point: [0.0; 2], direction: [1.0, 0.0] }; 4];
+        for k in 0..4 {
+            let (a, b) = (current[k], current[(k + 1) % 4]);
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            let len = (dx * dx + dy * dy).sqrt();
+            if len < 2.0 {
+                return None;
+            }
+            let u = [dx / len, dy / len];
+            let outward = [u[1], -u[0]];
+            let samples = ((len / 1.5) as usize).clamp(5, 60);
+            buffers.points.clear();
+            for i in 0..samples {
+                let t = 0.12 + 0.76 * i as f64 / (samples - 1) as f64;
+                let base = [a[0] + t * dx, a[1] + t * dy];
+                if let Some(p) = edge_along_normal(image, base, outward, reach, min_contrast, &mut buffers.profile) {
+                    buffers.points.push(p);
+                }
+            }
+            if buffers.points.len() < 3 {
+                return None;
+            }
+            let first = fit_line(&buffers.points)?;
+            // One pass of outlier rejection: drop points far beyond the typical residual.
+            let mut residuals: Vec<f64> = buffers.points.iter().map(|p| distance_to(&first, p)).collect();
+            residuals.sort_by(f64::total_cmp);
+            let limit = (3.0 * residuals[residuals.len() / 2]).max(0.3);
+            buffers.points.retain(|p| distance_to(&first, p) <= limit);
+            lines[k] = fit_line(&buffers.points)?;
+        }
+        for k in 0..4 {
+            current[k] = intersect(&lines[(k + 3) % 4], &lines[k])?;
+        }
+    }
+    let limit = (0.5 * cell).max(2.0);
+    let moved_ok = current.iter().zip(corners).all(|(c, o)| ((c[0] - o[0]).powi(2) + (c[1] - o[1]).powi(2)).sqrt() <= limit);
+    moved_ok.then_some(current)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lines_intersect_and_fit() {
+        let h = fit_line(&[[0.0, 1.0], [1.0, 1.0], [2.0, 1.0]]).unwrap();
+        let v = fit_line(&[[3.0, 0.0], [3.0, 1.0], [3.0, 5.0]]).unwrap();
+        let p = intersect(&h, &v).unwrap();
+        assert!((p[0] - 3.0).abs() < 1e-12 && (p[1] - 1.0).abs() < 1e-12);
+        assert!(intersect(&h, &h).is_none());
+    }
+}
