@@ -3,6 +3,7 @@
 //! scenarios, their metrics, and Monte Carlo sweeps.
 #![warn(missing_docs)]
 
+pub mod arm;
 pub mod sensor;
 
 pub use sensor::{Noisy, Reading, Sensor, SensorError, SensorSpec};

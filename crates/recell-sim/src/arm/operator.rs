@@ -120,6 +120,32 @@ impl ReachMotion {
     }
 }
 
+/// A synthetic recording of a reach: the true skeleton sampled at `rate_hz`
+/// from 0 to `duration_s`, with Gaussian noise of `noise_m` on every
+/// coordinate (seeded), all joints tracked, camera 0, world frame. The
+/// bundled `reach-before.csv` was written by this function (see the test
+/// that checks it).
+pub fn reach_recording(
+    reach: &ReachMotion,
+    duration_s: f64,
+    rate_hz: f64,
+    noise_m: f64,
+    seed: u64,
+) -> Vec<SkeletonFrame> {
+    use rand::SeedableRng;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let n = (duration_s * rate_hz).floor() as usize;
+    (0..=n)
+        .map(|k| {
+            let t = k as f64 / rate_hz;
+            let mut f = reach.skeleton_at(t);
+            f.joints = crate::sensor::Noisy::with_noise(&f.joints, noise_m, 0.0, &mut rng);
+            f.time_s = (t * 1e4).round() / 1e4;
+            f
+        })
+        .collect()
+}
+
 fn arm_joints(side: Side) -> (JointId, JointId, JointId, JointId, JointId, JointId) {
     use JointId as J;
     match side {
@@ -201,5 +227,39 @@ mod tests {
         assert!((rest.joint(JointId::HandTipLeft) - back.joint(JointId::HandTipLeft)).norm() < 1e-12);
         // Facing −x, the left shoulder is on the −y side.
         assert!(rest.joint(JointId::ShoulderLeft).y < rest.joint(JointId::ShoulderRight).y);
+    }
+
+    /// The reach of the bundled recording `reach-before.csv`.
+    fn recorded_reach() -> ReachMotion {
+        ReachMotion {
+            spine_base_m: [1.3, -0.05, 1.0],
+            facing_deg: 180.0,
+            arm: Side::Left,
+            target_m: [0.62, -0.12, 1.22],
+            start_s: 0.8,
+            extend_s: 1.2,
+            hold_s: 3.0,
+            retract_s: 1.2,
+        }
+    }
+
+    /// The bundled recording is exactly what the generator writes (set
+    /// `RECELL_WRITE_RECORDING=1` to rewrite it after changing the reach).
+    #[test]
+    fn bundled_recording_is_reproducible() {
+        let frames = reach_recording(&recorded_reach(), 32.0, 30.0, 0.01, 11);
+        let text = recell_core::skeleton::write_csv(&frames);
+        if std::env::var_os("RECELL_WRITE_RECORDING").is_some() {
+            let path = concat!(env!("CARGO_MANIFEST_DIR"), "/src/arm/scenarios/reach-before.csv");
+            std::fs::write(path, &text).unwrap();
+        }
+        let bundled = recell_core::skeleton::read_csv(super::super::scenario::RECORDINGS[0].1).unwrap();
+        assert_eq!(bundled.len(), frames.len());
+        for (a, b) in bundled.iter().zip(&frames) {
+            assert!((a.time_s - b.time_s).abs() < 1e-9);
+            for k in 0..JOINT_COUNT {
+                assert!((a.joints[k] - b.joints[k]).norm() < 1e-4);
+            }
+        }
     }
 }

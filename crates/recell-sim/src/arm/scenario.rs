@@ -45,7 +45,11 @@ pub fn list() -> Vec<(String, String)> {
 
 /// A bundled arm scenario's source, or `None`.
 pub fn bundled_source(name: &str) -> Option<Source> {
-    BUNDLED.iter().find(|(n, _)| *n == name).map(|(n, t)| Source { name: n.to_string(), text: t.to_string(), dir: None })
+    BUNDLED.iter().find(|(n, _)| *n == name).map(|(n, t)| Source {
+        name: n.to_string(),
+        text: t.to_string(),
+        dir: None,
+    })
 }
 
 /// The robot and where it stands.
@@ -198,9 +202,8 @@ impl ArmScenario {
     /// Parses a source with `key=value` overrides applied, and validates it.
     pub fn load(source: &Source, overrides: &[String]) -> Result<Self, ScenarioError> {
         let tree = source.tree(overrides)?;
-        let s: ArmScenario = toml::Value::Table(tree).try_into().map_err(|e: toml::de::Error| ScenarioError::Parse {
-            source_name: source.name.clone(),
-            message: e.to_string(),
+        let s: ArmScenario = toml::Value::Table(tree).try_into().map_err(|e: toml::de::Error| {
+            ScenarioError::Parse { source_name: source.name.clone(), message: e.to_string() }
         })?;
         s.validate(&source.name)?;
         Ok(s)

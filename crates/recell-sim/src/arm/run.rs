@@ -1,0 +1,413 @@
+//! Running an arm scenario: the operator moves, the cameras see it through
+//! their sensor models, the skeletons are fused and turned into capsules,
+//! the controller and the supervisor run at the control rate, and the run's
+//! metrics and traces are collected (distances against the *true* operator).
+
+use std::path::Path;
+
+use nalgebra::{Isometry3, Point3};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use recell_arm::distances::{operator_minima, overall};
+use recell_arm::{
+    ArmController, ArmInput, Decision, GroupMinimum, MAX_GROUPS, Phase, SafetySupervisor, SphereModel, TaskCycle,
+    Verdict,
+};
+use recell_core::skeleton::{
+    FusedSkeleton, JOINT_COUNT, OperatorCapsules, SkeletonFrame, TrackingState, body_capsules, fuse, read_csv,
+};
+use recell_kin::{ChainData, Robot, forward_kinematics};
+use serde::Serialize;
+use thiserror::Error;
+
+use super::scenario::{ArmScenario, OperatorSpec, RECORDINGS, joint_by_name};
+use crate::sensor::Sensor;
+
+/// Why an arm run could not start or failed.
+#[derive(Debug, Error)]
+pub enum ArmRunError {
+    /// The scenario does not fit the robot (unknown robot, bad joint, bad sphere file, CSV).
+    #[error("{0}")]
+    Setup(String),
+    /// The controller failed during the run.
+    #[error("at t = {time_s:.3} s: {message}")]
+    Runtime {
+        /// When.
+        time_s: f64,
+        /// What.
+        message: String,
+    },
+}
+
+/// One sample of the run's trace (taken at 50 Hz and at every verdict change).
+#[derive(Debug, Clone, Serialize)]
+pub struct ArmSample {
+    /// Time, s.
+    pub t_s: f64,
+    /// TCP position in the world, m.
+    pub tcp_m: [f64; 3],
+    /// Desired TCP position in the world, m.
+    pub reference_m: [f64; 3],
+    /// True minimum distance per group, m (∞ → null when no operator).
+    pub group_distance_m: Vec<f64>,
+    /// Repulsive speed per group, m/s.
+    pub group_repulsion_m_s: Vec<f64>,
+    /// Overall true minimum distance, m.
+    pub min_distance_m: f64,
+    /// Task phase.
+    pub phase: Phase,
+    /// Supervisor verdict (pass when off).
+    pub verdict: Verdict,
+}
+
+/// The metrics of an arm run.
+#[derive(Debug, Clone, Serialize)]
+pub struct ArmMetrics {
+    /// Scenario name.
+    pub scenario: String,
+    /// Smallest true robot-sphere to operator-capsule distance, surface to surface, m.
+    pub min_distance_m: f64,
+    /// Whether any sphere touched a capsule.
+    pub contact: bool,
+    /// Whether the task cycle completed.
+    pub task_completed: bool,
+    /// Time to complete the cycle, s (the run's length if it did not).
+    pub task_time_s: f64,
+    /// The cycle's duration without interruption, s.
+    pub nominal_task_time_s: f64,
+    /// Sensed distance at which the repulsion first exceeded 1 % of its maximum, m.
+    pub avoidance_onset_distance_m: Option<f64>,
+    /// When that happened, s.
+    pub avoidance_onset_time_s: Option<f64>,
+    /// Protective stops of the supervisor (entries into the stopped state).
+    pub protective_stops: usize,
+    /// Ticks stopped by the supervisor.
+    pub stop_ticks: usize,
+    /// Ticks with a limited command.
+    pub limited_ticks: usize,
+    /// Largest distance between the TCP and its reference, m (the deviation).
+    pub max_deviation_m: f64,
+    /// Largest repulsive speed commanded, m/s.
+    pub max_repulsion_m_s: f64,
+    /// Smallest distance from a robot sphere to the table, m (null without a table).
+    pub min_table_distance_m: Option<f64>,
+    /// Smallest true distance per link group, m.
+    pub group_min_distance_m: Vec<f64>,
+    /// ρ_F of the run, m.
+    pub rho_m: f64,
+    /// Whether the supervisor was on.
+    pub supervisor_enabled: bool,
+    /// First time the supervisor stopped because the operator data went stale, s.
+    pub first_stale_stop_s: Option<f64>,
+    /// Control rate, Hz.
+    pub rate_hz: f64,
+    /// Ticks run.
+    pub ticks: usize,
+}
+
+/// A finished run.
+#[derive(Debug, Clone)]
+pub struct ArmRun {
+    /// Metrics.
+    pub metrics: ArmMetrics,
+    /// Trace.
+    pub samples: Vec<ArmSample>,
+    /// Supervisor decisions that were not a plain pass (every limit and stop, with its terms).
+    pub decisions: Vec<Decision>,
+    /// Joint positions at the trace's samples, rad.
+    pub q_samples: Vec<Vec<f64>>,
+}
+
+/// The operator's motion source during a run.
+enum OperatorSource {
+    Reach(super::operator::ReachMotion, Vec<Sensor<[Point3<f64>; JOINT_COUNT]>>),
+    Replay { frames: Vec<SkeletonFrame>, next: usize, offset_s: f64 },
+}
+
+/// How long the cameras run before the robot starts, s.
+pub const WARMUP_S: f64 = 0.5;
+
+/// Truth skeleton as a fused skeleton (for capsules).
+fn as_fused(f: &SkeletonFrame) -> FusedSkeleton {
+    FusedSkeleton {
+        time_s: f.time_s,
+        joints: f.joints,
+        states: f.states,
+        contributors: [1; JOINT_COUNT],
+        fresh_cameras: 1,
+    }
+}
+
+fn load_replay(s: &ArmScenario, csv: &Path, dir: Option<&Path>) -> Result<Vec<SkeletonFrame>, ArmRunError> {
+    let name = csv.display().to_string();
+    let text = if let Some((_, t)) = RECORDINGS.iter().find(|(n, _)| *n == name) {
+        t.to_string()
+    } else {
+        let path = dir.map(|d| d.join(csv)).unwrap_or_else(|| csv.to_path_buf());
+        std::fs::read_to_string(&path).map_err(|e| ArmRunError::Setup(format!("{}: {e}", path.display())))?
+    };
+    let frames = read_csv(&text).map_err(|e| ArmRunError::Setup(format!("{name}: {e}")))?;
+    if let Some(f) = frames.iter().find(|f| f.camera as usize >= s.camera.len()) {
+        return Err(ArmRunError::Setup(format!(
+            "{name}: frame at {} s is from camera {}, the scenario has {} cameras",
+            f.time_s,
+            f.camera,
+            s.camera.len()
+        )));
+    }
+    if frames.is_empty() {
+        return Err(ArmRunError::Setup(format!("{name}: no frames")));
+    }
+    Ok(frames)
+}
+
+/// Runs a scenario with a seed (noise and dropout). `dir` is the scenario
+/// file's folder for relative paths (None for bundled scenarios).
+pub fn run(s: &ArmScenario, seed: u64, dir: Option<&Path>) -> Result<ArmRun, ArmRunError> {
+    let setup = |m: String| ArmRunError::Setup(m);
+    let robot: Robot = s.robot.name.parse().map_err(|e: recell_kin::KinError| setup(format!("robot.name: {e}")))?;
+    let full = robot.chain();
+    let chain =
+        full.lock(s.robot.lock_joint, s.robot.lock_value_rad).map_err(|e| setup(format!("robot.lock_joint: {e}")))?;
+    let spheres = match &s.robot.spheres {
+        None => SphereModel::bundled(robot, &full),
+        Some(p) => {
+            let path = dir.map(|d| d.join(p)).unwrap_or_else(|| p.clone());
+            let text = std::fs::read_to_string(&path).map_err(|e| setup(format!("{}: {e}", path.display())))?;
+            SphereModel::from_toml(&text, &full)
+        }
+    }
+    .map_err(|e| setup(format!("robot.spheres: {e}")))?;
+    let mut q: Vec<f64> = match &s.robot.home_q {
+        Some(q) => q.clone(),
+        None => {
+            let mut h = robot.home();
+            h.remove(s.robot.lock_joint - 1);
+            h
+        }
+    };
+    chain.check_q(&q, true).map_err(|e| setup(format!("robot.home_q: {e}")))?;
+    let world_from_base = s.world_from_base();
+    let table = s.table_box();
+    let mut ctl = ArmController::new(chain.clone(), spheres.clone(), s.control, world_from_base, table)
+        .map_err(|e| setup(format!("control: {e}")))?;
+    let mut sup = SafetySupervisor::new(s.supervisor).map_err(|e| setup(format!("supervisor: {e}")))?;
+    let mut data = ChainData::new(&chain);
+    forward_kinematics(&chain, &mut data, &q).map_err(|e| setup(e.to_string()))?;
+    let home_tcp = data.base_from_tcp();
+    let mut task = TaskCycle::new(s.task, home_tcp).map_err(|e| setup(format!("task: {e}")))?;
+    let world_from_camera: Vec<Isometry3<f64>> = s.camera.iter().map(|c| c.world_from_camera()).collect();
+    let occlusions: Vec<Vec<(f64, f64, Vec<usize>)>> = s
+        .camera
+        .iter()
+        .map(|c| {
+            c.occlusions
+                .iter()
+                .map(|o| {
+                    (o.from_s, o.to_s, o.joints.iter().filter_map(|j| joint_by_name(j)).map(|j| j.index()).collect())
+                })
+                .collect()
+        })
+        .collect();
+    let mut source = match &s.operator {
+        OperatorSpec::Reach(r) => OperatorSource::Reach(
+            *r,
+            s.camera
+                .iter()
+                .map(|c| Sensor::new(c.sensor))
+                .collect::<Result<_, _>>()
+                .map_err(|e| setup(format!("camera sensor: {e}")))?,
+        ),
+        OperatorSpec::Replay { csv, time_offset_s } => {
+            OperatorSource::Replay { frames: load_replay(s, csv, dir)?, next: 0, offset_s: *time_offset_s }
+        }
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut latest: Vec<Option<SkeletonFrame>> = vec![None; s.camera.len()];
+    let mut sensed = OperatorCapsules::none(f64::NEG_INFINITY);
+    let groups = spheres.group_count();
+    let mut true_min = [GroupMinimum::NONE; MAX_GROUPS];
+
+    let dt = 1.0 / s.rate_hz;
+    let max_ticks = (s.max_time_s * s.rate_hz).ceil() as usize;
+    let sample_every = ((s.rate_hz / 50.0).round() as usize).max(1);
+    let mut samples = Vec::new();
+    let mut q_samples = Vec::new();
+    let mut decisions = Vec::new();
+    let mut m = ArmMetrics {
+        scenario: s.name.clone(),
+        min_distance_m: f64::INFINITY,
+        contact: false,
+        task_completed: false,
+        task_time_s: 0.0,
+        nominal_task_time_s: task.nominal_duration_s(),
+        avoidance_onset_distance_m: None,
+        avoidance_onset_time_s: None,
+        protective_stops: 0,
+        stop_ticks: 0,
+        limited_ticks: 0,
+        max_deviation_m: 0.0,
+        max_repulsion_m_s: 0.0,
+        min_table_distance_m: None,
+        group_min_distance_m: vec![f64::INFINITY; groups],
+        rho_m: s.control.repulsion.rho_m,
+        supervisor_enabled: s.supervisor_enabled,
+        first_stale_stop_s: None,
+        rate_hz: s.rate_hz,
+        ticks: 0,
+    };
+    let mut clock_rate = 1.0;
+    let mut last_verdict = Verdict::Pass;
+    // The cameras run for a while before the robot starts, so that the
+    // skeleton stream is up at t = 0.
+    let warmup_ticks = (WARMUP_S * s.rate_hz).ceil() as i64;
+    for k in -warmup_ticks..=max_ticks as i64 {
+        let t = k as f64 * dt;
+        let in_dropout = s.dropouts.iter().any(|w| t >= w[0] && t < w[1]);
+        // The operator and what the cameras deliver.
+        let mut new_data = false;
+        let truth_frame;
+        match &mut source {
+            OperatorSource::Reach(reach, sensors) => {
+                truth_frame = reach.skeleton_at(t);
+                if !in_dropout {
+                    for (c, sensor) in sensors.iter_mut().enumerate() {
+                        let camera_from_world = world_from_camera[c].inverse();
+                        let truth_cam = truth_frame.joints.map(|p| camera_from_world * p);
+                        // The sensor model's clock starts at 0: shift it by the warm-up.
+                        sensor.update(t + WARMUP_S, &truth_cam, &mut rng);
+                        if let Some(r) = sensor.latest(t + WARMUP_S) {
+                            let sampled_at_s = r.sampled_at_s - WARMUP_S;
+                            if latest[c].is_none_or(|f| f.time_s != sampled_at_s) {
+                                let mut f = SkeletonFrame {
+                                    time_s: sampled_at_s,
+                                    camera: c as u32,
+                                    joints: r.value,
+                                    states: [TrackingState::Tracked; JOINT_COUNT],
+                                };
+                                for (from, to, joints) in &occlusions[c] {
+                                    if sampled_at_s >= *from && sampled_at_s < *to {
+                                        for &j in joints {
+                                            f.states[j] = TrackingState::NotTracked;
+                                        }
+                                    }
+                                }
+                                latest[c] = Some(f);
+                                new_data = true;
+                            }
+                        }
+                    }
+                }
+            }
+            OperatorSource::Replay { frames, next, offset_s } => {
+                while *next < frames.len() {
+                    let f = frames[*next];
+                    let camera = f.camera as usize;
+                    let sampled = f.time_s + *offset_s;
+                    if sampled + s.camera[camera].sensor.latency_s > t + 1e-9 {
+                        break;
+                    }
+                    *next += 1;
+                    if !in_dropout {
+                        latest[camera] = Some(SkeletonFrame { time_s: sampled, ..f });
+                        new_data = true;
+                    }
+                }
+                // The truth is the recording itself (in the world), as of now.
+                let idx = frames.partition_point(|f| f.time_s + *offset_s <= t).saturating_sub(1);
+                let f = frames[idx];
+                truth_frame = f.transformed(&world_from_camera[f.camera as usize]);
+            }
+        }
+        if new_data {
+            if let Ok(fused) = fuse(&world_from_camera, &latest, t, &s.fusion) {
+                sensed = body_capsules(&fused, &s.body);
+            }
+        }
+        if k < 0 {
+            continue;
+        }
+        let k = k as usize;
+        let truth_caps = body_capsules(&as_fused(&truth_frame), &s.body);
+
+        // Control and supervision.
+        let rate = if s.pause_task_when_repelled { clock_rate } else { 1.0 };
+        let (target, ff) = task.reference(rate);
+        let input = ArmInput { q: &q, target_in_base: target, feedforward_in_base: ff, operator: &sensed };
+        let mut cmd = ctl.step(&input, dt).map_err(|e| ArmRunError::Runtime { time_s: t, message: e.to_string() })?;
+        let mut verdict = Verdict::Pass;
+        let mut scale = 1.0;
+        if s.supervisor_enabled {
+            let d = sup.check_arm(&ctl, &sensed, t, &q, &mut cmd);
+            verdict = d.verdict;
+            scale = d.scale;
+            if d.verdict != Verdict::Pass {
+                decisions.push(d);
+            }
+            if d.reason == recell_arm::StopReason::StaleOperator && m.first_stale_stop_s.is_none() {
+                m.first_stale_stop_s = Some(t);
+            }
+        }
+        clock_rate = ((1.0 - cmd.max_repulsion_ratio) * scale).clamp(0.0, 1.0);
+
+        // Metrics against the true operator, at the current joints.
+        operator_minima(&spheres, ctl.spheres_world(), &truth_caps, &mut true_min)
+            .map_err(|e| ArmRunError::Runtime { time_s: t, message: e.to_string() })?;
+        let o = overall(&true_min[..groups]);
+        if o.valid {
+            m.min_distance_m = m.min_distance_m.min(o.distance_m);
+        }
+        for g in 0..groups {
+            if true_min[g].valid {
+                m.group_min_distance_m[g] = m.group_min_distance_m[g].min(true_min[g].distance_m);
+            }
+        }
+        if table.is_some() {
+            let tmin = overall(ctl.table_minima()).distance_m;
+            m.min_table_distance_m = Some(m.min_table_distance_m.map_or(tmin, |v: f64| v.min(tmin)));
+        }
+        let rep_max = cmd.repulsion_m_s[..groups].iter().fold(0.0f64, |a, b| a.max(*b));
+        m.max_repulsion_m_s = m.max_repulsion_m_s.max(rep_max);
+        if m.avoidance_onset_distance_m.is_none() && cmd.max_repulsion_ratio > 0.01 {
+            m.avoidance_onset_distance_m = Some(overall(ctl.operator_minima()).distance_m);
+            m.avoidance_onset_time_s = Some(t);
+        }
+        let tcp_base = ctl.data().base_from_tcp().translation.vector;
+        if task.phase() != Phase::Done {
+            m.max_deviation_m = m.max_deviation_m.max((target.translation.vector - tcp_base).norm());
+        }
+        if k % sample_every == 0 || verdict != last_verdict {
+            let tcp_w = world_from_base * Point3::from(tcp_base);
+            let ref_w = world_from_base * Point3::from(target.translation.vector);
+            samples.push(ArmSample {
+                t_s: t,
+                tcp_m: [tcp_w.x, tcp_w.y, tcp_w.z],
+                reference_m: [ref_w.x, ref_w.y, ref_w.z],
+                group_distance_m: true_min[..groups].iter().map(|g| g.distance_m).collect(),
+                group_repulsion_m_s: cmd.repulsion_m_s[..groups].to_vec(),
+                min_distance_m: o.distance_m,
+                phase: task.phase(),
+                verdict,
+            });
+            q_samples.push(q.clone());
+        }
+        last_verdict = verdict;
+
+        // Integrate and advance the task.
+        for (qi, v) in q.iter_mut().zip(cmd.qdot()) {
+            *qi += v * dt;
+        }
+        task.advance(dt, &Point3::from(tcp_base), rate);
+        m.ticks = k + 1;
+        if task.phase() == Phase::Done {
+            break;
+        }
+    }
+    m.contact = m.min_distance_m <= 0.0;
+    m.task_completed = task.completed_at_s().is_some();
+    m.task_time_s = task.completed_at_s().unwrap_or(task.elapsed_s());
+    m.protective_stops = sup.protective_stops();
+    m.stop_ticks = sup.stop_ticks();
+    m.limited_ticks = sup.limited_ticks();
+    Ok(ArmRun { metrics: m, samples, decisions, q_samples })
+}
