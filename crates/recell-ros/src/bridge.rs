@@ -1,0 +1,454 @@
+//! The bridge: one ROS 2 node with recell's subscriptions and publishers,
+//! input validation, and the control loop with its safety rules.
+
+use std::net::{IpAddr, Ipv4Addr};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use ros2_client::dds::rustdds::DomainParticipantBuilder;
+use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token};
+use ros2_client::dds::{Context, Node, Publisher, Subscription};
+use ros2_client::qos::{Durability, History, WhenFull};
+use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions, QosProfile};
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::msg::{Float64MultiArray, JointState, PoseArray, PoseWithCovarianceStamped, Twist};
+
+/// The bridge could not be set up or could not send.
+#[derive(Debug, Error)]
+pub enum BridgeError {
+    /// DDS participant, node, topic, reader or writer creation failed.
+    #[error("ROS 2 set-up: {0}")]
+    Setup(String),
+    /// A configured name is not a valid ROS 2 name.
+    #[error("invalid ROS 2 name '{name}': {reason}")]
+    Name {
+        /// The name.
+        name: String,
+        /// Why.
+        reason: String,
+    },
+    /// Publishing failed.
+    #[error("publishing on {topic}: {reason}")]
+    Publish {
+        /// Topic.
+        topic: String,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// Topic names of the bridge.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Topics {
+    /// Base pose in, `geometry_msgs/PoseWithCovarianceStamped`.
+    pub robot_pose: String,
+    /// Arm joint states in, `sensor_msgs/JointState`.
+    pub joint_states: String,
+    /// Operator skeleton in, `geometry_msgs/PoseArray`.
+    pub skeleton: String,
+    /// Base command out, `geometry_msgs/Twist`.
+    pub cmd_vel: String,
+    /// Arm joint velocities out, `std_msgs/Float64MultiArray`.
+    pub arm_command: String,
+}
+
+impl Default for Topics {
+    fn default() -> Self {
+        Self {
+            robot_pose: "/robot_pose".into(),
+            joint_states: "/joint_states".into(),
+            skeleton: "/skeleton".into(),
+            cmd_vel: "/cmd_vel".into(),
+            arm_command: "/arm_velocity_controller/commands".into(),
+        }
+    }
+}
+
+/// How the bridge joins the ROS 2 graph and what it accepts.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BridgeConfig {
+    /// DDS domain (ROS_DOMAIN_ID).
+    pub domain_id: u16,
+    /// Interfaces DDS may use, by address. Default: loopback only.
+    pub networks: Vec<IpAddr>,
+    /// Node name.
+    pub node_name: String,
+    /// Node namespace.
+    pub namespace: String,
+    /// Topic names.
+    pub topics: Topics,
+    /// Largest accepted joint count in a `JointState`.
+    pub max_joints: usize,
+    /// Largest accepted number of skeleton joints in a `PoseArray`.
+    pub max_skeleton_joints: usize,
+}
+
+impl Default for BridgeConfig {
+    fn default() -> Self {
+        Self {
+            domain_id: 0,
+            networks: vec![IpAddr::V4(Ipv4Addr::LOCALHOST)],
+            node_name: "recell".into(),
+            namespace: "/".into(),
+            topics: Topics::default(),
+            max_joints: 32,
+            max_skeleton_joints: 128,
+        }
+    }
+}
+
+/// A received message and when it arrived.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Stamped<T> {
+    /// The message.
+    pub message: T,
+    /// Arrival time on this machine.
+    pub received: Instant,
+}
+
+impl<T> Stamped<T> {
+    /// How old the message is at `now`.
+    pub fn age(&self, now: Instant) -> Duration {
+        now.saturating_duration_since(self.received)
+    }
+}
+
+/// The latest valid input of each kind.
+#[derive(Debug, Clone, Default)]
+pub struct Inputs {
+    /// Latest base pose.
+    pub base_pose: Option<Stamped<PoseWithCovarianceStamped>>,
+    /// Latest joint state.
+    pub joint_state: Option<Stamped<JointState>>,
+    /// Latest skeleton.
+    pub skeleton: Option<Stamped<PoseArray>>,
+}
+
+/// What the controller asks the robot to do.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Commands {
+    /// Base velocity.
+    pub base: Twist,
+    /// Arm joint velocities, rad/s (empty: send none).
+    pub arm_joint_velocities: Vec<f64>,
+}
+
+impl Commands {
+    /// Zero base velocity and `arm_joints` zero joint velocities.
+    pub fn zero(arm_joints: usize) -> Self {
+        Self { base: Twist::default(), arm_joint_velocities: vec![0.0; arm_joints] }
+    }
+
+    fn is_finite(&self) -> bool {
+        let (l, a) = (&self.base.linear, &self.base.angular);
+        [l.x, l.y, l.z, a.x, a.y, a.z].iter().chain(&self.arm_joint_velocities).all(|v| v.is_finite())
+    }
+}
+
+fn topic_name(full: &str) -> Result<Name, BridgeError> {
+    let (ns, base) = match full.rsplit_once('/') {
+        Some(("", base)) => ("/", base),
+        Some((ns, base)) => (ns, base),
+        None => ("/", full),
+    };
+    Name::new(ns, base).map_err(|e| BridgeError::Name { name: full.into(), reason: format!("{e:?}") })
+}
+
+fn setup(e: impl std::fmt::Debug) -> BridgeError {
+    BridgeError::Setup(format!("{e:?}"))
+}
+
+/// One ROS 2 node with recell's inputs and outputs.
+pub struct RosBridge {
+    config: BridgeConfig,
+    // The node must outlive its readers and writers.
+    _node: Node,
+    pose_sub: Subscription<PoseWithCovarianceStamped>,
+    joints_sub: Subscription<JointState>,
+    skeleton_sub: Subscription<PoseArray>,
+    cmd_vel_pub: Publisher<Twist>,
+    arm_pub: Publisher<Float64MultiArray>,
+    inputs: Inputs,
+    rejected: u64,
+    last_rejection: Option<String>,
+}
+
+impl RosBridge {
+    /// Joins the graph: a DDS participant restricted to `config.networks`,
+    /// a node, the three subscriptions and the two publishers (reliable,
+    /// volatile, keep-last 10: the ROS 2 default profile).
+    pub fn new(config: BridgeConfig) -> Result<Self, BridgeError> {
+        let participant = DomainParticipantBuilder::new(config.domain_id)
+            .with_only_networks(config.networks.iter().copied())
+            .build()
+            .map_err(setup)?;
+        let context = Context::from_domain_participant(participant).map_err(setup)?;
+        let node_name = NodeName::new(&config.namespace, &config.node_name)
+            .map_err(|e| BridgeError::Name { name: config.node_name.clone(), reason: format!("{e:?}") })?;
+        let mut node = context.new_node(node_name, NodeOptions::new().enable_rosout(false)).map_err(setup)?;
+        let qos = QosProfile::publisher_default()
+            .reliability_reliable(WhenFull::DEFAULT)
+            .durability(Durability::Volatile)
+            .history(History::KeepLast { depth: 10 });
+        let t = &config.topics;
+        let pose_topic = node
+            .create_topic(
+                &topic_name(&t.robot_pose)?,
+                MessageTypeName::new("geometry_msgs", "PoseWithCovarianceStamped"),
+                &qos,
+            )
+            .map_err(setup)?;
+        let joints_topic = node
+            .create_topic(&topic_name(&t.joint_states)?, MessageTypeName::new("sensor_msgs", "JointState"), &qos)
+            .map_err(setup)?;
+        let skeleton_topic = node
+            .create_topic(&topic_name(&t.skeleton)?, MessageTypeName::new("geometry_msgs", "PoseArray"), &qos)
+            .map_err(setup)?;
+        let cmd_topic = node
+            .create_topic(&topic_name(&t.cmd_vel)?, MessageTypeName::new("geometry_msgs", "Twist"), &qos)
+            .map_err(setup)?;
+        let arm_topic = node
+            .create_topic(&topic_name(&t.arm_command)?, MessageTypeName::new("std_msgs", "Float64MultiArray"), &qos)
+            .map_err(setup)?;
+        let pose_sub = node.create_subscription(&pose_topic, None).map_err(setup)?;
+        let joints_sub = node.create_subscription(&joints_topic, None).map_err(setup)?;
+        let skeleton_sub = node.create_subscription(&skeleton_topic, None).map_err(setup)?;
+        let cmd_vel_pub = node.create_publisher(&cmd_topic, None).map_err(setup)?;
+        let arm_pub = node.create_publisher(&arm_topic, None).map_err(setup)?;
+        Ok(Self {
+            config,
+            _node: node,
+            pose_sub,
+            joints_sub,
+            skeleton_sub,
+            cmd_vel_pub,
+            arm_pub,
+            inputs: Inputs::default(),
+            rejected: 0,
+            last_rejection: None,
+        })
+    }
+
+    fn reject(&mut self, topic: &str, why: String) {
+        let line = format!("recell-ros: dropped a message on {topic}: {why}");
+        eprintln!("{line}");
+        self.rejected += 1;
+        self.last_rejection = Some(line);
+    }
+
+    /// Takes every message waiting on the subscriptions, keeps the latest
+    /// valid one of each kind, and drops (with a log line) malformed ones
+    /// (that do not decode), oversized ones and ones with non-finite numbers.
+    /// Returns how many valid messages arrived.
+    pub fn poll_inputs(&mut self) -> usize {
+        let mut accepted = 0;
+        loop {
+            match self.pose_sub.take() {
+                Ok(Some((m, _))) => {
+                    if m.pose.pose.is_finite() {
+                        self.inputs.base_pose = Some(Stamped { message: m, received: Instant::now() });
+                        accepted += 1;
+                    } else {
+                        let topic = self.config.topics.robot_pose.clone();
+                        self.reject(&topic, "non-finite pose".into());
+                    }
+                }
+                Ok(None) => break,
+                Err(e) => {
+                    let topic = self.config.topics.robot_pose.clone();
+                    self.reject(&topic, format!("malformed: {e:?}"));
+                }
+            }
+        }
+        loop {
+            match self.joints_sub.take() {
+                Ok(Some((m, _))) => {
+                    let n = m.position.len();
+                    let topic = self.config.topics.joint_states.clone();
+                    if n > self.config.max_joints || m.name.len() > self.config.max_joints {
+                        self.reject(
+                            &topic,
+                            format!("{} joints exceed the limit of {}", n.max(m.name.len()), self.config.max_joints),
+                        );
+                    } else if !m.position.iter().chain(&m.velocity).all(|v| v.is_finite()) {
+                        self.reject(&topic, "non-finite joint value".into());
+                    } else {
+                        self.inputs.joint_state = Some(Stamped { message: m, received: Instant::now() });
+                        accepted += 1;
+                    }
+                }
+                Ok(None) => break,
+                Err(e) => {
+                    let topic = self.config.topics.joint_states.clone();
+                    self.reject(&topic, format!("malformed: {e:?}"));
+                }
+            }
+        }
+        loop {
+            match self.skeleton_sub.take() {
+                Ok(Some((m, _))) => {
+                    let topic = self.config.topics.skeleton.clone();
+                    if m.poses.len() > self.config.max_skeleton_joints {
+                        self.reject(
+                            &topic,
+                            format!("{} joints exceed the limit of {}", m.poses.len(), self.config.max_skeleton_joints),
+                        );
+                    } else if !m.poses.iter().all(|p| p.is_finite()) {
+                        self.reject(&topic, "non-finite joint position".into());
+                    } else {
+                        self.inputs.skeleton = Some(Stamped { message: m, received: Instant::now() });
+                        accepted += 1;
+                    }
+                }
+                Ok(None) => break,
+                Err(e) => {
+                    let topic = self.config.topics.skeleton.clone();
+                    self.reject(&topic, format!("malformed: {e:?}"));
+                }
+            }
+        }
+        accepted
+    }
+
+    /// The latest valid inputs.
+    pub fn inputs(&self) -> &Inputs {
+        &self.inputs
+    }
+
+    /// Messages dropped so far, and the log line of the last one.
+    pub fn rejected(&self) -> (u64, Option<&str>) {
+        (self.rejected, self.last_rejection.as_deref())
+    }
+
+    /// Publishes a command. Non-finite commands are replaced by zeros.
+    pub fn publish(&self, commands: &Commands) -> Result<(), BridgeError> {
+        let safe;
+        let commands = if commands.is_finite() {
+            commands
+        } else {
+            safe = Commands::zero(commands.arm_joint_velocities.len());
+            &safe
+        };
+        self.cmd_vel_pub.publish(commands.base).map_err(|e| BridgeError::Publish {
+            topic: self.config.topics.cmd_vel.clone(),
+            reason: format!("{e:?}"),
+        })?;
+        if !commands.arm_joint_velocities.is_empty() {
+            let msg = Float64MultiArray { data: commands.arm_joint_velocities.clone(), ..Default::default() };
+            self.arm_pub.publish(msg).map_err(|e| BridgeError::Publish {
+                topic: self.config.topics.arm_command.clone(),
+                reason: format!("{e:?}"),
+            })?;
+        }
+        Ok(())
+    }
+}
+
+/// Which inputs must be fresh for the controller to run, and how fresh.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Freshness {
+    /// Largest accepted age of a required input.
+    pub max_age: Duration,
+    /// Base pose required.
+    pub base_pose: bool,
+    /// Joint state required.
+    pub joint_state: bool,
+    /// Skeleton required.
+    pub skeleton: bool,
+}
+
+impl Freshness {
+    /// Whether every required input is present and younger than `max_age`.
+    pub fn holds(&self, inputs: &Inputs, now: Instant) -> bool {
+        let fresh = |age: Option<Duration>| age.is_some_and(|a| a <= self.max_age);
+        (!self.base_pose || fresh(inputs.base_pose.as_ref().map(|s| s.age(now))))
+            && (!self.joint_state || fresh(inputs.joint_state.as_ref().map(|s| s.age(now))))
+            && (!self.skeleton || fresh(inputs.skeleton.as_ref().map(|s| s.age(now))))
+    }
+}
+
+/// What a control loop did.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct LoopStats {
+    /// Commands published.
+    pub published: u64,
+    /// Of which zero commands because an input was stale or missing.
+    pub stale_stops: u64,
+    /// Of which zero commands because the controller asked to stop.
+    pub controller_stops: u64,
+    /// Messages dropped by validation.
+    pub rejected: u64,
+}
+
+/// Installs SIGINT and SIGTERM handlers that raise the returned flag.
+pub fn stop_on_signals() -> Result<Arc<AtomicBool>, BridgeError> {
+    let flag = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, Arc::clone(&flag)).map_err(setup)?;
+    }
+    Ok(flag)
+}
+
+/// Runs the control loop until `stop` is raised: on every new input and at
+/// least every `1/rate_hz` seconds it polls the inputs and publishes either
+/// the controller's command (inputs fresh, controller returned `Some`) or
+/// zero velocities (an input stale or missing, or the controller returned
+/// `None`, e.g. its safety supervisor said stop). On stop it publishes zero
+/// velocities once more and returns.
+pub fn run_loop<F>(
+    bridge: &mut RosBridge,
+    rate_hz: f64,
+    freshness: Freshness,
+    arm_joints: usize,
+    stop: &AtomicBool,
+    mut controller: F,
+) -> Result<LoopStats, BridgeError>
+where
+    F: FnMut(&Inputs, Instant) -> Option<Commands>,
+{
+    let period = Duration::from_secs_f64(1.0 / rate_hz.max(1.0));
+    let mut poll = Poll::new().map_err(setup)?;
+    let registry = poll.registry();
+    registry.register(&mut bridge.pose_sub, Token(0), Interest::READABLE).map_err(setup)?;
+    registry.register(&mut bridge.joints_sub, Token(1), Interest::READABLE).map_err(setup)?;
+    registry.register(&mut bridge.skeleton_sub, Token(2), Interest::READABLE).map_err(setup)?;
+    let mut events = Events::with_capacity(16);
+    let mut stats = LoopStats::default();
+    let zero = Commands::zero(arm_joints);
+    let mut next_tick = Instant::now();
+    while !stop.load(Ordering::Relaxed) {
+        let timeout = next_tick.saturating_duration_since(Instant::now());
+        poll.poll(&mut events, Some(timeout.min(period))).map_err(setup)?;
+        let got = bridge.poll_inputs();
+        let now = Instant::now();
+        if got == 0 && now < next_tick {
+            continue;
+        }
+        if now >= next_tick {
+            next_tick = now + period;
+        }
+        let command = if !freshness.holds(&bridge.inputs, now) {
+            stats.stale_stops += 1;
+            zero.clone()
+        } else {
+            match controller(&bridge.inputs, now) {
+                Some(c) => c,
+                None => {
+                    stats.controller_stops += 1;
+                    zero.clone()
+                }
+            }
+        };
+        bridge.publish(&command)?;
+        stats.published += 1;
+    }
+    bridge.publish(&zero)?;
+    stats.published += 1;
+    stats.rejected = bridge.rejected().0;
+    Ok(stats)
+}

@@ -1,0 +1,25 @@
+//! ROS 2 on the wire without a ROS installation.
+//!
+//! recell joins a ROS 2 graph over DDS with RustDDS (through `ros2-client`):
+//! it subscribes to the base pose (`geometry_msgs/PoseWithCovarianceStamped`
+//! on `/robot_pose`, as TIAGo publishes it), the arm's joint states
+//! (`sensor_msgs/JointState`) and the operator skeleton
+//! (`geometry_msgs/PoseArray`: one pose per joint, in the Kinect V2 joint
+//! order, orientation unused), and publishes `/cmd_vel`
+//! (`geometry_msgs/Twist`) and arm joint velocities
+//! (`std_msgs/Float64MultiArray`, as a ros2_control velocity controller takes
+//! them).
+//!
+//! The bridge binds to the loopback interface unless told otherwise, drops
+//! oversized or malformed messages with a log line, and its control loop
+//! sends zero velocities when an input is stale, when the controller asks
+//! to stop, and on shutdown (SIGINT/SIGTERM).
+#![warn(missing_docs)]
+
+pub mod bridge;
+pub mod msg;
+
+pub use bridge::{
+    BridgeConfig, BridgeError, Commands, Freshness, Inputs, LoopStats, RosBridge, Stamped, Topics, run_loop,
+    stop_on_signals,
+};
