@@ -110,7 +110,13 @@ pub fn circle(center: (f64, f64), radius: f64, points: usize) -> Vec<(f64, f64)>
 
 /// Draws the isolines of `grid` at `levels` (light blue, darker for higher
 /// levels) under `series`, on equal axes over the grid's ranges.
-pub fn contour_chart(path: &Path, spec: &ChartSpec, grid: &Grid, levels: &[f64], series: &[Series]) -> Result<(), PlotError> {
+pub fn contour_chart(
+    path: &Path,
+    spec: &ChartSpec,
+    grid: &Grid,
+    levels: &[f64],
+    series: &[Series],
+) -> Result<(), PlotError> {
     let err = |e: &dyn std::fmt::Display| PlotError { path: path.display().to_string(), message: e.to_string() };
     let (mut x0, mut x1, mut y0, mut y1) = (grid.x.0, grid.x.1, grid.y.0, grid.y.1);
     // Equal scales: widen the narrower range.
@@ -140,7 +146,9 @@ pub fn contour_chart(path: &Path, spec: &ChartSpec, grid: &Grid, levels: &[f64],
         let shade = 230 - (150.0 * k as f64 / n) as u8;
         let color = RGBColor(shade, shade, 255);
         chart
-            .draw_series(grid.isolines(*level).into_iter().map(|s| PathElement::new(vec![s[0], s[1]], color.stroke_width(1))))
+            .draw_series(
+                grid.isolines(*level).into_iter().map(|s| PathElement::new(vec![s[0], s[1]], color.stroke_width(1))),
+            )
             .map_err(|e| err(&e))?;
     }
     for (i, s) in series.iter().enumerate() {
@@ -195,7 +203,8 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("c.svg");
         let g = Grid::sample((0.0, 2.0), (-1.0, 1.0), 40, 30, |x, y| (x - 1.0).powi(2) + y * y);
-        let s = vec![Series::line("path", vec![(0.0, 0.0), (2.0, 0.0)]), Series::line("disc", circle((1.0, 0.0), 0.2, 32))];
+        let s =
+            vec![Series::line("path", vec![(0.0, 0.0), (2.0, 0.0)]), Series::line("disc", circle((1.0, 0.0), 0.2, 32))];
         contour_chart(&path, &ChartSpec::new("Field", "x [m]", "y [m]"), &g, &g.levels(8), &s).unwrap();
         let svg = std::fs::read_to_string(&path).unwrap();
         assert!(svg.contains("Field") && svg.contains("path") && svg.contains("<polyline"));

@@ -16,8 +16,8 @@ fn err(path: &Path, e: impl std::fmt::Display) -> PlotError {
 pub struct GanttCategory {
     /// Legend text.
     pub name: String,
-    /// Fill colour.
-    pub color: RGBColor,
+    /// Fill colour (red, green, blue).
+    pub color: (u8, u8, u8),
 }
 
 /// One bar of a Gantt row.
@@ -43,7 +43,12 @@ pub struct GanttRow {
 }
 
 /// Draws a Gantt chart: rows top to bottom in the given order.
-pub fn gantt_chart(path: &Path, spec: &ChartSpec, categories: &[GanttCategory], rows: &[GanttRow]) -> Result<(), PlotError> {
+pub fn gantt_chart(
+    path: &Path,
+    spec: &ChartSpec,
+    categories: &[GanttCategory],
+    rows: &[GanttRow],
+) -> Result<(), PlotError> {
     let x_max = rows.iter().flat_map(|r| r.bars.iter().map(|b| b.end)).filter(|x| x.is_finite()).fold(0.0, f64::max);
     let x_max = if x_max > 0.0 { x_max * 1.02 } else { 1.0 };
     let n = rows.len().max(1) as f64;
@@ -82,12 +87,16 @@ pub fn gantt_chart(path: &Path, spec: &ChartSpec, categories: &[GanttCategory], 
             if !(b.start.is_finite() && b.end.is_finite()) || b.end <= b.start {
                 continue;
             }
-            let color = categories.get(b.category).map(|c| c.color).unwrap_or(PALETTE[7]);
+            let color =
+                categories.get(b.category).map(|c| RGBColor(c.color.0, c.color.1, c.color.2)).unwrap_or(PALETTE[7]);
             chart
                 .draw_series(std::iter::once(Rectangle::new([(b.start, y0), (b.end, y1)], color.filled())))
                 .map_err(|e| err(path, e))?;
             chart
-                .draw_series(std::iter::once(Rectangle::new([(b.start, y0), (b.end, y1)], BLACK.mix(0.4).stroke_width(1))))
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(b.start, y0), (b.end, y1)],
+                    BLACK.mix(0.4).stroke_width(1),
+                )))
                 .map_err(|e| err(path, e))?;
             let width_px = (b.end - b.start) * px_per_unit;
             if !b.label.is_empty() && width_px > 7.0 * b.label.len() as f64 {
@@ -102,12 +111,16 @@ pub fn gantt_chart(path: &Path, spec: &ChartSpec, categories: &[GanttCategory], 
         }
     }
     for c in categories {
-        let color = c.color;
+        let color = RGBColor(c.color.0, c.color.1, c.color.2);
         chart
             .draw_series(std::iter::empty::<Rectangle<(f64, f64)>>())
             .map_err(|e| err(path, e))?
             .label(c.name.clone())
-            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 16, y + 5)], color.filled()));
+            .legend(move |(x, y)| {
+                EmptyElement::at((x, y))
+                    + Rectangle::new([(0, -5), (16, 5)], color.filled())
+                    + Rectangle::new([(0, -5), (16, 5)], BLACK.mix(0.4).stroke_width(1))
+            });
     }
     if !categories.is_empty() {
         chart
@@ -180,14 +193,22 @@ pub fn region_scatter(
         .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 16, y + 5)], green.mix(0.4).filled()));
     let blue = PALETTE[0];
     chart
-        .draw_series(points.iter().filter(|p| p.x.is_finite() && p.y.is_finite()).map(|p| Circle::new((p.x, p.y), 4, blue.filled())))
+        .draw_series(
+            points
+                .iter()
+                .filter(|p| p.x.is_finite() && p.y.is_finite())
+                .map(|p| Circle::new((p.x, p.y), 4, blue.filled())),
+        )
         .map_err(|e| err(path, e))?
         .label("task")
         .legend(move |(x, y)| Circle::new((x + 8, y), 4, blue.filled()));
     chart
-        .draw_series(points.iter().filter(|p| p.x.is_finite() && p.y.is_finite()).map(|p| {
-            Text::new(p.label.clone(), (p.x, p.y), ("sans-serif", 10).into_font().color(&BLACK))
-        }))
+        .draw_series(
+            points
+                .iter()
+                .filter(|p| p.x.is_finite() && p.y.is_finite())
+                .map(|p| Text::new(p.label.clone(), (p.x, p.y), ("sans-serif", 10).into_font().color(&BLACK))),
+        )
         .map_err(|e| err(path, e))?;
     chart
         .configure_series_labels()
@@ -209,8 +230,8 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("recell-gantt-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let cats = vec![
-            GanttCategory { name: "work".into(), color: PALETTE[1] },
-            GanttCategory { name: "stop".into(), color: WHITE },
+            GanttCategory { name: "work".into(), color: (213, 94, 0) },
+            GanttCategory { name: "stop".into(), color: (255, 255, 255) },
         ];
         let rows = vec![
             GanttRow {

@@ -1,5 +1,6 @@
 //! Outputs of recell: SVG plots for people, MCAP recordings (Foxglove
-//! schemas) for viewers and for rebuilding reports.
+//! schemas) for viewers and for rebuilding reports, and self-contained HTML
+//! run reports.
 #![warn(missing_docs)]
 
 pub mod contour;
@@ -7,3 +8,4 @@ pub mod foxglove;
 pub mod gantt;
 pub mod plot;
 pub mod recording;
+pub mod report;
