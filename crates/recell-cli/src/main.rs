@@ -27,6 +27,9 @@ struct Cli {
 enum Command {
     /// Run the bundled demonstration in the simulator and write out/demo/.
     Demo(cmd::demo::DemoArgs),
+    /// Gaze-following UR5 from OpenFace 2.0 output; synthetic OpenFace sessions.
+    #[command(subcommand)]
+    Gaze(cmd::gaze::GazeCommand),
     /// Kinematics of the catalog robots (UR5, UR5e, FR3) or a URDF chain.
     #[command(subcommand)]
     Kin(cmd::kin::KinCommand),
@@ -45,6 +48,7 @@ fn main() -> ExitCode {
     let out = Output::new(cli.json);
     let result = match cli.command {
         Command::Demo(args) => cmd::demo::run(args, &out),
+        Command::Gaze(c) => cmd::gaze::run(c, &out),
         Command::Kin(c) => cmd::kin::run(c, &out),
     };
     match result {

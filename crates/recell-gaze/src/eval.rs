@@ -432,3 +432,54 @@ pub fn compare(
     }
     Ok(rows)
 }
+
+/// Seeds of the synthetic sessions each filter of the comparison runs on.
+pub const COMPARISON_SEEDS: std::ops::Range<u64> = 1..9;
+
+/// The filters compared: raw, the dissertation's means, and One Euro
+/// settings tuned for the 2–3 Hz and the 20–30 Hz stream.
+pub fn comparison_filters() -> Vec<FilterSpec> {
+    vec![
+        FilterSpec::None,
+        FilterSpec::Mean { window: 5 },
+        FilterSpec::Mean { window: 10 },
+        FilterSpec::OneEuro { min_cutoff_hz: 0.02, beta: 1.5 },
+        FilterSpec::OneEuro { min_cutoff_hz: 0.5, beta: 4.0 },
+    ]
+}
+
+/// A scenario of the filter comparison.
+#[derive(Debug, Clone, Copy)]
+pub struct ComparisonCase {
+    /// Name in tables and JSON.
+    pub name: &'static str,
+    /// The sessions.
+    pub synth: crate::synth::SynthConfig,
+    /// The run (stale-data and filter-reset time suited to the rate).
+    pub run: RunConfig,
+}
+
+/// The four cases: the dissertation loop's 2–3 Hz and OpenFace's 20–30 Hz,
+/// each with OpenFace-like noise and with a steadier tracker.
+pub fn comparison_cases() -> Vec<ComparisonCase> {
+    use crate::synth::{NoiseModel, SynthConfig};
+    let slow = RunConfig { stale_after_s: 2.0, reset_gap_s: 2.0, ..RunConfig::default() };
+    let fast = RunConfig::default();
+    let loop_rate = SynthConfig::dissertation_loop();
+    let openface = SynthConfig::default();
+    let steady = NoiseModel::steady();
+    vec![
+        ComparisonCase { name: "dissertation loop 2-3 Hz, OpenFace-like noise", synth: loop_rate, run: slow },
+        ComparisonCase {
+            name: "dissertation loop 2-3 Hz, steady tracker",
+            synth: crate::synth::SynthConfig { noise: steady, ..loop_rate },
+            run: slow,
+        },
+        ComparisonCase { name: "OpenFace 20-30 Hz, OpenFace-like noise", synth: openface, run: fast },
+        ComparisonCase {
+            name: "OpenFace 20-30 Hz, steady tracker",
+            synth: crate::synth::SynthConfig { noise: steady, ..openface },
+            run: fast,
+        },
+    ]
+}

@@ -59,6 +59,15 @@ pub struct NoiseModel {
     pub nan_fraction: f64,
 }
 
+impl NoiseModel {
+    /// A steadier tracker: the same per-eye error (mostly vergence), but
+    /// frame-to-frame and drift errors of the binocular mean of 0.15° per
+    /// axis and no outliers.
+    pub fn steady() -> Self {
+        Self { common_deg: 0.15, drift_deg: 0.15, outlier_fraction: 0.0, ..Self::default() }
+    }
+}
+
 impl Default for NoiseModel {
     fn default() -> Self {
         Self {
@@ -125,12 +134,14 @@ impl Default for SynthConfig {
 
 impl SynthConfig {
     /// The dissertation-loop scenario: the rows its MATLAB loop processed.
-    /// The lags of 4.3.4 (about 1 s raw, 3 s with N = 5, 4 s with N = 10)
-    /// imply a moving-mean sample period near 0.7 s, since N samples `T`
-    /// apart lag by `(N − 1) T / 2`; we model 1.2–1.8 Hz and the slow
-    /// tracing of the tests (an edge took about 20 s: fixations of 8–12 s).
+    /// At OpenFace's 20–30 Hz a mean of N samples `T` apart lags by only
+    /// `(N − 1) T / 2` = 0.08 s (N = 5) and 0.18 s (N = 10), far from the
+    /// 2 s and 3 s that 4.3.4 adds to the raw 1 s; those imply that the
+    /// filter saw a new sample only every 0.3–0.5 s. We model 2–3 Hz (our
+    /// inference: the text gives no loop rate) and the slow tracing of the
+    /// tests (an edge took about 20 s: fixations of 8–12 s).
     pub fn dissertation_loop() -> Self {
-        Self { rate_hz: [1.2, 1.8], fixation_s: [8.0, 12.0], away_s: 8.0, ..Self::default() }
+        Self { rate_hz: [2.0, 3.0], fixation_s: [8.0, 12.0], away_s: 8.0, ..Self::default() }
     }
 }
 

@@ -1,0 +1,370 @@
+//! `recell gaze follow|simulate`: the gaze-following UR5 of section 4.3 on
+//! the simulated arm, from an OpenFace 2.0 CSV (a finished file, a file
+//! OpenFace is still writing, or standard input), and the synthetic
+//! OpenFace generator.
+
+use std::fs::File;
+use std::io::{BufReader, BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use clap::{Args, Subcommand, ValueEnum};
+use recell_gaze::eval::{FollowLoop, Metrics, RunConfig, Trace, evaluate, run_replay};
+use recell_gaze::synth::{Script, SynthConfig, read_script, write_script, write_session};
+use recell_gaze::{FilterSpec, GazeFollower, GazeSample, ReaderConfig, SkipCounts, TailReader, read_all};
+use recell_io::plot::{ChartSpec, Series, line_chart};
+use recell_kin::Chain;
+use serde_json::json;
+
+use crate::output::{Output, bad_input};
+
+/// Gaze subcommands.
+#[derive(Debug, Subcommand)]
+pub enum GazeCommand {
+    /// Drive the simulated UR5 from an OpenFace CSV and report lag, jitter and tracking.
+    Follow(FollowArgs),
+    /// Write a synthetic OpenFace 2.0 CSV of an operator tracing a rectangle.
+    Simulate(SimulateArgs),
+}
+
+/// Arguments of `recell gaze follow`.
+#[derive(Debug, Args)]
+pub struct FollowArgs {
+    /// OpenFace FeatureExtraction CSV; `-` reads standard input.
+    #[arg(long)]
+    pub openface: PathBuf,
+    /// Follow the file while OpenFace writes it (wait for it, read new rows,
+    /// control in real time at 125 Hz).
+    #[arg(long)]
+    pub live: bool,
+    /// Filter: none, mean:N or one-euro:MIN_CUTOFF,BETA.
+    #[arg(long, default_value = "none")]
+    pub filter: String,
+    /// The true gaze (script CSV from `gaze simulate`); default: FILE's
+    /// `.truth.csv` sibling when it exists.
+    #[arg(long)]
+    pub truth: Option<PathBuf>,
+    /// Stop the arm when no valid sample came for this long, s.
+    #[arg(long, default_value_t = 1.0)]
+    pub stale_after: f64,
+    /// Live mode: end after this long without new rows, s.
+    #[arg(long, default_value_t = 5.0)]
+    pub idle_timeout: f64,
+    /// Rows with a lower tracker confidence are skipped.
+    #[arg(long, default_value_t = 0.75)]
+    pub min_confidence: f64,
+    /// Folder for the plots (figs. 4.12–4.17) and the trace CSV.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// Which synthetic session.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum Scenario {
+    /// OpenFace's own irregular 20–30 Hz, fixations of 2–4 s.
+    Openface,
+    /// The rows the dissertation's MATLAB loop processed: 2–3 Hz, fixations of 8–12 s.
+    Dissertation,
+}
+
+/// Arguments of `recell gaze simulate`.
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// The CSV to write.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Seed of the session.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Rate and pace of the session.
+    #[arg(long, value_enum, default_value = "openface")]
+    pub scenario: Scenario,
+    /// Separate fields by ", " as OpenFace up to 2.0.x did.
+    #[arg(long)]
+    pub spaced: bool,
+}
+
+/// The UR5 CB3 with the RG2 of the gaze experiments.
+pub(crate) fn ur5_rg2() -> Chain {
+    recell_kin::ur5().with_tool(recell_kin::catalog::rg2_tool())
+}
+
+/// The scenario's session parameters.
+pub fn scenario_config(scenario: Scenario, seed: u64) -> SynthConfig {
+    let base = match scenario {
+        Scenario::Openface => SynthConfig::default(),
+        Scenario::Dissertation => SynthConfig::dissertation_loop(),
+    };
+    SynthConfig { seed, ..base }
+}
+
+/// Runs a gaze subcommand.
+pub fn run(command: GazeCommand, out: &Output) -> anyhow::Result<()> {
+    match command {
+        GazeCommand::Follow(args) => follow(args, out),
+        GazeCommand::Simulate(args) => simulate(args, out),
+    }
+}
+
+fn truth_path_for(csv: &Path) -> PathBuf {
+    csv.with_extension("truth.csv")
+}
+
+fn simulate(args: SimulateArgs, out: &Output) -> anyhow::Result<()> {
+    let config = SynthConfig { spaced_header: args.spaced, ..scenario_config(args.scenario, args.seed) };
+    if let Some(parent) = args.out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
+    }
+    let file = File::create(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    let mut writer = BufWriter::new(file);
+    let (script, summary) = write_session(&config, &mut writer).with_context(|| format!("writing {}", args.out.display()))?;
+    writer.flush().with_context(|| format!("writing {}", args.out.display()))?;
+    let truth = truth_path_for(&args.out);
+    let mut truth_file = BufWriter::new(File::create(&truth).with_context(|| format!("creating {}", truth.display()))?);
+    write_script(&script, &mut truth_file).and_then(|_| truth_file.flush()).with_context(|| format!("writing {}", truth.display()))?;
+    let fixations = script.segments.iter().filter(|s| s.fixation.is_some()).count();
+    let doc = json!({
+        "csv": args.out.display().to_string(),
+        "truth": truth.display().to_string(),
+        "seed": args.seed,
+        "scenario": format!("{:?}", args.scenario).to_lowercase(),
+        "rows": summary.rows,
+        "failed_rows": summary.failed_rows,
+        "duration_s": summary.duration_s,
+        "fixations": fixations,
+        "per_eye_mean_error_deg": summary.per_eye_mean_error_deg,
+        "binocular_mean_error_deg": summary.binocular_mean_error_deg,
+    });
+    out.emit(&doc, || {
+        format!(
+            "wrote {} ({} rows, {:.1} s, {} fixations; mean error per eye {:.1}°, both eyes {:.1}°)\nand the true gaze to {}\n",
+            args.out.display(),
+            summary.rows,
+            summary.duration_s,
+            fixations,
+            summary.per_eye_mean_error_deg,
+            summary.binocular_mean_error_deg,
+            truth.display()
+        )
+    })
+}
+
+fn follow(args: FollowArgs, out: &Output) -> anyhow::Result<()> {
+    let filter: FilterSpec = args.filter.parse().map_err(|e| bad_input(format!("--filter: {e}")))?;
+    if !(args.stale_after > 0.0 && args.stale_after.is_finite()) {
+        return Err(bad_input("--stale-after must be a positive number of seconds"));
+    }
+    if !(args.idle_timeout > 0.0 && args.idle_timeout.is_finite()) {
+        return Err(bad_input("--idle-timeout must be a positive number of seconds"));
+    }
+    if !(0.0..=1.0).contains(&args.min_confidence) {
+        return Err(bad_input("--min-confidence must be in [0, 1]"));
+    }
+    let stdin = args.openface.as_os_str() == "-";
+    if stdin && args.live {
+        return Err(bad_input("--live follows a file; standard input is read as it comes without it"));
+    }
+    let reader_config = ReaderConfig { min_confidence: args.min_confidence, ..ReaderConfig::default() };
+    let config = RunConfig { filter, stale_after_s: args.stale_after, reset_gap_s: args.stale_after, ..RunConfig::default() };
+    let truth_path = args.truth.clone().or_else(|| {
+        let p = truth_path_for(&args.openface);
+        (!stdin && p.exists()).then_some(p)
+    });
+    let chain = ur5_rg2();
+    let (trace, rows_read, skipped) = if args.live {
+        run_live(&args, chain.clone(), config, reader_config, out)?
+    } else {
+        let name = args.openface.display().to_string();
+        let read = if stdin {
+            read_all(std::io::stdin().lock(), "stdin", &reader_config)
+        } else {
+            let file = File::open(&args.openface).map_err(|e| bad_input(format!("{name}: {e}")))?;
+            read_all(BufReader::new(file), &name, &reader_config)
+        };
+        let read = read.map_err(|e| match e {
+            recell_gaze::GazeError::Io { .. } => anyhow::Error::new(e),
+            other => bad_input(format!("{name}: {other}")),
+        })?;
+        if read.samples.is_empty() {
+            return Err(bad_input(format!("{name}: no valid OpenFace rows ({} read, all skipped)", read.rows_read)));
+        }
+        let trace = run_replay(chain.clone(), &read.samples, config)?;
+        (trace, read.rows_read, read.skipped)
+    };
+    let script = match &truth_path {
+        Some(p) => {
+            let text = std::fs::read_to_string(p).map_err(|e| bad_input(format!("{}: {e}", p.display())))?;
+            Some(read_script(&text).map_err(|e| bad_input(format!("{}: {e}", p.display())))?)
+        }
+        None => None,
+    };
+    let follower = GazeFollower::new(chain, config.follower)?;
+    let metrics = evaluate(&trace, script.as_ref(), &follower);
+    let mut plots = Vec::new();
+    if let Some(dir) = &args.out {
+        plots = write_plots(dir, &trace, script.as_ref(), &filter)?;
+    }
+    let doc = json!({
+        "openface": args.openface.display().to_string(),
+        "truth": truth_path.as_ref().map(|p| p.display().to_string()),
+        "filter": filter.to_string(),
+        "rows_read": rows_read,
+        "rows_skipped": skipped.total(),
+        "skipped": skipped,
+        "lag_s": metrics.lag_s,
+        "tcp_lag_s": metrics.tcp_lag_s,
+        "jitter_rest_m": metrics.jitter_rest_m,
+        "tracking_error_rms_m": metrics.tracking_error_rms_m,
+        "fixations": metrics.fixations,
+        "fixations_reached": metrics.fixations_reached,
+        "time_within_stop_s": metrics.time_within_stop_s,
+        "returns_home": metrics.returns_home,
+        "max_tcp_speed_m_s": metrics.max_tcp_speed_m_s,
+        "plots": plots,
+    });
+    out.emit(&doc, || human_summary(&args, &filter, rows_read, &skipped, &metrics, script.is_some(), &plots))
+}
+
+fn opt(v: Option<f64>, scale: f64, unit: &str) -> String {
+    v.map_or("n/a (needs --truth)".to_string(), |v| format!("{:.3} {unit}", v * scale))
+}
+
+fn human_summary(
+    args: &FollowArgs,
+    filter: &FilterSpec,
+    rows_read: u64,
+    skipped: &SkipCounts,
+    m: &Metrics,
+    has_truth: bool,
+    plots: &[String],
+) -> String {
+    let mut s = format!(
+        "gaze follow {} (filter {filter}): {rows_read} rows, {} skipped (failed {}, low confidence {}, non-finite {}, malformed {}, other face {})\n",
+        args.openface.display(),
+        skipped.total(),
+        skipped.failed_tracking,
+        skipped.low_confidence,
+        skipped.non_finite,
+        skipped.malformed,
+        skipped.other_face
+    );
+    let reference = if has_truth { "true gaze" } else { "raw gaze" };
+    s += &format!("  lag of the filtered gaze behind the {reference}: {}\n", opt(m.lag_s, 1.0, "s"));
+    s += &format!("  lag of the TCP behind the true gaze: {}\n", opt(m.tcp_lag_s, 1.0, "s"));
+    s += &format!("  jitter at rest: {}\n", opt(m.jitter_rest_m, 1e3, "mm"));
+    s += &format!("  TCP tracking error (RMS): {}\n", opt(m.tracking_error_rms_m, 1e3, "mm"));
+    if let (Some(f), Some(r)) = (m.fixations, m.fixations_reached) {
+        s += &format!("  fixations reached within 40 mm: {r} of {f}\n");
+    }
+    s += &format!("  returns home: {}, largest TCP speed {:.3} m/s\n", m.returns_home, m.max_tcp_speed_m_s);
+    for p in plots {
+        s += &format!("  wrote {p}\n");
+    }
+    s
+}
+
+/// Live: tail the file, feed new rows as they arrive and tick at 125 Hz in
+/// real time, until no row has come for `--idle-timeout` seconds.
+fn run_live(
+    args: &FollowArgs,
+    chain: Chain,
+    config: RunConfig,
+    reader_config: ReaderConfig,
+    out: &Output,
+) -> anyhow::Result<(Trace, u64, SkipCounts)> {
+    let mut reader = TailReader::new(&args.openface, reader_config);
+    let mut pipeline = FollowLoop::new(chain, config)?;
+    let mut trace = Trace { ticks: Vec::new(), samples: Vec::new() };
+    let mut new = Vec::new();
+    let period = Duration::from_secs_f64(1.0 / config.rate_hz);
+    let start = Instant::now();
+    let mut last_row = Instant::now();
+    let mut rows_seen = 0;
+    let mut waiting_reported = false;
+    let mut next_tick = start;
+    // Sample times in the OpenFace clock are mapped to the wall clock by the
+    // offset at the first sample, so the trace has one time axis.
+    let mut clock_offset: Option<f64> = None;
+    loop {
+        new.clear();
+        reader.poll(&mut new).with_context(|| format!("reading {}", args.openface.display()))?;
+        let now = start.elapsed().as_secs_f64();
+        // Any new row, valid or skipped, shows that OpenFace is still writing.
+        if reader.rows_read() != rows_seen {
+            rows_seen = reader.rows_read();
+            last_row = Instant::now();
+        }
+        if !reader.is_open() && !waiting_reported {
+            out.status(&format!("waiting for {} to appear…", args.openface.display()));
+            waiting_reported = true;
+        }
+        for sample in &new {
+            let offset = *clock_offset.get_or_insert(now - sample.timestamp_s);
+            let shifted = GazeSample { timestamp_s: sample.timestamp_s + offset, ..*sample };
+            if let Some(f) = pipeline.push_sample(&shifted, now) {
+                trace.samples.push(f);
+            }
+        }
+        trace.ticks.push(pipeline.tick(now));
+        if reader.rows_read() > 0 && last_row.elapsed().as_secs_f64() > args.idle_timeout {
+            break;
+        }
+        if reader.rows_read() == 0 && start.elapsed().as_secs_f64() > args.idle_timeout.max(60.0) {
+            anyhow::bail!("{}: no OpenFace rows within {:.0} s", args.openface.display(), args.idle_timeout.max(60.0));
+        }
+        next_tick += period;
+        if let Some(wait) = next_tick.checked_duration_since(Instant::now()) {
+            std::thread::sleep(wait);
+        }
+    }
+    Ok((trace, reader.rows_read(), reader.skipped()))
+}
+
+/// The plots of figs. 4.12–4.17: gaze and TCP paths in the plane, x and y
+/// over time; and the trace as CSV.
+pub(crate) fn write_plots(dir: &Path, trace: &Trace, script: Option<&Script>, filter: &FilterSpec) -> anyhow::Result<Vec<String>> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let raw: Vec<(f64, f64)> = trace.samples.iter().map(|s| (s.raw_xy[0], s.raw_xy[1])).collect();
+    let filtered: Vec<(f64, f64)> = trace.samples.iter().map(|s| (s.filtered_xy[0], s.filtered_xy[1])).collect();
+    let tcp: Vec<(f64, f64)> = trace.ticks.iter().step_by(5).map(|t| (t.tcp[0], t.tcp[1])).collect();
+    let title = format!("Gaze point and TCP in the work plane (filter {filter})");
+    let mut series = vec![
+        Series::scatter("raw gaze", raw.clone()),
+        Series::line(format!("gaze ({filter})"), filtered.clone()),
+        Series::line("TCP", tcp),
+    ];
+    if let Some(script) = script {
+        let truth: Vec<(f64, f64)> = trace.ticks.iter().step_by(5).map(|t| script.point_at(t.t)).map(|p| (p.x, p.y)).collect();
+        series.push(Series::line("true gaze", truth));
+    }
+    let path_svg = dir.join("gaze_path.svg");
+    line_chart(&path_svg, &ChartSpec::new(&title, "x [m]", "y [m]").equal(), &series)?;
+    let mut files = vec![path_svg.display().to_string()];
+    for (axis, name) in [(0usize, "x"), (1, "y")] {
+        let mut series = vec![
+            Series::line(format!("gaze ({filter})"), trace.samples.iter().map(|s| (s.t, s.filtered_xy[axis])).collect()),
+            Series::line("TCP", trace.ticks.iter().step_by(5).map(|t| (t.t, t.tcp[axis])).collect()),
+        ];
+        if let Some(script) = script {
+            series.push(Series::line(
+                "true gaze",
+                trace.ticks.iter().step_by(5).map(|t| (t.t, script.point_at(t.t)[axis])).collect(),
+            ));
+        }
+        let svg = dir.join(format!("gaze_{name}_time.svg"));
+        let title = format!("{name} of the gaze point and the TCP over time (filter {filter})");
+        line_chart(&svg, &ChartSpec::new(&title, "t [s]", &format!("{name} [m]")), &series)?;
+        files.push(svg.display().to_string());
+    }
+    let csv = dir.join("gaze_trace.csv");
+    let mut w = BufWriter::new(File::create(&csv).with_context(|| format!("creating {}", csv.display()))?);
+    writeln!(w, "t_s,target_x_m,target_y_m,tcp_x_m,tcp_y_m,tcp_z_m,mode")?;
+    for t in &trace.ticks {
+        let (x, y) = t.target_xy.map_or((String::new(), String::new()), |p| (format!("{:.5}", p[0]), format!("{:.5}", p[1])));
+        writeln!(w, "{:.4},{x},{y},{:.5},{:.5},{:.5},{:?}", t.t, t.tcp[0], t.tcp[1], t.tcp[2], t.mode)?;
+    }
+    w.flush().with_context(|| format!("writing {}", csv.display()))?;
+    files.push(csv.display().to_string());
+    Ok(files)
+}
