@@ -1,0 +1,55 @@
+//! After construction a full safety tick (controller and supervisor)
+//! allocates nothing, including when new skeletons arrive and the
+//! supervisor's log wraps around.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+mod common;
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn safety_tick_allocates_nothing() {
+    let mut f = common::fixture(64);
+    let before = ALLOCS.load(Ordering::SeqCst);
+    let mut moved = 0.0;
+    for k in 0..2000 {
+        let now = k as f64 * 1e-3;
+        // A new skeleton every 33 ticks, the arm approaching.
+        if k % 33 == 0 {
+            f.operator.time_s = now;
+            for c in f.operator.capsules.iter_mut().skip(2).take(3) {
+                c.a.x -= 0.002;
+                c.b.x -= 0.002;
+            }
+        }
+        let (cmd, _) = common::safety_tick(&mut f, now);
+        for (q, v) in f.q.iter_mut().zip(cmd.qdot()) {
+            *q += v * 1e-3;
+            moved += v.abs();
+        }
+    }
+    let after = ALLOCS.load(Ordering::SeqCst);
+    assert_eq!(after - before, 0, "the safety tick allocated");
+    assert!(moved > 0.0);
+    assert_eq!(f.sup.decisions().count(), 64);
+    // The log keeps the newest decisions in order.
+    let times: Vec<f64> = f.sup.decisions().map(|d| d.time_s).collect();
+    assert!(times.windows(2).all(|w| w[0] < w[1]));
+    assert!((times[63] - 1.999).abs() < 1e-9);
+}
