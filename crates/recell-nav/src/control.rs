@@ -313,19 +313,32 @@ impl PersonAvoidance {
         if track.velocity.norm() > STANDING_SPEED_M_S {
             track.heading = Some(track.velocity.normalize());
         }
+        let heading = track.heading;
+        self.set_person(i, &estimate.position, heading.as_ref());
+    }
+
+    /// Puts person `i`'s repulsor at `position` and, when the person's
+    /// walking direction `heading` (unit) is known, its attractor at the set
+    /// angle and distance, with `R_a = min(R_a, d_local-global)` (eq. 5.26)
+    /// and α = ratio · α̃ for that placement. Without a heading the attractor
+    /// is off. Called by `step`; public to draw the field at a given instant.
+    pub fn set_person(&mut self, i: usize, position: &Point2<f64>, heading: Option<&Vector2<f64>>) {
+        if i >= self.tracks.len() {
+            return;
+        }
         let field = &mut self.tracker.field;
         let rep = &mut field.repulsors[self.first_person_repulsor + i];
-        rep.center = estimate.position;
+        rep.center = *position;
         rep.beta = self.person_repulsor.beta;
         let Some(pa) = self.attractor else { return };
         let att = &mut field.attractors[self.first_person_attractor + i];
-        let Some(heading) = track.heading else {
+        let Some(heading) = heading else {
             att.alpha = 0.0;
             return;
         };
         let (s, c) = pa.angle_rad.sin_cos();
         let dir = Vector2::new(c * heading.x - s * heading.y, s * heading.x + c * heading.y);
-        att.center = estimate.position + dir * pa.distance_m;
+        att.center = position + dir * pa.distance_m;
         let to_goal = (att.center - field.goal.position).norm();
         let radius = pa.radius_m.min(to_goal).max(1e-3);
         att.gamma = self.gamma_30 / (radius * radius);

@@ -355,6 +355,36 @@ impl World {
         })
     }
 
+    /// The field the controller would follow at time `t` with perfect
+    /// knowledge of the people (for `recell field` and plots).
+    pub fn field_at(&mut self, t: f64) -> Field {
+        let first = self.first_person_repulsor;
+        for (i, w) in self.walkers.iter().enumerate() {
+            let p = w.position(t);
+            let ahead = w.position(t + 0.5) - p;
+            let heading = if ahead.norm() > 1e-6 { Some(ahead.normalize()) } else { None };
+            match &mut self.controller {
+                Controller::Person(c) => c.set_person(i, &p, heading.as_ref()),
+                other => {
+                    let rep = &mut other.field_mut().repulsors[first + i];
+                    rep.center = p;
+                    rep.beta = self.scenario.people[i].beta;
+                }
+            }
+        }
+        self.controller.field().clone()
+    }
+
+    /// The scenario.
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// The base model.
+    pub fn base_model(&self) -> &BaseModel {
+        &self.base.model
+    }
+
     /// Runs to the goal or the duration.
     pub fn run(mut self, options: RunOptions) -> RunResult {
         let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
