@@ -275,6 +275,8 @@ impl GazeFollower {
     /// One control tick: measured joint positions `q` and the gaze input;
     /// returns the joint velocities to command for the next `dt` seconds.
     /// A non-finite `q` commands zero velocity. Allocation-free.
+    // Per-joint arrays (q, limits, speeds) are indexed in parallel.
+    #[allow(clippy::needless_range_loop)]
     pub fn step(&mut self, q: &[f64; DOF], gaze: GazeInput, dt: f64) -> FollowerOutput {
         let stop = FollowerOutput {
             qdot: [0.0; DOF],

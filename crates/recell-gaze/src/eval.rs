@@ -11,13 +11,13 @@ use nalgebra::{Point3, Vector2};
 use recell_kin::{Chain, ChainData, forward_kinematics};
 use serde::Serialize;
 
+use crate::GazeError;
 use crate::controller::{FollowerConfig, GazeFollower, GazeInput, Mode};
 use crate::filter::{FilterSpec, GazeFilter};
 use crate::openface::GazeSample;
 use crate::sim::SimUr5;
 use crate::synth::Script;
 use crate::target::{GazeRayMapping, GazeTarget};
-use crate::GazeError;
 
 /// Parameters of a run.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -291,7 +291,9 @@ pub fn evaluate(trace: &Trace, script: Option<&Script>, follower: &GazeFollower)
         .fold(0.0, f64::max);
     // Cross-correlations on every other tick (16 ms at 125 Hz).
     let every = 2;
-    let pick = |f: &dyn Fn(&Tick) -> Option<[f64; 2]>| -> Vec<Option<[f64; 2]>> { ticks.iter().step_by(every).map(f).collect() };
+    let pick = |f: &dyn Fn(&Tick) -> Option<[f64; 2]>| -> Vec<Option<[f64; 2]>> {
+        ticks.iter().step_by(every).map(f).collect()
+    };
     let Some(script) = script else {
         let reference = pick(&|t| t.raw_xy);
         let response = pick(&|t| t.target_xy);

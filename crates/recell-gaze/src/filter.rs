@@ -33,16 +33,12 @@ impl MovingMean {
     /// samples longer than `reset_gap_s` (or time going back) starts afresh.
     pub fn new(window: usize, reset_gap_s: f64) -> Result<Self, GazeError> {
         if window == 0 || window > MAX_WINDOW {
-            return Err(GazeError::BadConfig { field: "window", reason: format!("{window} is not in 1..={MAX_WINDOW}") });
+            return Err(GazeError::BadConfig {
+                field: "window",
+                reason: format!("{window} is not in 1..={MAX_WINDOW}"),
+            });
         }
-        Ok(Self {
-            window,
-            reset_gap_s,
-            buffer: [Vector2::zeros(); MAX_WINDOW],
-            len: 0,
-            head: 0,
-            last_t: f64::NAN,
-        })
+        Ok(Self { window, reset_gap_s, buffer: [Vector2::zeros(); MAX_WINDOW], len: 0, head: 0, last_t: f64::NAN })
     }
 
     /// Adds the sample taken at `t` and returns the mean of the window.
@@ -116,7 +112,7 @@ impl OneEuro {
     /// Adds the sample taken at `t` and returns the filtered value.
     pub fn filter(&mut self, t: f64, x: Vector2<f64>) -> Vector2<f64> {
         let dt = t - self.last_t;
-        if !self.started || !(dt >= 0.0) || dt > self.params.reset_gap_s {
+        if !self.started || dt.is_nan() || dt < 0.0 || dt > self.params.reset_gap_s {
             self.started = true;
             self.last_t = t;
             self.estimate = x;
@@ -204,8 +200,8 @@ impl FromStr for FilterSpec {
 pub enum GazeFilter {
     /// Passes samples through.
     None,
-    /// Moving mean.
-    Mean(MovingMean),
+    /// Moving mean (boxed: its window buffer is large).
+    Mean(Box<MovingMean>),
     /// One Euro.
     OneEuro(OneEuro),
 }
@@ -215,7 +211,7 @@ impl GazeFilter {
     pub fn new(spec: FilterSpec, reset_gap_s: f64) -> Result<Self, GazeError> {
         Ok(match spec {
             FilterSpec::None => Self::None,
-            FilterSpec::Mean { window } => Self::Mean(MovingMean::new(window, reset_gap_s)?),
+            FilterSpec::Mean { window } => Self::Mean(Box::new(MovingMean::new(window, reset_gap_s)?)),
             FilterSpec::OneEuro { min_cutoff_hz, beta } => {
                 Self::OneEuro(OneEuro::new(OneEuroParams { min_cutoff_hz, beta, d_cutoff_hz: 1.0, reset_gap_s })?)
             }
@@ -281,8 +277,8 @@ mod tests {
 
     #[test]
     fn one_euro_passes_a_constant_exactly() {
-        let mut f = OneEuro::new(OneEuroParams { min_cutoff_hz: 0.5, beta: 3.0, d_cutoff_hz: 1.0, reset_gap_s: 1.0 })
-            .unwrap();
+        let mut f =
+            OneEuro::new(OneEuroParams { min_cutoff_hz: 0.5, beta: 3.0, d_cutoff_hz: 1.0, reset_gap_s: 1.0 }).unwrap();
         let c = Vector2::new(-0.4123456789, 0.1987654321);
         let mut t = 0.0;
         for k in 0..500 {

@@ -45,6 +45,8 @@ impl SimUr5 {
 
     /// Applies `qdot` for `dt` seconds (explicit Euler, as the UR's `speedj`
     /// integrates). Non-finite commands count as zero.
+    // Per-joint arrays are indexed in parallel.
+    #[allow(clippy::needless_range_loop)]
     pub fn step(&mut self, qdot: &[f64; DOF], dt: f64) {
         for i in 0..DOF {
             let command = if qdot[i].is_finite() { qdot[i] } else { 0.0 };

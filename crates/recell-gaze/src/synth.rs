@@ -305,8 +305,7 @@ pub fn write_session(config: &SynthConfig, out: &mut impl Write) -> std::io::Res
         let lateral = camera_from_base.rotation.inverse() * Vector3::x() * 0.032;
         // Eye 0 is the left one in the image: smaller image x.
         let eye_pos = [head - lateral, head + lateral];
-        let true_dir: [Vector3<f64>; 2] =
-            eye_pos.map(|e| camera_from_base.rotation * (target - e).normalize());
+        let true_dir: [Vector3<f64>; 2] = eye_pos.map(|e| camera_from_base.rotation * (target - e).normalize());
         // Errors.
         let dt = 1.0 / rng.random_range(config.rate_hz[0]..=config.rate_hz[1]);
         let decay = (-dt / n.drift_tau_s).exp();
@@ -456,20 +455,18 @@ pub fn read_script(text: &str) -> Result<Script, String> {
         if f.len() != 6 {
             return Err(format!("line {}: expected 6 fields, found {}", i + 1, f.len()));
         }
-        let num = |k: usize| f[k].parse::<f64>().map_err(|_| format!("line {}: field {} is not a number", i + 1, k + 1));
+        let num =
+            |k: usize| f[k].parse::<f64>().map_err(|_| format!("line {}: field {} is not a number", i + 1, k + 1));
         let fixation = if f[0].is_empty() {
             None
         } else {
             Some(f[0].parse::<usize>().map_err(|_| format!("line {}: bad fixation index", i + 1))?)
         };
-        let s = Segment {
-            fixation,
-            start_s: num(1)?,
-            end_s: num(2)?,
-            saccade_s: num(3)?,
-            point_xy_m: [num(4)?, num(5)?],
-        };
-        if !(s.end_s >= s.start_s) || [s.start_s, s.end_s, s.saccade_s, s.point_xy_m[0], s.point_xy_m[1]].iter().any(|v| !v.is_finite()) {
+        let s =
+            Segment { fixation, start_s: num(1)?, end_s: num(2)?, saccade_s: num(3)?, point_xy_m: [num(4)?, num(5)?] };
+        if s.end_s < s.start_s
+            || [s.start_s, s.end_s, s.saccade_s, s.point_xy_m[0], s.point_xy_m[1]].iter().any(|v| !v.is_finite())
+        {
             return Err(format!("line {}: times or point not finite or out of order", i + 1));
         }
         segments.push(s);

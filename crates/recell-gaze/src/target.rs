@@ -53,7 +53,7 @@ impl GazeRayMapping {
     /// be unit).
     pub fn target_from_ray(&self, origin_in_camera: &Point3<f64>, direction_in_camera: &Vector3<f64>) -> GazeTarget {
         let norm = direction_in_camera.norm();
-        if !(norm > 1e-9) || !norm.is_finite() {
+        if !norm.is_finite() || norm <= 1e-9 {
             return GazeTarget::Away;
         }
         let origin = self.base_from_camera * origin_in_camera;
@@ -63,7 +63,7 @@ impl GazeRayMapping {
             return GazeTarget::Away;
         }
         let s = (self.plane_z - origin.z) / direction.z;
-        if !(s > 0.0) || s > self.max_range_m {
+        if s.is_nan() || s <= 0.0 || s > self.max_range_m {
             return GazeTarget::Away;
         }
         let hit = origin + direction * s;
@@ -123,13 +123,7 @@ impl Default for SetupGeometry {
     /// 4.3.1's distances; the heights are our model of a standing operator at
     /// a bench (the text gives none): camera lens 0.15 m, eyes 0.7 m above it.
     fn default() -> Self {
-        Self {
-            camera_distance_m: 1.3,
-            camera_height_m: 0.15,
-            operator_distance_m: 0.8,
-            eye_height_m: 0.7,
-            tcp_z: 0.30,
-        }
+        Self { camera_distance_m: 1.3, camera_height_m: 0.15, operator_distance_m: 0.8, eye_height_m: 0.7, tcp_z: 0.30 }
     }
 }
 

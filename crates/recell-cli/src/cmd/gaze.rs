@@ -118,11 +118,14 @@ fn simulate(args: SimulateArgs, out: &Output) -> anyhow::Result<()> {
     }
     let file = File::create(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     let mut writer = BufWriter::new(file);
-    let (script, summary) = write_session(&config, &mut writer).with_context(|| format!("writing {}", args.out.display()))?;
+    let (script, summary) =
+        write_session(&config, &mut writer).with_context(|| format!("writing {}", args.out.display()))?;
     writer.flush().with_context(|| format!("writing {}", args.out.display()))?;
     let truth = truth_path_for(&args.out);
     let mut truth_file = BufWriter::new(File::create(&truth).with_context(|| format!("creating {}", truth.display()))?);
-    write_script(&script, &mut truth_file).and_then(|_| truth_file.flush()).with_context(|| format!("writing {}", truth.display()))?;
+    write_script(&script, &mut truth_file)
+        .and_then(|_| truth_file.flush())
+        .with_context(|| format!("writing {}", truth.display()))?;
     let fixations = script.segments.iter().filter(|s| s.fixation.is_some()).count();
     let doc = json!({
         "csv": args.out.display().to_string(),
@@ -166,7 +169,8 @@ fn follow(args: FollowArgs, out: &Output) -> anyhow::Result<()> {
         return Err(bad_input("--live follows a file; standard input is read as it comes without it"));
     }
     let reader_config = ReaderConfig { min_confidence: args.min_confidence, ..ReaderConfig::default() };
-    let config = RunConfig { filter, stale_after_s: args.stale_after, reset_gap_s: args.stale_after, ..RunConfig::default() };
+    let config =
+        RunConfig { filter, stale_after_s: args.stale_after, reset_gap_s: args.stale_after, ..RunConfig::default() };
     let truth_path = args.truth.clone().or_else(|| {
         let p = truth_path_for(&args.openface);
         (!stdin && p.exists()).then_some(p)
@@ -323,7 +327,12 @@ fn run_live(
 
 /// The plots of figs. 4.12–4.17: gaze and TCP paths in the plane, x and y
 /// over time; and the trace as CSV.
-pub(crate) fn write_plots(dir: &Path, trace: &Trace, script: Option<&Script>, filter: &FilterSpec) -> anyhow::Result<Vec<String>> {
+pub(crate) fn write_plots(
+    dir: &Path,
+    trace: &Trace,
+    script: Option<&Script>,
+    filter: &FilterSpec,
+) -> anyhow::Result<Vec<String>> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let raw: Vec<(f64, f64)> = trace.samples.iter().map(|s| (s.raw_xy[0], s.raw_xy[1])).collect();
     let filtered: Vec<(f64, f64)> = trace.samples.iter().map(|s| (s.filtered_xy[0], s.filtered_xy[1])).collect();
@@ -335,7 +344,8 @@ pub(crate) fn write_plots(dir: &Path, trace: &Trace, script: Option<&Script>, fi
         Series::line("TCP", tcp),
     ];
     if let Some(script) = script {
-        let truth: Vec<(f64, f64)> = trace.ticks.iter().step_by(5).map(|t| script.point_at(t.t)).map(|p| (p.x, p.y)).collect();
+        let truth: Vec<(f64, f64)> =
+            trace.ticks.iter().step_by(5).map(|t| script.point_at(t.t)).map(|p| (p.x, p.y)).collect();
         series.push(Series::line("true gaze", truth));
     }
     let path_svg = dir.join("gaze_path.svg");
@@ -343,7 +353,10 @@ pub(crate) fn write_plots(dir: &Path, trace: &Trace, script: Option<&Script>, fi
     let mut files = vec![path_svg.display().to_string()];
     for (axis, name) in [(0usize, "x"), (1, "y")] {
         let mut series = vec![
-            Series::line(format!("gaze ({filter})"), trace.samples.iter().map(|s| (s.t, s.filtered_xy[axis])).collect()),
+            Series::line(
+                format!("gaze ({filter})"),
+                trace.samples.iter().map(|s| (s.t, s.filtered_xy[axis])).collect(),
+            ),
             Series::line("TCP", trace.ticks.iter().step_by(5).map(|t| (t.t, t.tcp[axis])).collect()),
         ];
         if let Some(script) = script {
@@ -361,7 +374,8 @@ pub(crate) fn write_plots(dir: &Path, trace: &Trace, script: Option<&Script>, fi
     let mut w = BufWriter::new(File::create(&csv).with_context(|| format!("creating {}", csv.display()))?);
     writeln!(w, "t_s,target_x_m,target_y_m,tcp_x_m,tcp_y_m,tcp_z_m,mode")?;
     for t in &trace.ticks {
-        let (x, y) = t.target_xy.map_or((String::new(), String::new()), |p| (format!("{:.5}", p[0]), format!("{:.5}", p[1])));
+        let (x, y) =
+            t.target_xy.map_or((String::new(), String::new()), |p| (format!("{:.5}", p[0]), format!("{:.5}", p[1])));
         writeln!(w, "{:.4},{x},{y},{:.5},{:.5},{:.5},{:?}", t.t, t.tcp[0], t.tcp[1], t.tcp[2], t.mode)?;
     }
     w.flush().with_context(|| format!("writing {}", csv.display()))?;

@@ -57,10 +57,16 @@ pub fn run(dir: &Path, out: &Output) -> anyhow::Result<Leg> {
             let (a, b) = (&charts[i - 1], &charts[i]);
             let mut series = Vec::new();
             for (name, rows) in [a, b] {
-                let means: Vec<(f64, f64)> =
-                    rows.iter().filter(|r| r.filter == "none" || r.filter.starts_with("mean")).map(|r| (r.lag_s, r.jitter_rest_m * 1e3)).collect();
-                let euro: Vec<(f64, f64)> =
-                    rows.iter().filter(|r| r.filter.starts_with("one-euro")).map(|r| (r.lag_s, r.jitter_rest_m * 1e3)).collect();
+                let means: Vec<(f64, f64)> = rows
+                    .iter()
+                    .filter(|r| r.filter == "none" || r.filter.starts_with("mean"))
+                    .map(|r| (r.lag_s, r.jitter_rest_m * 1e3))
+                    .collect();
+                let euro: Vec<(f64, f64)> = rows
+                    .iter()
+                    .filter(|r| r.filter.starts_with("one-euro"))
+                    .map(|r| (r.lag_s, r.jitter_rest_m * 1e3))
+                    .collect();
                 let noise = name.split(", ").nth(1).unwrap_or(name);
                 series.push(Series::line(format!("raw, mean 5, mean 10 ({noise})"), means));
                 series.push(Series::scatter(format!("One Euro ({noise})"), euro));
