@@ -33,6 +33,8 @@ enum Command {
     /// Kinematics of the catalog robots (UR5, UR5e, FR3) or a URDF chain.
     #[command(subcommand)]
     Kin(cmd::kin::KinCommand),
+    /// Disassembly planning: who does which step when (random list scheduling or the optimiser).
+    Plan(cmd::plan::PlanArgs),
 }
 
 fn main() -> ExitCode {
@@ -50,6 +52,7 @@ fn main() -> ExitCode {
         Command::Demo(args) => cmd::demo::run(args, &out),
         Command::Gaze(c) => cmd::gaze::run(c, &out),
         Command::Kin(c) => cmd::kin::run(c, &out),
+        Command::Plan(args) => cmd::plan::run(args, &out, cli.json),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

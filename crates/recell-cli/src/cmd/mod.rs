@@ -3,3 +3,4 @@
 pub mod demo;
 pub mod gaze;
 pub mod kin;
+pub mod plan;
