@@ -10,9 +10,9 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use clap::{Args, Subcommand, ValueEnum};
-use recell_gaze::eval::{FollowLoop, Metrics, RunConfig, Trace, evaluate, run_replay};
+use recell_gaze::eval::{FollowLoop, Metrics, RunConfig, Tick, Trace, evaluate, run_replay};
 use recell_gaze::synth::{Script, SynthConfig, read_script, write_script, write_session};
-use recell_gaze::{FilterSpec, GazeFollower, GazeSample, ReaderConfig, SkipCounts, TailReader, read_all};
+use recell_gaze::{FilterSpec, GazeFollower, ReaderConfig, SkipCounts, TailReader, read_all};
 use recell_io::plot::{ChartSpec, Series, line_chart};
 use recell_kin::Chain;
 use serde_json::json;
@@ -287,8 +287,7 @@ fn run_live(
     let mut rows_seen = 0;
     let mut waiting_reported = false;
     let mut next_tick = start;
-    // Sample times in the OpenFace clock are mapped to the wall clock by the
-    // offset at the first sample, so the trace has one time axis.
+    // Wall clock minus OpenFace clock, fixed at the first sample.
     let mut clock_offset: Option<f64> = None;
     loop {
         new.clear();
@@ -304,13 +303,18 @@ fn run_live(
             waiting_reported = true;
         }
         for sample in &new {
-            let offset = *clock_offset.get_or_insert(now - sample.timestamp_s);
-            let shifted = GazeSample { timestamp_s: sample.timestamp_s + offset, ..*sample };
-            if let Some(f) = pipeline.push_sample(&shifted, now) {
+            clock_offset.get_or_insert(now - sample.timestamp_s);
+            if let Some(f) = pipeline.push_sample(sample, now) {
                 trace.samples.push(f);
             }
         }
-        trace.ticks.push(pipeline.tick(now));
+        let tick = pipeline.tick(now);
+        // Ticks are recorded on OpenFace's clock (that of the samples and of
+        // a truth file) once the first sample has fixed the offset; before
+        // it the arm waits at home.
+        if let Some(offset) = clock_offset {
+            trace.ticks.push(Tick { t: now - offset, ..tick });
+        }
         if reader.rows_read() > 0 && last_row.elapsed().as_secs_f64() > args.idle_timeout {
             break;
         }
