@@ -1,0 +1,123 @@
+//! Malformed inputs of each kind are rejected with a message that says what
+//! and where.
+
+use std::path::Path;
+
+use recell_plan::bundled::{BOLT_CELL_TOML, BOLT_TASKS_CSV, bolt_cell, bolt_tasks};
+use recell_plan::io::{cell_from_toml_str, load_tasks, tasks_from_csv_str, tasks_from_toml_str};
+use recell_plan::{Instance, PlanError};
+
+fn csv_with(edit: impl Fn(&str) -> String) -> String {
+    edit(BOLT_TASKS_CSV)
+}
+
+fn instance_error(csv: &str, cell: &str) -> String {
+    let tasks = tasks_from_csv_str("tasks.csv", csv).unwrap();
+    let cell = cell_from_toml_str("cell.toml", cell).unwrap();
+    Instance::new(&tasks, &cell).unwrap_err().to_string()
+}
+
+#[test]
+fn unknown_predecessor_and_zone() {
+    let e = instance_error(&csv_with(|s| s.replace(",D45;D5,", ",D45;D99,")), BOLT_CELL_TOML);
+    assert_eq!(e, "task D46: unknown predecessor `D99`");
+    let e = instance_error(&csv_with(|s| s.replacen(",tray,", ",attic,", 1)), BOLT_CELL_TOML);
+    assert_eq!(e, "task D40: unknown zone `attic`");
+    let cell = BOLT_CELL_TOML.replace("start_zone = \"robot_station\"", "start_zone = \"garage\"");
+    let e = instance_error(BOLT_TASKS_CSV, &cell);
+    assert_eq!(e, "agent robot: unknown start zone `garage`");
+}
+
+#[test]
+fn duplicate_ids() {
+    let e = instance_error(&csv_with(|s| s.replace("D17,P14", "D16,P14")), BOLT_CELL_TOML);
+    assert_eq!(e, "duplicate task id `D16`");
+    let cell = BOLT_CELL_TOML.replace("id = \"section4\"", "id = \"section5\"");
+    let e = instance_error(BOLT_TASKS_CSV, &cell);
+    assert_eq!(e, "duplicate zone id `section5`");
+}
+
+#[test]
+fn precedence_cycle_is_printed() {
+    // D3 needs D5, which needs D4, which needs D3.
+    let e = instance_error(&csv_with(|s| s.replace("front_connector,bolt,D2,", "front_connector,bolt,D2;D5,")), BOLT_CELL_TOML);
+    assert!(e.starts_with("precedence cycle: "), "{e}");
+    let cycle: Vec<&str> = e.trim_start_matches("precedence cycle: ").split(" -> ").collect();
+    assert_eq!(cycle.first(), cycle.last());
+    let mut members: Vec<&str> = cycle[..cycle.len() - 1].to_vec();
+    members.sort();
+    assert_eq!(members, ["D3", "D4", "D5"]);
+    // Each printed arrow is a precedence of the table: a -> b means a must precede b.
+    let tasks = tasks_from_csv_str("t", &csv_with(|s| s.replace("front_connector,bolt,D2,", "front_connector,bolt,D2;D5,"))).unwrap();
+    for w in cycle.windows(2) {
+        let b = tasks.iter().find(|t| t.id == w[1]).unwrap();
+        assert!(b.predecessors.iter().any(|p| p == w[0]), "{} does not precede {}", w[0], w[1]);
+    }
+}
+
+#[test]
+fn task_no_agent_can_do() {
+    // D1 robot-only, and a cell without robots.
+    let csv = csv_with(|s| s.replace("D1,F1-56,fastener,56,Bolts for Top Cover,40,90,cover,bolt,,nutrunner,346,", "D1,F1-56,fastener,56,Bolts for Top Cover,40,90,cover,bolt,,,,"));
+    let mut cell = bolt_cell();
+    cell.agents.retain(|a| a.kind == recell_plan::AgentKind::Human);
+    let tasks = tasks_from_csv_str("t", &csv).unwrap();
+    let e = Instance::new(&tasks, &cell).unwrap_err().to_string();
+    assert_eq!(e, "task D1: no agent can do it (durations for: robot; agents in the cell: human)");
+}
+
+#[test]
+fn zone_without_coordinates() {
+    let cell = BOLT_CELL_TOML.replace("x_m = 1.35\ny_m = 0.50\nz_m = 0.40\n", "");
+    let e = instance_error(BOLT_TASKS_CSV, &cell);
+    assert_eq!(e, "zone section5: no coordinates (x_m, y_m) and no travel_time_s row for it");
+}
+
+#[test]
+fn negative_or_nan_durations() {
+    let e = instance_error(&csv_with(|s| s.replace(",nutrunner,34,nutrunner_ee,60,", ",nutrunner,-34,nutrunner_ee,60,")), BOLT_CELL_TOML);
+    assert_eq!(e, "task D3: -34 is not a finite number >= 0".replace("task D3:", "task D3 human_s:"));
+    let e = instance_error(&csv_with(|s| s.replace(",nutrunner,34,nutrunner_ee,60,", ",nutrunner,34,nutrunner_ee,NaN,")), BOLT_CELL_TOML);
+    assert_eq!(e, "task D3 robot_s: NaN is not a finite number >= 0");
+    let cell = BOLT_CELL_TOML.replace("tool_change_s = 15.0", "tool_change_s = -1.0");
+    assert_eq!(instance_error(BOLT_TASKS_CSV, &cell), "agent robot tool_change_s: -1 is not a finite number >= 0");
+    let cell = BOLT_CELL_TOML.replace("speed_m_per_s = 0.5", "speed_m_per_s = 0.0");
+    assert_eq!(instance_error(BOLT_TASKS_CSV, &cell), "agent robot speed_m_per_s: 0 is not a finite number >= 0 and > 0");
+}
+
+#[test]
+fn wrong_column_types_name_the_row() {
+    // CSV: row 4 of the file is D3.
+    let csv = csv_with(|s| s.replace(",nutrunner,34,nutrunner_ee,60,", ",nutrunner,thirty,nutrunner_ee,60,"));
+    let e = tasks_from_csv_str("tasks.csv", &csv).unwrap_err().to_string();
+    assert_eq!(e, "tasks.csv row 4, column human_s: expected a number, found `thirty`");
+    // Missing column.
+    let csv = csv_with(|s| s.replacen("robot_s", "robot_time", 1));
+    let e = tasks_from_csv_str("tasks.csv", &csv).unwrap_err().to_string();
+    assert_eq!(e, "tasks.csv row 1, column robot_s: missing column `robot_s` in the header");
+    // A duration without a tool.
+    let csv = csv_with(|s| s.replace(",nutrunner,34,nutrunner_ee,60,", ",,34,nutrunner_ee,60,"));
+    let e = tasks_from_csv_str("tasks.csv", &csv).unwrap_err().to_string();
+    assert_eq!(e, "tasks.csv row 4, column human_tool: task D3 has a duration but no tool");
+    // XLSX made by tools/plan_csv_to_xlsx.py with text in row 5's human_s (D4).
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/bad_duration_type.xlsx");
+    let e = load_tasks(&path).unwrap_err().to_string();
+    assert!(e.ends_with("bad_duration_type.xlsx row 5, column human_s: expected a number, found `about a minute`"), "{e}");
+    // TOML: a string where a number belongs; the message gives the line.
+    let toml = "[[task]]\nid = \"A\"\nzone = \"z\"\nhuman = { duration_s = \"ten\", tool = \"hand\" }\n";
+    let e = tasks_from_toml_str("tasks.toml", toml).unwrap_err();
+    assert!(matches!(e, PlanError::Parse { row: Some(4), .. }), "{e}");
+    // Cell: unknown field.
+    let e = cell_from_toml_str("cell.toml", &BOLT_CELL_TOML.replace("tool_change_s = 5.0", "tool_swap_s = 5.0")).unwrap_err();
+    assert!(e.to_string().contains("tool_swap_s"), "{e}");
+}
+
+#[test]
+fn unknown_format_and_missing_file() {
+    let e = load_tasks(Path::new("tasks.json")).unwrap_err().to_string();
+    assert!(e.contains("unknown task-table format"), "{e}");
+    let e = load_tasks(Path::new("/nonexistent/tasks.csv")).unwrap_err();
+    assert!(matches!(e, PlanError::Io { .. }), "{e}");
+    // The bundled data itself is fine.
+    assert_eq!(bolt_tasks().len(), 46);
+}
