@@ -6,7 +6,7 @@ use nalgebra::{Point3, Vector3};
 use recell_core::distance::sphere_capsule;
 use recell_core::distance_box::{OrientedBox, sphere_box};
 use recell_core::shapes::Sphere;
-use recell_core::skeleton::OperatorCapsules;
+use recell_core::skeleton::{LIMB_COUNT, OperatorCapsules};
 
 use crate::{ArmError, SphereModel};
 
@@ -44,6 +44,10 @@ impl GroupMinimum {
 
 /// Per group, the minimum over its spheres and all valid capsules. `out`
 /// has one slot per group (at least `model.group_count()`).
+///
+/// A pair is only evaluated exactly when a cheap lower bound (the distance
+/// to the capsule's bounding ball) could beat the group's best so far; the
+/// result is the same as evaluating every pair.
 pub fn operator_minima(
     model: &SphereModel,
     spheres_world: &[Sphere],
@@ -53,10 +57,21 @@ pub fn operator_minima(
     for slot in out.iter_mut().take(model.group_count()) {
         *slot = GroupMinimum::NONE;
     }
+    // Bounding ball of each capsule: centre at the axis midpoint.
+    let mut bound_centre = [Point3::origin(); LIMB_COUNT];
+    let mut bound_radius = [0.0; LIMB_COUNT];
+    for (k, cap) in operator.capsules.iter().enumerate() {
+        bound_centre[k] = nalgebra::center(&cap.a, &cap.b);
+        bound_radius[k] = 0.5 * (cap.b - cap.a).norm() + cap.radius_a.max(cap.radius_b);
+    }
     for (i, (spec, sphere)) in model.spheres().iter().zip(spheres_world).enumerate() {
         let best = &mut out[spec.group - 1];
         for (k, cap) in operator.capsules.iter().enumerate() {
             if !operator.valid[k] {
+                continue;
+            }
+            let lower = (sphere.center - bound_centre[k]).norm() - bound_radius[k] - sphere.radius;
+            if lower >= best.distance_m {
                 continue;
             }
             let p = sphere_capsule(sphere, cap)?;
@@ -107,4 +122,46 @@ pub fn box_minima(
 /// The overall minimum of a set of group minima (an invalid minimum if none is valid).
 pub fn overall(minima: &[GroupMinimum]) -> GroupMinimum {
     minima.iter().filter(|m| m.valid).fold(GroupMinimum::NONE, |a, m| if m.distance_m < a.distance_m { *m } else { a })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use recell_core::shapes::Capsule;
+    use recell_kin::{ChainData, Robot, forward_kinematics, fr3};
+
+    /// The culled search finds exactly the minimum of all pairs.
+    #[test]
+    fn culling_gives_the_exhaustive_minimum() {
+        let chain = fr3();
+        let model = SphereModel::fr3_default(&chain).unwrap();
+        let mut data = ChainData::new(&chain);
+        forward_kinematics(&chain, &mut data, &Robot::Fr3.home()).unwrap();
+        let mut spheres = vec![Sphere::new(Point3::origin(), 0.0); 15];
+        model.place(&data, &nalgebra::Isometry3::identity(), &mut spheres);
+        let mut ops = OperatorCapsules::none(0.0);
+        for k in 0..LIMB_COUNT {
+            let f = k as f64;
+            let a = Point3::new(0.6 + 0.05 * (f * 1.3).sin(), -0.4 + 0.07 * f, 0.1 + 0.05 * f);
+            ops.capsules[k] = Capsule::new(a, a + Vector3::new(-0.1 * (f * 0.7).cos(), 0.1, 0.05), 0.05 + 0.005 * f);
+            ops.valid[k] = k != 4;
+        }
+        let mut out = [GroupMinimum::NONE; crate::MAX_GROUPS];
+        operator_minima(&model, &spheres, &ops, &mut out).unwrap();
+        for g in 0..model.group_count() {
+            let mut brute = f64::INFINITY;
+            for (spec, s) in model.spheres().iter().zip(&spheres) {
+                if spec.group != g + 1 {
+                    continue;
+                }
+                for (k, c) in ops.capsules.iter().enumerate() {
+                    if ops.valid[k] {
+                        brute = brute.min(sphere_capsule(s, c).unwrap().distance);
+                    }
+                }
+            }
+            assert_eq!(out[g].distance_m, brute, "group {}", g + 1);
+            assert_ne!(out[g].obstacle, 4);
+        }
+    }
 }
