@@ -8,6 +8,7 @@ pub mod sensor;
 
 pub use sensor::{Noisy, Reading, Sensor, SensorError, SensorSpec};
 pub mod base;
+pub mod camera;
 pub mod people;
 pub mod scenario;
 pub mod sweep;

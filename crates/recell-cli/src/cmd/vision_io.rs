@@ -1,0 +1,82 @@
+//! File helpers shared by the vision subcommands (`markers`, `locate`,
+//! `calibrate`): images, camera and map files, and pose output.
+
+use std::path::Path;
+
+use anyhow::Context;
+use nalgebra::Isometry3;
+use recell_core::frames::{to_rows, to_xyz_rpy};
+use recell_vision::{CameraModel, GrayImage, MarkerMap, VisionError};
+use serde_json::{Value, json};
+
+use crate::output::bad_input;
+
+/// Decodes a PNG or JPEG into grayscale (OpenCV's RGB weights).
+pub fn load_gray(path: &Path) -> anyhow::Result<GrayImage> {
+    let decoded = image::open(path).with_context(|| format!("{}: cannot read image", path.display()))?;
+    let (w, h) = (decoded.width() as usize, decoded.height() as usize);
+    let gray = match decoded {
+        image::DynamicImage::ImageLuma8(g) => GrayImage::from_raw(w, h, g.into_raw())?,
+        other => GrayImage::from_rgb(w, h, other.to_rgb8().as_raw())?,
+    };
+    Ok(gray)
+}
+
+/// Reads a text file, reporting a missing one as bad input.
+pub fn read_text(path: &Path, what: &str) -> anyhow::Result<String> {
+    std::fs::read_to_string(path).map_err(|e| bad_input(format!("{}: cannot read {what}: {e}", path.display())))
+}
+
+fn vision_bad_input(path: &Path, e: VisionError) -> anyhow::Error {
+    bad_input(format!("{}: {e}", path.display()))
+}
+
+/// Reads and validates a camera file.
+pub fn load_camera(path: &Path) -> anyhow::Result<CameraModel> {
+    CameraModel::from_toml_str(&read_text(path, "camera file")?).map_err(|e| vision_bad_input(path, e))
+}
+
+/// Reads and validates a marker map.
+pub fn load_map(path: &Path) -> anyhow::Result<MarkerMap> {
+    MarkerMap::from_toml_str(&read_text(path, "marker map")?).map_err(|e| vision_bad_input(path, e))
+}
+
+/// A pose for JSON: translation, roll-pitch-yaw in degrees, quaternion, matrix.
+pub fn pose_json(a_from_b: &Isometry3<f64>) -> Value {
+    let p = to_xyz_rpy(a_from_b);
+    let q = a_from_b.rotation;
+    json!({
+        "xyz": [p[0], p[1], p[2]],
+        "rpy_deg": [p[3].to_degrees(), p[4].to_degrees(), p[5].to_degrees()],
+        "quat_wxyz": [q.w, q.i, q.j, q.k],
+        "matrix": to_rows(a_from_b),
+    })
+}
+
+/// A pose for people: position in millimetres and angles in degrees.
+pub fn pose_text(a_from_b: &Isometry3<f64>) -> String {
+    let p = to_xyz_rpy(a_from_b);
+    format!(
+        "xyz ({:+.4}, {:+.4}, {:+.4}) m, rpy ({:+.2}, {:+.2}, {:+.2})°",
+        p[0],
+        p[1],
+        p[2],
+        p[3].to_degrees(),
+        p[4].to_degrees(),
+        p[5].to_degrees()
+    )
+}
+
+/// A pose as the TOML the vision files use (`xyz`, `rpy_deg`) under `[table]`.
+pub fn pose_toml(table: &str, comment: &str, a_from_b: &Isometry3<f64>) -> String {
+    let p = to_xyz_rpy(a_from_b);
+    format!(
+        "# {comment}\n[{table}]\nxyz = [{:.6}, {:.6}, {:.6}]\nrpy_deg = [{:.5}, {:.5}, {:.5}]\n",
+        p[0],
+        p[1],
+        p[2],
+        p[3].to_degrees(),
+        p[4].to_degrees(),
+        p[5].to_degrees()
+    )
+}

@@ -1,0 +1,88 @@
+//! A synthetic marker camera on the robot: it renders the table's ArUco
+//! markers as the robot's camera sees them from the current base pose
+//! (perspective projection of the marker images with the camera's lens
+//! model, supersampled, then blur and noise), so that localisation in the
+//! simulated cell starts from pixels, not from ground truth.
+
+use nalgebra::Isometry3;
+use recell_vision::map::MarkerMap;
+use recell_vision::render::{RenderOptions, SceneMarker, render_scene};
+use recell_vision::{CameraModel, GrayImage, VisionError};
+
+/// A camera rigidly mounted on the robot, looking at a marker map placed in the world.
+#[derive(Debug, Clone)]
+pub struct SyntheticCamera {
+    /// Intrinsics and lens distortion.
+    pub model: CameraModel,
+    /// Where the camera sits on the robot: `base_from_camera` (true value,
+    /// which a hand-eye calibration estimates).
+    pub base_from_camera: Isometry3<f64>,
+    /// The markers (and objects) in the battery frame.
+    pub map: MarkerMap,
+    /// Where the battery frame is in the world: `world_from_battery`.
+    pub world_from_battery: Isometry3<f64>,
+    /// Rendering: light, blur, noise (the seed is mixed with the frame number).
+    pub options: RenderOptions,
+    /// White paper around each marker, in cells.
+    pub margin_cells: f64,
+}
+
+impl SyntheticCamera {
+    /// The true pose of the battery frame in the camera for a base pose.
+    pub fn camera_from_battery(&self, world_from_base: &Isometry3<f64>) -> Isometry3<f64> {
+        (world_from_base * self.base_from_camera).inverse() * self.world_from_battery
+    }
+
+    /// The image the camera takes from `world_from_base`; `frame` varies the noise.
+    pub fn capture(&self, world_from_base: &Isometry3<f64>, frame: u64) -> Result<GrayImage, VisionError> {
+        let camera_from_battery = self.camera_from_battery(world_from_base);
+        let markers: Vec<SceneMarker> = self
+            .map
+            .markers
+            .iter()
+            .map(|m| SceneMarker {
+                id: m.id,
+                side: m.side,
+                camera_from_marker: camera_from_battery * m.battery_from_marker,
+                margin_cells: self.margin_cells,
+            })
+            .collect();
+        let options = RenderOptions { seed: self.options.seed ^ frame.wrapping_mul(0x9E37_79B9_7F4A_7C15), ..self.options.clone() };
+        render_scene(&self.model, self.map.dictionary.dictionary(), &markers, &options)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Translation3, UnitQuaternion, Vector3};
+    use recell_vision::map::{MapPoseParams, estimate_map_pose};
+    use recell_vision::{Detector, DetectorParams};
+
+    const MAP: &str = "dictionary = \"6x6_100\"\nmarker_size = 0.067\n\
+        [[markers]]\nid = 0\nxyz = [-0.2, 0.0, 0.0]\nrpy_deg = [90.0, 0.0, -90.0]\n\
+        [[markers]]\nid = 1\nxyz = [-0.2, 0.3, 0.0]\nrpy_deg = [90.0, 0.0, -90.0]\n";
+
+    #[test]
+    fn the_camera_sees_the_table_markers_where_the_geometry_puts_them() {
+        // Markers on a vertical face (normal −x of the battery), the robot 1 m in front.
+        let map = MarkerMap::from_toml_str(MAP).unwrap();
+        // Camera looking along the base's x: camera z = base x, x = −base y, y = −base z.
+        let cam_rot = UnitQuaternion::from_basis_unchecked(&[-Vector3::y(), -Vector3::z(), Vector3::x()]);
+        let cam = SyntheticCamera {
+            model: CameraModel::ideal(1280, 720, 69f64.to_radians()),
+            base_from_camera: Isometry3::from_parts(Translation3::new(0.1, 0.0, 0.0), cam_rot),
+            map,
+            world_from_battery: Isometry3::translation(1.0, -0.15, 0.0),
+            options: RenderOptions { noise_sigma: 2.0, blur_sigma_px: 0.6, ..RenderOptions::default() },
+            margin_cells: 1.5,
+        };
+        let world_from_base = Isometry3::identity();
+        let img = cam.capture(&world_from_base, 0).unwrap();
+        let found = Detector::new(cam.map.dictionary, DetectorParams::default()).unwrap().detect(&img);
+        assert_eq!(found.iter().map(|d| d.id).collect::<Vec<_>>(), vec![0, 1]);
+        let pose = estimate_map_pose(&cam.map, &cam.model, &found, &MapPoseParams::default()).unwrap();
+        let truth = cam.camera_from_battery(&world_from_base);
+        assert!((pose.camera_from_battery.translation.vector - truth.translation.vector).norm() < 0.01);
+    }
+}

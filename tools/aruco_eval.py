@@ -1,0 +1,158 @@
+#!/usr/bin/env python3
+"""Compare recell's ArUco detector with OpenCV's on the evaluation set of
+tools/aruco_evalset.py, in one run on one machine.
+
+    python3 tools/aruco_eval.py --set /tmp/evalset --recell target/release/recell
+
+Both detectors run single-threaded (cv2.setNumThreads(1); recell's detector
+has no threads) on the same decoded grayscale images; timing covers detection
+only (OpenCV: ArucoDetector.detectMarkers; recell: `recell markers bench`).
+OpenCV runs twice: default parameters (no corner refinement) and with
+CORNER_REFINE_SUBPIX. Poses: OpenCV by solvePnP(SOLVEPNP_IPPE_SQUARE) on its
+corners, recell by `recell markers detect --camera`.
+
+Metrics: recall on unoccluded and on occluded markers (a detection matches a
+ground-truth marker of the same id whose corners are all within 5 px, any
+other detection is a false positive), false positives on clutter images,
+median and 90th-percentile corner error of matched unoccluded markers, and
+median translation error of unoccluded markers at 0.8-1.2 m.
+"""
+import argparse
+import json
+import os
+import subprocess
+import time
+
+import cv2
+import numpy as np
+
+aruco = cv2.aruco
+
+
+def match(gt_markers, detections):
+    """Returns (matched [(gt, det_corners, det_index)], false positives)."""
+    used = set()
+    matched = []
+    for g in gt_markers:
+        gc = np.array(g["corners"])
+        for i, (mid, dc) in enumerate(detections):
+            if i in used or mid != g["id"]:
+                continue
+            if np.linalg.norm(np.array(dc) - gc, axis=1).max() < 5.0:
+                used.add(i)
+                matched.append((g, np.array(dc), i))
+                break
+    return matched, len(detections) - len(used)
+
+
+def summarise(name, records, per_image, poses, times):
+    unocc = [m for r in records for m in r["markers"] if not m["occluded"]]
+    occ = [m for r in records for m in r["markers"] if m["occluded"]]
+    found_u = found_o = fp = fp_clutter = 0
+    corner_err = []
+    trans_err = []
+    for r in records:
+        dets = per_image[r["image"]]
+        matched, f = match(r["markers"], [(d[0], d[1]) for d in dets])
+        fp += f
+        if r["clutter"]:
+            fp_clutter += f
+        for g, dc, i in matched:
+            if g["occluded"]:
+                found_o += 1
+                continue
+            found_u += 1
+            corner_err.extend(np.linalg.norm(dc - np.array(g["corners"]), axis=1).tolist())
+            if 0.8 <= g["distance_m"] <= 1.2 and poses.get((r["image"], i)) is not None:
+                trans_err.append(float(np.linalg.norm(np.array(poses[(r["image"], i)]) - np.array(g["tvec"]))))
+    out = {
+        "detector": name,
+        "recall_unoccluded": found_u / max(1, len(unocc)),
+        "recall_occluded": found_o / max(1, len(occ)),
+        "false_positives": fp,
+        "false_positives_on_clutter": fp_clutter,
+        "corner_error_median_px": float(np.median(corner_err)) if corner_err else None,
+        "corner_error_p90_px": float(np.percentile(corner_err, 90)) if corner_err else None,
+        "translation_error_median_mm_at_1m": float(np.median(trans_err)) * 1e3 if trans_err else None,
+        "markers_at_1m": len(trans_err),
+    }
+    for size, ms in times.items():
+        out[f"median_ms_{size}"] = float(np.median(ms))
+    return out
+
+
+def run_opencv(records, root, refine, cams):
+    params = aruco.DetectorParameters()
+    if refine:
+        params.cornerRefinementMethod = aruco.CORNER_REFINE_SUBPIX
+    det = aruco.ArucoDetector(aruco.getPredefinedDictionary(aruco.DICT_6X6_100), params)
+    per_image, poses, times = {}, {}, {}
+    s = 0.067 / 2
+    obj = np.array([[-s, s, 0], [s, s, 0], [s, -s, 0], [-s, -s, 0]], np.float64)
+    for r in records:
+        img = cv2.imread(os.path.join(root, r["image"]), cv2.IMREAD_GRAYSCALE)
+        runs = []
+        for _ in range(3):
+            t0 = time.perf_counter()
+            corners, ids, _ = det.detectMarkers(img)
+            runs.append((time.perf_counter() - t0) * 1e3)
+        times.setdefault(f"{r['width']}x{r['height']}", []).append(sorted(runs)[1])
+        dets = []
+        if ids is not None:
+            for c, i in zip(corners, ids.flatten()):
+                dets.append((int(i), c.reshape(4, 2).tolist()))
+        per_image[r["image"]] = dets
+        K = cams[(r["width"], r["height"])]
+        for i, (_, c) in enumerate(dets):
+            ok, rvec, tvec = cv2.solvePnP(obj, np.array(c, np.float64), K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE)
+            poses[(r["image"], i)] = tvec.reshape(-1).tolist() if ok else None
+    return per_image, poses, times
+
+
+def run_recell(records, root, exe, sizes):
+    per_image, poses, times = {}, {}, {}
+    for (w, h) in sizes:
+        folder = os.path.join(root, f"{w}x{h}")
+        images = sorted(os.path.join(folder, f) for f in os.listdir(folder) if f.endswith(".png"))
+        out = subprocess.run([exe, "markers", "detect", "--json", "--camera", os.path.join(root, f"camera_{w}x{h}.toml"),
+                              *images], check=True, capture_output=True, text=True).stdout
+        for entry in json.loads(out)["images"]:
+            key = os.path.relpath(entry["image"], root)
+            dets = [(m["id"], m["corners"]) for m in entry["markers"]]
+            per_image[key] = dets
+            for i, m in enumerate(entry["markers"]):
+                poses[(key, i)] = m["pose"]["tvec"] if "pose" in m else None
+        bench = json.loads(subprocess.run([exe, "markers", "bench", "--json", folder], check=True, capture_output=True,
+                                          text=True).stdout)
+        times[f"{w}x{h}"] = [p["ms"] for p in bench["per_image"]]
+    return per_image, poses, times
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--set", required=True)
+    ap.add_argument("--recell", default="target/release/recell")
+    args = ap.parse_args()
+    cv2.setNumThreads(1)
+    gt = json.load(open(os.path.join(args.set, "ground_truth.json")))
+    records = gt["images"]
+    sizes = sorted({(r["width"], r["height"]) for r in records})
+    cams = {}
+    for (w, h) in sizes:
+        text = open(os.path.join(args.set, f"camera_{w}x{h}.toml")).read()
+        vals = dict(line.split(" = ") for line in text.splitlines() if " = " in line)
+        cams[(w, h)] = np.array([[float(vals["fx"]), 0, float(vals["cx"])], [0, float(vals["fy"]), float(vals["cy"])], [0, 0, 1]])
+    results = []
+    for name, refine in [("OpenCV default", False), ("OpenCV + SUBPIX", True)]:
+        per_image, poses, times = run_opencv(records, args.set, refine, cams)
+        results.append(summarise(f"{name} ({cv2.__version__})", records, per_image, poses, times))
+    per_image, poses, times = run_recell(records, args.set, args.recell, sizes)
+    results.append(summarise("recell", records, per_image, poses, times))
+    unocc = sum(1 for r in records for m in r["markers"] if not m["occluded"])
+    occ = sum(1 for r in records for m in r["markers"] if m["occluded"])
+    print(f"{len(records)} images ({sum(r['clutter'] for r in records)} clutter), {unocc} unoccluded + {occ} occluded markers")
+    print(json.dumps(results, indent=1))
+
+
+if __name__ == "__main__":
+    main()
