@@ -33,6 +33,14 @@ enum Command {
     /// Kinematics of the catalog robots (UR5, UR5e, FR3) or a URDF chain.
     #[command(subcommand)]
     Kin(cmd::kin::KinCommand),
+    /// ArUco markers: generate, detect (with pose), benchmark the detector.
+    #[command(subcommand)]
+    Markers(cmd::markers::MarkersCommand),
+    /// Pose of a battery object in the arm base frame from one camera image.
+    Locate(cmd::locate::LocateArgs),
+    /// Calibrations: three-point, rigid, Kinect cones, camera-to-arm hand-eye.
+    #[command(subcommand)]
+    Calibrate(cmd::calibrate::CalibrateCommand),
     /// Disassembly planning: who does which step when (random list scheduling or the optimiser).
     Plan(cmd::plan::PlanArgs),
 }
@@ -52,6 +60,9 @@ fn main() -> ExitCode {
         Command::Demo(args) => cmd::demo::run(args, &out),
         Command::Gaze(c) => cmd::gaze::run(c, &out),
         Command::Kin(c) => cmd::kin::run(c, &out),
+        Command::Markers(c) => cmd::markers::run(c, &out),
+        Command::Locate(args) => cmd::locate::run(args, &out),
+        Command::Calibrate(c) => cmd::calibrate::run(c, &out),
         Command::Plan(args) => cmd::plan::run(args, &out, cli.json),
     };
     match result {

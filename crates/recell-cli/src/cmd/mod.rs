@@ -4,3 +4,7 @@ pub mod demo;
 pub mod gaze;
 pub mod kin;
 pub mod plan;
+pub mod calibrate;
+pub mod locate;
+pub mod markers;
+pub mod vision_io;
