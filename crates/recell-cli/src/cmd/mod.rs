@@ -4,6 +4,7 @@ pub mod demo;
 pub mod gaze;
 pub mod kin;
 pub mod plan;
+pub mod sim_arm;
 pub mod calibrate;
 pub mod locate;
 pub mod markers;
