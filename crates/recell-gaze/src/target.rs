@@ -174,6 +174,26 @@ mod tests {
     }
 
     #[test]
+    fn angle_mapping_is_linear_in_the_gaze_angles() {
+        use crate::openface::GazeSample;
+        use nalgebra::Vector2;
+        let mapping =
+            AngleMapping { origin_xy: [-0.55, 0.0], gain_x_m_per_rad: -1.6, gain_y_m_per_rad: 2.0, tcp_z: 0.3 };
+        let sample = GazeSample {
+            frame: 1,
+            face_id: 0,
+            timestamp_s: 0.0,
+            confidence: 0.98,
+            gaze_0_in_camera: -Vector3::z(),
+            gaze_1_in_camera: -Vector3::z(),
+            gaze_angle_rad: Vector2::new(0.1, -0.05),
+            head_in_camera_m: Vector3::new(0.0, 0.0, 0.8),
+            head_rotation_rad: Vector3::zeros(),
+        };
+        assert_eq!(mapping.target(&sample), GazeTarget::Point(Point3::new(-0.55 - 0.16, -0.1, 0.3)));
+    }
+
+    #[test]
     fn ray_through_a_bench_point_hits_it() {
         let g = SetupGeometry::default();
         let mapping = g.ray_mapping();
