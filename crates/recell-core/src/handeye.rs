@@ -42,7 +42,12 @@ pub struct HandEyeFit {
     pub conditioning: f64,
 }
 
-fn residuals(a: &[Isometry3<f64>], b: &[Isometry3<f64>], x: &Isometry3<f64>, y: &Isometry3<f64>) -> (Vec<f64>, Vec<f64>) {
+fn residuals(
+    a: &[Isometry3<f64>],
+    b: &[Isometry3<f64>],
+    x: &Isometry3<f64>,
+    y: &Isometry3<f64>,
+) -> (Vec<f64>, Vec<f64>) {
     a.iter()
         .zip(b)
         .map(|(ai, bi)| {
@@ -60,7 +65,8 @@ fn check_inputs(a: &[Isometry3<f64>], b: &[Isometry3<f64>], needed: usize) -> Re
     if a.len() < needed {
         return Err(GeometryError::TooFewPoints { needed, got: a.len() });
     }
-    let finite = |t: &Isometry3<f64>| t.translation.vector.iter().chain(t.rotation.coords.iter()).all(|v| v.is_finite());
+    let finite =
+        |t: &Isometry3<f64>| t.translation.vector.iter().chain(t.rotation.coords.iter()).all(|v| v.is_finite());
     if !a.iter().chain(b).all(finite) {
         return Err(GeometryError::NonFinite("hand-eye pose"));
     }
@@ -69,7 +75,10 @@ fn check_inputs(a: &[Isometry3<f64>], b: &[Isometry3<f64>], needed: usize) -> Re
 
 /// The dissertation's method: marker centre = TCP, `base_from_camera` from the
 /// marker positions (three-point frame for N = 3, rigid least squares for N > 3).
-pub fn hand_eye_three_point(base_from_tcp: &[Isometry3<f64>], camera_from_marker: &[Isometry3<f64>]) -> Result<HandEyeFit, GeometryError> {
+pub fn hand_eye_three_point(
+    base_from_tcp: &[Isometry3<f64>],
+    camera_from_marker: &[Isometry3<f64>],
+) -> Result<HandEyeFit, GeometryError> {
     check_inputs(base_from_tcp, camera_from_marker, 3)?;
     let in_base: Vec<Point3<f64>> = base_from_tcp.iter().map(|t| Point3::from(t.translation.vector)).collect();
     let in_camera: Vec<Point3<f64>> = camera_from_marker.iter().map(|t| Point3::from(t.translation.vector)).collect();
@@ -80,8 +89,15 @@ pub fn hand_eye_three_point(base_from_tcp: &[Isometry3<f64>], camera_from_marker
         fit.target_from_source
     };
     let y = Isometry3::identity();
-    let (translation_residuals, rotation_residuals) = residuals(base_from_tcp, camera_from_marker, &base_from_camera, &y);
-    Ok(HandEyeFit { base_from_camera, tcp_from_marker: y, translation_residuals, rotation_residuals, conditioning: fit.conditioning })
+    let (translation_residuals, rotation_residuals) =
+        residuals(base_from_tcp, camera_from_marker, &base_from_camera, &y);
+    Ok(HandEyeFit {
+        base_from_camera,
+        tcp_from_marker: y,
+        translation_residuals,
+        rotation_residuals,
+        conditioning: fit.conditioning,
+    })
 }
 
 fn project_to_rotation(m: &Matrix3<f64>) -> Result<Matrix3<f64>, GeometryError> {
@@ -97,7 +113,10 @@ fn project_to_rotation(m: &Matrix3<f64>) -> Result<Matrix3<f64>, GeometryError> 
 }
 
 /// Least-squares hand-eye (Park & Martin over all presentation pairs).
-pub fn hand_eye_least_squares(base_from_tcp: &[Isometry3<f64>], camera_from_marker: &[Isometry3<f64>]) -> Result<HandEyeFit, GeometryError> {
+pub fn hand_eye_least_squares(
+    base_from_tcp: &[Isometry3<f64>],
+    camera_from_marker: &[Isometry3<f64>],
+) -> Result<HandEyeFit, GeometryError> {
     check_inputs(base_from_tcp, camera_from_marker, 3)?;
     let n = base_from_tcp.len();
     let mut motions = Vec::with_capacity(n * (n - 1) / 2);
@@ -144,8 +163,14 @@ pub fn hand_eye_least_squares(base_from_tcp: &[Isometry3<f64>], camera_from_mark
         ata += m.transpose() * m;
         atb += m.transpose() * rhs;
     }
-    let t_y = ata.try_inverse().ok_or_else(|| GeometryError::Degenerate("translation of the marker on the hand is undetermined".into()))? * atb;
-    let y = Isometry3::from_parts(Translation3::from(t_y), UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r_y)));
+    let t_y = ata
+        .try_inverse()
+        .ok_or_else(|| GeometryError::Degenerate("translation of the marker on the hand is undetermined".into()))?
+        * atb;
+    let y = Isometry3::from_parts(
+        Translation3::from(t_y),
+        UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r_y)),
+    );
     // X from every presentation, averaged (chordal mean of the rotations).
     let mut rot_sum = Matrix3::zeros();
     let mut t_sum = Vector3::zeros();
@@ -155,7 +180,10 @@ pub fn hand_eye_least_squares(base_from_tcp: &[Isometry3<f64>], camera_from_mark
         t_sum += xi.translation.vector;
     }
     let r_x = project_to_rotation(&rot_sum)?;
-    let x = Isometry3::from_parts(Translation3::from(t_sum / n as f64), UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r_x)));
+    let x = Isometry3::from_parts(
+        Translation3::from(t_sum / n as f64),
+        UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r_x)),
+    );
     let (translation_residuals, rotation_residuals) = residuals(base_from_tcp, camera_from_marker, &x, &y);
     Ok(HandEyeFit { base_from_camera: x, tcp_from_marker: y, translation_residuals, rotation_residuals, conditioning })
 }
@@ -170,7 +198,14 @@ mod tests {
         crate::frames::from_xyz_rpy(xyz, rpy)
     }
 
-    fn presentations(x: &Isometry3<f64>, y: &Isometry3<f64>, n: usize, noise_m: f64, noise_rad: f64, seed: u64) -> (Vec<Isometry3<f64>>, Vec<Isometry3<f64>>) {
+    fn presentations(
+        x: &Isometry3<f64>,
+        y: &Isometry3<f64>,
+        n: usize,
+        noise_m: f64,
+        noise_rad: f64,
+        seed: u64,
+    ) -> (Vec<Isometry3<f64>>, Vec<Isometry3<f64>>) {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut a = Vec::new();
         let mut b = Vec::new();
@@ -181,8 +216,16 @@ mod tests {
             );
             let bi = x.inverse() * ai * y;
             let jitter = pose(
-                [rng.random_range(-noise_m..=noise_m), rng.random_range(-noise_m..=noise_m), rng.random_range(-noise_m..=noise_m)],
-                [rng.random_range(-noise_rad..=noise_rad), rng.random_range(-noise_rad..=noise_rad), rng.random_range(-noise_rad..=noise_rad)],
+                [
+                    rng.random_range(-noise_m..=noise_m),
+                    rng.random_range(-noise_m..=noise_m),
+                    rng.random_range(-noise_m..=noise_m),
+                ],
+                [
+                    rng.random_range(-noise_rad..=noise_rad),
+                    rng.random_range(-noise_rad..=noise_rad),
+                    rng.random_range(-noise_rad..=noise_rad),
+                ],
             );
             a.push(ai);
             b.push(bi * jitter);

@@ -61,7 +61,11 @@ fn triangle_warnings(points: &[Point3<f64>; 3], which: &str, warnings: &mut Vec<
 /// frames. Extra correspondences (if any) are only used for residuals.
 pub fn three_point(source: &[Point3<f64>], target: &[Point3<f64>]) -> Result<CalibrationReport, VisionError> {
     if source.len() != target.len() || source.len() < 3 {
-        return Err(VisionError::TooFew { what: "corresponding points (same count in both frames)", needed: 3, got: source.len().min(target.len()) });
+        return Err(VisionError::TooFew {
+            what: "corresponding points (same count in both frames)",
+            needed: 3,
+            got: source.len().min(target.len()),
+        });
     }
     let s3 = [source[0], source[1], source[2]];
     let t3 = [target[0], target[1], target[2]];
@@ -96,7 +100,8 @@ pub fn rigid(source: &[Point3<f64>], target: &[Point3<f64>]) -> Result<Calibrati
     // Leave-one-out: a point far from the fit of the others is suspect.
     if source.len() >= 4 {
         for i in 0..source.len() {
-            let (s_rest, t_rest): (Vec<_>, Vec<_>) = source.iter().zip(target).enumerate().filter(|(k, _)| *k != i).map(|(_, (s, t))| (*s, *t)).unzip();
+            let (s_rest, t_rest): (Vec<_>, Vec<_>) =
+                source.iter().zip(target).enumerate().filter(|(k, _)| *k != i).map(|(_, (s, t))| (*s, *t)).unzip();
             if let Ok(other) = rigid_fit(&s_rest, &t_rest) {
                 let r = (target[i] - other.target_from_source * source[i]).norm();
                 if r > 0.005 && r > 5.0 * other.rms {
@@ -105,14 +110,22 @@ pub fn rigid(source: &[Point3<f64>], target: &[Point3<f64>]) -> Result<Calibrati
             }
         }
     }
-    Ok(CalibrationReport { target_from_source: fit.target_from_source, residuals: fit.residuals, rms: fit.rms, warnings })
+    Ok(CalibrationReport {
+        target_from_source: fit.target_from_source,
+        residuals: fit.residuals,
+        rms: fit.rms,
+        warnings,
+    })
 }
 
 /// Kinect frame from the three cone markers (§5.1.1): returns
 /// `kinect_from_cones`, the frame built on the first cone. With the cones'
 /// positions also known in the world (`cones_in_world`), returns
 /// `kinect_from_world` by the three-point method instead, with residuals.
-pub fn kinect_from_cones(cones_in_kinect: &[Point3<f64>; 3], cones_in_world: Option<&[Point3<f64>; 3]>) -> Result<CalibrationReport, VisionError> {
+pub fn kinect_from_cones(
+    cones_in_kinect: &[Point3<f64>; 3],
+    cones_in_world: Option<&[Point3<f64>; 3]>,
+) -> Result<CalibrationReport, VisionError> {
     let mut warnings = Vec::new();
     triangle_warnings(cones_in_kinect, "cone", &mut warnings);
     match cones_in_world {
@@ -139,7 +152,10 @@ pub fn hand_eye_warnings(fit: &HandEyeFit) -> Vec<String> {
     }
     let worst = fit.translation_residuals.iter().copied().fold(0.0, f64::max);
     if worst > 0.005 {
-        warnings.push(format!("largest translation residual {:.1} mm: check the presentations or the marker's mounting", worst * 1e3));
+        warnings.push(format!(
+            "largest translation residual {:.1} mm: check the presentations or the marker's mounting",
+            worst * 1e3
+        ));
     }
     warnings
 }
@@ -156,8 +172,20 @@ mod tests {
     #[test]
     fn three_point_and_rigid_recover_a_known_transform_from_noisy_points() {
         let t = known();
-        let src = [Point3::new(0.0, 0.0, 0.0), Point3::new(2.0, 0.1, 0.0), Point3::new(0.5, 1.8, 0.0), Point3::new(1.5, 1.5, 0.3), Point3::new(-0.5, 0.8, 0.1)];
-        let noise = [Vector3::new(0.001, -0.0005, 0.0), Vector3::new(-0.0008, 0.0006, 0.0004), Vector3::new(0.0, 0.0009, -0.0007), Vector3::new(0.0005, 0.0, 0.0008), Vector3::new(-0.0006, -0.0004, 0.0)];
+        let src = [
+            Point3::new(0.0, 0.0, 0.0),
+            Point3::new(2.0, 0.1, 0.0),
+            Point3::new(0.5, 1.8, 0.0),
+            Point3::new(1.5, 1.5, 0.3),
+            Point3::new(-0.5, 0.8, 0.1),
+        ];
+        let noise = [
+            Vector3::new(0.001, -0.0005, 0.0),
+            Vector3::new(-0.0008, 0.0006, 0.0004),
+            Vector3::new(0.0, 0.0009, -0.0007),
+            Vector3::new(0.0005, 0.0, 0.0008),
+            Vector3::new(-0.0006, -0.0004, 0.0),
+        ];
         let dst: Vec<_> = src.iter().zip(&noise).map(|(p, n)| t * p + n).collect();
         let tp = three_point(&src, &dst).unwrap();
         assert!((tp.target_from_source.translation.vector - t.translation.vector).norm() < 5e-3);
@@ -175,7 +203,13 @@ mod tests {
         let thin = [Point3::new(0.0, 0.0, 0.0), Point3::new(2.0, 0.0, 0.0), Point3::new(1.0, 0.1, 0.0)];
         let dst: Vec<_> = thin.iter().map(|p| t * p).collect();
         assert!(!three_point(&thin, &dst).unwrap().warnings.is_empty());
-        let src = [Point3::new(0.0, 0.0, 0.0), Point3::new(1.0, 0.0, 0.0), Point3::new(0.0, 1.0, 0.0), Point3::new(1.0, 1.0, 0.0), Point3::new(0.5, 0.5, 0.5)];
+        let src = [
+            Point3::new(0.0, 0.0, 0.0),
+            Point3::new(1.0, 0.0, 0.0),
+            Point3::new(0.0, 1.0, 0.0),
+            Point3::new(1.0, 1.0, 0.0),
+            Point3::new(0.5, 0.5, 0.5),
+        ];
         let mut dst: Vec<_> = src.iter().map(|p| t * p).collect();
         dst[4] += Vector3::new(0.05, 0.0, 0.0);
         let r = rigid(&src, &dst).unwrap();

@@ -99,7 +99,8 @@ impl CameraModel {
 
     /// Parses and validates a camera file.
     pub fn from_toml_str(text: &str) -> Result<Self, VisionError> {
-        let model: CameraModel = toml::from_str(text).map_err(|e| VisionError::Parse { what: "camera file", reason: e.to_string() })?;
+        let model: CameraModel =
+            toml::from_str(text).map_err(|e| VisionError::Parse { what: "camera file", reason: e.to_string() })?;
         model.validate()?;
         Ok(model)
     }
@@ -123,7 +124,13 @@ impl CameraModel {
             return bad("cy", format!("principal point {} must lie inside the image height 0..{h}", self.cy));
         }
         let d = self.distortion;
-        for (name, v) in [("distortion.k1", d.k1), ("distortion.k2", d.k2), ("distortion.p1", d.p1), ("distortion.p2", d.p2), ("distortion.k3", d.k3)] {
+        for (name, v) in [
+            ("distortion.k1", d.k1),
+            ("distortion.k2", d.k2),
+            ("distortion.p1", d.p1),
+            ("distortion.p2", d.p2),
+            ("distortion.k3", d.k3),
+        ] {
             if !v.is_finite() {
                 return bad(name, format!("{v} is not a finite number"));
             }
@@ -141,7 +148,10 @@ impl CameraModel {
             if rd <= previous {
                 return bad(
                     "distortion",
-                    format!("the radial distortion folds back at {:.0} px from the principal point (inside the image)", r * self.fx),
+                    format!(
+                        "the radial distortion folds back at {:.0} px from the principal point (inside the image)",
+                        r * self.fx
+                    ),
                 );
             }
             previous = rd;
@@ -210,7 +220,10 @@ mod tests {
             ("width = 1280\nheight = 720\nfx = -910.0\nfy = 910.0\ncx = 640.0\ncy = 360.0\n", "fx"),
             ("width = 1280\nheight = 720\nfx = 910.0\nfy = 910.0\ncx = 1640.0\ncy = 360.0\n", "cx"),
             ("width = 0\nheight = 720\nfx = 910.0\nfy = 910.0\ncx = 640.0\ncy = 360.0\n", "width"),
-            ("width = 1280\nheight = 720\nfx = 910.0\nfy = 910.0\ncx = 640.0\ncy = 360.0\n[distortion]\nk1 = -2.0\n", "distortion"),
+            (
+                "width = 1280\nheight = 720\nfx = 910.0\nfy = 910.0\ncx = 640.0\ncy = 360.0\n[distortion]\nk1 = -2.0\n",
+                "distortion",
+            ),
         ];
         for (text, field) in cases {
             let err = CameraModel::from_toml_str(text).unwrap_err();

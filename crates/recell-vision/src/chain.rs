@@ -7,11 +7,14 @@
 
 use nalgebra::Isometry3;
 
-use crate::map::{MapPose, MarkerMap};
 use crate::VisionError;
+use crate::map::{MapPose, MarkerMap};
 
 /// Eq. 5.2: `ᴬᴹA_obj = (ᵇA_AM)⁻¹ ᵇA_obj`, the object seen from a marker.
-pub fn marker_from_object(battery_from_marker: &Isometry3<f64>, battery_from_object: &Isometry3<f64>) -> Isometry3<f64> {
+pub fn marker_from_object(
+    battery_from_marker: &Isometry3<f64>,
+    battery_from_object: &Isometry3<f64>,
+) -> Isometry3<f64> {
     battery_from_marker.inverse() * battery_from_object
 }
 
@@ -27,7 +30,11 @@ pub fn base_from_object(base_from_camera: &Isometry3<f64>, camera_from_object: &
 
 /// Eq. 5.29: `ᶠᴿA_K = ᶠᴿA_RS ᴿˢA_AM ᴬᴹA_K`, the Kinect frame in the arm base
 /// frame, from a marker whose pose relative to the Kinect frame is measured.
-pub fn base_from_kinect(base_from_camera: &Isometry3<f64>, camera_from_marker: &Isometry3<f64>, marker_from_kinect: &Isometry3<f64>) -> Isometry3<f64> {
+pub fn base_from_kinect(
+    base_from_camera: &Isometry3<f64>,
+    camera_from_marker: &Isometry3<f64>,
+    marker_from_kinect: &Isometry3<f64>,
+) -> Isometry3<f64> {
     base_from_camera * camera_from_marker * marker_from_kinect
 }
 
@@ -45,13 +52,25 @@ pub struct Located {
 /// Locates a map object from the map's pose in the camera: with
 /// `ᴿˢA_b` from all markers, `ᴿˢA_obj = ᴿˢA_b ᵇA_obj`, which equals eq. 5.3
 /// for every single marker (`ᴿˢA_AM = ᴿˢA_b ᵇA_AM`), then eq. 5.4.
-pub fn locate(map: &MarkerMap, map_pose: &MapPose, base_from_camera: &Isometry3<f64>, object: &str) -> Result<Located, VisionError> {
+pub fn locate(
+    map: &MarkerMap,
+    map_pose: &MapPose,
+    base_from_camera: &Isometry3<f64>,
+    object: &str,
+) -> Result<Located, VisionError> {
     let obj = map.object(object).ok_or_else(|| VisionError::InvalidField {
         field: "object".into(),
-        reason: format!("'{object}' is not in the map (objects: {})", map.objects.iter().map(|o| o.name.as_str()).collect::<Vec<_>>().join(", ")),
+        reason: format!(
+            "'{object}' is not in the map (objects: {})",
+            map.objects.iter().map(|o| o.name.as_str()).collect::<Vec<_>>().join(", ")
+        ),
     })?;
     let cam_obj = map_pose.camera_from_battery * obj.battery_from_object;
-    Ok(Located { name: obj.name.clone(), camera_from_object: cam_obj, base_from_object: base_from_object(base_from_camera, &cam_obj) })
+    Ok(Located {
+        name: obj.name.clone(),
+        camera_from_object: cam_obj,
+        base_from_object: base_from_object(base_from_camera, &cam_obj),
+    })
 }
 
 #[cfg(test)]
@@ -65,7 +84,10 @@ mod tests {
     /// is 0.2 m along the marker's −x … (see the comments per step).
     #[test]
     fn chain_on_a_hand_built_example() {
-        let battery_from_marker = Isometry3::from_parts(Translation3::new(0.5, 0.0, 0.0), UnitQuaternion::from_axis_angle(&Vector3::z_axis(), FRAC_PI_2));
+        let battery_from_marker = Isometry3::from_parts(
+            Translation3::new(0.5, 0.0, 0.0),
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), FRAC_PI_2),
+        );
         let battery_from_object = Isometry3::translation(0.5, 0.2, 0.0);
         // Marker axes in the battery: x_m = y_b, y_m = −x_b. The bolt is
         // 0.2 m along y_b from the marker, i.e. 0.2 m along x_m.
@@ -77,8 +99,11 @@ mod tests {
         assert!((c_obj.translation.vector - Vector3::new(0.2, 0.0, 1.0)).norm() < 1e-12);
         // The camera is 0.3 m above the base looking along the base's x:
         // camera z = base x, camera x = −base y, camera y = −base z.
-        let rot = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::new(0.0, 0.0, 1.0, -1.0, 0.0, 0.0, 0.0, -1.0, 0.0));
-        let base_from_camera = Isometry3::from_parts(Translation3::new(0.0, 0.0, 0.3), UnitQuaternion::from_rotation_matrix(&rot));
+        let rot = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::new(
+            0.0, 0.0, 1.0, -1.0, 0.0, 0.0, 0.0, -1.0, 0.0,
+        ));
+        let base_from_camera =
+            Isometry3::from_parts(Translation3::new(0.0, 0.0, 0.3), UnitQuaternion::from_rotation_matrix(&rot));
         let b_obj = base_from_object(&base_from_camera, &c_obj);
         // Camera point (0.2, 0, 1) → base (1, −0.2, 0.3).
         assert!((b_obj.translation.vector - Vector3::new(1.0, -0.2, 0.3)).norm() < 1e-12);

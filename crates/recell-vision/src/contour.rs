@@ -101,9 +101,8 @@ pub(crate) fn components(
     let boxes = &mut buffers.boxes;
     boxes.clear();
     boxes.resize(runs.len(), None);
-    for i in 0..runs.len() {
+    for (i, &r) in runs.iter().enumerate() {
         let root = find(parent, i as u32) as usize;
-        let r = runs[i];
         match &mut boxes[root] {
             Some(b) => {
                 b.min_x = b.min_x.min(r.x0);
@@ -139,8 +138,17 @@ fn dir_of(dx: i32, dy: i32) -> usize {
 /// Follows the outer border of the component whose top-left pixel is
 /// `start`. Returns false (and a partial contour) when the border is longer
 /// than `max_len` pixels.
-pub(crate) fn trace_outer(dark: &[u8], width: usize, height: usize, start: (i32, i32), max_len: usize, contour: &mut Vec<(i32, i32)>) -> bool {
-    let is_dark = |x: i32, y: i32| x >= 0 && y >= 0 && (x as usize) < width && (y as usize) < height && dark[y as usize * width + x as usize] != 0;
+pub(crate) fn trace_outer(
+    dark: &[u8],
+    width: usize,
+    height: usize,
+    start: (i32, i32),
+    max_len: usize,
+    contour: &mut Vec<(i32, i32)>,
+) -> bool {
+    let is_dark = |x: i32, y: i32| {
+        x >= 0 && y >= 0 && (x as usize) < width && (y as usize) < height && dark[y as usize * width + x as usize] != 0
+    };
     contour.clear();
     contour.push(start);
     let mut cur = start;
@@ -190,7 +198,14 @@ fn point_line_distance(p: (f64, f64), a: (f64, f64), b: (f64, f64)) -> f64 {
 
 /// Douglas–Peucker on the open chain `points[lo..=hi]` (indices into the
 /// closed contour, taken modulo its length); pushes kept interior indices.
-fn simplify(points: &[(i32, i32)], lo: usize, hi: usize, epsilon: f64, stack: &mut Vec<(usize, usize)>, keep: &mut Vec<usize>) {
+fn simplify(
+    points: &[(i32, i32)],
+    lo: usize,
+    hi: usize,
+    epsilon: f64,
+    stack: &mut Vec<(usize, usize)>,
+    keep: &mut Vec<usize>,
+) {
     let n = points.len();
     let at = |i: usize| {
         let p = points[i % n];
@@ -217,7 +232,12 @@ fn simplify(points: &[(i32, i32)], lo: usize, hi: usize, epsilon: f64, stack: &m
 
 /// Approximates a closed contour by a polygon whose vertices are contour
 /// points no farther than `epsilon` from it; vertices in contour order.
-pub(crate) fn approx_polygon(points: &[(i32, i32)], epsilon: f64, stack: &mut Vec<(usize, usize)>, keep: &mut Vec<usize>) {
+pub(crate) fn approx_polygon(
+    points: &[(i32, i32)],
+    epsilon: f64,
+    stack: &mut Vec<(usize, usize)>,
+    keep: &mut Vec<usize>,
+) {
     keep.clear();
     let n = points.len();
     if n < 3 {

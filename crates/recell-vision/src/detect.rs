@@ -74,7 +74,8 @@ impl Default for DetectorParams {
 impl DetectorParams {
     /// Checks every threshold for a usable value.
     pub fn validate(&self) -> Result<(), VisionError> {
-        let bad = |field: &str, reason: &str| Err(VisionError::InvalidField { field: field.into(), reason: reason.into() });
+        let bad =
+            |field: &str, reason: &str| Err(VisionError::InvalidField { field: field.into(), reason: reason.into() });
         if self.threshold_windows.is_empty() || self.threshold_windows.iter().any(|&w| w < 3 || w % 2 == 0) {
             return bad("threshold_windows", "each window must be odd and at least 3");
         }
@@ -195,11 +196,26 @@ impl Detector {
             // perimeter divided by √2; at most half of it.
             let min_extent = (min_perimeter / (4.0 * std::f64::consts::SQRT_2)).floor() as u32;
             let max_extent = (max_perimeter / 2.0).ceil() as u32;
-            contour::components(&self.dark, image.width, image.height, min_extent, max_extent, &mut self.contours, &mut self.components);
+            contour::components(
+                &self.dark,
+                image.width,
+                image.height,
+                min_extent,
+                max_extent,
+                &mut self.contours,
+                &mut self.components,
+            );
             self.stats.components += self.components.len();
             for ci in 0..self.components.len() {
                 let start = self.components[ci].start;
-                if !contour::trace_outer(&self.dark, image.width, image.height, start, max_perimeter as usize + 8, &mut self.contour) {
+                if !contour::trace_outer(
+                    &self.dark,
+                    image.width,
+                    image.height,
+                    start,
+                    max_perimeter as usize + 8,
+                    &mut self.contour,
+                ) {
                     continue;
                 }
                 let length = self.contour.len() as f64;
@@ -264,7 +280,8 @@ impl Detector {
             .sum();
         let cell_px = perimeter / (4.0 * cells_per_side as f64);
         let corners = if self.params.refine_corners {
-            refine::refine_corners(image, quad, cell_px, self.params.min_contrast * 0.5, &mut self.refine).unwrap_or(*quad)
+            refine::refine_corners(image, quad, cell_px, self.params.min_contrast * 0.5, &mut self.refine)
+                .unwrap_or(*quad)
         } else {
             *quad
         };
@@ -311,7 +328,8 @@ impl Detector {
         if border_white as f64 > self.params.max_border_error_rate * border_cells as f64 {
             return None;
         }
-        let max_errors = (f64::from(self.dictionary.max_correction_bits) * self.params.error_correction_rate).floor() as u32;
+        let max_errors =
+            (f64::from(self.dictionary.max_correction_bits) * self.params.error_correction_rate).floor() as u32;
         let found = self.dictionary.identify(code, max_errors)?;
         let r = found.rotation as usize;
         let ordered = [corners[r % 4], corners[(r + 1) % 4], corners[(r + 2) % 4], corners[(r + 3) % 4]];

@@ -113,14 +113,18 @@ pub struct MarkerMap {
 impl MarkerMap {
     /// Parses and checks a map file.
     pub fn from_toml_str(text: &str) -> Result<Self, VisionError> {
-        let file: MapFile = toml::from_str(text).map_err(|e| VisionError::Parse { what: "marker map", reason: e.to_string() })?;
+        let file: MapFile =
+            toml::from_str(text).map_err(|e| VisionError::Parse { what: "marker map", reason: e.to_string() })?;
         let dictionary: DictionaryName = file.dictionary.parse()?;
         let count = dictionary.dictionary().len();
         let mut markers = Vec::with_capacity(file.markers.len());
         for (i, m) in file.markers.iter().enumerate() {
             let field = format!("markers[{i}]");
             if m.id as usize >= count {
-                return Err(VisionError::InvalidField { field, reason: format!("id {} is not in {dictionary} (0..{count})", m.id) });
+                return Err(VisionError::InvalidField {
+                    field,
+                    reason: format!("id {} is not in {dictionary} (0..{count})", m.id),
+                });
             }
             if markers.iter().any(|k: &MapMarker| k.id == m.id) {
                 return Err(VisionError::InvalidField { field, reason: format!("id {} appears twice", m.id) });
@@ -130,7 +134,10 @@ impl MarkerMap {
                 reason: "no size and no marker_size default".into(),
             })?;
             if !(side.is_finite() && side > 0.0) {
-                return Err(VisionError::InvalidField { field: format!("{field}.size"), reason: format!("{side} must be a positive length in metres") });
+                return Err(VisionError::InvalidField {
+                    field: format!("{field}.size"),
+                    reason: format!("{side} must be a positive length in metres"),
+                });
             }
             let pose = PoseSpec { xyz: m.xyz, rpy_deg: m.rpy_deg }.to_isometry(&field)?;
             markers.push(MapMarker { id: m.id, side, battery_from_marker: pose });
@@ -195,8 +202,14 @@ pub struct MapPose {
 /// ignored). Each seen marker proposes two hypotheses (both IPPE candidates);
 /// the one most markers agree with wins, and the pose is refined over all
 /// agreeing markers' corners.
-pub fn estimate_map_pose(map: &MarkerMap, camera: &CameraModel, detections: &[Detection], params: &MapPoseParams) -> Result<MapPose, VisionError> {
-    let seen: Vec<(&MapMarker, &Detection)> = detections.iter().filter_map(|d| map.marker(d.id).map(|m| (m, d))).collect();
+pub fn estimate_map_pose(
+    map: &MarkerMap,
+    camera: &CameraModel,
+    detections: &[Detection],
+    params: &MapPoseParams,
+) -> Result<MapPose, VisionError> {
+    let seen: Vec<(&MapMarker, &Detection)> =
+        detections.iter().filter_map(|d| map.marker(d.id).map(|m| (m, d))).collect();
     if seen.is_empty() {
         return Err(VisionError::TooFew { what: "map markers in view", needed: 1, got: 0 });
     }
@@ -208,7 +221,9 @@ pub fn estimate_map_pose(map: &MarkerMap, camera: &CameraModel, detections: &[De
             }
         }
     }
-    let corners_in_battery = |m: &MapMarker| -> Vec<Point3<f64>> { marker_corners(m.side).iter().map(|p| m.battery_from_marker * p).collect() };
+    let corners_in_battery = |m: &MapMarker| -> Vec<Point3<f64>> {
+        marker_corners(m.side).iter().map(|p| m.battery_from_marker * p).collect()
+    };
     let score = |camera_from_battery: &Isometry3<f64>| -> (Vec<usize>, f64) {
         let mut inliers = Vec::new();
         let mut total = 0.0;
@@ -262,5 +277,11 @@ pub fn estimate_map_pose(map: &MarkerMap, camera: &CameraModel, detections: &[De
     let rms_px = reprojection_rms(camera, &pose, &object, &image);
     let in_ids: Vec<u32> = inliers.iter().map(|&i| seen[i].0.id).collect();
     let out_ids: Vec<u32> = seen.iter().map(|(m, _)| m.id).filter(|id| !in_ids.contains(id)).collect();
-    Ok(MapPose { camera_from_battery: pose, ambiguous: seen.len() > 1 && in_ids.len() == 1, inliers: in_ids, outliers: out_ids, rms_px })
+    Ok(MapPose {
+        camera_from_battery: pose,
+        ambiguous: seen.len() > 1 && in_ids.len() == 1,
+        inliers: in_ids,
+        outliers: out_ids,
+        rms_px,
+    })
 }

@@ -53,11 +53,19 @@ pub fn rvec(pose: &Isometry3<f64>) -> [f64; 3] {
 
 /// Pose from an OpenCV rotation vector and translation.
 pub fn from_rvec_tvec(rvec: [f64; 3], tvec: [f64; 3]) -> Isometry3<f64> {
-    Isometry3::from_parts(Translation3::new(tvec[0], tvec[1], tvec[2]), UnitQuaternion::from_scaled_axis(Vector3::from(rvec)))
+    Isometry3::from_parts(
+        Translation3::new(tvec[0], tvec[1], tvec[2]),
+        UnitQuaternion::from_scaled_axis(Vector3::from(rvec)),
+    )
 }
 
 /// RMS reprojection error of a pose, pixels (infinite when a point is behind the camera).
-pub fn reprojection_rms(camera: &CameraModel, camera_from_object: &Isometry3<f64>, object: &[Point3<f64>], image: &[[f64; 2]]) -> f64 {
+pub fn reprojection_rms(
+    camera: &CameraModel,
+    camera_from_object: &Isometry3<f64>,
+    object: &[Point3<f64>],
+    image: &[[f64; 2]],
+) -> f64 {
     let mut sum = 0.0;
     for (p, q) in object.iter().zip(image) {
         match camera.project(&(camera_from_object * p)) {
@@ -119,7 +127,9 @@ fn translation_for(rotation: &Matrix3<f64>, object: &[Point3<f64>], normalised: 
     for (p, n) in object.iter().zip(normalised) {
         let rp = rotation * p.coords;
         // u (rp.z + tz) = rp.x + tx  →  tx − u tz = u rp.z − rp.x (same for v).
-        for (row, rhs) in [(Vector3::new(1.0, 0.0, -n[0]), n[0] * rp.z - rp.x), (Vector3::new(0.0, 1.0, -n[1]), n[1] * rp.z - rp.y)] {
+        for (row, rhs) in
+            [(Vector3::new(1.0, 0.0, -n[0]), n[0] * rp.z - rp.x), (Vector3::new(0.0, 1.0, -n[1]), n[1] * rp.z - rp.y)]
+        {
             ata += row * row.transpose();
             atb += row * rhs;
         }
@@ -131,26 +141,42 @@ fn translation_for(rotation: &Matrix3<f64>, object: &[Point3<f64>], normalised: 
 /// pixels (OpenCV's order). Both IPPE candidates are refined.
 pub fn solve_square(camera: &CameraModel, corners_px: &[[f64; 2]; 4], side: f64) -> Result<MarkerPose, VisionError> {
     if !(side.is_finite() && side > 0.0) {
-        return Err(VisionError::InvalidField { field: "marker size".into(), reason: format!("{side} must be a positive length") });
+        return Err(VisionError::InvalidField {
+            field: "marker size".into(),
+            reason: format!("{side} must be a positive length"),
+        });
     }
     if !corners_px.iter().flatten().all(|v| v.is_finite()) {
         return Err(VisionError::Degenerate("non-finite corner".into()));
     }
     let object = marker_corners(side);
     let normalised: Vec<[f64; 2]> = corners_px.iter().map(|c| camera.undistort(*c)).collect();
-    let plane: [[f64; 2]; 4] = [[object[0].x, object[0].y], [object[1].x, object[1].y], [object[2].x, object[2].y], [object[3].x, object[3].y]];
+    let plane: [[f64; 2]; 4] = [
+        [object[0].x, object[0].y],
+        [object[1].x, object[1].y],
+        [object[2].x, object[2].y],
+        [object[3].x, object[3].y],
+    ];
     let dst = [normalised[0], normalised[1], normalised[2], normalised[3]];
-    let h = homography::from_four_points(&plane, &dst).ok_or_else(|| VisionError::Degenerate("corners are collinear".into()))?;
+    let h = homography::from_four_points(&plane, &dst)
+        .ok_or_else(|| VisionError::Degenerate("corners are collinear".into()))?;
     // Jacobian of the homography at the plane origin (H normalised, H22 = 1).
-    let j = [[h[(0, 0)] - h[(2, 0)] * h[(0, 2)], h[(0, 1)] - h[(2, 1)] * h[(0, 2)]], [h[(1, 0)] - h[(2, 0)] * h[(1, 2)], h[(1, 1)] - h[(2, 1)] * h[(1, 2)]]];
-    let rotations = ippe_rotations(j, h[(0, 2)], h[(1, 2)]).ok_or_else(|| VisionError::Degenerate("IPPE has no solution".into()))?;
+    let j = [
+        [h[(0, 0)] - h[(2, 0)] * h[(0, 2)], h[(0, 1)] - h[(2, 1)] * h[(0, 2)]],
+        [h[(1, 0)] - h[(2, 0)] * h[(1, 2)], h[(1, 1)] - h[(2, 1)] * h[(1, 2)]],
+    ];
+    let rotations = ippe_rotations(j, h[(0, 2)], h[(1, 2)])
+        .ok_or_else(|| VisionError::Degenerate("IPPE has no solution".into()))?;
     let mut candidates = Vec::with_capacity(2);
     for rot in rotations {
         let Some(t) = translation_for(&rot, &object, &normalised) else { continue };
         let r = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rot));
         let initial = Isometry3::from_parts(Translation3::from(t), r);
         let refined = refine_pose(camera, &object, corners_px, &initial);
-        candidates.push(PoseCandidate { camera_from_marker: refined, reprojection_error_px: reprojection_rms(camera, &refined, &object, corners_px) });
+        candidates.push(PoseCandidate {
+            camera_from_marker: refined,
+            reprojection_error_px: reprojection_rms(camera, &refined, &object, corners_px),
+        });
     }
     if candidates.len() < 2 {
         return Err(VisionError::Degenerate("no valid translation".into()));
@@ -162,7 +188,12 @@ pub fn solve_square(camera: &CameraModel, corners_px: &[[f64; 2]; 4], side: f64)
 /// Levenberg–Marquardt on the reprojection error (pixels, with distortion)
 /// over a left rotation increment and the translation. Stops after 30
 /// iterations or when the step is negligible.
-pub fn refine_pose(camera: &CameraModel, object: &[Point3<f64>], image: &[[f64; 2]], initial: &Isometry3<f64>) -> Isometry3<f64> {
+pub fn refine_pose(
+    camera: &CameraModel,
+    object: &[Point3<f64>],
+    image: &[[f64; 2]],
+    initial: &Isometry3<f64>,
+) -> Isometry3<f64> {
     let residual = |pose: &Isometry3<f64>| -> Option<Vec<f64>> {
         let mut r = Vec::with_capacity(2 * object.len());
         for (p, q) in object.iter().zip(image) {
@@ -241,7 +272,8 @@ mod tests {
         let cam = CameraModel::ideal(1280, 720, 70f64.to_radians());
         let truth = Isometry3::from_parts(
             Translation3::new(0.1, -0.05, 0.8),
-            UnitQuaternion::from_euler_angles(0.5, -0.3, 0.2) * UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0),
+            UnitQuaternion::from_euler_angles(0.5, -0.3, 0.2)
+                * UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0),
         );
         let side = 0.067;
         let corners: Vec<[f64; 2]> = marker_corners(side).iter().map(|p| cam.project(&(truth * p)).unwrap()).collect();

@@ -55,7 +55,14 @@ fn distance_to(line: &Line, p: &Pt) -> f64 {
 }
 
 /// Edge point along the normal through `base`, or None without contrast.
-fn edge_along_normal(image: &GrayImage, base: Pt, outward: Pt, reach: f64, min_contrast: f64, profile: &mut Vec<f64>) -> Option<Pt> {
+fn edge_along_normal(
+    image: &GrayImage,
+    base: Pt,
+    outward: Pt,
+    reach: f64,
+    min_contrast: f64,
+    profile: &mut Vec<f64>,
+) -> Option<Pt> {
     const STEP: f64 = 0.25;
     let steps = (2.0 * reach / STEP).round() as usize;
     profile.clear();
@@ -94,7 +101,13 @@ pub(crate) struct RefineBuffers {
 /// Refines clockwise quadrilateral corners whose dark side is inside. `cell`
 /// is the size of one marker cell in pixels (it bounds the search reach).
 /// None when an edge cannot be found or the result moves too far.
-pub(crate) fn refine_corners(image: &GrayImage, corners: &[Pt; 4], cell: f64, min_contrast: f64, buffers: &mut RefineBuffers) -> Option<[Pt; 4]> {
+pub(crate) fn refine_corners(
+    image: &GrayImage,
+    corners: &[Pt; 4],
+    cell: f64,
+    min_contrast: f64,
+    buffers: &mut RefineBuffers,
+) -> Option<[Pt; 4]> {
     let mut current = *corners;
     let reach = (0.6 * cell).clamp(1.0, 5.0);
     for _pass in 0..2 {
@@ -133,7 +146,8 @@ pub(crate) fn refine_corners(image: &GrayImage, corners: &[Pt; 4], cell: f64, mi
         }
     }
     let limit = (0.5 * cell).max(2.0);
-    let moved_ok = current.iter().zip(corners).all(|(c, o)| ((c[0] - o[0]).powi(2) + (c[1] - o[1]).powi(2)).sqrt() <= limit);
+    let moved_ok =
+        current.iter().zip(corners).all(|(c, o)| ((c[0] - o[0]).powi(2) + (c[1] - o[1]).powi(2)).sqrt() <= limit);
     moved_ok.then_some(current)
 }
 

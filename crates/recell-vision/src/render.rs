@@ -31,11 +31,19 @@ pub fn marker_cells(dictionary: &Dictionary, id: u32, border_bits: usize) -> Res
 
 /// The marker image OpenCV's `generateImageMarker(dictionary, id, pixels,
 /// border_bits)` draws: no quiet zone, nearest-neighbour cells.
-pub fn marker_image(dictionary: &Dictionary, id: u32, pixels: usize, border_bits: usize) -> Result<GrayImage, VisionError> {
+pub fn marker_image(
+    dictionary: &Dictionary,
+    id: u32,
+    pixels: usize,
+    border_bits: usize,
+) -> Result<GrayImage, VisionError> {
     let cells = marker_cells(dictionary, id, border_bits.max(1))?;
     let side = cells.len();
     if pixels < side {
-        return Err(VisionError::InvalidField { field: "pixels".into(), reason: format!("{pixels} is fewer than the marker's {side} cells") });
+        return Err(VisionError::InvalidField {
+            field: "pixels".into(),
+            reason: format!("{pixels} is fewer than the marker's {side} cells"),
+        });
     }
     let mut img = GrayImage::filled(pixels, pixels, 0);
     for y in 0..pixels {
@@ -50,7 +58,13 @@ pub fn marker_image(dictionary: &Dictionary, id: u32, pixels: usize, border_bits
 /// The marker as an SVG document `size` user units wide (one black
 /// background square, one white square per white cell), with an optional
 /// white quiet zone of `margin_cells` cells.
-pub fn marker_svg(dictionary: &Dictionary, id: u32, size: f64, border_bits: usize, margin_cells: usize) -> Result<String, VisionError> {
+pub fn marker_svg(
+    dictionary: &Dictionary,
+    id: u32,
+    size: f64,
+    border_bits: usize,
+    margin_cells: usize,
+) -> Result<String, VisionError> {
     let cells = marker_cells(dictionary, id, border_bits.max(1))?;
     let side = cells.len();
     let total = side + 2 * margin_cells;
@@ -62,7 +76,11 @@ pub fn marker_svg(dictionary: &Dictionary, id: u32, size: f64, border_bits: usiz
     for (r, row) in cells.iter().enumerate() {
         for (c, &white) in row.iter().enumerate() {
             if white {
-                svg += &format!("<rect x=\"{}\" y=\"{}\" width=\"1\" height=\"1\" fill=\"#fff\"/>\n", c + margin_cells, r + margin_cells);
+                svg += &format!(
+                    "<rect x=\"{}\" y=\"{}\" width=\"1\" height=\"1\" fill=\"#fff\"/>\n",
+                    c + margin_cells,
+                    r + margin_cells
+                );
             }
         }
     }
@@ -132,11 +150,18 @@ pub fn projected_corners(camera: &CameraModel, marker: &SceneMarker) -> Option<[
 }
 
 /// Renders the markers (farthest first) over a plain background.
-pub fn render_scene(camera: &CameraModel, dictionary: &Dictionary, markers: &[SceneMarker], options: &RenderOptions) -> Result<GrayImage, VisionError> {
+pub fn render_scene(
+    camera: &CameraModel,
+    dictionary: &Dictionary,
+    markers: &[SceneMarker],
+    options: &RenderOptions,
+) -> Result<GrayImage, VisionError> {
     let (w, h) = (camera.width as usize, camera.height as usize);
     let mut img = GrayImage::filled(w, h, options.background);
     let mut order: Vec<&SceneMarker> = markers.iter().collect();
-    order.sort_by(|a, b| b.camera_from_marker.translation.vector.norm().total_cmp(&a.camera_from_marker.translation.vector.norm()));
+    order.sort_by(|a, b| {
+        b.camera_from_marker.translation.vector.norm().total_cmp(&a.camera_from_marker.translation.vector.norm())
+    });
     let light = |x: f64| 1.0 + options.light_gradient * (x / w as f64 - 0.5);
     for marker in order {
         let cells = marker_cells(dictionary, marker.id, 1)?;
@@ -275,7 +300,8 @@ mod tests {
         let d = DictionaryName::Dict4x4_50.dictionary();
         // 6 cells drawn on 6 pixels: black border, bits of id 0 inside.
         let img = marker_image(d, 0, 6, 1).unwrap();
-        let rows: Vec<String> = (0..6).map(|y| (0..6).map(|x| if img.get(x, y) > 0 { '1' } else { '0' }).collect()).collect();
+        let rows: Vec<String> =
+            (0..6).map(|y| (0..6).map(|x| if img.get(x, y) > 0 { '1' } else { '0' }).collect()).collect();
         assert_eq!(rows, ["000000", "010110", "001010", "000110", "000100", "000000"]);
         assert!(marker_image(d, 50, 60, 1).is_err());
         assert!(marker_image(d, 0, 5, 1).is_err());

@@ -14,7 +14,13 @@ pub struct ThresholdBuffers {
 /// Writes 1 for dark pixels and 0 for the others into `dark`
 /// (`width × height`, resized as needed). `radius` is half the window
 /// (window side `2·radius + 1`).
-pub fn adaptive_threshold(image: &GrayImage, radius: usize, constant: f64, buffers: &mut ThresholdBuffers, dark: &mut Vec<u8>) {
+pub fn adaptive_threshold(
+    image: &GrayImage,
+    radius: usize,
+    constant: f64,
+    buffers: &mut ThresholdBuffers,
+    dark: &mut Vec<u8>,
+) {
     let (w, h) = (image.width, image.height);
     let stride = w + 1;
     buffers.integral.clear();

@@ -19,7 +19,9 @@ fn facing(distance: f64, offset: [f64; 2], tilt: f64, spin: f64) -> Isometry3<f6
     let face_camera = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), PI);
     Isometry3::from_parts(
         Translation3::new(offset[0], offset[1], distance),
-        face_camera * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), tilt) * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), spin),
+        face_camera
+            * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), tilt)
+            * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), spin),
     )
 }
 
@@ -28,7 +30,11 @@ fn render(cam: &CameraModel, dict: &Dictionary, markers: &[SceneMarker], options
 }
 
 fn max_corner_error(det: &Detection, truth: &[[f64; 2]; 4]) -> f64 {
-    det.corners.iter().zip(truth).map(|(a, b)| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()).fold(0.0, f64::max)
+    det.corners
+        .iter()
+        .zip(truth)
+        .map(|(a, b)| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt())
+        .fold(0.0, f64::max)
 }
 
 #[test]
@@ -43,7 +49,12 @@ fn every_dictionary_round_trips_with_sub_pixel_corners() {
             .map(|(i, &id)| SceneMarker {
                 id,
                 side: 0.08,
-                camera_from_marker: facing(0.7 + 0.1 * i as f64, [-0.25 + 0.25 * i as f64, 0.0], 0.3 * (i as f64 - 1.0), 0.4 * i as f64),
+                camera_from_marker: facing(
+                    0.7 + 0.1 * i as f64,
+                    [-0.25 + 0.25 * i as f64, 0.0],
+                    0.3 * (i as f64 - 1.0),
+                    0.4 * i as f64,
+                ),
                 margin_cells: 1.5,
             })
             .collect();
@@ -81,7 +92,12 @@ fn rotations_give_the_right_id_and_corner_order() {
     let cam = camera();
     let dict = DictionaryName::Dict6x6_100.dictionary();
     for quarter in 0..4 {
-        let m = SceneMarker { id: 7, side: 0.067, camera_from_marker: facing(0.6, [0.02, -0.01], 0.2, quarter as f64 * FRAC_PI_2), margin_cells: 1.5 };
+        let m = SceneMarker {
+            id: 7,
+            side: 0.067,
+            camera_from_marker: facing(0.6, [0.02, -0.01], 0.2, quarter as f64 * FRAC_PI_2),
+            margin_cells: 1.5,
+        };
         let img = render(&cam, dict, std::slice::from_ref(&m), &RenderOptions::default());
         let found = Detector::new(DictionaryName::Dict6x6_100, DetectorParams::default()).unwrap().detect(&img);
         assert_eq!(found.len(), 1, "rotation {quarter}");
@@ -124,7 +140,8 @@ fn bit_errors_up_to_the_limit_are_corrected_and_beyond_it_rejected() {
     let cam = camera();
     let name = DictionaryName::Dict6x6_100;
     let dict = name.dictionary();
-    let m = SceneMarker { id: 23, side: 0.067, camera_from_marker: facing(0.5, [0.0, 0.0], 0.1, 0.3), margin_cells: 1.5 };
+    let m =
+        SceneMarker { id: 23, side: 0.067, camera_from_marker: facing(0.5, [0.0, 0.0], 0.1, 0.3), margin_cells: 1.5 };
     for rate in [0.6, 1.0] {
         let params = DetectorParams { error_correction_rate: rate, ..DetectorParams::default() };
         let limit = (f64::from(dict.max_correction_bits) * rate).floor() as u32;
@@ -148,8 +165,14 @@ fn pose_recovers_the_rendering_pose() {
     let dict = DictionaryName::Dict6x6_100.dictionary();
     let mut det = Detector::new(DictionaryName::Dict6x6_100, DetectorParams::default()).unwrap();
     for (k, (distance, tilt)) in [(0.5, 0.0), (1.0, 0.5), (1.0, -0.9), (1.5, 0.3)].into_iter().enumerate() {
-        let m = SceneMarker { id: 3, side: 0.067, camera_from_marker: facing(distance, [0.05, -0.03], tilt, 0.7), margin_cells: 1.5 };
-        let options = RenderOptions { blur_sigma_px: 0.7, noise_sigma: 2.0, seed: k as u64, ..RenderOptions::default() };
+        let m = SceneMarker {
+            id: 3,
+            side: 0.067,
+            camera_from_marker: facing(distance, [0.05, -0.03], tilt, 0.7),
+            margin_cells: 1.5,
+        };
+        let options =
+            RenderOptions { blur_sigma_px: 0.7, noise_sigma: 2.0, seed: k as u64, ..RenderOptions::default() };
         let img = render(&cam, dict, std::slice::from_ref(&m), &options);
         let found = det.detect(&img);
         assert_eq!(found.len(), 1);
@@ -189,16 +212,28 @@ fn map_pose_is_robust_to_a_moved_marker() {
     let map = MarkerMap::from_toml_str(TABLE).unwrap();
     let camera_from_battery = Isometry3::from_parts(
         Translation3::new(0.0, 0.05, 1.0),
-        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), PI - 0.4) * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.1),
+        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), PI - 0.4)
+            * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.1),
     );
     let mut scene: Vec<SceneMarker> = map
         .markers
         .iter()
-        .map(|m| SceneMarker { id: m.id, side: m.side, camera_from_marker: camera_from_battery * m.battery_from_marker, margin_cells: 1.5 })
+        .map(|m| SceneMarker {
+            id: m.id,
+            side: m.side,
+            camera_from_marker: camera_from_battery * m.battery_from_marker,
+            margin_cells: 1.5,
+        })
         .collect();
     // Marker 3 was knocked 4 cm and turned: the map is wrong about it.
-    scene[2].camera_from_marker = scene[2].camera_from_marker * Isometry3::from_parts(Translation3::new(0.04, 0.0, 0.0), UnitQuaternion::from_euler_angles(0.0, 0.0, 0.3));
-    let img = render(&cam, map.dictionary.dictionary(), &scene, &RenderOptions { noise_sigma: 2.0, blur_sigma_px: 0.6, ..RenderOptions::default() });
+    scene[2].camera_from_marker *=
+        Isometry3::from_parts(Translation3::new(0.04, 0.0, 0.0), UnitQuaternion::from_euler_angles(0.0, 0.0, 0.3));
+    let img = render(
+        &cam,
+        map.dictionary.dictionary(),
+        &scene,
+        &RenderOptions { noise_sigma: 2.0, blur_sigma_px: 0.6, ..RenderOptions::default() },
+    );
     let found = Detector::new(map.dictionary, DetectorParams::default()).unwrap().detect(&img);
     assert_eq!(found.len(), 4);
     let pose = estimate_map_pose(&map, &cam, &found, &MapPoseParams::default()).unwrap();
@@ -231,7 +266,13 @@ fn clutter_without_markers_gives_no_detections() {
                         let (cx, cy) = ((x - x0) / cell, (y - y0) / cell);
                         let v = match kind {
                             0 => base,
-                            1 => if (cx + cy) % 2 == 0 { 20 } else { 230 },
+                            1 => {
+                                if (cx + cy) % 2 == 0 {
+                                    20
+                                } else {
+                                    230
+                                }
+                            }
                             _ => {
                                 let frame = cx == 0 || cy == 0 || (x - x0) >= w - cell || (y - y0) >= h - cell;
                                 if frame || !bits[(cy * 8 + cx) % 64] { 20 } else { 230 }
