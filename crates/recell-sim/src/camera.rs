@@ -47,7 +47,10 @@ impl SyntheticCamera {
                 margin_cells: self.margin_cells,
             })
             .collect();
-        let options = RenderOptions { seed: self.options.seed ^ frame.wrapping_mul(0x9E37_79B9_7F4A_7C15), ..self.options.clone() };
+        let options = RenderOptions {
+            seed: self.options.seed ^ frame.wrapping_mul(0x9E37_79B9_7F4A_7C15),
+            ..self.options.clone()
+        };
         render_scene(&self.model, self.map.dictionary.dictionary(), &markers, &options)
     }
 }

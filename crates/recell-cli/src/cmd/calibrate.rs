@@ -87,12 +87,22 @@ pub fn run(cmd: CalibrateCommand, out: &Output) -> anyhow::Result<()> {
 /// Reads a CSV with a header into rows of the named columns. Optional
 /// columns come back as None when the header lacks them.
 fn read_columns(path: &Path, required: &[&str], optional: &[&str]) -> anyhow::Result<(Vec<Vec<f64>>, bool)> {
-    let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).comment(Some(b'#')).from_path(path).map_err(|e| bad_input(format!("{}: {e}", path.display())))?;
+    let mut reader = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .comment(Some(b'#'))
+        .from_path(path)
+        .map_err(|e| bad_input(format!("{}: {e}", path.display())))?;
     let headers = reader.headers().map_err(|e| bad_input(format!("{}: {e}", path.display())))?.clone();
     let find = |name: &str| headers.iter().position(|h| h == name);
     let mut index = Vec::new();
     for name in required {
-        index.push(find(name).ok_or_else(|| bad_input(format!("{}: missing column '{name}' (header: {})", path.display(), headers.iter().collect::<Vec<_>>().join(","))))?);
+        index.push(find(name).ok_or_else(|| {
+            bad_input(format!(
+                "{}: missing column '{name}' (header: {})",
+                path.display(),
+                headers.iter().collect::<Vec<_>>().join(",")
+            ))
+        })?);
     }
     let has_optional = !optional.is_empty() && optional.iter().all(|n| find(n).is_some());
     if has_optional {
@@ -105,9 +115,14 @@ fn read_columns(path: &Path, required: &[&str], optional: &[&str]) -> anyhow::Re
         let mut row = Vec::with_capacity(index.len());
         for (&col, name) in index.iter().zip(required.iter().chain(optional)) {
             let cell = record.get(col).unwrap_or("");
-            let v: f64 = cell.parse().map_err(|_| bad_input(format!("{}: line {line}, column '{name}': '{cell}' is not a number", path.display())))?;
+            let v: f64 = cell.parse().map_err(|_| {
+                bad_input(format!("{}: line {line}, column '{name}': '{cell}' is not a number", path.display()))
+            })?;
             if !v.is_finite() {
-                return Err(bad_input(format!("{}: line {line}, column '{name}': value must be finite", path.display())));
+                return Err(bad_input(format!(
+                    "{}: line {line}, column '{name}': value must be finite",
+                    path.display()
+                )));
             }
             row.push(v);
         }
@@ -143,16 +158,23 @@ fn write_toml(path: &Option<PathBuf>, table: &str, comment: &str, pose: &Isometr
 }
 
 fn points(args: PointsArgs, out: &Output, three: bool) -> anyhow::Result<()> {
-    let (rows, _) = read_columns(&args.csv, &["source_x", "source_y", "source_z", "target_x", "target_y", "target_z"], &[])?;
+    let (rows, _) =
+        read_columns(&args.csv, &["source_x", "source_y", "source_z", "target_x", "target_y", "target_z"], &[])?;
     let source: Vec<Point3<f64>> = rows.iter().map(|r| Point3::new(r[0], r[1], r[2])).collect();
     let target: Vec<Point3<f64>> = rows.iter().map(|r| Point3::new(r[3], r[4], r[5])).collect();
     if rows.len() < 3 {
         return Err(bad_input(format!("{}: need at least 3 points, got {}", args.csv.display(), rows.len())));
     }
     let (report, method) = if three {
-        (three_point(&source, &target).map_err(|e| bad_input(format!("{}: {e}", args.csv.display())))?, "three-point (eq. 3.51–3.59)")
+        (
+            three_point(&source, &target).map_err(|e| bad_input(format!("{}: {e}", args.csv.display())))?,
+            "three-point (eq. 3.51–3.59)",
+        )
     } else {
-        (rigid(&source, &target).map_err(|e| bad_input(format!("{}: {e}", args.csv.display())))?, "least-squares rigid fit")
+        (
+            rigid(&source, &target).map_err(|e| bad_input(format!("{}: {e}", args.csv.display())))?,
+            "least-squares rigid fit",
+        )
     };
     write_toml(&args.write, "target_from_source", method, &report.target_from_source)?;
     let mut doc = report_json(&report);
@@ -162,14 +184,30 @@ fn points(args: PointsArgs, out: &Output, three: bool) -> anyhow::Result<()> {
 }
 
 fn cones(args: ConesArgs, out: &Output) -> anyhow::Result<()> {
-    let (rows, with_world) = read_columns(&args.csv, &["kinect_x", "kinect_y", "kinect_z"], &["world_x", "world_y", "world_z"])?;
+    let (rows, with_world) =
+        read_columns(&args.csv, &["kinect_x", "kinect_y", "kinect_z"], &["world_x", "world_y", "world_z"])?;
     if rows.len() != 3 {
         return Err(bad_input(format!("{}: need exactly 3 cones, got {}", args.csv.display(), rows.len())));
     }
-    let kin = [Point3::new(rows[0][0], rows[0][1], rows[0][2]), Point3::new(rows[1][0], rows[1][1], rows[1][2]), Point3::new(rows[2][0], rows[2][1], rows[2][2])];
-    let world = with_world.then(|| [Point3::new(rows[0][3], rows[0][4], rows[0][5]), Point3::new(rows[1][3], rows[1][4], rows[1][5]), Point3::new(rows[2][3], rows[2][4], rows[2][5])]);
-    let report = kinect_from_cones(&kin, world.as_ref()).map_err(|e| bad_input(format!("{}: {e}", args.csv.display())))?;
-    let (name, title) = if with_world { ("kinect_from_world", "Kinect from world (three cones with known world positions)") } else { ("kinect_from_cones", "Kinect from the cone frame (origin on cone 1, x to cone 2, z normal)") };
+    let kin = [
+        Point3::new(rows[0][0], rows[0][1], rows[0][2]),
+        Point3::new(rows[1][0], rows[1][1], rows[1][2]),
+        Point3::new(rows[2][0], rows[2][1], rows[2][2]),
+    ];
+    let world = with_world.then(|| {
+        [
+            Point3::new(rows[0][3], rows[0][4], rows[0][5]),
+            Point3::new(rows[1][3], rows[1][4], rows[1][5]),
+            Point3::new(rows[2][3], rows[2][4], rows[2][5]),
+        ]
+    });
+    let report =
+        kinect_from_cones(&kin, world.as_ref()).map_err(|e| bad_input(format!("{}: {e}", args.csv.display())))?;
+    let (name, title) = if with_world {
+        ("kinect_from_world", "Kinect from world (three cones with known world positions)")
+    } else {
+        ("kinect_from_cones", "Kinect from the cone frame (origin on cone 1, x to cone 2, z normal)")
+    };
     write_toml(&args.write, name, title, &report.target_from_source)?;
     let doc = json!({name: pose_json(&report.target_from_source), "residuals_m": report.residuals, "rms_m": report.rms, "warnings": report.warnings});
     out.emit(&doc, || report_text(title, &report).replace("target_from_source", name))
@@ -187,7 +225,11 @@ fn fit_json(fit: &HandEyeFit, warnings: &[String]) -> Value {
 }
 
 fn fit_text(title: &str, fit: &HandEyeFit, warnings: &[String]) -> String {
-    let mut t = format!("{title}\n  base_from_camera: {}\n  tcp_from_marker:  {}\n", pose_text(&fit.base_from_camera), pose_text(&fit.tcp_from_marker));
+    let mut t = format!(
+        "{title}\n  base_from_camera: {}\n  tcp_from_marker:  {}\n",
+        pose_text(&fit.base_from_camera),
+        pose_text(&fit.tcp_from_marker)
+    );
     t += &format!(
         "  residuals: translation [mm] {}; rotation [°] {}\n",
         fit.translation_residuals.iter().map(|v| format!("{:.2}", v * 1e3)).collect::<Vec<_>>().join(", "),
@@ -200,19 +242,25 @@ fn fit_text(title: &str, fit: &HandEyeFit, warnings: &[String]) -> String {
 }
 
 fn hand_eye(args: HandEyeArgs, out: &Output) -> anyhow::Result<()> {
-    let cols = ["tcp_x", "tcp_y", "tcp_z", "tcp_rx", "tcp_ry", "tcp_rz", "cam_x", "cam_y", "cam_z", "cam_rx", "cam_ry", "cam_rz"];
+    let cols = [
+        "tcp_x", "tcp_y", "tcp_z", "tcp_rx", "tcp_ry", "tcp_rz", "cam_x", "cam_y", "cam_z", "cam_rx", "cam_ry",
+        "cam_rz",
+    ];
     let (rows, _) = read_columns(&args.csv, &cols, &[])?;
     if rows.len() < 3 {
         return Err(bad_input(format!("{}: need at least 3 presentations, got {}", args.csv.display(), rows.len())));
     }
     let base_from_tcp: Vec<_> = rows.iter().map(|r| from_rvec_tvec([r[3], r[4], r[5]], [r[0], r[1], r[2]])).collect();
-    let camera_from_marker: Vec<_> = rows.iter().map(|r| from_rvec_tvec([r[9], r[10], r[11]], [r[6], r[7], r[8]])).collect();
-    let dissertation = hand_eye_three_point(&base_from_tcp, &camera_from_marker).map_err(|e| bad_input(format!("{}: dissertation method: {e}", args.csv.display())))?;
+    let camera_from_marker: Vec<_> =
+        rows.iter().map(|r| from_rvec_tvec([r[9], r[10], r[11]], [r[6], r[7], r[8]])).collect();
+    let dissertation = hand_eye_three_point(&base_from_tcp, &camera_from_marker)
+        .map_err(|e| bad_input(format!("{}: dissertation method: {e}", args.csv.display())))?;
     let least_squares = hand_eye_least_squares(&base_from_tcp, &camera_from_marker);
     let mut text = String::new();
     let mut doc = json!({"presentations": rows.len()});
     let dw = hand_eye_warnings(&dissertation);
-    text += &fit_text("Dissertation method (marker centre = TCP, three-point frame of the positions)", &dissertation, &dw);
+    text +=
+        &fit_text("Dissertation method (marker centre = TCP, three-point frame of the positions)", &dissertation, &dw);
     doc["dissertation"] = fit_json(&dissertation, &dw);
     let chosen = match (&least_squares, args.method) {
         (Ok(fit), _) => {
@@ -221,13 +269,20 @@ fn hand_eye(args: HandEyeArgs, out: &Output) -> anyhow::Result<()> {
             doc["least_squares"] = fit_json(fit, &lw);
             if matches!(args.method, HandEyeMethod::LeastSquares) { fit } else { &dissertation }
         }
-        (Err(e), HandEyeMethod::LeastSquares) => return Err(bad_input(format!("{}: least squares: {e}", args.csv.display()))),
+        (Err(e), HandEyeMethod::LeastSquares) => {
+            return Err(bad_input(format!("{}: least squares: {e}", args.csv.display())));
+        }
         (Err(e), HandEyeMethod::Dissertation) => {
             text += &format!("Least squares not possible: {e}\n");
             doc["least_squares"] = json!({"error": e.to_string()});
             &dissertation
         }
     };
-    write_toml(&args.write, "base_from_camera", "camera pose in the arm base frame (recell calibrate hand-eye)", &chosen.base_from_camera)?;
+    write_toml(
+        &args.write,
+        "base_from_camera",
+        "camera pose in the arm base frame (recell calibrate hand-eye)",
+        &chosen.base_from_camera,
+    )?;
     out.emit(&doc, || text)
 }

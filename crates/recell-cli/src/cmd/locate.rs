@@ -49,8 +49,12 @@ pub fn run(args: LocateArgs, out: &Output) -> anyhow::Result<()> {
     let map = load_map(&args.map)?;
     let camera = load_camera(&args.camera)?;
     let he_text = read_text(&args.hand_eye, "hand-eye file")?;
-    let he: HandEyeFile = toml::from_str(&he_text).map_err(|e| bad_input(format!("{}: {e}", args.hand_eye.display())))?;
-    let base_from_camera = he.base_from_camera.to_isometry("base_from_camera").map_err(|e| bad_input(format!("{}: {e}", args.hand_eye.display())))?;
+    let he: HandEyeFile =
+        toml::from_str(&he_text).map_err(|e| bad_input(format!("{}: {e}", args.hand_eye.display())))?;
+    let base_from_camera = he
+        .base_from_camera
+        .to_isometry("base_from_camera")
+        .map_err(|e| bad_input(format!("{}: {e}", args.hand_eye.display())))?;
     if let Some(name) = &args.object
         && map.object(name).is_none()
     {
@@ -62,8 +66,14 @@ pub fn run(args: LocateArgs, out: &Output) -> anyhow::Result<()> {
     let image = load_gray(&args.image)?;
     let mut detector = Detector::new(map.dictionary, DetectorParams::default())?;
     let detections = detector.detect(&image);
-    let pose = estimate_map_pose(&map, &camera, &detections, &MapPoseParams { inlier_px: args.inlier_px })
-        .map_err(|e| anyhow::anyhow!("{}: cannot localise the battery: {e} ({} marker(s) detected)", args.image.display(), detections.len()))?;
+    let pose =
+        estimate_map_pose(&map, &camera, &detections, &MapPoseParams { inlier_px: args.inlier_px }).map_err(|e| {
+            anyhow::anyhow!(
+                "{}: cannot localise the battery: {e} ({} marker(s) detected)",
+                args.image.display(),
+                detections.len()
+            )
+        })?;
     let names: Vec<String> = match &args.object {
         Some(n) => vec![n.clone()],
         None => map.objects.iter().map(|o| o.name.clone()).collect(),

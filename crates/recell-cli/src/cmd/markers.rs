@@ -121,12 +121,14 @@ fn generate(args: GenerateArgs, out: &Output) -> anyhow::Result<()> {
     let ext = args.out.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     match ext.as_deref() {
         Some("svg") => {
-            let svg = marker_svg(dict, args.id, args.pixels as f64, args.border, 0).map_err(|e| bad_input(e.to_string()))?;
+            let svg =
+                marker_svg(dict, args.id, args.pixels as f64, args.border, 0).map_err(|e| bad_input(e.to_string()))?;
             std::fs::write(&args.out, svg).with_context(|| format!("writing {}", args.out.display()))?;
         }
         Some("png") => {
             let img = marker_image(dict, args.id, args.pixels, args.border).map_err(|e| bad_input(e.to_string()))?;
-            let buf = image::GrayImage::from_raw(img.width as u32, img.height as u32, img.data).context("image buffer")?;
+            let buf =
+                image::GrayImage::from_raw(img.width as u32, img.height as u32, img.data).context("image buffer")?;
             buf.save(&args.out).with_context(|| format!("writing {}", args.out.display()))?;
         }
         _ => return Err(bad_input(format!("{}: the output must end in .png or .svg", args.out.display()))),
@@ -157,14 +159,25 @@ fn detect(args: DetectArgs, out: &Output) -> anyhow::Result<()> {
         if let Some(cam) = &camera
             && (gray.width != cam.width as usize || gray.height != cam.height as usize)
         {
-            out.status(&format!("warning: {} is {}x{} but the camera file says {}x{}", path.display(), gray.width, gray.height, cam.width, cam.height));
+            out.status(&format!(
+                "warning: {} is {}x{} but the camera file says {}x{}",
+                path.display(),
+                gray.width,
+                gray.height,
+                cam.width,
+                cam.height
+            ));
         }
         let found = detector.detect(&gray);
         text += &format!("{}: {} marker(s)\n", path.display(), found.len());
         let mut markers = Vec::new();
         for d in &found {
             let mut m = json!({"id": d.id, "corners": d.corners, "bit_errors": d.bit_errors});
-            text += &format!("  id {:>4}  corners {}", d.id, d.corners.iter().map(|c| format!("({:.2}, {:.2})", c[0], c[1])).collect::<Vec<_>>().join(" "));
+            text += &format!(
+                "  id {:>4}  corners {}",
+                d.id,
+                d.corners.iter().map(|c| format!("({:.2}, {:.2})", c[0], c[1])).collect::<Vec<_>>().join(" ")
+            );
             if let Some(cam) = &camera {
                 match solve_square(cam, &d.corners, args.marker_size) {
                     Ok(p) => {
@@ -186,15 +199,24 @@ fn detect(args: DetectArgs, out: &Output) -> anyhow::Result<()> {
         results.push(json!({"image": path.display().to_string(), "markers": markers}));
     }
     out.emit(&json!({"images": results}), || text)?;
-    if failed.is_empty() { Ok(()) } else { anyhow::bail!("{} of {} image(s) could not be read: {}", failed.len(), args.images.len(), failed.join(", ")) }
+    if failed.is_empty() {
+        Ok(())
+    } else {
+        anyhow::bail!("{} of {} image(s) could not be read: {}", failed.len(), args.images.len(), failed.join(", "))
+    }
 }
 
 fn bench(args: BenchArgs, out: &Output) -> anyhow::Result<()> {
     let mut detector = args.detector.detector()?;
-    let entries = std::fs::read_dir(&args.dir).map_err(|e| bad_input(format!("{}: cannot list folder: {e}", args.dir.display())))?;
+    let entries = std::fs::read_dir(&args.dir)
+        .map_err(|e| bad_input(format!("{}: cannot list folder: {e}", args.dir.display())))?;
     let mut paths: Vec<PathBuf> = entries
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().and_then(|e| e.to_str()).is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "png" | "jpg" | "jpeg")))
+        .filter(|p| {
+            p.extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "png" | "jpg" | "jpeg"))
+        })
         .collect();
     paths.sort();
     if paths.is_empty() {
@@ -219,7 +241,14 @@ fn bench(args: BenchArgs, out: &Output) -> anyhow::Result<()> {
     let median = median_of(&mut per_image_ms.clone());
     let per_image: Vec<Value> = paths.iter().zip(&per_image_ms).zip(&images).map(|((p, ms), img)| json!({"image": p.display().to_string(), "width": img.width, "height": img.height, "ms": ms})).collect();
     let doc = json!({"images": images.len(), "total_s": total_s, "per_image_ms_median": median, "repeat": repeat, "per_image": per_image});
-    out.emit(&doc, || format!("{} images, {:.3} s in total, median {:.2} ms per image (single-threaded, decoding excluded)\n", images.len(), total_s, median))
+    out.emit(&doc, || {
+        format!(
+            "{} images, {:.3} s in total, median {:.2} ms per image (single-threaded, decoding excluded)\n",
+            images.len(),
+            total_s,
+            median
+        )
+    })
 }
 
 fn median_of(values: &mut [f64]) -> f64 {

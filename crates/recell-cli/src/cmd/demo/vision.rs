@@ -37,7 +37,10 @@ pub fn run(dir: &Path, out: &Output) -> anyhow::Result<Leg> {
     let world_from_battery = Isometry3::translation(1.3, 0.0, 0.95);
     let planned_world_from_base = Isometry3::translation(0.45, 0.0, 0.45);
     // Navigation error of the base (about 50 mm, §5.1.4) and 2° of heading.
-    let nav_error = Isometry3::from_parts(Translation3::new(0.035, -0.035, 0.0), UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 2f64.to_radians()));
+    let nav_error = Isometry3::from_parts(
+        Translation3::new(0.035, -0.035, 0.0),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 2f64.to_radians()),
+    );
     let world_from_base = planned_world_from_base * nav_error;
     // RealSense on the robot looking forward (along the base's x), tilted 5° up.
     let look_forward = UnitQuaternion::from_basis_unchecked(&[-Vector3::y(), -Vector3::z(), Vector3::x()]);
@@ -48,7 +51,13 @@ pub fn run(dir: &Path, out: &Output) -> anyhow::Result<Leg> {
         base_from_camera,
         map: map.clone(),
         world_from_battery,
-        options: RenderOptions { blur_sigma_px: 0.7, noise_sigma: 3.0, light_gradient: 0.25, seed: 5, ..RenderOptions::default() },
+        options: RenderOptions {
+            blur_sigma_px: 0.7,
+            noise_sigma: 3.0,
+            light_gradient: 0.25,
+            seed: 5,
+            ..RenderOptions::default()
+        },
         margin_cells: 1.5,
     };
 
@@ -60,7 +69,11 @@ pub fn run(dir: &Path, out: &Output) -> anyhow::Result<Leg> {
     for _ in 0..5 {
         let base_from_tcp = recell_core::frames::from_xyz_rpy(
             [rng.random_range(0.45..0.65), rng.random_range(-0.15..0.15), rng.random_range(0.05..0.25)],
-            [rng.random_range(-0.5..0.5) + std::f64::consts::FRAC_PI_2, rng.random_range(-0.5..0.5), rng.random_range(-0.4..0.4) - std::f64::consts::FRAC_PI_2],
+            [
+                rng.random_range(-0.5..0.5) + std::f64::consts::FRAC_PI_2,
+                rng.random_range(-0.5..0.5),
+                rng.random_range(-0.4..0.4) - std::f64::consts::FRAC_PI_2,
+            ],
         );
         let noise = recell_core::frames::from_xyz_rpy(
             [rng.random_range(-5e-4..5e-4), rng.random_range(-5e-4..5e-4), rng.random_range(-5e-4..5e-4)],
