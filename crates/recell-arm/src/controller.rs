@@ -314,7 +314,7 @@ fn saturate(v: Vector3<f64>, max: f64) -> Vector3<f64> {
 mod tests {
     use super::*;
     use recell_core::shapes::Capsule;
-    use recell_core::skeleton::{LIMB_COUNT, OperatorCapsules};
+    use recell_core::skeleton::OperatorCapsules;
     use recell_kin::{Robot, fr3};
 
     fn controller(params: ControllerParams) -> ArmController {
@@ -331,7 +331,6 @@ mod tests {
         let mut ops = OperatorCapsules::none(0.0);
         ops.capsules[3] = Capsule::new(a, b, r);
         ops.valid[3] = true;
-        assert!(LIMB_COUNT > 3);
         ops
     }
 

@@ -148,7 +148,7 @@ mod tests {
         }
         let mut out = [GroupMinimum::NONE; crate::MAX_GROUPS];
         operator_minima(&model, &spheres, &ops, &mut out).unwrap();
-        for g in 0..model.group_count() {
+        for (g, found) in out.iter().enumerate().take(model.group_count()) {
             let mut brute = f64::INFINITY;
             for (spec, s) in model.spheres().iter().zip(&spheres) {
                 if spec.group != g + 1 {
@@ -160,8 +160,8 @@ mod tests {
                     }
                 }
             }
-            assert_eq!(out[g].distance_m, brute, "group {}", g + 1);
-            assert_ne!(out[g].obstacle, 4);
+            assert_eq!(found.distance_m, brute, "group {}", g + 1);
+            assert_ne!(found.obstacle, 4);
         }
     }
 }

@@ -225,7 +225,7 @@ pub fn max_robot_speed(p: &SsmParams, v_h: f64, separation_m: f64) -> Option<f64
     let qa = 1.0 / (2.0 * a);
     let qb = v_h / a + t;
     let qc = v_h * t + p.intrusion_m + p.sensing_uncertainty_m + p.robot_uncertainty_m - separation_m;
-    if !(qc <= 0.0) {
+    if qc.is_nan() || qc > 0.0 {
         return None;
     }
     Some((-qb + (qb * qb - 4.0 * qa * qc).sqrt()) / (2.0 * qa))

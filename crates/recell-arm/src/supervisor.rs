@@ -251,7 +251,7 @@ impl SafetySupervisor {
             let dt = operator.time_s - old.time_s;
             for (g, m) in ctl.operator_minima().iter().enumerate() {
                 self.human_speed_m_s[g] = 0.0;
-                if !m.valid || !(dt > 0.0) || !old.valid[m.obstacle] {
+                if !m.valid || dt.is_nan() || dt <= 0.0 || !old.valid[m.obstacle] {
                     continue;
                 }
                 let sphere = &ctl.spheres_world()[m.sphere];
@@ -285,7 +285,8 @@ impl SafetySupervisor {
         if ctl.chain().check_q(q, true).is_err() {
             return self.stop(now_s, StopReason::JointLimit, age, separation, cmd);
         }
-        if !(age <= self.params.max_operator_age_s) || age < -1e-9 {
+        let fresh = age <= self.params.max_operator_age_s && age >= -1e-9;
+        if !fresh {
             return self.stop(now_s, StopReason::StaleOperator, age, separation, cmd);
         }
         self.measure(ctl, operator);
@@ -380,7 +381,7 @@ impl SafetySupervisor {
         let finite = [now_s, separation_m, closing_speed_m_s, cmd.v_m_s, cmd.omega_rad_s].iter().all(|v| !v.is_nan());
         let (verdict, reason, scale, allowed, v_h) = if !finite {
             (Verdict::ProtectiveStop, StopReason::NonFinite, 0.0, 0.0, 0.0)
-        } else if !(age <= self.params.max_operator_age_s) || age < -1e-9 {
+        } else if !(age >= -1e-9 && age <= self.params.max_operator_age_s) {
             (Verdict::ProtectiveStop, StopReason::StaleOperator, 0.0, 0.0, 0.0)
         } else {
             let v_h = ssm.human_speed_m_s(measured_human_speed_m_s, operator_is_arm);

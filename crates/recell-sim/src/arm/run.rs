@@ -319,10 +319,9 @@ pub fn run(s: &ArmScenario, seed: u64, dir: Option<&Path>) -> Result<ArmRun, Arm
                 truth_frame = f.transformed(&world_from_camera[f.camera as usize]);
             }
         }
-        if new_data {
-            if let Ok(fused) = fuse(&world_from_camera, &latest, t, &s.fusion) {
-                sensed = body_capsules(&fused, &s.body);
-            }
+        let fused = if new_data { fuse(&world_from_camera, &latest, t, &s.fusion).ok() } else { None };
+        if let Some(fused) = fused {
+            sensed = body_capsules(&fused, &s.body);
         }
         if k < 0 {
             continue;
@@ -357,9 +356,9 @@ pub fn run(s: &ArmScenario, seed: u64, dir: Option<&Path>) -> Result<ArmRun, Arm
         if o.valid {
             m.min_distance_m = m.min_distance_m.min(o.distance_m);
         }
-        for g in 0..groups {
-            if true_min[g].valid {
-                m.group_min_distance_m[g] = m.group_min_distance_m[g].min(true_min[g].distance_m);
+        for (best, now) in m.group_min_distance_m.iter_mut().zip(&true_min[..groups]) {
+            if now.valid {
+                *best = best.min(now.distance_m);
             }
         }
         if table.is_some() {
@@ -376,7 +375,7 @@ pub fn run(s: &ArmScenario, seed: u64, dir: Option<&Path>) -> Result<ArmRun, Arm
         if task.phase() != Phase::Done {
             m.max_deviation_m = m.max_deviation_m.max((target.translation.vector - tcp_base).norm());
         }
-        if k % sample_every == 0 || verdict != last_verdict {
+        if k.is_multiple_of(sample_every) || verdict != last_verdict {
             let tcp_w = world_from_base * Point3::from(tcp_base);
             let ref_w = world_from_base * Point3::from(target.translation.vector);
             samples.push(ArmSample {

@@ -268,10 +268,9 @@ impl ArmScenario {
         if !(f.max_age_s > 0.0 && f.tracked_weight > 0.0 && f.inferred_weight >= 0.0) {
             return Err(bad("fusion", "max_age_s and tracked_weight must be positive, inferred_weight ≥ 0".into()));
         }
-        if let Some(t) = &self.table {
-            if !(0..3).all(|k| t.min_m[k] < t.max_m[k]) {
-                return Err(bad("table", "min_m must be below max_m on every axis".into()));
-            }
+        let flat_table = self.table.as_ref().is_some_and(|t| !(0..3).all(|k| t.min_m[k] < t.max_m[k]));
+        if flat_table {
+            return Err(bad("table", "min_m must be below max_m on every axis".into()));
         }
         Ok(())
     }
