@@ -5,7 +5,7 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use recell_dyn::generate::arm_pose;
-use recell_dyn::sim::{ArmSeries, Inputs, RunOptions, VelocitySeries, simulate_poses, simulate};
+use recell_dyn::sim::{ArmSeries, Inputs, RunOptions, VelocitySeries, simulate, simulate_poses};
 use recell_dyn::{ArmLoad, BaseModel, BaseParams, Diagnostics, SetVelocity};
 use recell_kin::rnea::ArmInertials;
 use recell_kin::ur5e;
@@ -32,7 +32,13 @@ fn bench(c: &mut Criterion) {
         b.iter(|| black_box(simulate_poses(&model, &inputs, state0, 0.0, 1e-3, 10.0).unwrap().len()))
     });
     group.bench_function("simulate_10s_with_arm_dt1ms_logged", |b| {
-        b.iter(|| black_box(simulate(&model, &inputs, state0, 0.0, RunOptions { dt: 1e-3, log_every: 10, t_end: 10.0 }).unwrap().len()))
+        b.iter(|| {
+            black_box(
+                simulate(&model, &inputs, state0, 0.0, RunOptions { dt: 1e-3, log_every: 10, t_end: 10.0 })
+                    .unwrap()
+                    .len(),
+            )
+        })
     });
     group.finish();
     let mut state = state0;
@@ -42,7 +48,14 @@ fn bench(c: &mut Criterion) {
     let mut diag = Diagnostics::default();
     let arm = inputs.arm.as_ref().map_or(ArmLoad::NONE, |a| a.at(3.0));
     c.bench_function("base_derivative", |b| {
-        b.iter(|| black_box(model.derivative(black_box(&state), SetVelocity { v_mps: 1.0, omega_radps: 0.2 }, &arm, &mut diag)))
+        b.iter(|| {
+            black_box(model.derivative(
+                black_box(&state),
+                SetVelocity { v_mps: 1.0, omega_radps: 0.2 },
+                &arm,
+                &mut diag,
+            ))
+        })
     });
 }
 

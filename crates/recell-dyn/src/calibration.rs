@@ -32,7 +32,11 @@ impl CalibrationPoints {
             .map(|n| t.column(file, n))
             .collect::<Result<_, _>>()?;
         if t.rows.len() < 3 {
-            return Err(DynError::Csv { file: file.into(), line: t.lines[0], message: "need at least three points".into() });
+            return Err(DynError::Csv {
+                file: file.into(),
+                line: t.lines[0],
+                message: "need at least three points".into(),
+            });
         }
         Ok(Self {
             in_mir: t.rows.iter().map(|r| Point3::new(r[c[0]], r[c[1]], r[c[2]])).collect(),

@@ -90,7 +90,8 @@ mod tests {
     fn curves_are_odd_and_continuous() {
         let fr = friction();
         let n = 244.02;
-        let curves: [(&str, Box<dyn Fn(f64) -> f64>, f64, f64); 3] = [
+        type Curve<'a> = (&'a str, Box<dyn Fn(f64) -> f64 + 'a>, f64, f64);
+        let curves: [Curve; 3] = [
             ("longitudinal", Box::new(|x| longitudinal_force(&fr, x, n)), fr.s1, fr.s2),
             ("lateral", Box::new(|x| lateral_force(&fr, x, n)), fr.a1, fr.a2),
             ("aligning", Box::new(|x| aligning_torque(&fr, x, n)), fr.am1, fr.am2),

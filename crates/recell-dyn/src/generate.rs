@@ -14,12 +14,12 @@ use rand_distr::{Distribution, Normal};
 use recell_kin::Chain;
 use recell_kin::rnea::ArmInertials;
 
+use crate::DynError;
 use crate::calibration::CalibrationPoints;
 use crate::model::BaseModel;
 use crate::params::BaseParams;
 use crate::runs::Run;
 use crate::sim::{ArmSeries, Inputs, Simulator, VelocitySeries};
-use crate::DynError;
 
 /// Shape of a test trajectory.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -71,17 +71,22 @@ pub fn set_velocity(s: &Scenario, t: f64) -> (f64, f64) {
     match s.shape {
         Shape::Straight => {
             // (speed, ramp up, hold, ramp down): IN2 ends with an abrupt stop.
-            let (v, up, hold, down) = [(1.0, 0.25, 3.0, 0.5), (0.8, 0.5, 3.5, 0.05), (1.0, 0.3, 3.2, 0.3)][s.variant % 3];
+            let (v, up, hold, down) =
+                [(1.0, 0.25, 3.0, 0.5), (0.8, 0.5, 3.5, 0.05), (1.0, 0.3, 3.2, 0.3)][s.variant % 3];
             let speed = v * (ramp(t, 0.0, up) - ramp(t, up + hold, down));
             // Small heading corrections of the planner in the third run.
-            let omega = if s.variant % 3 == 2 && t > up && t < up + hold { 0.1 * (2.0 * PI * (t - up) / hold).sin() } else { 0.0 };
+            let omega = if s.variant % 3 == 2 && t > up && t < up + hold {
+                0.1 * (2.0 * PI * (t - up) / hold).sin()
+            } else {
+                0.0
+            };
             (speed, omega)
         }
         Shape::Curve => {
             let v = MAX_SPEED;
             let (up, straight1, down) = (0.3, 1.0, 0.4);
             let turn = FRAC_PI_2 * CURVE_RADIUS / v;
-            let sign = if s.variant % 2 == 0 { 1.0 } else { -1.0 };
+            let sign = if s.variant.is_multiple_of(2) { 1.0 } else { -1.0 };
             let t_turn = up + straight1;
             let end = t_turn + turn + 1.0;
             let speed = v * (ramp(t, 0.0, up) - ramp(t, end, down));
@@ -143,7 +148,9 @@ impl Fault {
     pub fn apply(&self, params: &BaseParams) -> BaseParams {
         let mut p = params.clone();
         match self.kind {
-            FaultKind::DraggingCaster { caster, coefficient } => p.casters.rolling_resistance[caster.min(3)] = coefficient,
+            FaultKind::DraggingCaster { caster, coefficient } => {
+                p.casters.rolling_resistance[caster.min(3)] = coefficient
+            }
             FaultKind::SlipperyFloor { scale } => {
                 p.friction.f *= scale;
                 p.friction.f_a *= scale;
@@ -218,8 +225,21 @@ pub fn generate_run(
     let n = (duration(scenario) * opts.rate_hz).round() as usize + 1;
     let t: Vec<f64> = (0..n).map(|k| k as f64 / opts.rate_hz).collect();
     let (v_set, omega_set): (Vec<f64>, Vec<f64>) = t.iter().map(|&ti| set_velocity(scenario, ti)).unzip();
-    let q = if scenario.arm_moves && arm.is_some() { Some(t.iter().map(|&ti| arm_pose(ti).to_vec()).collect()) } else { None };
-    let mut run = Run { name: scenario.name.to_string(), t: t.clone(), v_set, omega_set, x: vec![0.0; n], y: vec![0.0; n], phi: vec![0.0; n], q };
+    let q = if scenario.arm_moves && arm.is_some() {
+        Some(t.iter().map(|&ti| arm_pose(ti).to_vec()).collect())
+    } else {
+        None
+    };
+    let mut run = Run {
+        name: scenario.name.to_string(),
+        t: t.clone(),
+        v_set,
+        omega_set,
+        x: vec![0.0; n],
+        y: vec![0.0; n],
+        phi: vec![0.0; n],
+        q,
+    };
     let inputs = run_inputs(&model, &run, arm)?;
     let [x0, y0, psi0] = start_pose(index);
     let mut sim = Simulator::new(model.clone(), model.initial_state(x0, y0, psi0), 0.0);
@@ -245,7 +265,8 @@ pub fn generate_run(
         }
         let s = &sim.state;
         let p = opts.mocap_from_mir * Point3::new(s[0], s[1], 0.0);
-        let noisy = |v: f64, d: &Normal<f64>, rng: &mut ChaCha8Rng| if d.std_dev() > 0.0 { v + d.sample(rng) } else { v };
+        let noisy =
+            |v: f64, d: &Normal<f64>, rng: &mut ChaCha8Rng| if d.std_dev() > 0.0 { v + d.sample(rng) } else { v };
         run.x[k] = noisy(p.x, &pos_noise, &mut rng);
         run.y[k] = noisy(p.y, &pos_noise, &mut rng);
         run.phi[k] = noisy(s[2] + yaw, &head_noise, &mut rng);

@@ -207,7 +207,14 @@ fn half_norm2(r: &[f64]) -> f64 {
 }
 
 /// Jacobian of the residuals with respect to the scaled parameters.
-fn jacobian(problem: &Problem, x: &[f64], scale: &[f64], lo: &[f64], hi: &[f64], r0: &[f64]) -> Result<DMatrix<f64>, DynError> {
+fn jacobian(
+    problem: &Problem,
+    x: &[f64],
+    scale: &[f64],
+    lo: &[f64],
+    hi: &[f64],
+    r0: &[f64],
+) -> Result<DMatrix<f64>, DynError> {
     let n = x.len();
     let h = problem.options.fd_step;
     let cols: Vec<Result<Vec<f64>, DynError>> = (0..n)
@@ -234,7 +241,11 @@ fn jacobian(problem: &Problem, x: &[f64], scale: &[f64], lo: &[f64], hi: &[f64],
 
 /// Bounded Levenberg–Marquardt from `initial` (one value per chosen id).
 /// `progress(iteration, cost)` is called after every iteration.
-pub fn identify(problem: &Problem, initial: &[f64], progress: &mut dyn FnMut(usize, f64)) -> Result<Estimate, DynError> {
+pub fn identify(
+    problem: &Problem,
+    initial: &[f64],
+    progress: &mut dyn FnMut(usize, f64),
+) -> Result<Estimate, DynError> {
     let n = problem.ids.len();
     if n == 0 || initial.len() != n {
         return Err(DynError::Identify("choose at least one parameter and give one initial value each".into()));
@@ -246,7 +257,8 @@ pub fn identify(problem: &Problem, initial: &[f64], progress: &mut dyn FnMut(usi
     let lo: Vec<f64> = problem.ids.iter().zip(&scale).map(|(id, s)| id.bounds().0 / s).collect();
     let hi: Vec<f64> = problem.ids.iter().zip(&scale).map(|(id, s)| id.bounds().1 / s).collect();
     let to_values = |x: &[f64]| -> Vec<f64> { x.iter().zip(&scale).map(|(a, s)| a * s).collect() };
-    let mut x: Vec<f64> = initial.iter().zip(&scale).enumerate().map(|(i, (v, s))| (v / s).clamp(lo[i], hi[i])).collect();
+    let mut x: Vec<f64> =
+        initial.iter().zip(&scale).enumerate().map(|(i, (v, s))| (v / s).clamp(lo[i], hi[i])).collect();
     let mut r = problem.residuals(&to_values(&x))?;
     let m = r.len();
     if m <= n {
@@ -334,7 +346,16 @@ pub fn identify(problem: &Problem, initial: &[f64], progress: &mut dyn FnMut(usi
         .collect();
     let identified = problem.with_values(&values);
     let fit = problem.runs.iter().map(|r| r.rmse(&identified, problem.options.dt)).collect::<Result<_, _>>()?;
-    Ok(Estimate { params, cost_initial, cost_final: cost, iterations, residuals: m, residual_std: s2.sqrt(), stop_reason, fit })
+    Ok(Estimate {
+        params,
+        cost_initial,
+        cost_final: cost,
+        iterations,
+        residuals: m,
+        residual_std: s2.sqrt(),
+        stop_reason,
+        fit,
+    })
 }
 
 /// RMSE of x, y, ψ of each held-back run under `params`, simulated in parallel.

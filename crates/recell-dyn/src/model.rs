@@ -228,8 +228,10 @@ impl BaseModel {
         params.validate()?;
         let g = &params.geometry;
         let (a, b, bd) = (0.5 * g.caster_wheelbase_m, 0.5 * g.caster_track_m, 0.5 * g.drive_track_m);
-        let wheel_mass =
-            params.mass.wheel_density_kgm3 * std::f64::consts::PI * g.drive_wheel_radius_m.powi(2) * g.drive_wheel_width_m;
+        let wheel_mass = params.mass.wheel_density_kgm3
+            * std::f64::consts::PI
+            * g.drive_wheel_radius_m.powi(2)
+            * g.drive_wheel_width_m;
         let rotor_inertia = 0.5 * params.drive.rotor_mass_kg * (0.5 * params.drive.rotor_diameter_m).powi(2);
         let wheel_inertia =
             0.5 * wheel_mass * g.drive_wheel_radius_m.powi(2) + params.drive.gear_ratio.powi(2) * rotor_inertia;
@@ -402,17 +404,8 @@ impl BaseModel {
         let (cx, cy) = (arm.com_m.x, arm.com_m.y);
         let yaw_inertia = p.mass.yaw_inertia_kgm2 + arm.yaw_inertia_kgm2;
         let ma = arm.mass_kg;
-        let mass_matrix = Matrix3::new(
-            total_mass,
-            0.0,
-            -ma * cy,
-            0.0,
-            total_mass,
-            ma * cx,
-            -ma * cy,
-            ma * cx,
-            yaw_inertia,
-        );
+        let mass_matrix =
+            Matrix3::new(total_mass, 0.0, -ma * cy, 0.0, total_mass, ma * cx, -ma * cy, ma * cx, yaw_inertia);
         let arm_moment = arm.torque_nm.z + p.mount.x_m * arm.force_n.y - p.mount.y_m * arm.force_n.x;
         let casters = [state[idx::CASTER[0]], state[idx::CASTER[1]], state[idx::CASTER[2]], state[idx::CASTER[3]]];
         let mut accel = [0.0, u * r, 0.0];
@@ -519,7 +512,8 @@ fn solve_caster_lateral(
                 lo = x;
             }
             let speed = vl.hypot(x);
-            let dalpha = if speed >= vreg { vl / (speed * speed) } else { 1.0 / (vreg * vreg - x * x).max(1e-300).sqrt() };
+            let dalpha =
+                if speed >= vreg { vl / (speed * speed) } else { 1.0 / (vreg * vreg - x * x).max(1e-300).sqrt() };
             let dg = bc * slope * dalpha + k;
             let next = x - g / dg;
             x = if dg > 0.0 && next > lo && next < hi { next } else { 0.5 * (lo + hi) };
@@ -643,7 +637,8 @@ mod tests {
         let m = mir();
         let p = m.params();
         let g = &p.geometry;
-        let (a, b, bd, bc) = (0.5 * g.caster_wheelbase_m, 0.5 * g.caster_track_m, 0.5 * g.drive_track_m, g.caster_offset_m);
+        let (a, b, bd, bc) =
+            (0.5 * g.caster_wheelbase_m, 0.5 * g.caster_track_m, 0.5 * g.drive_track_m, g.caster_offset_m);
         let d = [0.3, -0.5, 1.1, -2.0];
         let pts = contact_points(p, &d);
         let fx = [3.0, -2.0, 11.0, 7.0, 1.5, -4.0];

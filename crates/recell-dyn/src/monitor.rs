@@ -67,7 +67,10 @@ impl MonitorReport {
 /// Replays `run` through `model` window by window.
 pub fn monitor(model: &BaseModel, run: &PreparedRun, opts: &MonitorOptions) -> Result<MonitorReport, DynError> {
     if !(opts.window_s > 0.0 && opts.dt > 0.0 && opts.window_s >= opts.dt) {
-        return Err(DynError::Input(format!("monitor: window {} s must be at least the step {} s", opts.window_s, opts.dt)));
+        return Err(DynError::Input(format!(
+            "monitor: window {} s must be at least the step {} s",
+            opts.window_s, opts.dt
+        )));
     }
     let r = &run.run;
     let t0 = r.t[0];
@@ -106,7 +109,8 @@ pub fn monitor(model: &BaseModel, run: &PreparedRun, opts: &MonitorOptions) -> R
             end_s: r.t[last],
             position_error_m,
             heading_error_rad,
-            flagged: position_error_m > opts.position_threshold_m || heading_error_rad.abs() > opts.heading_threshold_rad,
+            flagged: position_error_m > opts.position_threshold_m
+                || heading_error_rad.abs() > opts.heading_threshold_rad,
         });
         window_start = r.t[last];
         if last + 1 >= r.t.len() {

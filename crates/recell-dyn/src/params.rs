@@ -249,8 +249,9 @@ impl BaseParams {
             return Err(DynError::Params("mount.x_m and mount.y_m must be finite".into()));
         }
         let fr = &self.friction;
-        for (lo, hi, name) in [(fr.s1, fr.s2, "s1 < s2 ≤ 1"), (fr.a1, fr.a2, "a1 < a2"), (fr.am1, fr.am2, "am1 < am2")] {
-            if !(hi > lo) || !hi.is_finite() {
+        for (lo, hi, name) in [(fr.s1, fr.s2, "s1 < s2 ≤ 1"), (fr.a1, fr.a2, "a1 < a2"), (fr.am1, fr.am2, "am1 < am2")]
+        {
+            if hi.partial_cmp(&lo) != Some(std::cmp::Ordering::Greater) || !hi.is_finite() {
                 return Err(DynError::Params(format!("friction: need {name}, got {lo} and {hi}")));
             }
         }
@@ -258,7 +259,9 @@ impl BaseParams {
             return Err(DynError::Params("friction: s2 must be ≤ 1 and a2, am2 ≤ π/2".into()));
         }
         if g.caster_offset_m >= 0.5 * g.caster_wheelbase_m {
-            return Err(DynError::Params("geometry.caster_offset_m must be less than half the caster wheelbase".into()));
+            return Err(DynError::Params(
+                "geometry.caster_offset_m must be less than half the caster wheelbase".into(),
+            ));
         }
         Ok(())
     }

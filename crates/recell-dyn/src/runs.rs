@@ -47,7 +47,8 @@ impl Table {
                     }
                     let mut row = Vec::with_capacity(fields.len());
                     for (f, name) in fields.iter().zip(cols) {
-                        let v: f64 = f.parse().map_err(|_| err(line, format!("column '{name}': '{f}' is not a number")))?;
+                        let v: f64 =
+                            f.parse().map_err(|_| err(line, format!("column '{name}': '{f}' is not a number")))?;
                         if !v.is_finite() {
                             return Err(err(line, format!("column '{name}': {v} is not finite")));
                         }
@@ -86,7 +87,11 @@ impl Table {
                 return Err(DynError::Csv {
                     file: file.to_string(),
                     line: self.lines[k],
-                    message: format!("time {} does not increase (previous {})", self.rows[k][index], self.rows[k - 1][index]),
+                    message: format!(
+                        "time {} does not increase (previous {})",
+                        self.rows[k][index],
+                        self.rows[k - 1][index]
+                    ),
                 });
             }
         }
@@ -154,15 +159,24 @@ impl Run {
         let it = table.column(file, "t")?;
         table.check_times(file, it)?;
         if table.rows.len() < 2 {
-            return Err(DynError::Csv { file: file.into(), line: table.lines[0], message: "a run needs at least two samples".into() });
+            return Err(DynError::Csv {
+                file: file.into(),
+                line: table.lines[0],
+                message: "a run needs at least two samples".into(),
+            });
         }
         let get = |n: &str| table.column(file, n).map(|i| table.values(i));
         let has_q: Vec<bool> = (1..=RUN_ARM_DOF).map(|j| table.columns.iter().any(|c| *c == format!("q{j}"))).collect();
         let q = if has_q.iter().all(|&h| h) {
-            let cols: Vec<usize> = (1..=RUN_ARM_DOF).map(|j| table.column(file, &format!("q{j}"))).collect::<Result<_, _>>()?;
+            let cols: Vec<usize> =
+                (1..=RUN_ARM_DOF).map(|j| table.column(file, &format!("q{j}"))).collect::<Result<_, _>>()?;
             Some(table.rows.iter().map(|r| cols.iter().map(|&c| r[c]).collect()).collect())
         } else if has_q.iter().any(|&h| h) {
-            return Err(DynError::Csv { file: file.into(), line: 1, message: "arm columns q1…q6 must all be present or all absent".into() });
+            return Err(DynError::Csv {
+                file: file.into(),
+                line: 1,
+                message: "arm columns q1…q6 must all be present or all absent".into(),
+            });
         } else {
             None
         };

@@ -102,7 +102,11 @@ impl ArmSeries {
             return Err(DynError::Input("arm trajectory: need at least 3 samples".into()));
         }
         if let Some(k) = q.iter().position(|row| row.len() != dof) {
-            return Err(DynError::Input(format!("arm trajectory: sample {} has {} joints, expected {dof}", k + 1, q[k].len())));
+            return Err(DynError::Input(format!(
+                "arm trajectory: sample {} has {} joints, expected {dof}",
+                k + 1,
+                q[k].len()
+            )));
         }
         if t.windows(2).any(|w| w[1] <= w[0]) {
             return Err(DynError::Input("arm trajectory: times must increase strictly".into()));
@@ -114,8 +118,20 @@ impl ArmSeries {
         let mut qd = [0.0; MAX_DOF];
         let mut qdd = [0.0; MAX_DOF];
         for k in 0..n {
-            let (a, b) = if k == 0 { (0, 1) } else if k == n - 1 { (n - 2, n - 1) } else { (k - 1, k + 1) };
-            let (c0, c1, c2) = if k == 0 { (0, 1, 2) } else if k == n - 1 { (n - 3, n - 2, n - 1) } else { (k - 1, k, k + 1) };
+            let (a, b) = if k == 0 {
+                (0, 1)
+            } else if k == n - 1 {
+                (n - 2, n - 1)
+            } else {
+                (k - 1, k + 1)
+            };
+            let (c0, c1, c2) = if k == 0 {
+                (0, 1, 2)
+            } else if k == n - 1 {
+                (n - 3, n - 2, n - 1)
+            } else {
+                (k - 1, k, k + 1)
+            };
             let (h1, h2) = (t[c1] - t[c0], t[c2] - t[c1]);
             for j in 0..dof {
                 qd[j] = (q[b][j] - q[a][j]) / (t[b] - t[a]);
@@ -243,11 +259,49 @@ pub struct Sample {
 impl Sample {
     /// Column names of [`Sample::row`].
     pub const COLUMNS: [&'static str; 43] = [
-        "t", "x", "y", "psi", "u", "v", "r", "wheel_l", "wheel_r", "current_l", "current_r", "voltage_l", "voltage_r",
-        "slip_ratio_l", "slip_ratio_r", "alpha_1", "alpha_2", "alpha_3", "alpha_4", "alpha_5", "alpha_6", "normal_1",
-        "normal_2", "normal_3", "normal_4", "normal_5", "normal_6", "delta_1", "delta_2", "delta_5", "delta_6",
-        "v_set", "omega_set", "arm_q1", "ax", "ay", "yaw_accel", "vel_int_l", "vel_int_r", "cur_int_l", "cur_int_r",
-        "drive_force_l", "drive_force_r",
+        "t",
+        "x",
+        "y",
+        "psi",
+        "u",
+        "v",
+        "r",
+        "wheel_l",
+        "wheel_r",
+        "current_l",
+        "current_r",
+        "voltage_l",
+        "voltage_r",
+        "slip_ratio_l",
+        "slip_ratio_r",
+        "alpha_1",
+        "alpha_2",
+        "alpha_3",
+        "alpha_4",
+        "alpha_5",
+        "alpha_6",
+        "normal_1",
+        "normal_2",
+        "normal_3",
+        "normal_4",
+        "normal_5",
+        "normal_6",
+        "delta_1",
+        "delta_2",
+        "delta_5",
+        "delta_6",
+        "v_set",
+        "omega_set",
+        "arm_q1",
+        "ax",
+        "ay",
+        "yaw_accel",
+        "vel_int_l",
+        "vel_int_r",
+        "cur_int_l",
+        "cur_int_r",
+        "drive_force_l",
+        "drive_force_r",
     ];
 
     /// The sample as numbers in the order of [`Sample::COLUMNS`].
@@ -284,9 +338,18 @@ pub struct RunOptions {
 
 /// Simulates from `state0` at `t0` to `opts.t_end`, logging every
 /// `opts.log_every` steps (and the first and last state).
-pub fn simulate(model: &BaseModel, inputs: &Inputs, state0: State, t0: f64, opts: RunOptions) -> Result<Vec<Sample>, DynError> {
-    if !(opts.dt > 0.0 && opts.dt.is_finite()) || opts.log_every == 0 || !(opts.t_end >= t0) {
-        return Err(DynError::Input(format!("bad run options: dt {} s, log every {}, end {} s", opts.dt, opts.log_every, opts.t_end)));
+pub fn simulate(
+    model: &BaseModel,
+    inputs: &Inputs,
+    state0: State,
+    t0: f64,
+    opts: RunOptions,
+) -> Result<Vec<Sample>, DynError> {
+    if !(opts.dt > 0.0 && opts.dt.is_finite()) || opts.log_every == 0 || opts.t_end.is_nan() || opts.t_end < t0 {
+        return Err(DynError::Input(format!(
+            "bad run options: dt {} s, log every {}, end {} s",
+            opts.dt, opts.log_every, opts.t_end
+        )));
     }
     let steps = ((opts.t_end - t0) / opts.dt).round() as usize;
     let mut sim = Simulator::new(model.clone(), state0, t0);
@@ -315,7 +378,14 @@ pub fn simulate(model: &BaseModel, inputs: &Inputs, state0: State, t0: f64, opts
 }
 
 /// Poses only (t, x, y, ψ) at every step: the fast path identification uses.
-pub fn simulate_poses(model: &BaseModel, inputs: &Inputs, state0: State, t0: f64, dt: f64, t_end: f64) -> Result<Vec<[f64; 4]>, DynError> {
+pub fn simulate_poses(
+    model: &BaseModel,
+    inputs: &Inputs,
+    state0: State,
+    t0: f64,
+    dt: f64,
+    t_end: f64,
+) -> Result<Vec<[f64; 4]>, DynError> {
     let steps = ((t_end - t0) / dt).round() as usize;
     let mut sim = Simulator::new(model.clone(), state0, t0);
     let mut out = Vec::with_capacity(steps + 1);
@@ -367,7 +437,14 @@ pub struct StepError {
 /// Runs the same simulation at `dt` and `dt/2` and compares them at the
 /// common steps: an estimate of the integration error at `dt` (RK4's error
 /// at dt is about 16/15 of this difference).
-pub fn step_error(model: &BaseModel, inputs: &Inputs, state0: State, t0: f64, dt: f64, t_end: f64) -> Result<StepError, DynError> {
+pub fn step_error(
+    model: &BaseModel,
+    inputs: &Inputs,
+    state0: State,
+    t0: f64,
+    dt: f64,
+    t_end: f64,
+) -> Result<StepError, DynError> {
     let coarse = simulate(model, inputs, state0, t0, RunOptions { dt, log_every: 1, t_end })?;
     let fine = simulate(model, inputs, state0, t0, RunOptions { dt: 0.5 * dt, log_every: 2, t_end })?;
     let mut e = StepError { dt, max_position_m: 0.0, max_heading_rad: 0.0, max_wheel_speed_radps: 0.0 };

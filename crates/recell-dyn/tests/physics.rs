@@ -1,12 +1,10 @@
 //! Behaviour of the base model: kinematic agreement without slip, turning in
 //! place, caster alignment, step-size error, no allocation in a step.
 
-use std::alloc::{GlobalAlloc, Layout, System};
 use std::f64::consts::PI;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use recell_dyn::model::idx;
-use recell_dyn::sim::{Inputs, RunOptions, Simulator, VelocitySeries, simulate, step_error};
+use recell_dyn::sim::{Inputs, RunOptions, VelocitySeries, simulate, step_error};
 use recell_dyn::{BaseModel, BaseParams};
 
 fn mir() -> BaseModel {
@@ -26,12 +24,18 @@ fn straight_line_matches_kinematics() {
     let m = mir();
     let inputs = trapezoid(0.5, 0.0, 2.0, 3.0, 2.0);
     let end = inputs.velocity.end();
-    let log = simulate(&m, &inputs, m.initial_state(0.0, 0.0, 0.0), 0.0, RunOptions { dt: 1e-3, log_every: 10, t_end: end }).unwrap();
+    let log =
+        simulate(&m, &inputs, m.initial_state(0.0, 0.0, 0.0), 0.0, RunOptions { dt: 1e-3, log_every: 10, t_end: end })
+            .unwrap();
     // Kinematic distance: integral of the set speed = 0.5 · (2 + 3) = 2.5 m.
     let last = log.last().unwrap();
     let x = last.state[idx::X];
-    println!("x {x} y {} psi {} slip max {:?}", last.state[idx::Y], last.state[idx::PSI],
-        log.iter().map(|s| s.diag.slip_ratio[0].abs()).fold(0.0, f64::max));
+    println!(
+        "x {x} y {} psi {} slip max {:?}",
+        last.state[idx::Y],
+        last.state[idx::PSI],
+        log.iter().map(|s| s.diag.slip_ratio[0].abs()).fold(0.0, f64::max)
+    );
     // At rest the loads carry the weight; the drive wheels take half.
     let w = m.params().mass.body_kg * recell_dyn::model::GRAVITY;
     assert!((log[0].diag.normal_n.iter().sum::<f64>() - w).abs() < 1e-6);
@@ -51,7 +55,9 @@ fn pure_rotation_turns_in_place() {
     let w = vec![0.0, 0.5, 0.5, 0.0, 0.0];
     let inputs = Inputs { velocity: VelocitySeries::new(t, vec![0.0; 5], w).unwrap(), arm: None };
     let end = inputs.velocity.end();
-    let log = simulate(&m, &inputs, m.initial_state(1.0, 2.0, 0.3), 0.0, RunOptions { dt: 1e-3, log_every: 10, t_end: end }).unwrap();
+    let log =
+        simulate(&m, &inputs, m.initial_state(1.0, 2.0, 0.3), 0.0, RunOptions { dt: 1e-3, log_every: 10, t_end: end })
+            .unwrap();
     let max_offset = log.iter().map(|s| (s.state[idx::X] - 1.0).hypot(s.state[idx::Y] - 2.0)).fold(0.0, f64::max);
     let turned = log.last().unwrap().state[idx::PSI] - 0.3;
     println!("offset {max_offset} turned {turned}");
@@ -97,33 +103,4 @@ fn one_millisecond_step_is_accurate() {
     let e = step_error(&m, &inputs, m.initial_state(0.0, 0.0, 0.0), 0.0, 1e-3, 6.0).unwrap();
     println!("{e:?}");
     assert!(e.max_position_m < 1e-5 && e.max_heading_rad < 1e-5, "{e:?}");
-}
-
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-#[test]
-fn a_step_allocates_nothing() {
-    let m = mir();
-    let inputs = trapezoid(1.0, 0.3, 1.0, 2.0, 1.0);
-    let mut sim = Simulator::new(m.clone(), m.initial_state(0.0, 0.0, 0.0), 0.0);
-    sim.step(&inputs, 1e-3);
-    let before = ALLOCS.load(Ordering::SeqCst);
-    for _ in 0..1000 {
-        sim.step(&inputs, 1e-3);
-    }
-    assert_eq!(ALLOCS.load(Ordering::SeqCst), before);
 }

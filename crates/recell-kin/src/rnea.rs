@@ -122,7 +122,10 @@ impl ArmInertials {
             let tensor = Matrix3::new(ixx, ixy, ixz, ixy, iyy, iyz, ixz, iyz, izz);
             let finite = entry.mass.is_finite() && entry.com.iter().chain(&entry.inertia).all(|v| v.is_finite());
             if !finite || entry.mass < 0.0 {
-                return Err(RneaError::Inertials(format!("link '{}': mass and numbers must be finite, mass ≥ 0", entry.name)));
+                return Err(RneaError::Inertials(format!(
+                    "link '{}': mass and numbers must be finite, mass ≥ 0",
+                    entry.name
+                )));
             }
             let eig = tensor.symmetric_eigenvalues();
             let (a, b, c) = (eig[0], eig[1], eig[2]);

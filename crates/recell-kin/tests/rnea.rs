@@ -42,10 +42,12 @@ const I2: f64 = 0.05;
 /// positive angles lift the links (height = l sin q).
 fn two_link() -> (Chain, ArmInertials) {
     let limits = [JointLimits { lower: -10.0, upper: 10.0, velocity: 10.0 }; 2];
-    let mut chain = Chain::from_dh("two-link", DhConvention::Standard, &[(L1, 0.0, 0.0), (L2, 0.0, 0.0)], &limits)
-        .unwrap();
-    chain.base_from_root =
-        IsometryMatrix3::from_parts(Translation3::identity(), Rotation3::from_axis_angle(&Vector3::x_axis(), FRAC_PI_2));
+    let mut chain =
+        Chain::from_dh("two-link", DhConvention::Standard, &[(L1, 0.0, 0.0), (L2, 0.0, 0.0)], &limits).unwrap();
+    chain.base_from_root = IsometryMatrix3::from_parts(
+        Translation3::identity(),
+        Rotation3::from_axis_angle(&Vector3::x_axis(), FRAC_PI_2),
+    );
     // Links along their DH x axis, frame i at the distal end; inertia about
     // the joint axis (frame z) only.
     let link = |m: f64, l: f64, lc: f64, i: f64| LinkInertia {
@@ -89,13 +91,12 @@ fn two_link_matches_hand_derivation() {
     for (q, qd, qdd) in cases {
         rnea(&chain, &inertials, &mut data, &q, &qd, &qdd, &BaseMotion::default()).unwrap();
         let expected = hand_torques(q, qd, qdd, STANDARD_GRAVITY);
-        for j in 0..2 {
+        for (j, want) in expected.iter().enumerate() {
             assert!(
-                (data.tau[j] - expected[j]).abs() < 1e-9,
-                "q {q:?} qd {qd:?} qdd {qdd:?}: joint {} rnea {} hand {}",
+                (data.tau[j] - want).abs() < 1e-9,
+                "q {q:?} qd {qd:?} qdd {qdd:?}: joint {} rnea {} hand {want}",
                 j + 1,
-                data.tau[j],
-                expected[j]
+                data.tau[j]
             );
         }
     }
@@ -214,5 +215,7 @@ fn wrong_lengths_are_errors() {
     assert!(rnea(&chain, &arm, &mut data, &q, &[0.0; 5], &[0.0; 6], &BaseMotion::default()).is_err());
     assert!(rnea(&chain, &arm, &mut data, &q, &[0.0; 6], &[f64::NAN; 6], &BaseMotion::default()).is_err());
     let (two, _) = two_link();
-    assert!(rnea(&two, &arm, &mut RneaData::new(&two), &[0.0; 2], &[0.0; 2], &[0.0; 2], &BaseMotion::default()).is_err());
+    assert!(
+        rnea(&two, &arm, &mut RneaData::new(&two), &[0.0; 2], &[0.0; 2], &[0.0; 2], &BaseMotion::default()).is_err()
+    );
 }
