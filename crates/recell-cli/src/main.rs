@@ -33,6 +33,9 @@ enum Command {
     /// Kinematics of the catalog robots (UR5, UR5e, FR3) or a URDF chain.
     #[command(subcommand)]
     Kin(cmd::kin::KinCommand),
+    /// Dynamics of the mobile base and the arm on it: simulate, identify, generate runs, monitor, RNEA.
+    #[command(subcommand, name = "dyn")]
+    Dyn(cmd::dynamics::DynCommand),
     /// ArUco markers: generate, detect (with pose), benchmark the detector.
     #[command(subcommand)]
     Markers(cmd::markers::MarkersCommand),
@@ -60,6 +63,7 @@ fn main() -> ExitCode {
         Command::Demo(args) => cmd::demo::run(args, &out),
         Command::Gaze(c) => cmd::gaze::run(c, &out),
         Command::Kin(c) => cmd::kin::run(c, &out),
+        Command::Dyn(c) => cmd::dynamics::run(c, &out),
         Command::Markers(c) => cmd::markers::run(c, &out),
         Command::Locate(args) => cmd::locate::run(args, &out),
         Command::Calibrate(c) => cmd::calibrate::run(c, &out),

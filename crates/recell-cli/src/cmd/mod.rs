@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod demo;
+pub mod dynamics;
 pub mod gaze;
 pub mod kin;
 pub mod plan;
