@@ -333,7 +333,11 @@ mod tests {
                 let mid = 0.5 * (lo + hi);
                 if has_min(mid) { hi = mid } else { lo = mid }
             }
-            assert!((hi - c.alpha_tilde).abs() < 1e-3 * c.alpha_tilde, "{sigma} {xa} {gamma}: {hi} vs {}", c.alpha_tilde);
+            assert!(
+                (hi - c.alpha_tilde).abs() < 1e-3 * c.alpha_tilde,
+                "{sigma} {xa} {gamma}: {hi} vs {}",
+                c.alpha_tilde
+            );
             // In 2D: just above α̃ a descent from the attractor stops in a
             // local minimum; just below it reaches the goal.
             let mut f = Field::new(goal);
@@ -345,7 +349,8 @@ mod tests {
             let (x, is_min) = descend(&f, Point2::new(xa, 0.01), 0.01, 200_000);
             assert!(is_min && x.x < 0.5 * c.saddle_offset_m, "reached {x}");
         }
-        let far = critical_strength(&Goal { position: Point2::origin(), sigma: 1.0 }, &Point2::new(0.5, 0.0), 1.0).unwrap();
+        let far =
+            critical_strength(&Goal { position: Point2::origin(), sigma: 1.0 }, &Point2::new(0.5, 0.0), 1.0).unwrap();
         assert!(far.alpha_tilde.is_infinite());
     }
 

@@ -132,13 +132,14 @@ impl GradientTracker {
             self.reached = true;
             return Command::STOP;
         }
-        if !(desired.norm() > 1e-12) || !desired.x.is_finite() || !desired.y.is_finite() {
+        if !desired.x.is_finite() || !desired.y.is_finite() || desired.norm() <= 1e-12 {
             return Command::STOP;
         }
         self.elapsed_s += dt;
         let phi = wrap_angle(desired.y.atan2(desired.x) - pose.heading_rad);
         let omega = (p.gain * phi).clamp(-p.omega_max_rad_s, p.omega_max_rad_s);
-        let v = (p.accel_m_s2 * self.elapsed_s).min(p.v_max_m_s).min((2.0 * p.accel_m_s2 * d).sqrt()).min(v_cap).max(0.0);
+        let v =
+            (p.accel_m_s2 * self.elapsed_s).min(p.v_max_m_s).min((2.0 * p.accel_m_s2 * d).sqrt()).min(v_cap).max(0.0);
         Command { v, omega }
     }
 
@@ -186,9 +187,9 @@ impl PredictiveLimit {
         1.0 / (1.0 + ((2.0 * epsilon_rad.abs() / self.rho_t_rad - 1.0) * self.alpha_t).exp())
     }
 
-    /// The heading error between `−∇U` here and at the predicted point.
-    pub fn heading_error(&self, field: &Field, pose: &Pose2, v: f64) -> f64 {
-        let here = -field.gradient(&pose.position);
+    /// The heading error between `here` (`−∇U` at the pose) and `−∇U` at
+    /// the predicted point.
+    pub fn heading_error(&self, field: &Field, pose: &Pose2, v: f64, here: &Vector2<f64>) -> f64 {
         let ahead = pose.position + pose.direction() * (v * self.horizon_s());
         let there = -field.gradient(&ahead);
         let cross = here.x * there.y - here.y * there.x;
@@ -356,7 +357,12 @@ impl PersonAvoidance {
         let mut stale = false;
         for i in 0..self.tracks.len() {
             match people.get(i).copied().flatten() {
-                Some(e) => self.place_person(i, &e),
+                // A new reading moves the person's sources; a repeated one
+                // (the sensor is slower than the control loop) changes nothing.
+                Some(e) if self.tracks[i].last.is_none_or(|l| e.sampled_at_s > l.sampled_at_s) => {
+                    self.place_person(i, &e)
+                }
+                Some(_) => {}
                 None => stale |= self.tracks[i].last.is_some(),
             }
         }
@@ -369,7 +375,7 @@ impl PersonAvoidance {
         let desired = -field.gradient(&pose.position);
         let v_cap = match &self.predictive {
             Some(p) => {
-                let eps = p.heading_error(field, pose, self.last_v);
+                let eps = p.heading_error(field, pose, self.last_v, &desired);
                 self.tracker.params.v_max_m_s * p.factor(eps)
             }
             None => f64::INFINITY,

@@ -52,7 +52,11 @@ impl Goal {
     /// Value, gradient and Hessian at `x`.
     pub fn eval(&self, x: &Point2<f64>) -> Eval {
         let d = x - self.position;
-        Eval { value: 0.5 * self.sigma * d.norm_squared(), gradient: self.sigma * d, hessian: Matrix2::identity() * self.sigma }
+        Eval {
+            value: 0.5 * self.sigma * d.norm_squared(),
+            gradient: self.sigma * d,
+            hessian: Matrix2::identity() * self.sigma,
+        }
     }
 
     /// Gradient at `x`.

@@ -45,7 +45,7 @@ fn branch_series(p: f64) -> f64 {
 
 /// The lower branch `W₋₁(x)` for `x ∈ [−1/e, 0)`; `None` outside.
 pub fn lambert_w_m1(x: f64) -> Option<f64> {
-    if !(x.is_finite() && x < 0.0 && x >= BRANCH_POINT - 1e-15) {
+    if !(BRANCH_POINT - 1e-15..0.0).contains(&x) {
         return None;
     }
     let x = x.max(BRANCH_POINT);

@@ -134,7 +134,11 @@ mod tests {
 
     #[test]
     fn walkers_move_as_specified() {
-        let w = Walker::Waypoints { points: vec![Point2::new(0.0, 0.0), Point2::new(1.0, 0.0), Point2::new(1.0, 1.0)], speed_m_s: 0.5, start_time_s: 1.0 };
+        let w = Walker::Waypoints {
+            points: vec![Point2::new(0.0, 0.0), Point2::new(1.0, 0.0), Point2::new(1.0, 1.0)],
+            speed_m_s: 0.5,
+            start_time_s: 1.0,
+        };
         assert_eq!(w.position(0.5), Point2::new(0.0, 0.0));
         assert!((w.position(3.0) - Point2::new(1.0, 0.0)).norm() < 1e-12);
         assert!((w.position(4.0) - Point2::new(1.0, 0.5)).norm() < 1e-12);

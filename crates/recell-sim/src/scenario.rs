@@ -486,9 +486,10 @@ fn set_in_value(node: &mut toml::Value, parts: &[&str], value: toml::Value, at: 
 impl Scenario {
     /// Deserialises and validates a TOML tree.
     pub fn from_tree(tree: toml::Table, source_name: &str) -> Result<Self, ScenarioError> {
-        let s: Scenario = toml::Value::Table(tree)
-            .try_into()
-            .map_err(|e: toml::de::Error| ScenarioError::Parse { source_name: source_name.into(), message: e.to_string() })?;
+        let s: Scenario = toml::Value::Table(tree).try_into().map_err(|e: toml::de::Error| ScenarioError::Parse {
+            source_name: source_name.into(),
+            message: e.to_string(),
+        })?;
         s.validate(source_name)?;
         Ok(s)
     }
@@ -509,10 +510,18 @@ impl Scenario {
             message: message.into(),
         };
         let positive = |field: &str, v: f64| {
-            if v.is_finite() && v > 0.0 { Ok(()) } else { Err(bad(field.into(), &format!("{v}: expected a positive number"))) }
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(bad(field.into(), &format!("{v}: expected a positive number")))
+            }
         };
         let finite_xy = |field: String, p: &Xy| {
-            if p.iter().all(|v| v.is_finite()) { Ok(()) } else { Err(bad(field, "expected two finite coordinates [x, y]")) }
+            if p.iter().all(|v| v.is_finite()) {
+                Ok(())
+            } else {
+                Err(bad(field, "expected two finite coordinates [x, y]"))
+            }
         };
         if self.kind != "base" {
             return Err(bad("kind".into(), &format!("`{}`: this runner takes `base` scenarios", self.kind)));
@@ -524,7 +533,10 @@ impl Scenario {
         }
         positive("zero_threshold", self.zero_threshold)?;
         if BaseModel::by_name(&self.robot.model).is_none() {
-            return Err(bad("robot.model".into(), &format!("`{}`: expected `turtlebot3` or `tiago`", self.robot.model)));
+            return Err(bad(
+                "robot.model".into(),
+                &format!("`{}`: expected `turtlebot3` or `tiago`", self.robot.model),
+            ));
         }
         finite_xy("robot.start".into(), &self.robot.start)?;
         if !self.robot.heading_deg.is_finite() {
@@ -534,7 +546,10 @@ impl Scenario {
         positive("goal.sigma", self.goal.sigma)?;
         let c = &self.controller;
         if !["gradient", "person", "workbench"].contains(&c.kind.as_str()) {
-            return Err(bad("controller.kind".into(), &format!("`{}`: expected gradient, person or workbench", c.kind)));
+            return Err(bad(
+                "controller.kind".into(),
+                &format!("`{}`: expected gradient, person or workbench", c.kind),
+            ));
         }
         positive("controller.gain", c.gain)?;
         positive("controller.accel_m_s2", c.accel_m_s2)?;
@@ -570,10 +585,10 @@ impl Scenario {
                 (None, Some(al)) if al.is_finite() && al >= 0.0 => {}
                 _ => return Err(bad(f, "give exactly one of `strength_ratio` and `alpha`, non-negative")),
             }
-            if let Some(rel) = &a.relative_to {
-                if !self.obstacles.iter().any(|o| &o.name == rel) {
-                    return Err(bad(format!("{f}.relative_to"), &format!("no obstacle named `{rel}`")));
-                }
+            if let Some(rel) = &a.relative_to
+                && !self.obstacles.iter().any(|o| &o.name == rel)
+            {
+                return Err(bad(format!("{f}.relative_to"), &format!("no obstacle named `{rel}`")));
             }
             if (self.attractor_position(a) - pt(&self.goal.position)).norm() < 1e-9 {
                 return Err(bad(f, "the attractor sits on the goal"));
@@ -597,8 +612,15 @@ impl Scenario {
                 WalkSpec::Still { position } => finite_xy(format!("{f}.walk.position"), position)?,
                 WalkSpec::Straight { start, heading_deg, speed_m_s, start_time_s } => {
                     finite_xy(format!("{f}.walk.start"), start)?;
-                    if !(heading_deg.is_finite() && speed_m_s.is_finite() && *speed_m_s >= 0.0 && start_time_s.is_finite()) {
-                        return Err(bad(format!("{f}.walk"), "heading, a non-negative speed and start time must be finite"));
+                    if !(heading_deg.is_finite()
+                        && speed_m_s.is_finite()
+                        && *speed_m_s >= 0.0
+                        && start_time_s.is_finite())
+                    {
+                        return Err(bad(
+                            format!("{f}.walk"),
+                            "heading, a non-negative speed and start time must be finite",
+                        ));
                     }
                 }
                 WalkSpec::Waypoints { points, speed_m_s, start_time_s } => {
@@ -619,7 +641,10 @@ impl Scenario {
                 positive(&format!("{f}.attractor.distance_m"), a.distance_m)?;
                 positive(&format!("{f}.attractor.radius_m"), a.radius_m)?;
                 if !(a.angle_deg.is_finite() && a.strength_ratio.is_finite() && a.strength_ratio >= 0.0) {
-                    return Err(bad(format!("{f}.attractor"), "angle and a non-negative strength_ratio must be finite"));
+                    return Err(bad(
+                        format!("{f}.attractor"),
+                        "angle and a non-negative strength_ratio must be finite",
+                    ));
                 }
             }
         }

@@ -72,7 +72,14 @@ impl SensorSpec {
     /// A Kinect V2 skeleton stream: 30 Hz, about 60 ms end to end, 1 cm of
     /// joint noise, 1 % lost frames (typical figures, not from the dissertation).
     pub fn kinect_skeleton() -> Self {
-        Self { rate_hz: 30.0, latency_s: 0.06, noise_std: 0.01, angle_noise_std_rad: 0.0, dropout: 0.01, stale_after_s: None }
+        Self {
+            rate_hz: 30.0,
+            latency_s: 0.06,
+            noise_std: 0.01,
+            angle_noise_std_rad: 0.0,
+            dropout: 0.01,
+            stale_after_s: None,
+        }
     }
 
     /// A SLAM pose (AMCL on a TIAGo): 20 Hz, 50 ms, 2 cm and 1° of noise.
@@ -124,10 +131,10 @@ impl SensorSpec {
         if !(self.dropout.is_finite() && (0.0..1.0).contains(&self.dropout)) {
             return bad("dropout", self.dropout, "a probability in [0, 1)");
         }
-        if let Some(s) = self.stale_after_s {
-            if !(s.is_finite() && s > 0.0) {
-                return bad("stale_after_s", s, "a positive age in seconds");
-            }
+        if let Some(s) = self.stale_after_s
+            && !(s.is_finite() && s > 0.0)
+        {
+            return bad("stale_after_s", s, "a positive age in seconds");
         }
         Ok(())
     }

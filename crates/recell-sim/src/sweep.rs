@@ -122,11 +122,18 @@ pub fn sweep(
         .map(|i| {
             let s = seed.wrapping_add(i as u64);
             let mut rng = ChaCha8Rng::seed_from_u64(s ^ 0x5eed_5eed);
-            let values: Vec<f64> = vary.iter().map(|v| if v.hi > v.lo { rng.random_range(v.lo..=v.hi) } else { v.lo }).collect();
+            let values: Vec<f64> =
+                vary.iter().map(|v| if v.hi > v.lo { rng.random_range(v.lo..=v.hi) } else { v.lo }).collect();
             let scenario = sample_scenario(&tree, vary, &values, &source.name)?;
             let m = World::new(scenario, dir.as_deref())?.run(RunOptions { seed: s, record: false }).metrics;
             on_done();
-            Ok(SampleOutcome { seed: s, values, min_clearance_m: m.min_clearance_m, collided: m.clearance_violated, reached_goal: m.reached_goal })
+            Ok(SampleOutcome {
+                seed: s,
+                values,
+                min_clearance_m: m.min_clearance_m,
+                collided: m.clearance_violated,
+                reached_goal: m.reached_goal,
+            })
         })
         .collect();
     let outcomes = outcomes?;

@@ -16,8 +16,8 @@ use rand_chacha::ChaCha8Rng;
 use recell_nav::analysis::{critical_strength, gamma_for_gradient_fraction};
 use recell_nav::control::{PersonAttractor, Sense, WorkbenchParams, wrap_angle};
 use recell_nav::{
-    Command, Field, Goal, GradientTracker, LocalAttractor, PersonAvoidance, PersonEstimate, Pose2, Repulsor, TableField,
-    Workbench,
+    Command, Field, Goal, GradientTracker, LocalAttractor, PersonAvoidance, PersonEstimate, Pose2, Repulsor,
+    TableField, Workbench,
 };
 use serde::Serialize;
 
@@ -85,7 +85,11 @@ pub fn static_field(s: &Scenario) -> Field {
     let goal = Goal { position: point(&s.goal.position), sigma: s.goal.sigma };
     let mut field = Field::new(goal);
     for o in &s.obstacles {
-        field.repulsors.push(Repulsor { center: point(&o.center), beta: o.beta, gamma: decay(o.gamma, o.field_radius_m) });
+        field.repulsors.push(Repulsor {
+            center: point(&o.center),
+            beta: o.beta,
+            gamma: decay(o.gamma, o.field_radius_m),
+        });
     }
     for a in &s.attractors {
         let center = s.attractor_position(a);
@@ -297,11 +301,10 @@ impl World {
         let first_person_repulsor = field.repulsors.len();
         let controller = match s.controller.kind.as_str() {
             "person" => {
-                let template = s.people.first().map_or(Repulsor { center: Point2::origin(), beta: 1.0, gamma: 1.0 }, |p| Repulsor {
-                    center: Point2::origin(),
-                    beta: p.beta,
-                    gamma: decay(p.gamma, p.field_radius_m),
-                });
+                let template =
+                    s.people.first().map_or(Repulsor { center: Point2::origin(), beta: 1.0, gamma: 1.0 }, |p| {
+                        Repulsor { center: Point2::origin(), beta: p.beta, gamma: decay(p.gamma, p.field_radius_m) }
+                    });
                 let attractor = s.people.first().and_then(|p| p.attractor.as_ref()).map(|a| PersonAttractor {
                     angle_rad: a.angle_deg.to_radians(),
                     distance_m: a.distance_m,
@@ -320,10 +323,17 @@ impl World {
             kind => {
                 // People get a repulsor each, moved to their measured position.
                 for p in &s.people {
-                    field.repulsors.push(Repulsor { center: Point2::origin(), beta: 0.0, gamma: decay(p.gamma, p.field_radius_m) });
+                    field.repulsors.push(Repulsor {
+                        center: Point2::origin(),
+                        beta: 0.0,
+                        gamma: decay(p.gamma, p.field_radius_m),
+                    });
                 }
                 if kind == "workbench" {
-                    let params = WorkbenchParams { goal_heading_rad: s.goal.heading_deg.map(f64::to_radians), ..WorkbenchParams::default() };
+                    let params = WorkbenchParams {
+                        goal_heading_rad: s.goal.heading_deg.map(f64::to_radians),
+                        ..WorkbenchParams::default()
+                    };
                     Controller::Workbench(Workbench::new(tracker, field, params))
                 } else {
                     Controller::Gradient(GradientTracker::new(tracker, field))
@@ -430,8 +440,9 @@ impl World {
             for (i, w) in self.walkers.iter().enumerate() {
                 people_now[i] = w.position(t);
                 self.people_sensors[i].update(t, &people_now[i], &mut rng);
-                self.estimates[i] =
-                    self.people_sensors[i].latest(t).map(|r| PersonEstimate { position: r.value, sampled_at_s: r.sampled_at_s });
+                self.estimates[i] = self.people_sensors[i]
+                    .latest(t)
+                    .map(|r| PersonEstimate { position: r.value, sampled_at_s: r.sampled_at_s });
             }
             self.pose_sensor.update(t, &self.base.pose, &mut rng);
             let pose = self.pose_sensor.latest(t).map(|r| r.value);
@@ -447,7 +458,8 @@ impl World {
                 } else if j < obstacles.len() + people_now.len() {
                     let rel = people_now[j - obstacles.len()] - x;
                     let d = rel.norm();
-                    if !(d >= nearest_person) {
+                    // NaN (no person yet) is replaced by the first distance.
+                    if nearest_person.is_nan() || d < nearest_person {
                         nearest_person = d;
                     }
                     (d, rel)
@@ -476,7 +488,14 @@ impl World {
                     person_distance_m: nearest_person,
                     clearance_m: tick_clearance,
                     people: people_now.iter().map(|p| (p.x, p.y)).collect(),
-                    attractors: self.controller.field().attractors.iter().filter(|a| a.alpha > 0.0).map(|a| (a.center.x, a.center.y)).collect(),
+                    attractors: self
+                        .controller
+                        .field()
+                        .attractors
+                        .iter()
+                        .filter(|a| a.alpha > 0.0)
+                        .map(|a| (a.center.x, a.center.y))
+                        .collect(),
                 });
             }
             if self.controller.reached() {

@@ -4,7 +4,9 @@ use recell_sim::world::{Approach, Passed};
 use recell_sim::{RunMetrics, RunOptions, Source, World};
 
 fn run(name: &str) -> RunMetrics {
-    let ovr: Vec<String> = std::env::var("OVR").map(|v| v.split(';').filter(|s| !s.is_empty()).map(String::from).collect()).unwrap_or_default();
+    let ovr: Vec<String> = std::env::var("OVR")
+        .map(|v| v.split(';').filter(|s| !s.is_empty()).map(String::from).collect())
+        .unwrap_or_default();
     let s = Source::find(name).unwrap().load(&ovr).unwrap();
     World::new(s, None).unwrap().run(RunOptions { seed: 0, record: false }).metrics
 }

@@ -10,8 +10,8 @@ use clap::Args;
 use nalgebra::Point2;
 use recell_io::contour::{Grid, circle, contour_chart};
 use recell_io::plot::{ChartSpec, Series};
-use recell_nav::analysis::{active_radius, analyse};
 use recell_nav::Field;
+use recell_nav::analysis::{active_radius, analyse};
 use recell_sim::World;
 use serde_json::json;
 
@@ -55,7 +55,8 @@ pub fn run(args: FieldArgs, out: &Output) -> anyhow::Result<()> {
     let (source, scenario) = load(&args.scenario, &args.set)?;
     let mut world = World::new(scenario.clone(), source.dir.as_deref()).map_err(scenario_error)?;
     let field = world.field_at(args.at);
-    let report = analyse(&field, scenario.zero_threshold).map_err(|e| crate::output::bad_input(format!("{}: {e}", scenario.name)))?;
+    let report = analyse(&field, scenario.zero_threshold)
+        .map_err(|e| crate::output::bad_input(format!("{}: {e}", scenario.name)))?;
     let obstacle_radii: Vec<f64> = report.active_radius_obstacles_m.clone();
     let attractor_radii: Vec<f64> = report.attractors.iter().map(|a| a.active_radius_m).collect();
     let alpha_tilde: Vec<f64> = report.attractors.iter().map(|a| a.critical.alpha_tilde).collect();
@@ -97,15 +98,30 @@ pub fn run(args: FieldArgs, out: &Output) -> anyhow::Result<()> {
         }
         for (i, r) in field.repulsors.iter().enumerate() {
             let rr = active_radius(r.beta, r.gamma, scenario.zero_threshold).map(|a| a.radius_m).unwrap_or(0.0);
-            series.push(Series::line(if i == 0 { "obstacle active region" } else { "" }, circle((r.center.x, r.center.y), rr, 64)));
+            series.push(Series::line(
+                if i == 0 { "obstacle active region" } else { "" },
+                circle((r.center.x, r.center.y), rr, 64),
+            ));
         }
-        let atts: Vec<(f64, f64)> = field.attractors.iter().filter(|a| a.alpha > 0.0).map(|a| (a.center.x, a.center.y)).collect();
-        let saddles: Vec<(f64, f64)> = report.attractors.iter().filter(|a| a.critical.alpha_tilde.is_finite()).map(|a| (a.critical.saddle.x, a.critical.saddle.y)).collect();
+        let atts: Vec<(f64, f64)> =
+            field.attractors.iter().filter(|a| a.alpha > 0.0).map(|a| (a.center.x, a.center.y)).collect();
+        let saddles: Vec<(f64, f64)> = report
+            .attractors
+            .iter()
+            .filter(|a| a.critical.alpha_tilde.is_finite())
+            .map(|a| (a.critical.saddle.x, a.critical.saddle.y))
+            .collect();
         series.push(Series::scatter("local attractor", atts));
         series.push(Series::scatter("would-be saddle", saddles));
         series.push(Series::scatter("start", vec![(start.x, start.y)]));
         series.push(Series::scatter("goal", vec![(goal.x, goal.y)]));
-        contour_chart(&path, &ChartSpec::new(&format!("{}: isolines and gradient lines", scenario.name), "x [m]", "y [m]"), &grid, &grid.levels(24), &series)?;
+        contour_chart(
+            &path,
+            &ChartSpec::new(&format!("{}: isolines and gradient lines", scenario.name), "x [m]", "y [m]"),
+            &grid,
+            &grid.levels(24),
+            &series,
+        )?;
         plot = Some(path.display().to_string());
         doc["plot"] = json!(plot);
     }
@@ -118,7 +134,11 @@ pub fn run(args: FieldArgs, out: &Output) -> anyhow::Result<()> {
             let _ = writeln!(
                 s,
                 "  attractor {i}: α̃ = {:.4}, α/α̃ = {:.3}, R_a* = {:.3} m, saddle {:.3} m from the goal (ε = {:.3} m)",
-                a.critical.alpha_tilde, a.strength_ratio, a.active_radius_m, a.critical.saddle_offset_m, a.critical.epsilon_m
+                a.critical.alpha_tilde,
+                a.strength_ratio,
+                a.active_radius_m,
+                a.critical.saddle_offset_m,
+                a.critical.epsilon_m
             );
         }
         for c in &report.constraints {

@@ -157,7 +157,8 @@ pub fn path_plot(path: &Path, title: &str, s: &Scenario, samples: &[Sample], fie
             vec![corner(-hx, -hy), corner(hx, -hy), corner(hx, hy), corner(-hx, hy), corner(-hx, -hy)],
         ));
     }
-    let attractors: Vec<(f64, f64)> = field.attractors.iter().filter(|a| a.alpha > 0.0).map(|a| (a.center.x, a.center.y)).collect();
+    let attractors: Vec<(f64, f64)> =
+        field.attractors.iter().filter(|a| a.alpha > 0.0).map(|a| (a.center.x, a.center.y)).collect();
     if !attractors.is_empty() {
         series.push(Series::scatter("local attractor", attractors));
     }
@@ -175,15 +176,22 @@ pub fn clearance_plot(path: &Path, title: &str, r: &RunResult) -> anyhow::Result
     let t_end = r.samples.last().map_or(0.0, |p| p.t_s);
     let series = match person {
         Some(a) => vec![
-            Series::line("distance to the person [m]", r.samples.iter().map(|p| (p.t_s, p.person_distance_m)).collect()),
-            Series::line(format!("safety distance {:.2} m", a.safety_distance_m), vec![(0.0, a.safety_distance_m), (t_end, a.safety_distance_m)]),
+            Series::line(
+                "distance to the person [m]",
+                r.samples.iter().map(|p| (p.t_s, p.person_distance_m)).collect(),
+            ),
+            Series::line(
+                format!("safety distance {:.2} m", a.safety_distance_m),
+                vec![(0.0, a.safety_distance_m), (t_end, a.safety_distance_m)],
+            ),
         ],
         None => vec![
             Series::line("footprint clearance [m]", r.samples.iter().map(|p| (p.t_s, p.clearance_m)).collect()),
             Series::line("contact", vec![(0.0, 0.0), (t_end, 0.0)]),
         ],
     };
-    line_chart(path, &ChartSpec::new(title, "t [s]", "distance [m]"), &series).with_context(|| format!("writing {}", path.display()))
+    line_chart(path, &ChartSpec::new(title, "t [s]", "distance [m]"), &series)
+        .with_context(|| format!("writing {}", path.display()))
 }
 
 /// Writes `<stem>_trajectory.csv`, `<stem>_path.svg`, `<stem>_clearance.svg`.

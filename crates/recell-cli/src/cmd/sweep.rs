@@ -12,8 +12,8 @@ use anyhow::Context;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use recell_io::plot::{ChartSpec, histogram};
-use recell_sim::sweep::{Vary, sweep};
 use recell_sim::Source;
+use recell_sim::sweep::{Vary, sweep};
 use serde_json::json;
 
 use super::sim::scenario_error;
@@ -51,12 +51,16 @@ pub fn run(args: SweepArgs, out: &Output) -> anyhow::Result<()> {
     if source.kind() != "base" {
         return Err(bad_input(format!("{}: sweeps take base scenarios", source.name)));
     }
-    let vary: Vec<Vary> = args.vary.iter().map(|v| Vary::parse(v).map_err(scenario_error)).collect::<anyhow::Result<_>>()?;
+    let vary: Vec<Vary> =
+        args.vary.iter().map(|v| Vary::parse(v).map_err(scenario_error)).collect::<anyhow::Result<_>>()?;
     let bar = ProgressBar::new(args.samples as u64);
     if !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
         bar.set_draw_target(ProgressDrawTarget::hidden());
     }
-    bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} runs, {per_sec}, eta {eta}").unwrap_or_else(|_| ProgressStyle::default_bar()));
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} runs, {per_sec}, eta {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
     let done = AtomicU64::new(0);
     let started = Instant::now();
     let on_done = || {
@@ -77,7 +81,11 @@ pub fn run(args: SweepArgs, out: &Output) -> anyhow::Result<()> {
         let values: Vec<f64> = report.outcomes.iter().map(|o| o.min_clearance_m).collect();
         histogram(
             &svg,
-            &ChartSpec::new(&format!("{}: minimum clearance over {} runs", report.scenario, report.samples), "min clearance [m] (< 0: contact)", "runs"),
+            &ChartSpec::new(
+                &format!("{}: minimum clearance over {} runs", report.scenario, report.samples),
+                "min clearance [m] (< 0: contact)",
+                "runs",
+            ),
             &values,
             40,
         )?;

@@ -11,9 +11,10 @@ use super::Leg;
 use crate::cmd::sim::{load, scenario_error, write_outputs};
 use crate::output::Output;
 
-/// The operator walks along the table's south side to their place.
+/// The operator walks in from the south-east to their place at the table,
+/// across the base's way, starting 2 s into the run.
 const WALKING_OPERATOR: &str =
-    "people.0.walk={ kind = \"waypoints\", points = [[1.8, -1.6], [0.6, -1.2], [-0.2, -0.9]], speed_m_s = 0.5 }";
+    "people.0.walk={ kind = \"waypoints\", points = [[0.8, -2.6], [-0.2, -0.9]], speed_m_s = 0.2, start_time_s = 2.0 }";
 
 pub fn run(dir: &Path, out: &Output) -> anyhow::Result<Leg> {
     out.status("demo: TIAGo base from the dock to the workbench past a walking operator");

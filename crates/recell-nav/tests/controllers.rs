@@ -1,0 +1,72 @@
+//! Controllers never emit NaN or exceed their limits on random fields, and
+//! stop on missing data.
+
+use nalgebra::{Point2, Vector2};
+use proptest::prelude::*;
+use recell_nav::control::{PersonAttractor, WorkbenchParams};
+use recell_nav::{
+    Field, Goal, GradientTracker, LocalAttractor, PersonAvoidance, PersonEstimate, Pose2, PredictiveLimit, Repulsor,
+    TableField, TrackerParams, Workbench,
+};
+
+fn params() -> TrackerParams {
+    TrackerParams { gain: 5.0, accel_m_s2: 0.2, v_max_m_s: 0.3, omega_max_rad_s: 1.2, goal_tolerance_m: 0.05 }
+}
+
+fn field(seed: &[f64; 12]) -> Field {
+    let mut f = Field::new(Goal { position: Point2::new(seed[0], seed[1]), sigma: 0.1 + seed[2].abs() });
+    f.repulsors.push(Repulsor {
+        center: Point2::new(seed[3], seed[4]),
+        beta: seed[5].abs() + 0.1,
+        gamma: 1.0 + 50.0 * seed[6].abs(),
+    });
+    f.attractors.push(LocalAttractor {
+        center: Point2::new(seed[7], seed[8]),
+        alpha: seed[9].abs(),
+        gamma: 1.0 + 20.0 * seed[10].abs(),
+    });
+    f.tables.push(TableField {
+        center: Point2::new(seed[11], 0.0),
+        heading_rad: seed[2],
+        half_size: Vector2::new(0.5, 0.3),
+        k: 1.0,
+        gamma: 17.0,
+    });
+    f
+}
+
+fn check(c: recell_nav::Command, p: &TrackerParams) {
+    assert!(c.v.is_finite() && c.omega.is_finite(), "{c:?}");
+    assert!(c.v >= 0.0 && c.v <= p.v_max_m_s + 1e-12, "{c:?}");
+    assert!(c.omega.abs() <= p.omega_max_rad_s + 1e-12, "{c:?}");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+    #[test]
+    fn commands_are_finite_and_within_limits(
+        seed in prop::array::uniform12(-3.0f64..3.0),
+        x in -5.0f64..5.0, y in -5.0f64..5.0, h in -10.0f64..10.0,
+        px in -5.0f64..5.0, py in -5.0f64..5.0,
+    ) {
+        let p = params();
+        let f = field(&seed);
+        let pose = Pose2::new(x, y, h);
+        let mut g = GradientTracker::new(p, f.clone());
+        let mut w = Workbench::new(p, f.clone(), WorkbenchParams { goal_heading_rad: Some(h), ..WorkbenchParams::default() });
+        let attractor = PersonAttractor { angle_rad: 0.8, distance_m: 1.5, radius_m: 1.7, strength_ratio: 0.99 };
+        let rep = Repulsor { center: Point2::origin(), beta: 1.0, gamma: 1.7 };
+        let mut a = PersonAvoidance::new(p, f, 1, rep, Some(attractor), Some(PredictiveLimit::tiago()));
+        for k in 0..40 {
+            let t = k as f64 / 60.0;
+            let person = [Some(PersonEstimate { position: Point2::new(px - 0.02 * k as f64, py), sampled_at_s: t })];
+            check(g.step(Some(&pose), 1.0 / 60.0), &p);
+            check(w.step(Some(&pose), 1.0 / 60.0), &p);
+            check(a.step(Some(&pose), &person, 1.0 / 60.0), &p);
+        }
+        // Missing data stops every controller.
+        prop_assert_eq!(g.step(None, 0.01), recell_nav::Command::STOP);
+        prop_assert_eq!(w.step(None, 0.01), recell_nav::Command::STOP);
+        prop_assert_eq!(a.step(Some(&pose), &[None], 0.01), recell_nav::Command::STOP);
+    }
+}

@@ -1,0 +1,74 @@
+//! After construction, a control tick of every controller allocates nothing.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use nalgebra::{Point2, Vector2};
+use recell_nav::control::{PersonAttractor, WorkbenchParams};
+use recell_nav::{
+    Field, Goal, GradientTracker, LocalAttractor, PersonAvoidance, PersonEstimate, Pose2, PredictiveLimit, Repulsor,
+    TableField, TrackerParams, Workbench,
+};
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn params() -> TrackerParams {
+    TrackerParams { gain: 5.0, accel_m_s2: 0.2, v_max_m_s: 0.3, omega_max_rad_s: 1.2, goal_tolerance_m: 0.05 }
+}
+
+fn field(seed: &[f64; 12]) -> Field {
+    let mut f = Field::new(Goal { position: Point2::new(seed[0], seed[1]), sigma: 0.1 + seed[2].abs() });
+    f.repulsors.push(Repulsor {
+        center: Point2::new(seed[3], seed[4]),
+        beta: seed[5].abs() + 0.1,
+        gamma: 1.0 + 50.0 * seed[6].abs(),
+    });
+    f.attractors.push(LocalAttractor {
+        center: Point2::new(seed[7], seed[8]),
+        alpha: seed[9].abs(),
+        gamma: 1.0 + 20.0 * seed[10].abs(),
+    });
+    f.tables.push(TableField {
+        center: Point2::new(seed[11], 0.0),
+        heading_rad: seed[2],
+        half_size: Vector2::new(0.5, 0.3),
+        k: 1.0,
+        gamma: 17.0,
+    });
+    f
+}
+
+#[test]
+fn control_ticks_allocate_nothing() {
+    let p = params();
+    let f = field(&[2.0, 0.0, 0.5, 1.0, 0.1, 1.0, 0.5, 0.6, -0.5, 0.2, 0.5, -2.0]);
+    let mut g = GradientTracker::new(p, f.clone());
+    let mut w = Workbench::new(p, f.clone(), WorkbenchParams::default());
+    let attractor = PersonAttractor { angle_rad: 0.8, distance_m: 1.5, radius_m: 1.7, strength_ratio: 0.99 };
+    let rep = Repulsor { center: Point2::origin(), beta: 1.0, gamma: 1.7 };
+    let mut a = PersonAvoidance::new(p, f, 1, rep, Some(attractor), Some(PredictiveLimit::tiago()));
+    let before = ALLOCS.load(Ordering::SeqCst);
+    for k in 0..2000 {
+        let t = k as f64 / 60.0;
+        let pose = Pose2::new(-1.0 + 0.001 * k as f64, 0.2, 0.1);
+        let person = [Some(PersonEstimate { position: Point2::new(4.0 - 0.01 * k as f64, 0.0), sampled_at_s: t })];
+        std::hint::black_box(g.step(Some(&pose), 1.0 / 60.0));
+        std::hint::black_box(w.step(Some(&pose), 1.0 / 60.0));
+        std::hint::black_box(a.step(Some(&pose), &person, 1.0 / 60.0));
+    }
+    assert_eq!(ALLOCS.load(Ordering::SeqCst) - before, 0);
+}
