@@ -38,8 +38,7 @@ pub fn lower_bound(inst: &Instance) -> LowerBound {
     let dur = |i: usize, k: usize| -> Option<f64> {
         if counts[k] == 0 { None } else { inst.tasks[i].modes[k].map(|m| m.duration_s) }
     };
-    let min_dur: Vec<f64> =
-        (0..n).map(|i| (0..2).filter_map(|k| dur(i, k)).fold(f64::INFINITY, f64::min)).collect();
+    let min_dur: Vec<f64> = (0..n).map(|i| (0..2).filter_map(|k| dur(i, k)).fold(f64::INFINITY, f64::min)).collect();
     // Earliest arrival of any capable agent at the task, tool in hand.
     let arrival: Vec<f64> = (0..n)
         .map(|i| {

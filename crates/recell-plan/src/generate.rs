@@ -73,10 +73,7 @@ pub fn synthetic(spec: &SyntheticSpec) -> (Vec<TaskSpec>, CellSpec) {
         .collect();
     // Layer of each task: as even as possible.
     let layer_of = |i: usize| i * layers / n;
-    let mut layer_start = vec![0usize; layers + 1];
-    for l in 0..=layers {
-        layer_start[l] = (0..n).find(|&i| layer_of(i) >= l).unwrap_or(n);
-    }
+    let layer_start: Vec<usize> = (0..=layers).map(|l| (0..n).find(|&i| layer_of(i) >= l).unwrap_or(n)).collect();
     let human_tools = ["nutrunner", "pry_tool", "hand", "wrench"];
     let robot_tools = ["nutrunner_ee", "gripper", "vacuum_gripper", "cutter_ee"];
     let mut tasks: Vec<TaskSpec> = Vec::with_capacity(n);
@@ -152,7 +149,8 @@ pub fn synthetic(spec: &SyntheticSpec) -> (Vec<TaskSpec>, CellSpec) {
     // A task no agent of the team can do gets the other kind's mode.
     for t in &mut tasks {
         if spec.humans == 0 && t.robot.is_none() {
-            t.robot = t.human.clone().map(|m| ModeSpec { duration_s: (m.duration_s * 1.5).round(), tool: "gripper".into() });
+            t.robot =
+                t.human.clone().map(|m| ModeSpec { duration_s: (m.duration_s * 1.5).round(), tool: "gripper".into() });
         }
         if spec.robots == 0 && t.human.is_none() {
             t.human = t.robot.clone().map(|m| ModeSpec { duration_s: m.duration_s, tool: "hand".into() });

@@ -53,7 +53,12 @@ impl Cell {
 /// Builds task specs from a header and rows of cells. `source` names the file
 /// in messages; `first_data_row` is the row number of `rows[0]` (2 when the
 /// header is row 1).
-pub fn tasks_from_rows(source: &str, header: &[String], rows: &[Vec<Cell>], first_data_row: usize) -> Result<Vec<TaskSpec>, PlanError> {
+pub fn tasks_from_rows(
+    source: &str,
+    header: &[String],
+    rows: &[Vec<Cell>],
+    first_data_row: usize,
+) -> Result<Vec<TaskSpec>, PlanError> {
     let col = |name: &str| header.iter().position(|h| h.trim().eq_ignore_ascii_case(name));
     let required = |name: &str| {
         col(name).ok_or_else(|| PlanError::Parse {
@@ -146,7 +151,12 @@ pub fn tasks_from_csv_str(source: &str, text: &str) -> Result<Vec<TaskSpec>, Pla
     let mut reader = csv::ReaderBuilder::new().flexible(true).from_reader(text.as_bytes());
     let header: Vec<String> = reader
         .headers()
-        .map_err(|e| PlanError::Parse { source_name: source.into(), row: Some(1), field: None, message: e.to_string() })?
+        .map_err(|e| PlanError::Parse {
+            source_name: source.into(),
+            row: Some(1),
+            field: None,
+            message: e.to_string(),
+        })?
         .iter()
         .map(str::to_string)
         .collect();
@@ -198,8 +208,18 @@ pub fn tasks_from_spreadsheet(path: &Path) -> Result<Vec<TaskSpec>, PlanError> {
         .map_err(|e| PlanError::Io { path: source.clone(), message: format!("cannot open spreadsheet: {e}") })?;
     let range = wb
         .worksheet_range_at(0)
-        .ok_or_else(|| PlanError::Parse { source_name: source.clone(), row: None, field: None, message: "no worksheet".into() })?
-        .map_err(|e| PlanError::Parse { source_name: source.clone(), row: None, field: None, message: e.to_string() })?;
+        .ok_or_else(|| PlanError::Parse {
+            source_name: source.clone(),
+            row: None,
+            field: None,
+            message: "no worksheet".into(),
+        })?
+        .map_err(|e| PlanError::Parse {
+            source_name: source.clone(),
+            row: None,
+            field: None,
+            message: e.to_string(),
+        })?;
     let first_row = range.start().map(|(r, _)| r as usize + 1).unwrap_or(1);
     let cell = |d: &Data| match d {
         Data::Empty => Cell::Empty,
@@ -216,7 +236,8 @@ pub fn tasks_from_spreadsheet(path: &Path) -> Result<Vec<TaskSpec>, PlanError> {
 }
 
 fn read(path: &Path) -> Result<String, PlanError> {
-    std::fs::read_to_string(path).map_err(|e| PlanError::Io { path: path.display().to_string(), message: e.to_string() })
+    std::fs::read_to_string(path)
+        .map_err(|e| PlanError::Io { path: path.display().to_string(), message: e.to_string() })
 }
 
 /// Loads a task table, choosing the format by extension (`.csv`, `.toml`,

@@ -443,7 +443,11 @@ fn topological_order(tasks: &[Task], successors: &[Vec<usize>]) -> Result<Vec<us
     while seen_at[cur] == usize::MAX {
         seen_at[cur] = path.len();
         path.push(cur);
-        cur = *tasks[cur].predecessors.iter().find(|&&p| indegree[p] > 0).expect("unsorted task has an unsorted predecessor");
+        cur = *tasks[cur]
+            .predecessors
+            .iter()
+            .find(|&&p| indegree[p] > 0)
+            .expect("unsorted task has an unsorted predecessor");
     }
     let id = |i: usize| tasks[i].id.clone();
     let mut cycle = vec![id(cur)];

@@ -48,7 +48,13 @@ pub struct OptimizeOptions {
 impl Default for OptimizeOptions {
     /// 4 chains × (2 000 random starts + 150 000 iterations), 2 s cap.
     fn default() -> Self {
-        OptimizeOptions { seed: 1, chains: 4, initial_runs: 2_000, iterations: 150_000, time_limit: Some(Duration::from_secs(2)) }
+        OptimizeOptions {
+            seed: 1,
+            chains: 4,
+            initial_runs: 2_000,
+            iterations: 150_000,
+            time_limit: Some(Duration::from_secs(2)),
+        }
     }
 }
 
@@ -173,11 +179,7 @@ impl<'a> Chain<'a> {
             Undo::None => {}
             Undo::Shift { from, to } => self.shift(from, to),
             Undo::Assign { task, agent } => self.assignment[task] = agent,
-            Undo::Swap { a, b } => {
-                let x = self.assignment[a];
-                self.assignment[a] = self.assignment[b];
-                self.assignment[b] = x;
-            }
+            Undo::Swap { a, b } => self.assignment.swap(a, b),
         }
     }
 }
@@ -216,14 +218,7 @@ fn run_chain(inst: &Instance, opts: &OptimizeOptions, chain: usize, started: Ins
     let capable = (0..inst.tasks.len())
         .map(|t| (0..inst.agents.len()).filter(|&a| inst.mode(t, a).is_some()).collect())
         .collect();
-    let mut c = Chain {
-        inst,
-        builder: Builder::new(inst),
-        position: vec![0; order.len()],
-        order,
-        assignment,
-        capable,
-    };
+    let mut c = Chain { inst, builder: Builder::new(inst), position: vec![0; order.len()], order, assignment, capable };
     c.reindex();
     let (mut cost, mut makespan) = c.cost();
     let mut best = (cost, makespan, c.order.clone(), c.assignment.clone());

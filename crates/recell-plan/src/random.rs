@@ -114,10 +114,7 @@ pub fn random_search(inst: &Instance, runs: u64, seed: u64, progress: &(dyn Fn(u
             progress(d);
         },
     );
-    let best_run = makespans_s
-        .iter()
-        .enumerate()
-        .fold(0, |b, (i, &m)| if m < makespans_s[b] { i } else { b }) as u64;
+    let best_run = makespans_s.iter().enumerate().fold(0, |b, (i, &m)| if m < makespans_s[b] { i } else { b }) as u64;
     let mut sched = RandomScheduler::new(inst);
     sched.run(inst, &mut run_rng(seed, best_run));
     RandomResult {

@@ -67,7 +67,8 @@ pub struct Schedule {
 impl Schedule {
     /// Totals of agent `a`.
     pub fn totals(&self, a: usize) -> AgentTotals {
-        let mut t = AgentTotals { busy_s: 0.0, idle_s: 0.0, travel_s: 0.0, tool_change_s: 0.0, blocked_s: 0.0, wait_s: 0.0 };
+        let mut t =
+            AgentTotals { busy_s: 0.0, idle_s: 0.0, travel_s: 0.0, tool_change_s: 0.0, blocked_s: 0.0, wait_s: 0.0 };
         for s in &self.agents[a].tasks {
             t.busy_s += s.end_s - s.start_s;
             t.travel_s += s.travel_s;

@@ -179,7 +179,9 @@ pub fn validate(inst: &Instance, schedule: &Schedule) -> Result<(), Vec<Violatio
             }
             let travel = inst.travel_s(a, zone, task.zone);
             let change = if tool == Some(mode.tool) { 0.0 } else { agent.tool_change_s };
-            for (field, found, expected) in [("travel_s", st.travel_s, travel), ("tool_change_s", st.tool_change_s, change)] {
+            for (field, found, expected) in
+                [("travel_s", st.travel_s, travel), ("tool_change_s", st.tool_change_s, change)]
+            {
                 if (found - expected).abs() > tol {
                     v.push(Violation::Setup { task: id(), field, found_s: found, expected_s: expected });
                 }
@@ -226,7 +228,8 @@ pub fn validate(inst: &Instance, schedule: &Schedule) -> Result<(), Vec<Violatio
         }
     }
     // Zone exclusion: every human interval against every robot interval in the zone.
-    let mut by_zone: Vec<[Vec<(usize, f64, f64)>; 2]> = (0..inst.zones.len()).map(|_| [Vec::new(), Vec::new()]).collect();
+    let mut by_zone: Vec<[Vec<(usize, f64, f64)>; 2]> =
+        (0..inst.zones.len()).map(|_| [Vec::new(), Vec::new()]).collect();
     for (i, s) in slot.iter().enumerate() {
         if let Some((a, start, end)) = *s {
             by_zone[inst.tasks[i].zone][inst.agents[a].kind.index()].push((i, start, end));

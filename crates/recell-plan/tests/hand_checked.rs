@@ -56,8 +56,20 @@ pub fn five_tasks() -> Instance {
     let cell = CellSpec {
         zones: vec![zone("A", 0.0), zone("B", 2.0)],
         agents: vec![
-            AgentSpec { id: "H".into(), kind: AgentKind::Human, start_zone: "A".into(), speed_m_per_s: 1.0, tool_change_s: 2.0 },
-            AgentSpec { id: "R".into(), kind: AgentKind::Robot, start_zone: "B".into(), speed_m_per_s: 1.0, tool_change_s: 3.0 },
+            AgentSpec {
+                id: "H".into(),
+                kind: AgentKind::Human,
+                start_zone: "A".into(),
+                speed_m_per_s: 1.0,
+                tool_change_s: 2.0,
+            },
+            AgentSpec {
+                id: "R".into(),
+                kind: AgentKind::Robot,
+                start_zone: "B".into(),
+                speed_m_per_s: 1.0,
+                tool_change_s: 3.0,
+            },
         ],
         travel_time_s: None,
     };

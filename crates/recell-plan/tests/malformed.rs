@@ -40,7 +40,10 @@ fn duplicate_ids() {
 #[test]
 fn precedence_cycle_is_printed() {
     // D3 needs D5, which needs D4, which needs D3.
-    let e = instance_error(&csv_with(|s| s.replace("front_connector,bolt,D2,", "front_connector,bolt,D2;D5,")), BOLT_CELL_TOML);
+    let e = instance_error(
+        &csv_with(|s| s.replace("front_connector,bolt,D2,", "front_connector,bolt,D2;D5,")),
+        BOLT_CELL_TOML,
+    );
     assert!(e.starts_with("precedence cycle: "), "{e}");
     let cycle: Vec<&str> = e.trim_start_matches("precedence cycle: ").split(" -> ").collect();
     assert_eq!(cycle.first(), cycle.last());
@@ -48,7 +51,9 @@ fn precedence_cycle_is_printed() {
     members.sort();
     assert_eq!(members, ["D3", "D4", "D5"]);
     // Each printed arrow is a precedence of the table: a -> b means a must precede b.
-    let tasks = tasks_from_csv_str("t", &csv_with(|s| s.replace("front_connector,bolt,D2,", "front_connector,bolt,D2;D5,"))).unwrap();
+    let tasks =
+        tasks_from_csv_str("t", &csv_with(|s| s.replace("front_connector,bolt,D2,", "front_connector,bolt,D2;D5,")))
+            .unwrap();
     for w in cycle.windows(2) {
         let b = tasks.iter().find(|t| t.id == w[1]).unwrap();
         assert!(b.predecessors.iter().any(|p| p == w[0]), "{} does not precede {}", w[0], w[1]);
@@ -58,7 +63,12 @@ fn precedence_cycle_is_printed() {
 #[test]
 fn task_no_agent_can_do() {
     // D1 robot-only, and a cell without robots.
-    let csv = csv_with(|s| s.replace("D1,F1-56,fastener,56,Bolts for Top Cover,40,90,cover,bolt,,nutrunner,346,", "D1,F1-56,fastener,56,Bolts for Top Cover,40,90,cover,bolt,,,,"));
+    let csv = csv_with(|s| {
+        s.replace(
+            "D1,F1-56,fastener,56,Bolts for Top Cover,40,90,cover,bolt,,nutrunner,346,",
+            "D1,F1-56,fastener,56,Bolts for Top Cover,40,90,cover,bolt,,,,",
+        )
+    });
     let mut cell = bolt_cell();
     cell.agents.retain(|a| a.kind == recell_plan::AgentKind::Human);
     let tasks = tasks_from_csv_str("t", &csv).unwrap();
@@ -75,14 +85,23 @@ fn zone_without_coordinates() {
 
 #[test]
 fn negative_or_nan_durations() {
-    let e = instance_error(&csv_with(|s| s.replace(",nutrunner,34,nutrunner_ee,60,", ",nutrunner,-34,nutrunner_ee,60,")), BOLT_CELL_TOML);
+    let e = instance_error(
+        &csv_with(|s| s.replace(",nutrunner,34,nutrunner_ee,60,", ",nutrunner,-34,nutrunner_ee,60,")),
+        BOLT_CELL_TOML,
+    );
     assert_eq!(e, "task D3: -34 is not a finite number >= 0".replace("task D3:", "task D3 human_s:"));
-    let e = instance_error(&csv_with(|s| s.replace(",nutrunner,34,nutrunner_ee,60,", ",nutrunner,34,nutrunner_ee,NaN,")), BOLT_CELL_TOML);
+    let e = instance_error(
+        &csv_with(|s| s.replace(",nutrunner,34,nutrunner_ee,60,", ",nutrunner,34,nutrunner_ee,NaN,")),
+        BOLT_CELL_TOML,
+    );
     assert_eq!(e, "task D3 robot_s: NaN is not a finite number >= 0");
     let cell = BOLT_CELL_TOML.replace("tool_change_s = 15.0", "tool_change_s = -1.0");
     assert_eq!(instance_error(BOLT_TASKS_CSV, &cell), "agent robot tool_change_s: -1 is not a finite number >= 0");
     let cell = BOLT_CELL_TOML.replace("speed_m_per_s = 0.5", "speed_m_per_s = 0.0");
-    assert_eq!(instance_error(BOLT_TASKS_CSV, &cell), "agent robot speed_m_per_s: 0 is not a finite number >= 0 and > 0");
+    assert_eq!(
+        instance_error(BOLT_TASKS_CSV, &cell),
+        "agent robot speed_m_per_s: 0 is not a finite number >= 0 and > 0"
+    );
 }
 
 #[test]
@@ -102,13 +121,17 @@ fn wrong_column_types_name_the_row() {
     // XLSX made by tools/plan_csv_to_xlsx.py with text in row 5's human_s (D4).
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/bad_duration_type.xlsx");
     let e = load_tasks(&path).unwrap_err().to_string();
-    assert!(e.ends_with("bad_duration_type.xlsx row 5, column human_s: expected a number, found `about a minute`"), "{e}");
+    assert!(
+        e.ends_with("bad_duration_type.xlsx row 5, column human_s: expected a number, found `about a minute`"),
+        "{e}"
+    );
     // TOML: a string where a number belongs; the message gives the line.
     let toml = "[[task]]\nid = \"A\"\nzone = \"z\"\nhuman = { duration_s = \"ten\", tool = \"hand\" }\n";
     let e = tasks_from_toml_str("tasks.toml", toml).unwrap_err();
     assert!(matches!(e, PlanError::Parse { row: Some(4), .. }), "{e}");
     // Cell: unknown field.
-    let e = cell_from_toml_str("cell.toml", &BOLT_CELL_TOML.replace("tool_change_s = 5.0", "tool_swap_s = 5.0")).unwrap_err();
+    let e = cell_from_toml_str("cell.toml", &BOLT_CELL_TOML.replace("tool_change_s = 5.0", "tool_swap_s = 5.0"))
+        .unwrap_err();
     assert!(e.to_string().contains("tool_swap_s"), "{e}");
 }
 
