@@ -80,11 +80,9 @@ pub struct PlanOutcome {
     pub random_makespans_s: Vec<f64>,
 }
 
+/// Every planning-input problem (unreadable file included) is bad input: exit 2.
 fn plan_error(e: PlanError) -> anyhow::Error {
-    match e {
-        PlanError::Io { .. } => anyhow::Error::new(e),
-        other => bad_input(other.to_string()),
-    }
+    bad_input(e.to_string())
 }
 
 /// Copies the first agent of `kind` until there are `count` of that kind.
@@ -233,7 +231,8 @@ pub fn summary(o: &PlanOutcome) -> String {
             "  {:<10} ({}) busy {:.0} s, travel {:.0} s, tool change {:.0} s, stopped {:.0} s, idle {:.0} s\n",
             inst.agents[a].id, inst.agents[a].kind, t.busy_s, t.travel_s, t.tool_change_s, t.blocked_s, t.idle_s
         );
-        let list = if ids.len() > 60 { format!("{} … ({} tasks)", ids[..60].join(" "), ids.len()) } else { ids.join(" ") };
+        let list =
+            if ids.len() > 60 { format!("{} … ({} tasks)", ids[..60].join(" "), ids.len()) } else { ids.join(" ") };
         s += &format!("             {list}\n");
     }
     s
@@ -268,7 +267,12 @@ pub fn write_gantt(inst: &Instance, schedule: &Schedule, path: &Path, title: &st
                     bars.push(GanttBar { start: prev_end, end: prev_end + setup, category: 3, label: String::new() });
                 }
                 if t.blocked_s > 0.0 {
-                    bars.push(GanttBar { start: t.start_s - t.blocked_s, end: t.start_s, category: 2, label: String::new() });
+                    bars.push(GanttBar {
+                        start: t.start_s - t.blocked_s,
+                        end: t.start_s,
+                        category: 2,
+                        label: String::new(),
+                    });
                 }
                 let shared = used_by[inst.tasks[t.task].zone] == [true, true];
                 bars.push(GanttBar {

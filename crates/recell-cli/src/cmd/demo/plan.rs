@@ -52,11 +52,8 @@ pub fn run(dir: &Path, out: &Output) -> anyhow::Result<Leg> {
             t.blocked_s,
             t.idle_s
         );
-        let items: Vec<String> = seq
-            .tasks
-            .iter()
-            .map(|x| format!("{} {:.0}–{:.0}", inst.tasks[x.task].id, x.start_s, x.end_s))
-            .collect();
+        let items: Vec<String> =
+            seq.tasks.iter().map(|x| format!("{} {:.0}–{:.0}", inst.tasks[x.task].id, x.start_s, x.end_s)).collect();
         for chunk in items.chunks(8) {
             summary += &format!("    {}\n", chunk.join(", "));
         }
