@@ -211,3 +211,22 @@ fn optimiser_is_within_one_percent_of_cpsat_and_beats_random() {
     // Deterministic for a seed and budget.
     assert_eq!(optimize(&inst, &opts).best, opt.best);
 }
+
+#[test]
+fn random_method_is_deterministic_and_the_time_limit_stops_the_optimiser() {
+    let inst = bolt();
+    let a = random_search(&inst, 5_000, 9, &|_| {});
+    let b = random_search(&inst, 5_000, 9, &|_| {});
+    assert_eq!(a.makespans_s, b.makespans_s);
+    assert_eq!(a.best, b.best);
+    assert!(a.makespans_s.iter().all(|&m| m >= a.best.makespan_s));
+    let opts = OptimizeOptions {
+        iterations: u64::MAX / 2,
+        initial_runs: 10,
+        time_limit: Some(std::time::Duration::from_millis(50)),
+        ..OptimizeOptions::default()
+    };
+    let res = optimize(&inst, &opts);
+    assert!(res.stopped_by_time_limit);
+    validate(&inst, &res.best).unwrap();
+}
