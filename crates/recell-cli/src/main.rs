@@ -30,12 +30,20 @@ enum Command {
     /// Gaze-following UR5 from OpenFace 2.0 output; synthetic OpenFace sessions.
     #[command(subcommand)]
     Gaze(cmd::gaze::GazeCommand),
+    /// Potential-field analysis of a base scenario: α̃, active radii, constraints, isolines.
+    Field(cmd::field::FieldArgs),
+    /// Run one simulator scenario (base or arm); `--list` shows the bundled ones.
+    Sim(cmd::sim::SimArgs),
+    /// Monte Carlo sweep of a base scenario: collision rate, clearance quantiles.
+    Sweep(cmd::sweep::SweepArgs),
     /// Kinematics of the catalog robots (UR5, UR5e, FR3) or a URDF chain.
     #[command(subcommand)]
     Kin(cmd::kin::KinCommand),
     /// Dynamics of the mobile base and the arm on it: simulate, identify, generate runs, monitor, RNEA.
     #[command(subcommand, name = "dyn")]
     Dyn(cmd::dynamics::DynCommand),
+    /// Disassembly planning: who does which step when (random list scheduling or the optimiser).
+    Plan(cmd::plan::PlanArgs),
     /// ArUco markers: generate, detect (with pose), benchmark the detector.
     #[command(subcommand)]
     Markers(cmd::markers::MarkersCommand),
@@ -44,8 +52,6 @@ enum Command {
     /// Calibrations: three-point, rigid, Kinect cones, camera-to-arm hand-eye.
     #[command(subcommand)]
     Calibrate(cmd::calibrate::CalibrateCommand),
-    /// Disassembly planning: who does which step when (random list scheduling or the optimiser).
-    Plan(cmd::plan::PlanArgs),
 }
 
 fn main() -> ExitCode {
@@ -61,13 +67,16 @@ fn main() -> ExitCode {
     let out = Output::new(cli.json);
     let result = match cli.command {
         Command::Demo(args) => cmd::demo::run(args, &out),
+        Command::Field(args) => cmd::field::run(args, &out),
+        Command::Sim(args) => cmd::sim::run(args, &out),
+        Command::Sweep(args) => cmd::sweep::run(args, &out),
         Command::Gaze(c) => cmd::gaze::run(c, &out),
         Command::Kin(c) => cmd::kin::run(c, &out),
         Command::Dyn(c) => cmd::dynamics::run(c, &out),
+        Command::Plan(args) => cmd::plan::run(args, &out, cli.json),
         Command::Markers(c) => cmd::markers::run(c, &out),
         Command::Locate(args) => cmd::locate::run(args, &out),
         Command::Calibrate(c) => cmd::calibrate::run(c, &out),
-        Command::Plan(args) => cmd::plan::run(args, &out, cli.json),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -10,3 +10,6 @@ pub mod calibrate;
 pub mod locate;
 pub mod markers;
 pub mod vision_io;
+pub mod field;
+pub mod sim;
+pub mod sweep;

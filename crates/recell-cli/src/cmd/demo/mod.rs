@@ -2,11 +2,12 @@
 //! cell, prints a short summary and writes its plots under the output folder.
 
 mod arm;
-mod gaze;
+mod base;
 mod dynamics;
+mod gaze;
 mod kin;
-mod vision;
 mod plan;
+mod vision;
 
 use std::path::PathBuf;
 
@@ -37,7 +38,7 @@ pub struct Leg {
 /// Runs every leg in order and prints their summaries (or one JSON document).
 pub fn run(args: DemoArgs, out: &Output) -> anyhow::Result<()> {
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
-    let legs: Vec<Leg> = vec![kin::run(&args.out, out)?, arm::run(&args.out, out)?, vision::run(&args.out, out)?, gaze::run(&args.out, out)?, plan::run(&args.out, out)?, dynamics::run(&args.out, out)?];
+    let legs: Vec<Leg> = vec![kin::run(&args.out, out)?, base::run(&args.out, out)?, arm::run(&args.out, out)?, gaze::run(&args.out, out)?, vision::run(&args.out, out)?, dynamics::run(&args.out, out)?, plan::run(&args.out, out)?];
     let mut doc = Map::new();
     doc.insert("out_dir".into(), Value::String(args.out.display().to_string()));
     let mut text = String::new();
