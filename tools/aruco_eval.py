@@ -2,14 +2,14 @@
 """Compare recell's ArUco detector with OpenCV's on the evaluation set of
 tools/aruco_evalset.py, in one run on one machine.
 
-    python3 tools/aruco_eval.py --set /tmp/evalset --recell target/release/recell
+    python3 tools/aruco_eval.py --set /tmp/evalset
 
 Both detectors run single-threaded (cv2.setNumThreads(1); recell's detector
 has no threads) on the same decoded grayscale images; timing covers detection
-only (OpenCV: ArucoDetector.detectMarkers; recell: `recell markers bench`).
+only (OpenCV: ArucoDetector.detectMarkers; recell: examples/eval_dir.rs, median of three runs like OpenCV's).
 OpenCV runs twice: default parameters (no corner refinement) and with
 CORNER_REFINE_SUBPIX. Poses: OpenCV by solvePnP(SOLVEPNP_IPPE_SQUARE) on its
-corners, recell by `recell markers detect --camera`.
+corners, recell by its IPPE + refinement (solve_square).
 
 Metrics: recall on unoccluded and on occluded markers (a detection matches a
 ground-truth marker of the same id whose corners are all within 5 px, any
@@ -109,29 +109,27 @@ def run_opencv(records, root, refine, cams):
     return per_image, poses, times
 
 
-def run_recell(records, root, exe, sizes):
+def run_recell(records, root, sizes):
+    """recell's detector through crates/recell-vision/examples/eval_dir.rs
+    (release build; the same detector `recell markers detect|bench` runs)."""
     per_image, poses, times = {}, {}, {}
     for (w, h) in sizes:
         folder = os.path.join(root, f"{w}x{h}")
-        images = sorted(os.path.join(folder, f) for f in os.listdir(folder) if f.endswith(".png"))
-        out = subprocess.run([exe, "markers", "detect", "--json", "--camera", os.path.join(root, f"camera_{w}x{h}.toml"),
-                              *images], check=True, capture_output=True, text=True).stdout
+        out = subprocess.run(["cargo", "run", "-q", "--release", "-p", "recell-vision", "--example", "eval_dir", "--",
+                              folder, os.path.join(root, f"camera_{w}x{h}.toml")],
+                             check=True, capture_output=True, text=True).stdout
         for entry in json.loads(out)["images"]:
             key = os.path.relpath(entry["image"], root)
-            dets = [(m["id"], m["corners"]) for m in entry["markers"]]
-            per_image[key] = dets
+            per_image[key] = [(m["id"], m["corners"]) for m in entry["markers"]]
             for i, m in enumerate(entry["markers"]):
-                poses[(key, i)] = m["pose"]["tvec"] if "pose" in m else None
-        bench = json.loads(subprocess.run([exe, "markers", "bench", "--json", folder], check=True, capture_output=True,
-                                          text=True).stdout)
-        times[f"{w}x{h}"] = [p["ms"] for p in bench["per_image"]]
+                poses[(key, i)] = m["tvec"]
+            times.setdefault(f"{w}x{h}", []).append(entry["ms"])
     return per_image, poses, times
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--set", required=True)
-    ap.add_argument("--recell", default="target/release/recell")
     args = ap.parse_args()
     cv2.setNumThreads(1)
     gt = json.load(open(os.path.join(args.set, "ground_truth.json")))
@@ -146,7 +144,7 @@ def main():
     for name, refine in [("OpenCV default", False), ("OpenCV + SUBPIX", True)]:
         per_image, poses, times = run_opencv(records, args.set, refine, cams)
         results.append(summarise(f"{name} ({cv2.__version__})", records, per_image, poses, times))
-    per_image, poses, times = run_recell(records, args.set, args.recell, sizes)
+    per_image, poses, times = run_recell(records, args.set, sizes)
     results.append(summarise("recell", records, per_image, poses, times))
     unocc = sum(1 for r in records for m in r["markers"] if not m["occluded"])
     occ = sum(1 for r in records for m in r["markers"] if m["occluded"])

@@ -178,7 +178,7 @@ def main():
         os.makedirs(folder, exist_ok=True)
         with open(os.path.join(args.out, f"camera_{w}x{h}.toml"), "w") as f:
             f.write(f"# ideal pinhole used by tools/aruco_evalset.py\nwidth = {w}\nheight = {h}\n"
-                    f"fx = {K[0, 0]!r}\nfy = {K[1, 1]!r}\ncx = {K[0, 2]!r}\ncy = {K[1, 2]!r}\n")
+                    f"fx = {float(K[0, 0])!r}\nfy = {float(K[1, 1])!r}\ncx = {float(K[0, 2])!r}\ncy = {float(K[1, 2])!r}\n")
         for k in range(args.per_size + args.clutter):
             clutter_only = k >= args.per_size
             img = background(rng, w, h, int(rng.integers(10, 40)))

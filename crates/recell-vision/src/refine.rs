@@ -145,7 +145,7 @@ pub(crate) fn refine_corners(
             current[k] = intersect(&lines[(k + 3) % 4], &lines[k])?;
         }
     }
-    let limit = (0.5 * cell).max(2.0);
+    let limit = cell.max(3.0);
     let moved_ok =
         current.iter().zip(corners).all(|(c, o)| ((c[0] - o[0]).powi(2) + (c[1] - o[1]).powi(2)).sqrt() <= limit);
     moved_ok.then_some(current)
