@@ -140,11 +140,12 @@ fn as_fused(f: &SkeletonFrame) -> FusedSkeleton {
 
 fn load_replay(s: &ArmScenario, csv: &Path, dir: Option<&Path>) -> Result<Vec<SkeletonFrame>, ArmRunError> {
     let name = csv.display().to_string();
-    let text = if let Some((_, t)) = RECORDINGS.iter().find(|(n, _)| *n == name) {
-        t.to_string()
-    } else {
-        let path = dir.map(|d| d.join(csv)).unwrap_or_else(|| csv.to_path_buf());
-        std::fs::read_to_string(&path).map_err(|e| ArmRunError::Setup(format!("{}: {e}", path.display())))?
+    // A file next to the scenario wins; otherwise a bundled recording of that name.
+    let path = dir.map(|d| d.join(csv)).unwrap_or_else(|| csv.to_path_buf());
+    let bundled = RECORDINGS.iter().find(|(n, _)| *n == name);
+    let text = match bundled {
+        Some((_, t)) if !path.is_file() => t.to_string(),
+        _ => std::fs::read_to_string(&path).map_err(|e| ArmRunError::Setup(format!("{}: {e}", path.display())))?,
     };
     let frames = read_csv(&text).map_err(|e| ArmRunError::Setup(format!("{name}: {e}")))?;
     if let Some(f) = frames.iter().find(|f| f.camera as usize >= s.camera.len()) {
