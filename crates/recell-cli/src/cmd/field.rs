@@ -142,7 +142,8 @@ pub fn run(args: FieldArgs, out: &Output) -> anyhow::Result<()> {
             );
         }
         for c in &report.constraints {
-            let _ = writeln!(s, "  [{}] {} (margin {:+.4})", if c.holds { "ok" } else { "FAILS" }, c.name, c.margin);
+            let margin = if c.margin == f64::MAX { "∞".to_string() } else { format!("{:+.4}", c.margin) };
+            let _ = writeln!(s, "  [{}] {} (margin {margin})", if c.holds { "ok" } else { "FAILS" }, c.name);
         }
         if let Some(p) = &plot {
             let _ = writeln!(s, "  plot: {p}");
