@@ -65,7 +65,7 @@ pub fn run(args: SweepArgs, out: &Output) -> anyhow::Result<()> {
     let started = Instant::now();
     let on_done = || {
         let n = done.fetch_add(1, Ordering::Relaxed) + 1;
-        if n % 64 == 0 {
+        if n.is_multiple_of(64) {
             bar.set_position(n);
         }
     };
