@@ -26,8 +26,12 @@ pub fn run(dir: &Path, out: &Output) -> anyhow::Result<Leg> {
     let op = m.approaches.iter().find(|a| a.name == "operator");
     let table = m.approaches.iter().find(|a| a.name == "workbench");
     let summary = format!(
-        "Base — TIAGo dock to workbench ({:?} around the table), past the walking operator:\n  {} in {:.1} s, path {:.2} m; closest to the operator {:.3} m (footprints touch at {:.2} m), to the table {:.3} m from its edge (base radius {:.2} m)\n",
-        m.sense.map(|s| format!("{s:?}")).unwrap_or_default(),
+        "Base — TIAGo dock to workbench ({} around the table), past the walking operator:\n  {} in {:.1} s, path {:.2} m; closest to the operator {:.3} m (footprints touch at {:.2} m), to the table {:.3} m from its edge (base radius {:.2} m)\n",
+        match m.sense {
+            Some(recell_nav::Sense::CounterClockwise) => "counter-clockwise",
+            Some(recell_nav::Sense::Clockwise) => "clockwise",
+            None => "no sense chosen",
+        },
         if m.reached_goal { "goal pose reached" } else { "goal pose NOT reached" },
         m.time_to_goal_s.unwrap_or(m.duration_s),
         m.path_length_m,
