@@ -17,7 +17,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let camera = CameraModel::from_toml_str(&std::fs::read_to_string(&args[2])?)?;
     let side: f64 = args.get(3).map(|s| s.parse()).transpose()?.unwrap_or(0.067);
-    let mut paths: Vec<_> = std::fs::read_dir(&args[1])?.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|e| e == "png" || e == "jpg")).collect();
+    let mut paths: Vec<_> = std::fs::read_dir(&args[1])?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "png" || e == "jpg"))
+        .collect();
     paths.sort();
     let images: Vec<GrayImage> = paths
         .iter()
@@ -40,7 +43,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let markers: Vec<_> = found
             .iter()
             .map(|d| {
-                let tvec = solve_square(&camera, &d.corners, side).ok().map(|p| p.best.camera_from_marker.translation.vector).map(|t| [t.x, t.y, t.z]);
+                let tvec = solve_square(&camera, &d.corners, side)
+                    .ok()
+                    .map(|p| p.best.camera_from_marker.translation.vector)
+                    .map(|t| [t.x, t.y, t.z]);
                 json!({"id": d.id, "corners": d.corners, "tvec": tvec})
             })
             .collect();
