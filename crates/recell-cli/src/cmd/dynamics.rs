@@ -245,8 +245,11 @@ fn series_of(log: &[Sample], name: &str, f: impl Fn(&Sample) -> f64) -> Series {
 }
 
 fn run_simulate(a: SimulateArgs, out: &Output) -> anyhow::Result<()> {
-    if !(a.dt > 0.0 && a.dt <= 0.01) || !(a.log_dt >= a.dt) {
-        return Err(bad_input(format!("--dt must be in (0, 0.01] s and --log-dt ≥ --dt (got {} and {})", a.dt, a.log_dt)));
+    if !(a.dt > 0.0 && a.dt <= 0.01 && a.log_dt >= a.dt) {
+        return Err(bad_input(format!(
+            "--dt must be in (0, 0.01] s and --log-dt ≥ --dt (got {} and {})",
+            a.dt, a.log_dt
+        )));
     }
     let params = load_robot(&a.robot)?;
     let model = BaseModel::new(params.clone()).map_err(|e| classify(e, &a.robot))?;
@@ -257,7 +260,8 @@ fn run_simulate(a: SimulateArgs, out: &Output) -> anyhow::Result<()> {
         (Some(name), Some(path)) => {
             let (chain, inertials) = arm_model(name)?;
             let f = path.display().to_string();
-            let (t, q) = parse_arm_trajectory(&f, &read(path)?, chain.dof()).map_err(|e| classify(e, "arm trajectory"))?;
+            let (t, q) =
+                parse_arm_trajectory(&f, &read(path)?, chain.dof()).map_err(|e| classify(e, "arm trajectory"))?;
             Some(ArmSeries::from_trajectory(&model, &chain, &inertials, &t, &q).map_err(|e| classify(e, &f))?)
         }
         _ => None,
@@ -268,7 +272,8 @@ fn run_simulate(a: SimulateArgs, out: &Output) -> anyhow::Result<()> {
     let state0 = model.initial_state(0.0, 0.0, 0.0);
     let log_every = ((a.log_dt / a.dt).round() as usize).max(1);
     let started = std::time::Instant::now();
-    let log = simulate(&model, &inputs, state0, t0, RunOptions { dt: a.dt, log_every, t_end }).map_err(|e| classify(e, "simulation"))?;
+    let log = simulate(&model, &inputs, state0, t0, RunOptions { dt: a.dt, log_every, t_end })
+        .map_err(|e| classify(e, "simulation"))?;
     let wall_s = started.elapsed().as_secs_f64();
     let check = if a.no_error_check {
         None
@@ -289,27 +294,52 @@ fn run_simulate(a: SimulateArgs, out: &Output) -> anyhow::Result<()> {
         files.push(csv.display().to_string());
         let path = Series::line("G", log.iter().map(|s| (s.state[idx::X], s.state[idx::Y])).collect());
         line_chart(&dir.join("dyn_path.svg"), &ChartSpec::new("Base path", "x [m]", "y [m]").equal(), &[path])?;
-        plot(dir, "dyn_pose.svg", "Pose over time", "t [s]", "x, y [m], ψ [rad]", &[
-            series_of(&log, "x", |s| s.state[idx::X]),
-            series_of(&log, "y", |s| s.state[idx::Y]),
-            series_of(&log, "ψ", |s| s.state[idx::PSI]),
-        ])?;
-        plot(dir, "dyn_velocity.svg", "Velocity: set and model", "t [s]", "m/s, rad/s", &[
-            series_of(&log, "v set", |s| s.set.v_mps),
-            series_of(&log, "u", |s| s.state[idx::U]),
-            series_of(&log, "ω set", |s| s.set.omega_radps),
-            series_of(&log, "ψ̇", |s| s.state[idx::R]),
-        ])?;
-        plot(dir, "dyn_currents.svg", "Motor currents", "t [s]", "i [A]", &[
-            series_of(&log, "left", |s| s.diag.current_a[0]),
-            series_of(&log, "right", |s| s.diag.current_a[1]),
-        ])?;
-        plot(dir, "dyn_slip.svg", "Slip of the driving wheels", "t [s]", "σ, α [-, rad]", &[
-            series_of(&log, "σ left", |s| s.diag.slip_ratio[0]),
-            series_of(&log, "σ right", |s| s.diag.slip_ratio[1]),
-            series_of(&log, "α left", |s| s.diag.slip_angle[2]),
-            series_of(&log, "α right", |s| s.diag.slip_angle[3]),
-        ])?;
+        plot(
+            dir,
+            "dyn_pose.svg",
+            "Pose over time",
+            "t [s]",
+            "x, y [m], ψ [rad]",
+            &[
+                series_of(&log, "x", |s| s.state[idx::X]),
+                series_of(&log, "y", |s| s.state[idx::Y]),
+                series_of(&log, "ψ", |s| s.state[idx::PSI]),
+            ],
+        )?;
+        plot(
+            dir,
+            "dyn_velocity.svg",
+            "Velocity: set and model",
+            "t [s]",
+            "m/s, rad/s",
+            &[
+                series_of(&log, "v set", |s| s.set.v_mps),
+                series_of(&log, "u", |s| s.state[idx::U]),
+                series_of(&log, "ω set", |s| s.set.omega_radps),
+                series_of(&log, "ψ̇", |s| s.state[idx::R]),
+            ],
+        )?;
+        plot(
+            dir,
+            "dyn_currents.svg",
+            "Motor currents",
+            "t [s]",
+            "i [A]",
+            &[series_of(&log, "left", |s| s.diag.current_a[0]), series_of(&log, "right", |s| s.diag.current_a[1])],
+        )?;
+        plot(
+            dir,
+            "dyn_slip.svg",
+            "Slip of the driving wheels",
+            "t [s]",
+            "σ, α [-, rad]",
+            &[
+                series_of(&log, "σ left", |s| s.diag.slip_ratio[0]),
+                series_of(&log, "σ right", |s| s.diag.slip_ratio[1]),
+                series_of(&log, "α left", |s| s.diag.slip_angle[2]),
+                series_of(&log, "α right", |s| s.diag.slip_angle[3]),
+            ],
+        )?;
         let loads: Vec<Series> =
             (0..6).map(|k| series_of(&log, &format!("wheel {}", k + 1), move |s| s.diag.normal_n[k])).collect();
         plot(dir, "dyn_normal_loads.svg", "Normal loads", "t [s]", "F_N [N]", &loads)?;
@@ -320,7 +350,14 @@ fn run_simulate(a: SimulateArgs, out: &Output) -> anyhow::Result<()> {
             .collect();
         plot(dir, "dyn_casters.svg", "Caster angles", "t [s]", "δ [rad]", &casters)?;
         if inputs.arm.is_some() {
-            plot(dir, "dyn_arm_q1.svg", "Arm first joint", "t [s]", "q1 [rad]", &[series_of(&log, "q1", |s| s.arm_q1)])?;
+            plot(
+                dir,
+                "dyn_arm_q1.svg",
+                "Arm first joint",
+                "t [s]",
+                "q1 [rad]",
+                &[series_of(&log, "q1", |s| s.arm_q1)],
+            )?;
         }
         files.push(format!("{}/dyn_*.svg", dir.display()));
     }
@@ -374,7 +411,11 @@ fn load_runs(dir: &Path) -> anyhow::Result<Vec<Run>> {
 }
 
 /// `mir_from_mocap` from an explicit or default calibration file; identity without one.
-fn load_calibration(explicit: Option<&Path>, default_dir: &Path, out: &Output) -> anyhow::Result<nalgebra::Isometry3<f64>> {
+fn load_calibration(
+    explicit: Option<&Path>,
+    default_dir: &Path,
+    out: &Output,
+) -> anyhow::Result<nalgebra::Isometry3<f64>> {
     let path = match explicit {
         Some(p) => Some(p.to_path_buf()),
         None => Some(default_dir.join("calibration.csv")).filter(|p| p.exists()),
@@ -392,12 +433,17 @@ fn load_calibration(explicit: Option<&Path>, default_dir: &Path, out: &Output) -
     }
 }
 
-fn prepare(model: &BaseModel, runs: Vec<Run>, mir_from_mocap: &nalgebra::Isometry3<f64>) -> anyhow::Result<Vec<PreparedRun>> {
+fn prepare(
+    model: &BaseModel,
+    runs: Vec<Run>,
+    mir_from_mocap: &nalgebra::Isometry3<f64>,
+) -> anyhow::Result<Vec<PreparedRun>> {
     let (chain, inertials) = (ur5e(), ArmInertials::ur5e());
     runs.into_iter()
         .map(|r| {
             let name = r.name.clone();
-            PreparedRun::new(model, run_in_mir_frame(&r, mir_from_mocap), Some((&chain, &inertials))).map_err(|e| classify(e, &name))
+            PreparedRun::new(model, run_in_mir_frame(&r, mir_from_mocap), Some((&chain, &inertials)))
+                .map_err(|e| classify(e, &name))
         })
         .collect()
 }
@@ -407,16 +453,28 @@ fn fit_plots(dir: &Path, params: &BaseParams, runs: &[PreparedRun], dt: f64, tag
         let log = r.simulate(params, dt).map_err(|e| classify(e, &r.run.name))?;
         let model = |k: usize, name: &str| Series::line(name, log.iter().map(|p| (p[0], p[k])).collect());
         let meas = |v: &[f64], name: &str| Series::line(name, r.run.t.iter().copied().zip(v.iter().copied()).collect());
-        for (k, label, v) in [(1, "x [m]", &r.run.x), (2, "y [m]", &r.run.y), (3, "φ [rad]", &r.run.phi)] {
-            let axis = label.split(' ').next().unwrap_or("x");
-            plot(dir, &format!("dyn_{tag}_{}_{axis}.svg", r.run.name), &format!("{}: {axis}, model vs measured", r.run.name), "t [s]", label, &[
-                meas(v, "measured"),
-                model(k, "model"),
-            ])?;
+        for (k, axis, label, v) in
+            [(1, "x", "x [m]", &r.run.x), (2, "y", "y [m]", &r.run.y), (3, "phi", "φ [rad]", &r.run.phi)]
+        {
+            plot(
+                dir,
+                &format!("dyn_{tag}_{}_{axis}.svg", r.run.name),
+                &format!("{}: {axis}, model vs measured", r.run.name),
+                "t [s]",
+                label,
+                &[meas(v, "measured"), model(k, "model")],
+            )?;
         }
         if let Some(arm) = &r.inputs.arm {
             let q1 = Series::line("q1", arm.t.iter().copied().zip(arm.q1.iter().copied()).collect());
-            plot(dir, &format!("dyn_{tag}_{}_q1.svg", r.run.name), &format!("{}: arm first joint", r.run.name), "t [s]", "q1 [rad]", &[q1])?;
+            plot(
+                dir,
+                &format!("dyn_{tag}_{}_q1.svg", r.run.name),
+                &format!("{}: arm first joint", r.run.name),
+                "t [s]",
+                "q1 [rad]",
+                &[q1],
+            )?;
         }
     }
     Ok(())
@@ -425,8 +483,11 @@ fn fit_plots(dir: &Path, params: &BaseParams, runs: &[PreparedRun], dt: f64, tag
 fn run_identify(a: IdentifyArgs, out: &Output) -> anyhow::Result<()> {
     let base = load_robot(&a.robot)?;
     let model = BaseModel::new(base.clone()).map_err(|e| classify(e, &a.robot))?;
-    let ids: Vec<ParamId> =
-        a.params.split(',').map(|s| s.parse::<ParamId>().map_err(|e| bad_input(format!("--params: {e}")))).collect::<Result<_, _>>()?;
+    let ids: Vec<ParamId> = a
+        .params
+        .split(',')
+        .map(|s| s.parse::<ParamId>().map_err(|e| bad_input(format!("--params: {e}"))))
+        .collect::<Result<_, _>>()?;
     let mir_from_mocap = load_calibration(a.calibration.as_deref(), &a.runs, out)?;
     let runs = prepare(&model, load_runs(&a.runs)?, &mir_from_mocap)?;
     let options = IdentifyOptions { dt: a.dt, ..IdentifyOptions::default() };
@@ -435,7 +496,8 @@ fn run_identify(a: IdentifyArgs, out: &Output) -> anyhow::Result<()> {
         let bar = progress_bar(a.sensitivity as u64, "sensitivity");
         let sens_ids: Vec<ParamId> = ParamId::ALL.to_vec();
         let opts = SensitivityOptions { samples: a.sensitivity, dt: a.dt, ..SensitivityOptions::default() };
-        let inf = sensitivity(&base, &sens_ids, &runs, &opts, &|done, _| bar.set_position(done as u64)).map_err(|e| classify(e, "sensitivity"))?;
+        let inf = sensitivity(&base, &sens_ids, &runs, &opts, &|done, _| bar.set_position(done as u64))
+            .map_err(|e| classify(e, "sensitivity"))?;
         bar.finish_and_clear();
         Some(inf)
     } else {
@@ -472,7 +534,10 @@ fn run_identify(a: IdentifyArgs, out: &Output) -> anyhow::Result<()> {
         fit_plots(dir, &identified, &held_back, a.dt, "validation")?;
         let file = dir.join("identified.toml");
         let mut text = toml::to_string(&identified).context("serialising the identified robot")?;
-        text.insert_str(0, &format!("# Identified by `recell dyn identify` from {} ({}).\n", a.runs.display(), a.params));
+        text.insert_str(
+            0,
+            &format!("# Identified by `recell dyn identify` from {} ({}).\n", a.runs.display(), a.params),
+        );
         std::fs::write(&file, text).with_context(|| format!("writing {}", file.display()))?;
         files.push(file.display().to_string());
         files.push(format!("{}/dyn_fit_*.svg, dyn_validation_*.svg", dir.display()));
@@ -500,8 +565,9 @@ fn run_identify(a: IdentifyArgs, out: &Output) -> anyhow::Result<()> {
         for r in &est.fit {
             let _ = writeln!(s, "  fit {:<5} RMSE x {:.2e} m, y {:.2e} m, φ {:.2e} rad", r.run, r.x_m, r.y_m, r.phi_rad);
         }
-        if let Some(v) = &validation {
-            if let Some(after) = v["identified"].as_array() {
+        if let Some(after) = validation.as_ref().and_then(|v| v["identified"].as_array()) {
+            let v = validation.as_ref().expect("checked above");
+            {
                 for (r, b) in after.iter().zip(v["initial"].as_array().into_iter().flatten()) {
                     let _ = writeln!(s, "  validation {:<5} RMSE x {:.2e} m, y {:.2e} m, φ {:.2e} rad (initial guess: x {:.2e}, y {:.2e}, φ {:.2e})",
                         r["run"].as_str().unwrap_or(""), r["x_m"].as_f64().unwrap_or(f64::NAN), r["y_m"].as_f64().unwrap_or(f64::NAN), r["phi_rad"].as_f64().unwrap_or(f64::NAN),
@@ -519,7 +585,8 @@ fn run_identify(a: IdentifyArgs, out: &Output) -> anyhow::Result<()> {
 fn run_generate(a: GenerateArgs, out: &Output) -> anyhow::Result<()> {
     let mut truth = load_robot(&a.robot)?;
     for item in a.truth.split(',').filter(|s| !s.trim().is_empty()) {
-        let (name, value) = item.split_once('=').ok_or_else(|| bad_input(format!("--truth: '{item}' is not NAME=VALUE")))?;
+        let (name, value) =
+            item.split_once('=').ok_or_else(|| bad_input(format!("--truth: '{item}' is not NAME=VALUE")))?;
         let id: ParamId = name.parse().map_err(|e| bad_input(format!("--truth: {e}")))?;
         let v: f64 = value.trim().parse().map_err(|_| bad_input(format!("--truth: '{value}' is not a number")))?;
         truth.set(id, v);
@@ -530,16 +597,28 @@ fn run_generate(a: GenerateArgs, out: &Output) -> anyhow::Result<()> {
     }
     let fault = match a.fault_caster {
         Some(c) => {
-            let caster = [1, 2, 5, 6].iter().position(|&k| k == c).ok_or_else(|| bad_input("--fault-caster must be 1, 2, 5 or 6"))?;
+            let caster = [1, 2, 5, 6]
+                .iter()
+                .position(|&k| k == c)
+                .ok_or_else(|| bad_input("--fault-caster must be 1, 2, 5 or 6"))?;
             let w = parse_list(&a.fault_window, "--fault-window")?;
             if w.len() != 2 || w[1] <= w[0] {
                 return Err(bad_input("--fault-window must be START,END with END > START"));
             }
-            Some(Fault { start_s: w[0], end_s: w[1], kind: FaultKind::DraggingCaster { caster, coefficient: a.fault_coefficient } })
+            Some(Fault {
+                start_s: w[0],
+                end_s: w[1],
+                kind: FaultKind::DraggingCaster { caster, coefficient: a.fault_coefficient },
+            })
         }
         None => None,
     };
-    let opts = GeneratorOptions { seed: a.seed, position_noise_m: a.noise_m, heading_noise_rad: a.heading_noise_rad, ..GeneratorOptions::default() };
+    let opts = GeneratorOptions {
+        seed: a.seed,
+        position_noise_m: a.noise_m,
+        heading_noise_rad: a.heading_noise_rad,
+        ..GeneratorOptions::default()
+    };
     let (chain, inertials) = (ur5e(), ArmInertials::ur5e());
     let cal = calibration_points(&opts).to_csv();
     let mut written = Vec::new();
@@ -549,13 +628,15 @@ fn run_generate(a: GenerateArgs, out: &Output) -> anyhow::Result<()> {
         std::fs::write(dir.join("calibration.csv"), &cal).context("writing calibration.csv")?;
     }
     for (i, s) in SCENARIOS.iter().enumerate() {
-        let run = generate_run(&truth, i, s, Some((&chain, &inertials)), &opts, fault.as_ref()).map_err(|e| classify(e, s.name))?;
+        let run = generate_run(&truth, i, s, Some((&chain, &inertials)), &opts, fault.as_ref())
+            .map_err(|e| classify(e, s.name))?;
         let path = a.out.join(if s.estimation { "estimation" } else { "validation" }).join(format!("{}.csv", s.name));
         std::fs::write(&path, run.to_csv()).with_context(|| format!("writing {}", path.display()))?;
         written.push(json!({"run": s.name, "file": path.display().to_string(), "samples": run.t.len(), "arm": run.q.is_some(), "estimation": s.estimation}));
     }
     let truth_file = a.out.join("truth.toml");
-    std::fs::write(&truth_file, toml::to_string(&truth).context("serialising the true robot")?).context("writing truth.toml")?;
+    std::fs::write(&truth_file, toml::to_string(&truth).context("serialising the true robot")?)
+        .context("writing truth.toml")?;
     let doc = json!({"robot": truth.name, "truth": a.truth, "seed": a.seed, "noise_m": a.noise_m, "runs": written, "truth_file": truth_file.display().to_string(), "fault": a.fault_caster});
     out.emit(&doc, || {
         let mut s = format!("Wrote {} synthetic runs (truth {}) to {}/estimation and /validation, with calibration.csv and truth.toml\n", SCENARIOS.len(), a.truth, a.out.display());
@@ -574,24 +655,57 @@ fn run_monitor(a: MonitorArgs, out: &Output) -> anyhow::Result<()> {
     let dir = a.run.parent().unwrap_or(Path::new("."));
     let cal = load_calibration(a.calibration.as_deref(), dir, out)?;
     let prepared = prepare(&model, vec![run], &cal)?.remove(0);
-    let opts = MonitorOptions { window_s: a.window, position_threshold_m: a.threshold_m, heading_threshold_rad: a.threshold_rad, ..MonitorOptions::default() };
+    let opts = MonitorOptions {
+        window_s: a.window,
+        position_threshold_m: a.threshold_m,
+        heading_threshold_rad: a.threshold_rad,
+        ..MonitorOptions::default()
+    };
     let report = monitor(&model, &prepared, &opts).map_err(|e| classify(e, "monitor"))?;
     let flagged: Vec<_> = report.flagged().cloned().collect();
     let mut files = Vec::new();
     if let Some(d) = &a.out {
         std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
-        let pos = Series::line("position deviation [m]", report.windows.iter().map(|w| (w.end_s, w.position_error_m)).collect());
-        let head = Series::line("heading deviation [rad]", report.windows.iter().map(|w| (w.end_s, w.heading_error_rad.abs())).collect());
-        let thr = Series::line("threshold", vec![(prepared.run.t[0], a.threshold_m), (*prepared.run.t.last().unwrap_or(&0.0), a.threshold_m)]);
-        let marks = Series::scatter("flagged", flagged.iter().map(|w| (w.end_s, w.position_error_m.max(w.heading_error_rad.abs()))).collect());
-        plot(d, &format!("dyn_monitor_{name}.svg"), &format!("{name}: measured vs model, per {} s window", a.window), "t [s]", "deviation", &[pos, head, thr, marks])?;
+        let pos = Series::line(
+            "position deviation [m]",
+            report.windows.iter().map(|w| (w.end_s, w.position_error_m)).collect(),
+        );
+        let head = Series::line(
+            "heading deviation [rad]",
+            report.windows.iter().map(|w| (w.end_s, w.heading_error_rad.abs())).collect(),
+        );
+        let thr = Series::line(
+            "threshold",
+            vec![(prepared.run.t[0], a.threshold_m), (*prepared.run.t.last().unwrap_or(&0.0), a.threshold_m)],
+        );
+        let marks = Series::scatter(
+            "flagged",
+            flagged.iter().map(|w| (w.end_s, w.position_error_m.max(w.heading_error_rad.abs()))).collect(),
+        );
+        plot(
+            d,
+            &format!("dyn_monitor_{name}.svg"),
+            &format!("{name}: measured vs model, per {} s window", a.window),
+            "t [s]",
+            "deviation",
+            &[pos, head, thr, marks],
+        )?;
         files.push(d.join(format!("dyn_monitor_{name}.svg")).display().to_string());
     }
     let doc = json!({"run": name, "windows": report.windows, "flagged": flagged, "files": files});
     out.emit(&doc, || {
-        let mut s = format!("Monitored {name}: {} windows of {} s, {} flagged\n", report.windows.len(), a.window, flagged.len());
+        let mut s = format!(
+            "Monitored {name}: {} windows of {} s, {} flagged\n",
+            report.windows.len(),
+            a.window,
+            flagged.len()
+        );
         for w in &flagged {
-            let _ = writeln!(s, "  {:.2}–{:.2} s: position {:.4} m, heading {:.4} rad", w.start_s, w.end_s, w.position_error_m, w.heading_error_rad);
+            let _ = writeln!(
+                s,
+                "  {:.2}–{:.2} s: position {:.4} m, heading {:.4} rad",
+                w.start_s, w.end_s, w.position_error_m, w.heading_error_rad
+            );
         }
         for f in &files {
             let _ = writeln!(s, "  wrote {f}");

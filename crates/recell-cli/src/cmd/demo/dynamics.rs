@@ -56,18 +56,21 @@ pub fn run(dir: &Path, out: &Output) -> anyhow::Result<Leg> {
     let series = |log: &[recell_dyn::sim::Sample], name: &str, k: usize, scale: f64| {
         Series::line(name, log.iter().map(|s| (s.t, s.state[k] * scale)).collect())
     };
-    line_chart(&dir.join("dyn_iy1_y.svg"), &ChartSpec::new("IY1: lateral position of the MiR250", "t [s]", "y [mm]"), &[
-        series(a, "arm still", idx::Y, 1000.0),
-        series(b, "arm swinging", idx::Y, 1000.0),
-    ])?;
-    line_chart(&dir.join("dyn_iy1_heading.svg"), &ChartSpec::new("IY1: heading of the MiR250", "t [s]", "ψ [mrad]"), &[
-        series(a, "arm still", idx::PSI, 1000.0),
-        series(b, "arm swinging", idx::PSI, 1000.0),
-    ])?;
-    line_chart(&dir.join("dyn_iy1_q1.svg"), &ChartSpec::new("IY1: UR5e first joint", "t [s]", "q1 [rad]"), &[Series::line(
-        "q1",
-        b.iter().map(|s| (s.t, s.arm_q1)).collect(),
-    )])?;
+    line_chart(
+        &dir.join("dyn_iy1_y.svg"),
+        &ChartSpec::new("IY1: lateral position of the MiR250", "t [s]", "y [mm]"),
+        &[series(a, "arm still", idx::Y, 1000.0), series(b, "arm swinging", idx::Y, 1000.0)],
+    )?;
+    line_chart(
+        &dir.join("dyn_iy1_heading.svg"),
+        &ChartSpec::new("IY1: heading of the MiR250", "t [s]", "ψ [mrad]"),
+        &[series(a, "arm still", idx::PSI, 1000.0), series(b, "arm swinging", idx::PSI, 1000.0)],
+    )?;
+    line_chart(
+        &dir.join("dyn_iy1_q1.svg"),
+        &ChartSpec::new("IY1: UR5e first joint", "t [s]", "q1 [rad]"),
+        &[Series::line("q1", b.iter().map(|s| (s.t, s.arm_q1)).collect())],
+    )?;
     let summary = format!(
         "Dynamics — MiR250 on run IY1 (1 m/s, {:.1} s) with the UR5e swinging q1 ±90°:\n  deviation from the arm-still run: lateral {:.1} mm, heading {:.2} mrad; normal loads change by up to {:.0} N\n",
         end,
