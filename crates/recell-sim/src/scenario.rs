@@ -419,6 +419,10 @@ impl Source {
 
     /// Parses, applies the overrides, validates.
     pub fn load(&self, overrides: &[String]) -> Result<Scenario, ScenarioError> {
+        if overrides.is_empty() {
+            // Straight from the text, so that errors carry line and column.
+            return Scenario::from_toml(&self.text, &self.name);
+        }
         let tree = self.tree(overrides)?;
         Scenario::from_tree(tree, &self.name)
     }
