@@ -109,9 +109,13 @@ pub fn duration(s: &Scenario) -> f64 {
 /// Arm pose of the I/C-Y tests: the UR5e stretched out horizontally
 /// (q₂ = q₃ = 0), overhanging the base, the first joint swinging ±90° with a
 /// 5 s period once the base moves (peak 1.9 rad/s, 2.5 rad/s², inside the
-/// UR's 180°/s).
+/// UR's 180°/s). The amplitude fades in over the first second (smoothstep)
+/// so the joint starts from rest without a velocity jump.
 pub fn arm_pose(t: f64) -> [f64; 6] {
-    let q1 = if t > REST_S { FRAC_PI_2 * (2.0 * PI * (t - REST_S) / 5.0).sin() } else { 0.0 };
+    let tau = t - REST_S;
+    let u = tau.clamp(0.0, 1.0);
+    let fade = u * u * (3.0 - 2.0 * u);
+    let q1 = if tau > 0.0 { FRAC_PI_2 * fade * (2.0 * PI * tau / 5.0).sin() } else { 0.0 };
     [q1, 0.0, 0.0, -FRAC_PI_2, 0.0, 0.0]
 }
 
