@@ -1,6 +1,7 @@
 //! Output for people and for scripts, and the exit-code classification.
 
 use std::fmt;
+use std::io::Write;
 
 use serde::Serialize;
 
@@ -32,14 +33,15 @@ impl Output {
         Self { json }
     }
 
-    /// Prints `value` as JSON, or the text made by `text`.
+    /// Prints `value` as JSON, or the text made by `text`. A reader that
+    /// closed the pipe early (`recell … | head`) is not an error.
     pub fn emit<T: Serialize>(&self, value: &T, text: impl FnOnce() -> String) -> anyhow::Result<()> {
-        if self.json {
-            println!("{}", serde_json::to_string_pretty(value)?);
-        } else {
-            print!("{}", text());
+        let body = if self.json { serde_json::to_string_pretty(value)? + "\n" } else { text() };
+        let mut stdout = std::io::stdout().lock();
+        match stdout.write_all(body.as_bytes()).and_then(|()| stdout.flush()) {
+            Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e.into()),
+            _ => Ok(()),
         }
-        Ok(())
     }
 
     /// A progress or status line on stderr, suppressed in JSON mode.
