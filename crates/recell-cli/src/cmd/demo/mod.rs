@@ -38,7 +38,15 @@ pub struct Leg {
 /// Runs every leg in order and prints their summaries (or one JSON document).
 pub fn run(args: DemoArgs, out: &Output) -> anyhow::Result<()> {
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
-    let legs: Vec<Leg> = vec![kin::run(&args.out, out)?, base::run(&args.out, out)?, arm::run(&args.out, out)?, gaze::run(&args.out, out)?, vision::run(&args.out, out)?, dynamics::run(&args.out, out)?, plan::run(&args.out, out)?];
+    let legs: Vec<Leg> = vec![
+        kin::run(&args.out, out)?,
+        base::run(&args.out, out)?,
+        arm::run(&args.out, out)?,
+        gaze::run(&args.out, out)?,
+        vision::run(&args.out, out)?,
+        dynamics::run(&args.out, out)?,
+        plan::run(&args.out, out)?,
+    ];
     let mut doc = Map::new();
     doc.insert("out_dir".into(), Value::String(args.out.display().to_string()));
     let mut text = String::new();
