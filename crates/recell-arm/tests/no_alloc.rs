@@ -2,31 +2,15 @@
 //! allocates nothing, including when new skeletons arrive and the
 //! supervisor's log wraps around.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 mod common;
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: recell_testkit::CountingAllocator = recell_testkit::CountingAllocator;
 
 #[test]
 fn safety_tick_allocates_nothing() {
     let mut f = common::fixture(64);
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = recell_testkit::allocations();
     let mut moved = 0.0;
     for k in 0..2000 {
         let now = k as f64 * 1e-3;
@@ -44,7 +28,7 @@ fn safety_tick_allocates_nothing() {
             moved += v.abs();
         }
     }
-    let after = ALLOCS.load(Ordering::SeqCst);
+    let after = recell_testkit::allocations();
     assert_eq!(after - before, 0, "the safety tick allocated");
     assert!(moved > 0.0);
     assert_eq!(f.sup.decisions().count(), 64);

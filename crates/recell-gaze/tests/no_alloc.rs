@@ -1,29 +1,13 @@
 //! After construction, the controller's step, the filters and the row
 //! parser allocate nothing.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use nalgebra::{Point3, Vector2};
 use recell_gaze::controller::ur5_home_q;
 use recell_gaze::openface::RowOutcome;
 use recell_gaze::{Columns, FilterSpec, FollowerConfig, GazeFilter, GazeFollower, GazeInput, ReaderConfig, SimUr5};
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: recell_testkit::CountingAllocator = recell_testkit::CountingAllocator;
 
 #[test]
 fn hot_paths_allocate_nothing() {
@@ -46,7 +30,7 @@ fn hot_paths_allocate_nothing() {
         GazeInput::Away,
         GazeInput::Stale,
     ];
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = recell_testkit::allocations();
     for k in 0..4000 {
         let input = inputs[(k / 500) % inputs.len()];
         let out = follower.step(arm.q(), input, 1.0 / 125.0);
@@ -56,6 +40,6 @@ fn hot_paths_allocate_nothing() {
         }
         assert!(matches!(columns.parse_row(row, &reader), RowOutcome::Sample(_)));
     }
-    let after = ALLOCS.load(Ordering::SeqCst);
+    let after = recell_testkit::allocations();
     assert_eq!(after - before, 0);
 }

@@ -1,29 +1,13 @@
 //! After construction, FK, Jacobians and the damped solve allocate nothing.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use nalgebra::{Point3, Vector6};
 use recell_kin::{
     ChainData, DampingSchedule, Jacobian, ResolvedRateIk, Robot, dls_solve, forward_kinematics, point_jacobian,
     tcp_jacobian,
 };
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: recell_testkit::CountingAllocator = recell_testkit::CountingAllocator;
 
 #[test]
 fn hot_path_allocates_nothing() {
@@ -38,7 +22,7 @@ fn hot_path_allocates_nothing() {
         let ik = ResolvedRateIk::default();
         forward_kinematics(&reduced, &mut data, &q).unwrap();
         let target = data.base_from_tcp();
-        let before = ALLOCS.load(Ordering::SeqCst);
+        let before = recell_testkit::allocations();
         for i in 0..1000 {
             q[0] += 1e-4 * i as f64;
             forward_kinematics(&reduced, &mut data, &q).unwrap();
@@ -47,7 +31,7 @@ fn hot_path_allocates_nothing() {
             dls_solve(&jac, reduced.dof(), &Vector6::repeat(0.1), DampingSchedule::default(), &mut qdot);
             ik.velocity(&reduced, &data, &mut jac, &target, &Vector6::zeros(), &mut qdot).unwrap();
         }
-        let after = ALLOCS.load(Ordering::SeqCst);
+        let after = recell_testkit::allocations();
         assert_eq!(after - before, 0, "{} allocated", robot.name());
     }
 }

@@ -1,9 +1,7 @@
 //! RNEA against hand-derived two-link dynamics, energy conservation of a free
 //! swing, the static base wrench, and no allocation in the hot path.
 
-use std::alloc::{GlobalAlloc, Layout, System};
 use std::f64::consts::FRAC_PI_2;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use nalgebra::{IsometryMatrix3, Matrix3, Rotation3, Translation3, Vector3};
 use recell_kin::rnea::{
@@ -12,21 +10,8 @@ use recell_kin::rnea::{
 };
 use recell_kin::{Chain, DhConvention, JointLimits, ur5e};
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: recell_testkit::CountingAllocator = recell_testkit::CountingAllocator;
 
 const L1: f64 = 0.7;
 const L2: f64 = 0.5;
@@ -197,13 +182,13 @@ fn rnea_allocates_nothing() {
     let qdd = [0.3, 0.2, -0.4, 0.5, 0.1, -0.2];
     let base = BaseMotion::default();
     rnea(&chain, &arm, &mut data, &q, &qd, &qdd, &base).unwrap();
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = recell_testkit::allocations();
     for _ in 0..100 {
         rnea(&chain, &arm, &mut data, &q, &qd, &qdd, &base).unwrap();
     }
     let mut out = [0.0; 6];
     forward_dynamics(&chain, &arm, &mut data, &q, &qd, &[0.0; 6], &base, &mut out).unwrap();
-    assert_eq!(ALLOCS.load(Ordering::SeqCst), before);
+    assert_eq!(recell_testkit::allocations(), before);
 }
 
 #[test]

@@ -1,8 +1,5 @@
 //! After construction, a control tick of every controller allocates nothing.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use nalgebra::{Point2, Vector2};
 use recell_nav::control::{PersonAttractor, WorkbenchParams};
 use recell_nav::{
@@ -10,21 +7,8 @@ use recell_nav::{
     TableField, TrackerParams, Workbench,
 };
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: recell_testkit::CountingAllocator = recell_testkit::CountingAllocator;
 
 fn params() -> TrackerParams {
     TrackerParams { gain: 5.0, accel_m_s2: 0.2, v_max_m_s: 0.3, omega_max_rad_s: 1.2, goal_tolerance_m: 0.05 }
@@ -61,7 +45,7 @@ fn control_ticks_allocate_nothing() {
     let attractor = PersonAttractor { angle_rad: 0.8, distance_m: 1.5, radius_m: 1.7, strength_ratio: 0.99 };
     let rep = Repulsor { center: Point2::origin(), beta: 1.0, gamma: 1.7 };
     let mut a = PersonAvoidance::new(p, f, 1, rep, Some(attractor), Some(PredictiveLimit::tiago()));
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = recell_testkit::allocations();
     for k in 0..2000 {
         let t = k as f64 / 60.0;
         let pose = Pose2::new(-1.0 + 0.001 * k as f64, 0.2, 0.1);
@@ -70,5 +54,5 @@ fn control_ticks_allocate_nothing() {
         std::hint::black_box(w.step(Some(&pose), 1.0 / 60.0));
         std::hint::black_box(a.step(Some(&pose), &person, 1.0 / 60.0));
     }
-    assert_eq!(ALLOCS.load(Ordering::SeqCst) - before, 0);
+    assert_eq!(recell_testkit::allocations() - before, 0);
 }

@@ -1,27 +1,11 @@
 //! A random list-scheduling run allocates nothing once its buffers exist.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use recell_plan::bundled::bolt;
 use recell_plan::random::{RandomScheduler, run_rng};
 use recell_plan::sgs::Builder;
 
-struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: recell_testkit::CountingAllocator = recell_testkit::CountingAllocator;
 
 #[test]
 fn random_runs_and_decodes_do_not_allocate() {
@@ -35,13 +19,13 @@ fn random_runs_and_decodes_do_not_allocate() {
     let (order, assignment) = sched.builder().genome(inst.tasks.len());
     let mut builder = Builder::new(&inst);
     builder.decode(&inst, &order, &assignment);
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = recell_testkit::allocations();
     let mut total = 0.0;
     for rng in rngs.iter_mut() {
         total += sched.run(&inst, rng);
         total += builder.decode(&inst, &order, &assignment);
     }
-    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    let after = recell_testkit::allocations();
     assert!(total > 0.0);
     assert_eq!(after - before, 0, "allocations in the hot loop");
 }

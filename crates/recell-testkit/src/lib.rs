@@ -1,0 +1,86 @@
+//! Test helpers shared by recell's crates.
+//!
+//! [`CountingAllocator`] counts allocations per thread, so a test measures
+//! only what its own thread allocates while the test harness and other tests
+//! run beside it. Install it in a test binary and read [`allocations`]
+//! before and after the code that must not allocate:
+//!
+//! ```ignore
+//! #[global_allocator]
+//! static GLOBAL: recell_testkit::CountingAllocator = recell_testkit::CountingAllocator;
+//!
+//! let before = recell_testkit::allocations();
+//! hot_path();
+//! assert_eq!(recell_testkit::allocations(), before);
+//! ```
+#![warn(missing_docs)]
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+thread_local! {
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+/// The system allocator, counting every allocation (and reallocation) on the
+/// thread that makes it.
+pub struct CountingAllocator;
+
+fn count() {
+    // `try_with`: the thread-local may already be gone while a thread exits.
+    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
+
+unsafe impl GlobalAlloc for CountingAllocator {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count();
+        unsafe { System.alloc(layout) }
+    }
+
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        count();
+        unsafe { System.alloc_zeroed(layout) }
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count();
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+/// Allocations made so far on the calling thread (while
+/// [`CountingAllocator`] is the global allocator).
+pub fn allocations() -> usize {
+    ALLOCATIONS.with(Cell::get)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[global_allocator]
+    static GLOBAL: CountingAllocator = CountingAllocator;
+
+    #[test]
+    fn counts_this_threads_allocations_only() {
+        let before = allocations();
+        let v: Vec<u64> = Vec::with_capacity(16);
+        assert_eq!(allocations(), before + 1);
+        drop(v);
+        let other = std::thread::spawn(|| {
+            let _w: Vec<u8> = Vec::with_capacity(8);
+            allocations()
+        });
+        assert!(other.join().unwrap() >= 1);
+        // Spawning allocates on this thread too, but the other thread's
+        // vector is not counted here.
+        let after_spawn = allocations();
+        let x = 1 + 1;
+        assert_eq!(x, 2);
+        assert_eq!(allocations(), after_spawn);
+    }
+}
