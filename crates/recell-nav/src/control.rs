@@ -203,7 +203,17 @@ impl PredictiveLimit {
 
     /// The speed factor (in (0, 1)) for a heading error `epsilon_rad`.
     pub fn factor(&self, epsilon_rad: f64) -> f64 {
-        1.0 / (1.0 + ((2.0 * epsilon_rad.abs() / self.rho_t_rad - 1.0) * self.alpha_t).exp())
+        self.capped(1.0, epsilon_rad)
+    }
+
+    /// `v_max ·` [`Self::factor`]: the exponent's scale `2α_T/ρ_T` does not
+    /// wait for ε (the division runs beside the heading error's `atan2`),
+    /// and `v_max` is divided by the denominator directly; each tick's speed
+    /// limit waits for the one before it through the look-ahead distance.
+    #[inline]
+    pub fn capped(&self, v_max: f64, epsilon_rad: f64) -> f64 {
+        let scale = 2.0 * self.alpha_t / self.rho_t_rad;
+        v_max / (1.0 + (epsilon_rad.abs() * scale - self.alpha_t).exp())
     }
 
     /// The heading error between `here` (`−∇U` at the pose) and `−∇U` at
@@ -477,7 +487,7 @@ impl PersonAvoidance {
         if estimate.sampled_at_s > track.last.map_or(f64::NEG_INFINITY, |l| l.sampled_at_s) {
             track.last = Some(*estimate);
         }
-        if track.velocity.norm() > STANDING_SPEED_M_S {
+        if track.velocity.norm_squared() > STANDING_SPEED_M_S * STANDING_SPEED_M_S {
             track.heading = Some(track.velocity.normalize());
         }
         let heading = track.heading;
@@ -614,7 +624,7 @@ impl PersonAvoidance {
                     field
                 };
                 let eps = p.heading_error_along(lookahead, pose, &cache.direction, self.last_v, &desired);
-                self.tracker.params.v_max_m_s * p.factor(eps)
+                p.capped(self.tracker.params.v_max_m_s, eps)
             }
             None => f64::INFINITY,
         };
