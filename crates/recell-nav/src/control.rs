@@ -146,19 +146,22 @@ impl GradientTracker {
         dt: f64,
     ) -> Command {
         let p = &self.params;
-        let d = (self.field.goal.position - pose.position).norm();
-        if d <= p.goal_tolerance_m {
+        // Squared distances: the square roots are taken only where needed.
+        let d2 = (self.field.goal.position - pose.position).norm_squared();
+        if d2 <= p.goal_tolerance_m * p.goal_tolerance_m {
             self.reached = true;
             return Command::STOP;
         }
-        if !desired.x.is_finite() || !desired.y.is_finite() || desired.norm() <= 1e-12 {
+        if !desired.x.is_finite() || !desired.y.is_finite() || desired.norm_squared() <= 1e-24 {
             return Command::STOP;
         }
         self.elapsed_s += dt;
         let phi = wrap_angle(desired_angle() - pose.heading_rad);
         let omega = (p.gain * phi).clamp(-p.omega_max_rad_s, p.omega_max_rad_s);
-        let v =
-            (p.accel_m_s2 * self.elapsed_s).min(p.v_max_m_s).min((2.0 * p.accel_m_s2 * d).sqrt()).min(v_cap).max(0.0);
+        let v = (p.accel_m_s2 * self.elapsed_s).min(p.v_max_m_s).min(v_cap).max(0.0);
+        // The braking limit √(2 a₀ d) binds where v⁴ > (2 a₀)² d².
+        let two_a = 2.0 * p.accel_m_s2;
+        let v = if v * v * (v * v) > two_a * two_a * d2 { (two_a * d2.sqrt()).sqrt() } else { v };
         Command { v, omega }
     }
 

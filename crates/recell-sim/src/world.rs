@@ -12,7 +12,7 @@ use std::path::Path;
 
 use nalgebra::Point2;
 use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
+use rand_xoshiro::Xoshiro256PlusPlus;
 use recell_nav::analysis::{critical_strength, gamma_for_gradient_fraction};
 use recell_nav::control::{PersonAttractor, Sense, WorkbenchParams, wrap_angle};
 use recell_nav::{
@@ -455,7 +455,9 @@ impl World {
 
     /// Runs to the goal or the duration.
     pub fn run(mut self, options: RunOptions) -> RunResult {
-        let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
+        // Xoshiro256++: the sensors draw two or three normals per reading, and
+        // ChaCha8's block refills were a tenth of the sensors' cost.
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(options.seed);
         let s = &self.scenario;
         let robot_r = self.base.model.radius_m;
         let mut tracked: Vec<Tracked> = Vec::new();
@@ -732,6 +734,7 @@ mod tests {
     use super::*;
     use nalgebra::Vector2;
     use rand::Rng;
+    use rand_chacha::ChaCha8Rng;
 
     /// The telescoped swept angle equals the per-tick sum of wrapped changes
     /// (the definition), for paths that circle the obstacle several times
