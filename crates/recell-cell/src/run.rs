@@ -20,7 +20,7 @@ use recell_nav::{Command, Pose2};
 use recell_plan::{AgentKind, OptimizeOptions, Schedule, optimize};
 use recell_sim::Sensor;
 use recell_sim::base::{Base, BaseModel};
-use recell_sim::camera::SyntheticCamera;
+use recell_sim::camera::{SyntheticCamera, occluding_balls};
 use recell_vision::render::RenderOptions;
 use recell_vision::{Detector, DetectorParams};
 use serde::{Deserialize, Serialize};
@@ -457,8 +457,11 @@ pub fn simulate(
             let world_from_base_true = world_from_base(&base.pose);
             let cam = if inside(&options.faults.marker_loss, t) { &blind_camera } else { &camera };
             frame_no += 1;
+            // The arm's links and the operator hide the markers they cover.
+            let operator: Vec<_> = truth_caps.iter_valid().map(|(_, c)| *c).collect();
+            let in_the_way = occluding_balls(&placed, &operator);
             let result = cam
-                .capture(&world_from_base_true, frame_no)
+                .capture_occluded(&world_from_base_true, &in_the_way, frame_no)
                 .map_err(|e| e.to_string())
                 .and_then(|image| localise_in_image(cell, &mut detector, &image));
             // Errors of the arm's target: vision vs the pose estimate alone.

@@ -5,9 +5,33 @@
 //! simulated cell starts from pixels, not from ground truth.
 
 use nalgebra::Isometry3;
+use recell_core::shapes::{Capsule, Sphere};
 use recell_vision::map::MarkerMap;
-use recell_vision::render::{RenderOptions, SceneMarker, render_scene};
+use recell_vision::render::{Occluder, RenderOptions, SceneMarker, render_scene_occluded};
 use recell_vision::{CameraModel, GrayImage, VisionError};
+
+/// Grey level of whatever stands between the camera and the markers (the
+/// arm's links, the operator): darker than the paper, lighter than the ink.
+const OCCLUDER_GREY: f64 = 70.0;
+
+/// Balls that cover `capsules` (each chained at half its smaller radius,
+/// radii interpolated along the axis) followed by `spheres`: the
+/// robot's and the operator's bodies as the marker camera's occluders, in
+/// whatever frame they are given.
+pub fn occluding_balls(spheres: &[Sphere], capsules: &[Capsule]) -> Vec<Sphere> {
+    let mut balls = Vec::new();
+    for c in capsules {
+        let length = (c.b - c.a).norm();
+        let step = 0.5 * c.radius_a.min(c.radius_b).max(1e-3);
+        let n = (length / step).ceil().max(1.0) as usize;
+        for i in 0..=n {
+            let f = i as f64 / n as f64;
+            balls.push(Sphere::new(c.a + (c.b - c.a) * f, c.radius_a + (c.radius_b - c.radius_a) * f));
+        }
+    }
+    balls.extend_from_slice(spheres);
+    balls
+}
 
 /// A camera rigidly mounted on the robot, looking at a marker map placed in the world.
 #[derive(Debug, Clone)]
@@ -65,6 +89,33 @@ impl SyntheticCamera {
         held: &[HeldMarker],
         frame: u64,
     ) -> Result<GrayImage, VisionError> {
+        self.capture_scene(world_from_base, held, &[], frame)
+    }
+
+    /// The image from `world_from_base` with the balls `in_the_way` (world
+    /// frame, e.g. from [`occluding_balls`]) hiding what they cover: the
+    /// arm's links and the operator block the camera's view of the markers.
+    pub fn capture_occluded(
+        &self,
+        world_from_base: &Isometry3<f64>,
+        in_the_way: &[Sphere],
+        frame: u64,
+    ) -> Result<GrayImage, VisionError> {
+        self.capture_scene(world_from_base, &[], in_the_way, frame)
+    }
+
+    fn capture_scene(
+        &self,
+        world_from_base: &Isometry3<f64>,
+        held: &[HeldMarker],
+        in_the_way: &[Sphere],
+        frame: u64,
+    ) -> Result<GrayImage, VisionError> {
+        let camera_from_world = (world_from_base * self.base_from_camera).inverse();
+        let occluders: Vec<Occluder> = in_the_way
+            .iter()
+            .map(|b| Occluder { center: camera_from_world * b.center, radius: b.radius, grey: OCCLUDER_GREY })
+            .collect();
         let camera_from_battery = self.camera_from_battery(world_from_base);
         let markers: Vec<SceneMarker> = self
             .map
@@ -80,7 +131,7 @@ impl SyntheticCamera {
             seed: self.options.seed ^ frame.wrapping_mul(0x9E37_79B9_7F4A_7C15),
             ..self.options.clone()
         };
-        render_scene(&self.model, self.map.dictionary.dictionary(), &markers, &options)
+        render_scene_occluded(&self.model, self.map.dictionary.dictionary(), &markers, &occluders, &options)
     }
 }
 
@@ -89,7 +140,7 @@ mod tests {
     use super::*;
     use nalgebra::{Translation3, UnitQuaternion, Vector3};
     use recell_vision::map::{MapPoseParams, estimate_map_pose};
-    use recell_vision::{Detector, DetectorParams};
+    use recell_vision::{Detector, DetectorParams, GrayImage};
 
     const MAP: &str = "dictionary = \"6x6_100\"\nmarker_size = 0.067\n\
         [[markers]]\nid = 0\nxyz = [-0.2, 0.0, 0.0]\nrpy_deg = [90.0, 0.0, -90.0]\n\
@@ -154,5 +205,66 @@ mod tests {
         assert_eq!(found.iter().map(|d| d.id).collect::<Vec<_>>(), vec![0, 10]);
         // Without held markers the image is the plain capture.
         assert_eq!(cam.capture_with_held(&world_from_base, &[], 3).unwrap(), cam.capture(&world_from_base, 3).unwrap());
+    }
+
+    /// A ball on the line of sight to marker 1 (an arm link, a hand) hides
+    /// it; the same ball behind the markers' face does not, nor does a ball
+    /// holding the camera; with nothing in the way the image is the plain
+    /// capture.
+    #[test]
+    fn what_stands_in_the_way_hides_the_markers_behind_it() {
+        let cam = camera_before_the_table();
+        let world_from_base = Isometry3::identity();
+        let detect = |img: &GrayImage| {
+            let found = Detector::new(cam.map.dictionary, DetectorParams::default()).unwrap().detect(img);
+            found.iter().map(|d| d.id).collect::<Vec<_>>()
+        };
+        // Marker 1's centre is at (0.8, 0.15, 0) in the base frame, the
+        // camera at (0.1, 0, 0): half way along is (0.45, 0.075, 0).
+        let link = Sphere::new(nalgebra::Point3::new(0.45, 0.075, 0.0), 0.06);
+        assert_eq!(detect(&cam.capture_occluded(&world_from_base, &[link], 4).unwrap()), vec![0]);
+        // Behind the markers' face the ball hides nothing (the scene has
+        // only the markers' paper, so it shows nowhere).
+        let behind = Sphere::new(nalgebra::Point3::new(1.2, 0.15, 0.0), 0.2);
+        let img = cam.capture_occluded(&world_from_base, &[behind], 4).unwrap();
+        assert_eq!(detect(&img), vec![0, 1]);
+        let plain = cam.capture(&world_from_base, 4).unwrap();
+        let marker_1 = cam.model.project(&(cam.base_from_camera.inverse() * nalgebra::Point3::new(0.8, 0.15, 0.0)));
+        let [u, v] = marker_1.unwrap().map(|c| c.round() as usize);
+        for (du, dv) in [(0, 0), (5, 0), (0, 5), (7, 7)] {
+            let idx = (v + dv) * img.width + u + du;
+            assert_eq!(img.data[idx], plain.data[idx], "pixel ({}, {})", u + du, v + dv);
+        }
+        assert!(img == plain);
+        let around_the_camera = Sphere::new(nalgebra::Point3::new(0.1, 0.0, 0.0), 0.05);
+        assert!(cam.capture_occluded(&world_from_base, &[around_the_camera], 4).unwrap() == plain);
+        assert!(cam.capture_occluded(&world_from_base, &[], 4).unwrap() == plain);
+        // The ball is drawn where the geometry puts it: its centre pixel is
+        // the occluders' grey (noise σ 2, blur 0.6 px), off it the paper.
+        let img = cam.capture_occluded(&world_from_base, &[link], 4).unwrap();
+        let centre = cam.model.project(&(cam.base_from_camera.inverse() * link.center)).unwrap();
+        let at = |px: [f64; 2]| f64::from(img.data[px[1].round() as usize * img.width + px[0].round() as usize]);
+        assert!((at(centre) - OCCLUDER_GREY).abs() < 10.0, "{}", at(centre));
+    }
+
+    /// A capsule becomes a chain of balls along its axis that keeps its end
+    /// radii; the spheres follow unchanged.
+    #[test]
+    fn capsules_become_chains_of_balls() {
+        let capsule = Capsule {
+            a: nalgebra::Point3::new(0.0, 0.0, 0.0),
+            b: nalgebra::Point3::new(0.4, 0.0, 0.0),
+            radius_a: 0.08,
+            radius_b: 0.04,
+        };
+        let extra = Sphere::new(nalgebra::Point3::new(1.0, 1.0, 1.0), 0.1);
+        let balls = occluding_balls(&[extra], &[capsule]);
+        // Spacing half the smaller radius: 0.4 / 0.02 = 20 steps.
+        assert_eq!(balls.len(), 21 + 1);
+        assert_eq!((balls[0].center, balls[0].radius), (capsule.a, 0.08));
+        assert_eq!((balls[20].center, balls[20].radius), (capsule.b, 0.04));
+        assert!((balls[10].radius - 0.06).abs() < 1e-12);
+        assert!(balls.windows(2).take(20).all(|p| (p[1].center - p[0].center).norm() <= 0.02 + 1e-12));
+        assert_eq!(balls[21], extra);
     }
 }

@@ -156,8 +156,39 @@ pub fn render_scene(
     markers: &[SceneMarker],
     options: &RenderOptions,
 ) -> Result<GrayImage, VisionError> {
+    render_scene_occluded(camera, dictionary, markers, &[], options)
+}
+
+/// A solid ball between the camera and the markers (a link of the robot's
+/// arm, a limb of the operator), in the camera frame; it hides what lies
+/// behind it from the camera.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Occluder {
+    /// Centre in the camera frame, m.
+    pub center: Point3<f64>,
+    /// Radius, m.
+    pub radius: f64,
+    /// Its grey level at full light.
+    pub grey: f64,
+}
+
+/// [`render_scene`] with `occluders` drawn over the markers' paper where
+/// they are nearer to the camera than the paper a pixel shows (each
+/// sub-sample's ray is tested against each ball; the paper's depth is
+/// taken at the pixel). The scene has nothing but the markers, so a ball
+/// shows only where it hides paper; a ball that holds the camera is
+/// ignored. With no occluders the image is bitwise [`render_scene`]'s.
+pub fn render_scene_occluded(
+    camera: &CameraModel,
+    dictionary: &Dictionary,
+    markers: &[SceneMarker],
+    occluders: &[Occluder],
+    options: &RenderOptions,
+) -> Result<GrayImage, VisionError> {
     let (w, h) = (camera.width as usize, camera.height as usize);
     let mut img = GrayImage::filled(w, h, options.background);
+    // Depth of the nearest paper each pixel shows (only kept when needed).
+    let mut paper_depth = if occluders.is_empty() { Vec::new() } else { vec![f64::INFINITY; w * h] };
     let mut order: Vec<&SceneMarker> = markers.iter().collect();
     order.sort_by(|a, b| {
         b.camera_from_marker.translation.vector.norm().total_cmp(&a.camera_from_marker.translation.vector.norm())
@@ -221,6 +252,11 @@ pub fn render_scene(
                             continue;
                         }
                         hits += 1;
+                        if !paper_depth.is_empty() {
+                            let z = r[(2, 0)] * mx + r[(2, 1)] * my + t.z;
+                            let d = &mut paper_depth[y * w + x];
+                            *d = d.min(z);
+                        }
                         let half = 0.5 * marker.side;
                         let white = if mx.abs() < half && my.abs() < half {
                             let col = (((mx + half) / marker.side * n_cells) as usize).min(cells.len() - 1);
@@ -243,6 +279,9 @@ pub fn render_scene(
             }
         }
     }
+    for o in occluders {
+        draw_occluder(camera, o, &paper_depth, options, &mut img);
+    }
     if options.blur_sigma_px > 0.0 {
         gaussian_blur(&mut img, options.blur_sigma_px);
     }
@@ -250,6 +289,84 @@ pub fn render_scene(
         add_noise(&mut img, options.noise_sigma, options.seed);
     }
     Ok(img)
+}
+
+/// Draws one ball over `img` where its surface is nearer than
+/// `paper_depth` (depth along the optical axis), area-averaged over the
+/// sub-samples like the markers.
+fn draw_occluder(
+    camera: &CameraModel,
+    o: &Occluder,
+    paper_depth: &[f64],
+    options: &RenderOptions,
+    img: &mut GrayImage,
+) {
+    let (w, h) = (img.width, img.height);
+    let c = o.center.coords;
+    let r2 = o.radius * o.radius;
+    // Holding the camera, or wholly behind it: nothing to draw.
+    if c.norm_squared() <= r2 || c.z <= -o.radius {
+        return;
+    }
+    // Bounding box: the ball lies in the cube c ± r, whose image (when the
+    // cube is in front of the camera) is the hull of its projected corners;
+    // a ball reaching behind the image plane may cover anything.
+    let (mut x0, mut y0, mut x1, mut y1) = (0, 0, w, h);
+    if c.z - o.radius > 1e-3 {
+        let mut bbox = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+        for corner in 0..8 {
+            let sign = |bit: usize| if corner & bit == 0 { -1.0 } else { 1.0 };
+            let p = o.center + Vector3::new(sign(1), sign(2), sign(4)) * o.radius;
+            let Some(px) = camera.project(&p) else { return };
+            bbox = [bbox[0].min(px[0]), bbox[1].min(px[1]), bbox[2].max(px[0]), bbox[3].max(px[1])];
+        }
+        let slack = 2.0 + 0.02 * (bbox[2] - bbox[0]).max(bbox[3] - bbox[1]);
+        x0 = (bbox[0] - slack).floor().clamp(0.0, w as f64) as usize;
+        y0 = (bbox[1] - slack).floor().clamp(0.0, h as f64) as usize;
+        x1 = (bbox[2] + slack).ceil().clamp(0.0, w as f64) as usize;
+        y1 = (bbox[3] + slack).ceil().clamp(0.0, h as f64) as usize;
+    }
+    let k = options.supersampling.max(1);
+    let inv_k = 1.0 / k as f64;
+    for y in y0..y1 {
+        for x in x0..x1 {
+            // Only the markers' paper is in the scene: where there is none,
+            // nothing is hidden (and no time is spent).
+            let behind = paper_depth.get(y * w + x).copied().unwrap_or(f64::INFINITY);
+            if behind == f64::INFINITY {
+                continue;
+            }
+            let mut hits = 0usize;
+            for sy in 0..k {
+                for sx in 0..k {
+                    let px = x as f64 - 0.5 + (sx as f64 + 0.5) * inv_k;
+                    let py = y as f64 - 0.5 + (sy as f64 + 0.5) * inv_k;
+                    let n = camera.undistort([px, py]);
+                    // The ray p = s (n, 1), s > 0, meets the ball at the
+                    // smaller root of |s d − c|² = r², d = (n, 1).
+                    let d = Vector3::new(n[0], n[1], 1.0);
+                    let (a, b, cc) = (d.norm_squared(), d.dot(&c), c.norm_squared() - r2);
+                    let disc = b * b - a * cc;
+                    if disc < 0.0 {
+                        continue;
+                    }
+                    let s_near = (b - disc.sqrt()) / a;
+                    // s is the depth along the optical axis (d.z = 1).
+                    if s_near > 0.0 && s_near < behind {
+                        hits += 1;
+                    }
+                }
+            }
+            if hits > 0 {
+                let idx = y * w + x;
+                let total = (k * k) as f64;
+                let old = f64::from(img.data[idx]);
+                let lit = o.grey * (1.0 + options.light_gradient * (x as f64 / w as f64 - 0.5));
+                let value = (lit * hits as f64 + old * (total - hits as f64)) / total;
+                img.data[idx] = value.round().clamp(0.0, 255.0) as u8;
+            }
+        }
+    }
 }
 
 /// Separable Gaussian blur, edges clamped.
