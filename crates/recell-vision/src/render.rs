@@ -193,7 +193,6 @@ pub fn render_scene_occluded(
     order.sort_by(|a, b| {
         b.camera_from_marker.translation.vector.norm().total_cmp(&a.camera_from_marker.translation.vector.norm())
     });
-    let light = |x: f64| 1.0 + options.light_gradient * (x / w as f64 - 0.5);
     for marker in order {
         let cells = marker_cells(dictionary, marker.id, 1)?;
         let n_cells = cells.len() as f64;
@@ -239,9 +238,7 @@ pub fn render_scene_occluded(
                 let mut sum = 0.0;
                 for sy in 0..k {
                     for sx in 0..k {
-                        let px = x as f64 - 0.5 + (sx as f64 + 0.5) * inv_k;
-                        let py = y as f64 - 0.5 + (sy as f64 + 0.5) * inv_k;
-                        let n = camera.undistort([px, py]);
+                        let n = camera.undistort(sub_sample(x, y, sx, sy, inv_k));
                         let q = image_to_plane * Vector3::new(n[0], n[1], 1.0);
                         // The ray must meet the plane in front of the camera.
                         if q.z.abs() < 1e-15 || (plane_to_image * Vector3::new(q.x / q.z, q.y / q.z, 1.0)).z <= 0.0 {
@@ -271,7 +268,7 @@ pub fn render_scene_occluded(
                 if hits > 0 {
                     let idx = y * w + x;
                     let old = f64::from(img.data[idx]);
-                    let lit = sum * light(x as f64);
+                    let lit = sum * light(options, x, w);
                     let total = k * k;
                     let value = (lit + old * (total - hits) as f64) / total as f64;
                     img.data[idx] = value.round().clamp(0.0, 255.0) as u8;
@@ -289,6 +286,16 @@ pub fn render_scene_occluded(
         add_noise(&mut img, options.noise_sigma, options.seed);
     }
     Ok(img)
+}
+
+/// The light's relative strength at column `x` of an image `w` wide.
+fn light(options: &RenderOptions, x: usize, w: usize) -> f64 {
+    1.0 + options.light_gradient * (x as f64 / w as f64 - 0.5)
+}
+
+/// Sub-sample (`sx`, `sy`) of pixel (`x`, `y`), with `1/k` for `k` per side.
+fn sub_sample(x: usize, y: usize, sx: usize, sy: usize, inv_k: f64) -> [f64; 2] {
+    [x as f64 - 0.5 + (sx as f64 + 0.5) * inv_k, y as f64 - 0.5 + (sy as f64 + 0.5) * inv_k]
 }
 
 /// Draws one ball over `img` where its surface is nearer than
@@ -332,16 +339,14 @@ fn draw_occluder(
         for x in x0..x1 {
             // Only the markers' paper is in the scene: where there is none,
             // nothing is hidden (and no time is spent).
-            let behind = paper_depth.get(y * w + x).copied().unwrap_or(f64::INFINITY);
+            let behind = paper_depth[y * w + x];
             if behind == f64::INFINITY {
                 continue;
             }
             let mut hits = 0usize;
             for sy in 0..k {
                 for sx in 0..k {
-                    let px = x as f64 - 0.5 + (sx as f64 + 0.5) * inv_k;
-                    let py = y as f64 - 0.5 + (sy as f64 + 0.5) * inv_k;
-                    let n = camera.undistort([px, py]);
+                    let n = camera.undistort(sub_sample(x, y, sx, sy, inv_k));
                     // The ray p = s (n, 1), s > 0, meets the ball at the
                     // smaller root of |s d − c|² = r², d = (n, 1).
                     let d = Vector3::new(n[0], n[1], 1.0);
@@ -361,7 +366,7 @@ fn draw_occluder(
                 let idx = y * w + x;
                 let total = (k * k) as f64;
                 let old = f64::from(img.data[idx]);
-                let lit = o.grey * (1.0 + options.light_gradient * (x as f64 / w as f64 - 0.5));
+                let lit = o.grey * light(options, x, w);
                 let value = (lit * hits as f64 + old * (total - hits as f64)) / total;
                 img.data[idx] = value.round().clamp(0.0, 255.0) as u8;
             }
