@@ -21,7 +21,7 @@ use nalgebra::{Point2, Vector2};
 use serde::{Deserialize, Serialize};
 
 use crate::analysis::{critical_strength_near, gamma_for_gradient_fraction};
-use crate::field::{Field, Goal, LocalAttractor, Repulsor, TableField};
+use crate::field::{Field, LocalAttractor, Repulsor};
 
 /// Position and heading of a base in the plane.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -303,15 +303,12 @@ struct Track {
 /// its last tick. The pose estimate arrives at its sensor's rate (20 Hz for
 /// SLAM) and the people's at theirs (30 Hz), both slower than the 60 Hz
 /// control loop, so on many ticks neither changed; then `−∇U` at the base and
-/// its direction are the same numbers as before and are reused. Validity is
-/// checked against a copy of the field, so edits of the public `tracker.field`
-/// are seen too (a step that placed a new reading recomputes without
-/// comparing).
+/// its direction are the same numbers as before and are reused. Every change
+/// of the field goes through [`PersonAvoidance::set_person`] or
+/// [`PersonAvoidance::field_mut`], and both clear `valid`.
 #[derive(Debug, Clone)]
 struct TickCache {
-    /// The field `desired` was computed in.
-    field: Field,
-    /// The pose position it was computed at (bitwise equal to reuse).
+    /// The pose position `desired` was computed at (bitwise equal to reuse).
     position: Point2<f64>,
     /// `−∇U` there and its direction angle.
     desired: Vector2<f64>,
@@ -319,6 +316,7 @@ struct TickCache {
     /// The heading whose unit vector is `direction`.
     heading_rad: f64,
     direction: Vector2<f64>,
+    /// Whether `desired` belongs to the field as it stands.
     valid: bool,
     /// The field at `t_N` for [`PersonPrediction::people_in_lookahead`].
     lookahead: Field,
@@ -327,65 +325,12 @@ struct TickCache {
     attractor_sin_cos: (f64, f64),
 }
 
-/// Whether two fields hold bitwise the same sources: what [`TickCache`]
-/// needs (bitwise-equal inputs give bitwise-equal `−∇U`), and cheaper than
-/// `==` through the generic vector and point comparisons. Every struct is
-/// destructured in full, so that a new source parameter fails to compile
-/// here instead of being missed.
-fn same_bits(a: &Field, b: &Field) -> bool {
-    let eq = |x: f64, y: f64| x.to_bits() == y.to_bits();
-    let at = |p: &Point2<f64>, q: &Point2<f64>| eq(p.x, q.x) && eq(p.y, q.y);
-    let (Field { goal, repulsors, attractors, tables }, other) = (a, b);
-    let Goal { position, sigma } = goal;
-    at(position, &other.goal.position)
-        && eq(*sigma, other.goal.sigma)
-        && repulsors.len() == other.repulsors.len()
-        && repulsors.iter().zip(&other.repulsors).all(|(r, o)| {
-            let Repulsor { center, beta, gamma } = r;
-            at(center, &o.center) && eq(*beta, o.beta) && eq(*gamma, o.gamma)
-        })
-        && attractors.len() == other.attractors.len()
-        && attractors.iter().zip(&other.attractors).all(|(r, o)| {
-            let LocalAttractor { center, alpha, gamma } = r;
-            at(center, &o.center) && eq(*alpha, o.alpha) && eq(*gamma, o.gamma)
-        })
-        && tables.len() == other.tables.len()
-        && tables.iter().zip(&other.tables).all(|(t, o)| {
-            let TableField { center, heading_rad, half_size, k, gamma } = t;
-            at(center, &o.center)
-                && eq(*heading_rad, o.heading_rad)
-                && eq(half_size.x, o.half_size.x)
-                && eq(half_size.y, o.half_size.y)
-                && eq(*k, o.k)
-                && eq(*gamma, o.gamma)
-        })
-}
-
-/// Copies `from` into `to` element by element, in the buffers `to` already
-/// has (no allocation unless `from` has more sources).
-fn copy_field(to: &mut Field, from: &Field) {
-    fn copy_sources<T: Copy>(to: &mut Vec<T>, from: &[T]) {
-        if to.len() == from.len() {
-            for (t, f) in to.iter_mut().zip(from) {
-                *t = *f;
-            }
-        } else {
-            to.clear();
-            to.extend_from_slice(from);
-        }
-    }
-    to.goal = from.goal;
-    copy_sources(&mut to.repulsors, &from.repulsors);
-    copy_sources(&mut to.attractors, &from.attractors);
-    copy_sources(&mut to.tables, &from.tables);
-}
-
 /// Gradient tracking among walking people (section 5.4.1).
 #[derive(Debug, Clone)]
 pub struct PersonAvoidance {
     /// The inner tracker; its field holds the static sources followed by one
     /// repulsor (and, when `attractor` is set, one local attractor) per person.
-    pub tracker: GradientTracker,
+    tracker: GradientTracker,
     /// Predictive speed limit; `None` disables it.
     pub predictive: Option<PredictiveLimit>,
     /// The attractor each person carries; `None` for the plain field.
@@ -428,7 +373,7 @@ impl PersonAvoidance {
                 field.attractors.push(LocalAttractor { center: Point2::origin(), alpha: 0.0, gamma: 1.0 });
             }
         }
-        let field_copy = field.clone();
+        let lookahead = field.clone();
         Self {
             tracker: GradientTracker::new(tracker, field),
             predictive,
@@ -443,8 +388,7 @@ impl PersonAvoidance {
             gamma_30: gamma_for_gradient_fraction(1.0, 0.3).unwrap_or(5.0),
             last_v: 0.0,
             cache: Box::new(TickCache {
-                lookahead: field_copy.clone(),
-                field: field_copy,
+                lookahead,
                 position: Point2::origin(),
                 desired: Vector2::zeros(),
                 desired_angle: None,
@@ -460,6 +404,18 @@ impl PersonAvoidance {
     /// The field as it stands after the last step.
     pub fn field(&self) -> &Field {
         &self.tracker.field
+    }
+
+    /// The field, to edit (e.g. a static source); the next step recomputes
+    /// `−∇U` at the base instead of reusing the last tick's.
+    pub fn field_mut(&mut self) -> &mut Field {
+        self.cache.valid = false;
+        &mut self.tracker.field
+    }
+
+    /// The inner gradient tracker (parameters and field).
+    pub fn tracker(&self) -> &GradientTracker {
+        &self.tracker
     }
 
     /// The unit vector of `heading_rad` (bitwise `Pose2::direction` of a
@@ -513,6 +469,7 @@ impl PersonAvoidance {
         if i >= self.tracks.len() {
             return;
         }
+        self.cache.valid = false;
         let field = &mut self.tracker.field;
         let rep = &mut field.repulsors[self.first_person_repulsor + i];
         rep.center = *position;
@@ -572,14 +529,12 @@ impl PersonAvoidance {
 
     fn step_inner(&mut self, pose: Option<&Pose2>, people: &[Option<PersonEstimate>], dt: f64) -> Command {
         let mut stale = false;
-        let mut moved = false;
         for i in 0..self.tracks.len() {
             match people.get(i).copied().flatten() {
                 // A new reading moves the person's sources; a repeated one
                 // (the sensor is slower than the control loop) changes nothing.
                 Some(e) if self.tracks[i].last.is_none_or(|l| e.sampled_at_s > l.sampled_at_s) => {
                     self.place_person(i, &e);
-                    moved = true;
                 }
                 Some(_) => {}
                 None => stale |= self.tracks[i].last.is_some(),
@@ -595,8 +550,7 @@ impl PersonAvoidance {
         // Bitwise comparisons: a reused value is exactly the one recomputed.
         let same_position = pose.position.x.to_bits() == cache.position.x.to_bits()
             && pose.position.y.to_bits() == cache.position.y.to_bits();
-        if !(cache.valid && same_position && !moved && same_bits(&cache.field, field)) {
-            copy_field(&mut cache.field, field);
+        if !(cache.valid && same_position) {
             cache.position = pose.position;
             cache.desired = -field.gradient(&pose.position);
             cache.desired_angle = None;
@@ -843,7 +797,7 @@ mod tests {
     }
 
     /// The person controller's tick cache never reuses `−∇U` wrongly: with
-    /// the public field edited and the edit undone ticks later, and with new
+    /// the field edited (`field_mut`) and the edit undone ticks later, and with new
     /// readings in between, every command equals that of a copy stepped
     /// with its cache cleared.
     #[test]
@@ -862,10 +816,10 @@ mod tests {
             // The static repulsor switched off and on again, out of step
             // with the readings.
             if k % 7 == 3 {
-                c.tracker.field.repulsors[0].beta = 0.0;
+                c.field_mut().repulsors[0].beta = 0.0;
             }
             if k % 7 == 5 {
-                c.tracker.field.repulsors[0].beta = 1.0;
+                c.field_mut().repulsors[0].beta = 1.0;
             }
             let mut fresh = c.clone();
             fresh.cache.valid = false;

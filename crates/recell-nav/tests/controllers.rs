@@ -49,7 +49,7 @@ proptest! {
 }
 
 /// The person controller reuses `−∇U` while neither the pose nor the field
-/// changed; an edit of the public field between ticks (same pose) must still
+/// changed; an edit of the field (`field_mut`) between ticks (same pose) must still
 /// be followed, and a repeated tick must give the command a fresh controller
 /// in the same state gives.
 #[test]
@@ -69,7 +69,7 @@ fn person_controller_sees_field_edits_at_an_unchanged_pose() {
     // Move the goal behind the base: the base must turn the other way.
     let before = c.step(Some(&pose), &person, 1.0 / 60.0);
     assert!(before.omega < 0.0, "the person at +y pushes the base right: {before:?}");
-    c.tracker.field.goal.position = Point2::new(-4.0, 3.0);
+    c.field_mut().goal.position = Point2::new(-4.0, 3.0);
     let after = c.step(Some(&pose), &person, 1.0 / 60.0);
     assert!(after.omega > 0.5, "the goal behind on the left turns the base left: {after:?}");
 }

@@ -57,7 +57,7 @@ impl Controller {
     fn field_mut(&mut self) -> &mut Field {
         match self {
             Controller::Gradient(c) => &mut c.field,
-            Controller::Person(c) => &mut c.tracker.field,
+            Controller::Person(c) => c.field_mut(),
             Controller::Workbench(c) => &mut c.tracker.field,
         }
     }
