@@ -347,7 +347,7 @@ pub struct PersonAvoidance {
     tracks: Vec<Track>,
     gamma_30: f64,
     last_v: f64,
-    /// Boxed: it holds a copy of the field, and the controller is kept in enums.
+    /// Boxed: it holds the look-ahead field, and the controller is kept in enums.
     cache: Box<TickCache>,
 }
 
