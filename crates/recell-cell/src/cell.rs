@@ -19,8 +19,10 @@ use recell_core::skeleton::{BodyProfile, FusionParams};
 use recell_nav::Pose2;
 use recell_plan::{CellSpec, Instance, TaskSpec};
 use recell_sim::SensorSpec;
+use recell_sim::camera::SyntheticCamera;
 use recell_vision::CameraModel;
 use recell_vision::map::MarkerMap;
+use recell_vision::render::RenderOptions;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -720,6 +722,38 @@ impl Cell {
     pub fn robot_start(&self) -> Pose2 {
         let s = self.file.robot.start;
         Pose2::new(s[0], s[1], s[2].to_radians())
+    }
+
+    /// The arm's home pose, rad, without the locked joint (the chain the
+    /// executive drives).
+    pub fn arm_home(&self) -> Result<Vec<f64>, String> {
+        let r = &self.file.robot;
+        let arm: recell_kin::Robot = r.arm.parse().map_err(|e| format!("robot.arm: {e}"))?;
+        let mut q = arm.home();
+        if r.lock_joint > 0 {
+            q.remove(r.lock_joint - 1);
+        }
+        Ok(q)
+    }
+
+    /// The simulated marker camera as the cell file sets it up (pose, blur,
+    /// noise), its image noise drawn from `seed`.
+    pub fn marker_camera(&self, seed: u64) -> SyntheticCamera {
+        let c = &self.file.robot.camera;
+        SyntheticCamera {
+            model: self.camera,
+            base_from_camera: self.base_from_camera(),
+            map: self.markers.clone(),
+            world_from_battery: self.world_from_pack(),
+            options: RenderOptions {
+                blur_sigma_px: c.blur_px,
+                noise_sigma: c.noise,
+                light_gradient: 0.2,
+                seed,
+                ..RenderOptions::default()
+            },
+            margin_cells: 1.5,
+        }
     }
 }
 

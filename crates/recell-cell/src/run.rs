@@ -20,8 +20,7 @@ use recell_nav::{Command, Pose2};
 use recell_plan::{AgentKind, OptimizeOptions, Schedule, optimize};
 use recell_sim::Sensor;
 use recell_sim::base::{Base, BaseModel};
-use recell_sim::camera::{SyntheticCamera, occluding_balls};
-use recell_vision::render::RenderOptions;
+use recell_sim::camera::occluding_balls;
 use recell_vision::{Detector, DetectorParams};
 use serde::{Deserialize, Serialize};
 use serde_json::json;
@@ -270,11 +269,7 @@ pub fn simulate(
     let dt = 1.0 / f.robot.task.rate_hz;
 
     // The robot.
-    let arm: recell_kin::Robot = f.robot.arm.parse().map_err(|e| setup(format!("robot.arm: {e}")))?;
-    let mut q: Vec<f64> = arm.home();
-    if f.robot.lock_joint > 0 {
-        q.remove(f.robot.lock_joint - 1);
-    }
+    let mut q = cell.arm_home().map_err(setup)?;
     let mut robot = RobotAgent::new(cell, &q).map_err(setup)?;
     let base_model = BaseModel::by_name(&f.robot.base).ok_or_else(|| setup("robot.base".into()))?;
     let mut base = Base::new(base_model, cell.robot_start());
@@ -286,20 +281,7 @@ pub fn simulate(
     let world_from_pack = cell.world_from_pack();
 
     // Marker camera and detector.
-    let camera = SyntheticCamera {
-        model: cell.camera,
-        base_from_camera: cell.base_from_camera(),
-        map: cell.markers.clone(),
-        world_from_battery: world_from_pack,
-        options: RenderOptions {
-            blur_sigma_px: f.robot.camera.blur_px,
-            noise_sigma: f.robot.camera.noise,
-            light_gradient: 0.2,
-            seed: seed ^ 0x5eed,
-            ..RenderOptions::default()
-        },
-        margin_cells: 1.5,
-    };
+    let camera = cell.marker_camera(seed ^ 0x5eed);
     let mut blind_camera = camera.clone();
     blind_camera.map.markers.clear();
     let mut detector =

@@ -8,8 +8,7 @@ use recell_cell::executive::RobotAgent;
 use recell_cell::localise::localise_in_image;
 use recell_core::shapes::Sphere;
 use recell_kin::{ChainData, forward_kinematics};
-use recell_sim::camera::{SyntheticCamera, occluding_balls};
-use recell_vision::render::RenderOptions;
+use recell_sim::camera::occluding_balls;
 use recell_vision::{Detector, DetectorParams};
 
 /// One station's view: markers detected and used, and the arm target's error
@@ -28,30 +27,12 @@ struct View {
 /// The views from every station, each with the base off it by each of
 /// `offsets` (along world x, along world y, m; heading, degrees).
 fn views(cell: &Cell, offsets: &[(f64, f64, f64)]) -> Vec<View> {
-    let f = &cell.file;
-    let arm: recell_kin::Robot = f.robot.arm.parse().unwrap();
-    let mut q = arm.home();
-    if f.robot.lock_joint > 0 {
-        q.remove(f.robot.lock_joint - 1);
-    }
+    let q = cell.arm_home().unwrap();
     let robot = RobotAgent::new(cell, &q).unwrap();
     let mut data = ChainData::new(robot.chain());
     forward_kinematics(robot.chain(), &mut data, &q).unwrap();
     let spheres = robot.sphere_model();
-    let camera = SyntheticCamera {
-        model: cell.camera,
-        base_from_camera: cell.base_from_camera(),
-        map: cell.markers.clone(),
-        world_from_battery: cell.world_from_pack(),
-        options: RenderOptions {
-            blur_sigma_px: f.robot.camera.blur_px,
-            noise_sigma: f.robot.camera.noise,
-            light_gradient: 0.2,
-            seed: 7,
-            ..RenderOptions::default()
-        },
-        margin_cells: 1.5,
-    };
+    let camera = cell.marker_camera(7);
     let mut detector = Detector::new(cell.markers.dictionary, DetectorParams::default()).unwrap();
     let mut out = Vec::new();
     for zone in &cell.zones {

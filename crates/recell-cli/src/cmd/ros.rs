@@ -154,10 +154,7 @@ pub fn run(args: RosArgs, out: &Output) -> anyhow::Result<()> {
     let arm: recell_kin::Robot = f.robot.arm.parse().map_err(|e| bad_input(format!("robot.arm: {e}")))?;
     let full_dof = arm.home().len();
     let locked = f.robot.lock_joint;
-    let mut q_home = arm.home();
-    if locked > 0 {
-        q_home.remove(locked - 1);
-    }
+    let q_home = cell.arm_home().map_err(bad_input)?;
     let mut agent = RobotAgent::new(&cell, &q_home).map_err(|e| anyhow::anyhow!(e))?;
     let mut dispatch = Dispatcher::new(&cell.instance, &schedule);
     let mut operator_side = if f.ros.operator_done_topic.is_empty() {
