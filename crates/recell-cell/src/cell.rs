@@ -496,6 +496,51 @@ pub struct CellFile {
     /// ROS 2.
     #[serde(default)]
     pub ros: RosSection,
+    /// Re-planning while the cell runs.
+    #[serde(default)]
+    pub replan: ReplanSection,
+}
+
+/// Re-planning while the cell runs: when execution drifts from the plan
+/// (the operator's pace, a robot task that fails, markers lost for good),
+/// the remaining tasks are planned again from the cell's current state.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ReplanSection {
+    /// Re-plan at all (only with an operator interface: without one the
+    /// operator's progress is not observed).
+    pub enabled: bool,
+    /// The operator's pace (executed over planned duration, mean over the
+    /// finished tasks) may differ from the one planned by this fraction.
+    pub pace_margin: f64,
+    /// Operator tasks finished before the pace is judged.
+    pub min_observed_tasks: usize,
+    /// Failed localisation attempts after which a zone's markers count as
+    /// lost for good and the task goes to the operator.
+    pub localisation_attempts: u32,
+    /// Shortest time between two requests, s.
+    pub min_interval_s: f64,
+    /// Random list schedules that start the optimiser.
+    pub initial_runs: u64,
+    /// Optimiser iterations (a fixed budget, so the plan is the same on every machine).
+    pub iterations: u64,
+    /// The optimiser's seed.
+    pub seed: u64,
+}
+
+impl Default for ReplanSection {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            pace_margin: 0.15,
+            min_observed_tasks: 2,
+            localisation_attempts: 20,
+            min_interval_s: 30.0,
+            initial_runs: 200,
+            iterations: 20_000,
+            seed: 7,
+        }
+    }
 }
 
 fn default_plan() -> PlanSection {
@@ -894,6 +939,25 @@ fn check_file(f: &CellFile, field: &FieldErr) -> Result<(), CellError> {
     positive("ros.rate_hz", f.ros.rate_hz)?;
     positive("ros.max_input_age_s", f.ros.max_input_age_s)?;
     positive("ros.max_image_age_s", f.ros.max_image_age_s)?;
+    let r = &f.replan;
+    if !(r.pace_margin.is_finite() && r.pace_margin > 0.0 && r.pace_margin < 10.0) {
+        return Err(field("replan.pace_margin", format!("must be in (0, 10), got {}", r.pace_margin)));
+    }
+    if !(r.min_interval_s.is_finite() && r.min_interval_s >= 0.0) {
+        return Err(field("replan.min_interval_s", format!("must be a non-negative time, got {}", r.min_interval_s)));
+    }
+    if r.localisation_attempts == 0 {
+        return Err(field("replan.localisation_attempts", "must be at least 1".into()));
+    }
+    if r.iterations > 10_000_000 || r.initial_runs == 0 || r.initial_runs > 1_000_000 {
+        return Err(field(
+            "replan.iterations",
+            format!(
+                "initial_runs must be in 1..=1000000 and iterations at most 10000000, got {} and {}",
+                r.initial_runs, r.iterations
+            ),
+        ));
+    }
     for (name, topic) in [
         ("ros.camera_topic", &f.ros.camera_topic),
         ("ros.operator_task_topic", &f.ros.operator_task_topic),

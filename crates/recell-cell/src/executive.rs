@@ -24,6 +24,8 @@ use recell_plan::{AgentKind, Instance, Schedule};
 use serde::{Deserialize, Serialize};
 
 use crate::cell::{Cell, world_from_base};
+use crate::error::{LocaliseError, ReportError, SetupError, TaskStartError};
+use crate::types::{Event, EventKind, Localisation, RobotPart, TaskRecord};
 
 /// A task's state during execution.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -110,6 +112,13 @@ impl Dispatcher {
         }
     }
 
+    /// Replaces the agent's remaining tasks by a new plan's order; tasks
+    /// that are no longer waiting are left out.
+    pub fn set_remaining(&mut self, kind: AgentKind, tasks: &[usize]) {
+        let states = &self.states;
+        self.remaining[kind.index()] = tasks.iter().copied().filter(|t| states[*t] == TaskState::Waiting).collect();
+    }
+
     /// Moves `task` to the front of the agent's list (a reorder the gaze cue asked for).
     pub fn prefer(&mut self, task: usize, kind: AgentKind) {
         let list = &mut self.remaining[kind.index()];
@@ -120,10 +129,10 @@ impl Dispatcher {
     }
 
     /// The log record of a finished task, by id.
-    pub fn record(&self, instance: &Instance, id: &str) -> Option<crate::log::TaskRecord> {
+    pub fn record(&self, instance: &Instance, id: &str) -> Option<TaskRecord> {
         let i = instance.task_index(id)?;
         let TaskState::Done { agent, start_s, end_s } = self.states[i] else { return None };
-        Some(crate::log::TaskRecord {
+        Some(TaskRecord {
             task: id.to_string(),
             agent: agent.name().into(),
             zone: instance.zones[instance.tasks[i].zone].id.clone(),
@@ -186,14 +195,23 @@ impl HumanByPlan {
     }
 }
 
+/// The task id of an operator report: the report's text up to an optional
+/// `:` (a tablet may send the task as it was shown, `"D5: remove the cover"`).
+pub fn report_id(report: &str) -> &str {
+    report.split(':').next().unwrap_or_default().trim()
+}
+
 /// The operator's side with an operator interface (a tablet or a button
-/// box): the next human task in planned order starts as soon as it may
-/// (predecessors done, zone free of the robot) and is shown to the operator;
-/// it is done when the operator reports its id. Reports of any other task
-/// are refused with the reason, never guessed at.
+/// box). The operator's next task in planned order is shown; it is done when
+/// the operator reports its id. With a *start* button
+/// ([`HumanByReports::with_start_reports`]) the task starts when the
+/// operator reports it started, and only if it may (predecessors done, zone
+/// free of the robot); without one it starts as soon as it may. Reports of
+/// any other task are refused with the reason, never guessed at.
 #[derive(Debug, Clone)]
 pub struct HumanByReports {
     running: Option<usize>,
+    starts_reported: bool,
 }
 
 impl Default for HumanByReports {
@@ -203,9 +221,19 @@ impl Default for HumanByReports {
 }
 
 impl HumanByReports {
-    /// No human task running yet.
+    /// An interface with a *done* report only: the next task starts when it may.
     pub fn new() -> Self {
-        Self { running: None }
+        Self { running: None, starts_reported: false }
+    }
+
+    /// An interface with *start* and *done* reports.
+    pub fn with_start_reports() -> Self {
+        Self { running: None, starts_reported: true }
+    }
+
+    /// Whether the operator reports starts too.
+    pub fn starts_reported(&self) -> bool {
+        self.starts_reported
     }
 
     /// The human task running (the one the operator is shown), if any.
@@ -222,23 +250,52 @@ impl HumanByReports {
         dispatch: &mut Dispatcher,
         report: &str,
         now_s: f64,
-    ) -> Result<usize, String> {
-        let id = report.split(':').next().unwrap_or_default().trim();
-        let task = instance.task_index(id).ok_or_else(|| format!("'{id}' is not a task of the plan"))?;
+    ) -> Result<usize, ReportError> {
+        let id = report_id(report);
+        let task = instance.task_index(id).ok_or_else(|| ReportError::UnknownTask(id.into()))?;
         match self.running {
             Some(r) if r == task => {
                 dispatch.finish(task, now_s);
                 self.running = None;
                 Ok(task)
             }
-            Some(r) => Err(format!("'{id}' is not the operator's current task ({})", instance.tasks[r].id)),
-            None => Err(format!("'{id}' reported done, but no operator task is running")),
+            Some(r) => Err(ReportError::NotCurrent { reported: id.into(), current: instance.tasks[r].id.clone() }),
+            None => Err(ReportError::NoneRunning(id.into())),
         }
     }
 
-    /// Starts the operator's next task when it may start; returns it.
+    /// Takes the operator's report that a task started: starts it if it is
+    /// the operator's next task and may start now, else says why not.
+    pub fn report_started(
+        &mut self,
+        instance: &Instance,
+        dispatch: &mut Dispatcher,
+        report: &str,
+        now_s: f64,
+    ) -> Result<usize, ReportError> {
+        let id = report_id(report);
+        let task = instance.task_index(id).ok_or_else(|| ReportError::UnknownTask(id.into()))?;
+        let refuse = |why: String| Err(ReportError::NotStartable { reported: id.into(), why });
+        if let Some(r) = self.running {
+            return refuse(format!("the operator is doing {}", instance.tasks[r].id));
+        }
+        match dispatch.remaining(AgentKind::Human).first() {
+            Some(&next) if next == task => {}
+            Some(&next) => return refuse(format!("the operator's next task is {}", instance.tasks[next].id)),
+            None => return refuse("the operator has no tasks left".into()),
+        }
+        if !dispatch.ready(task, AgentKind::Human) {
+            return refuse("its predecessors are not done or the robot works in its zone".into());
+        }
+        dispatch.start(task, AgentKind::Human, now_s);
+        self.running = Some(task);
+        Ok(task)
+    }
+
+    /// Without start reports, starts the operator's next task when it may
+    /// start; returns it.
     pub fn advance(&mut self, dispatch: &mut Dispatcher, now_s: f64) -> Option<usize> {
-        if self.running.is_some() {
+        if self.running.is_some() || self.starts_reported {
             return None;
         }
         let &task = dispatch.remaining(AgentKind::Human).first()?;
@@ -283,16 +340,6 @@ pub struct RobotCommand {
     pub repulsion_ratio: f64,
 }
 
-/// The result of a localisation attempt.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Localisation {
-    /// `base_from_pack` as estimated.
-    pub base_from_pack: Isometry3<f64>,
-    /// Markers used.
-    pub markers: usize,
-    /// Reprojection RMS, pixels (0 for odometry).
-    pub rms_px: f64,
-}
 
 /// Where the robot is in its task.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -335,19 +382,6 @@ pub enum RobotPhase {
     Done,
 }
 
-/// Something the executive wants in the log.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Event {
-    /// When, s.
-    pub t_s: f64,
-    /// Kind: `task_start`, `task_end`, `drive_start`, `localised`,
-    /// `localisation_failed`, `pose_jump`, `base_unresponsive`, `protective_stop`, `gaze_reorder`, …
-    pub kind: String,
-    /// Task id, if any.
-    pub task: Option<String>,
-    /// Details.
-    pub detail: String,
-}
 
 /// How long to wait between localisation attempts, s.
 const LOCALISE_RETRY_S: f64 = 1.0;
@@ -447,27 +481,37 @@ pub fn base_operator_distance(pose: &Pose2, radius_m: f64, op: &OperatorCapsules
     best
 }
 
-impl RobotAgent {
-    /// The robot's executive for a cell; the arm starts at `q_home`.
-    pub fn new(cell: &Cell, q_home: &[f64]) -> Result<Self, String> {
-        let f = &cell.file;
-        let robot: recell_kin::Robot = f.robot.arm.parse().map_err(|e| format!("robot.arm: {e}"))?;
+/// The arm the robot controls: its chain with the cell's locked joint held,
+/// and its collision spheres (the bundled set, or the cell's file).
+pub fn arm_model(cell: &Cell) -> Result<(Chain, SphereModel), SetupError> {
+    let f = &cell.file;
+        let robot: recell_kin::Robot = f.robot.arm.parse().map_err(|e| SetupError::field("robot.arm", e))?;
         let full = robot.chain();
         let chain = if f.robot.lock_joint > 0 {
-            full.lock(f.robot.lock_joint, f.robot.lock_value_rad).map_err(|e| format!("robot.lock_joint: {e}"))?
+            full.lock(f.robot.lock_joint, f.robot.lock_value_rad).map_err(|e| SetupError::field("robot.lock_joint", e))?
         } else {
             full.clone()
         };
         let spheres = match &f.robot.spheres {
             None => SphereModel::bundled(robot, &full),
             Some(p) => {
-                let text = std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?;
+                let text = std::fs::read_to_string(p)
+                    .map_err(|e| SetupError::File { path: p.display().to_string(), message: e.to_string() })?;
                 SphereModel::from_toml(&text, &full)
             }
         }
-        .map_err(|e| format!("robot.spheres: {e}"))?;
-        chain.check_q(q_home, true).map_err(|e| format!("arm home: {e}"))?;
-        let base = recell_sim::base::BaseModel::by_name(&f.robot.base).ok_or("robot.base: unknown")?;
+        .map_err(|e| SetupError::field("robot.spheres", e))?;
+    Ok((chain, spheres))
+}
+
+impl RobotAgent {
+    /// The robot's executive for a cell; the arm starts at `q_home`.
+    pub fn new(cell: &Cell, q_home: &[f64]) -> Result<Self, SetupError> {
+        let f = &cell.file;
+        let (chain, spheres) = arm_model(cell)?;
+        chain.check_q(q_home, true).map_err(|e| SetupError::field("robot.home", e))?;
+        let base = recell_sim::base::BaseModel::by_name(&f.robot.base)
+            .ok_or_else(|| SetupError::field("robot.base", format!("unknown base '{}'", f.robot.base)))?;
         let w = &f.workbench;
         let n = &f.robot.nav;
         let inst = &cell.instance;
@@ -501,7 +545,7 @@ impl RobotAgent {
             v_max_m_s: n.v_max_m_s,
             gaze: f.gaze.filter(|g| g.enabled),
         };
-        let robot_agent = inst.agents.iter().find(|a| a.kind == AgentKind::Robot).ok_or("no robot agent")?;
+        let robot_agent = inst.agents.iter().find(|a| a.kind == AgentKind::Robot).ok_or(SetupError::NoAgent("robot"))?;
         let mut supervisor = f.safety.supervisor;
         supervisor.log_capacity = supervisor.log_capacity.min(1024);
         let data = ChainData::new(&chain);
@@ -528,8 +572,8 @@ impl RobotAgent {
             cell_params: params,
             arm: None,
             nav: None,
-            arm_sup: SafetySupervisor::new(supervisor).map_err(|e| format!("safety.supervisor: {e}"))?,
-            base_sup: SafetySupervisor::new(supervisor).map_err(|e| format!("safety.supervisor: {e}"))?,
+            arm_sup: SafetySupervisor::new(supervisor).map_err(|e| SetupError::field("safety.supervisor", e))?,
+            base_sup: SafetySupervisor::new(supervisor).map_err(|e| SetupError::field("safety.supervisor", e))?,
             localisation: None,
             data,
             last_pose: None,
@@ -590,26 +634,46 @@ impl RobotAgent {
     }
 
     /// Hands over the result of a localisation attempt.
-    pub fn deliver_localisation(&mut self, now_s: f64, result: Result<Localisation, String>) {
+    pub fn deliver_localisation(&mut self, now_s: f64, result: Result<Localisation, LocaliseError>) {
         let RobotPhase::Localise { task, attempts, .. } = self.phase else { return };
         match result {
             Ok(l) => {
                 self.localisation = Some(l);
                 self.event(
                     now_s,
-                    "localised",
+                    EventKind::Localised { markers: l.markers, rms_px: l.rms_px, attempts: attempts + 1 },
                     Some(task),
-                    format!("{} markers, {:.2} px after {} attempt(s)", l.markers, l.rms_px, attempts + 1),
                 );
                 self.phase = RobotPhase::WaitZone { task };
             }
             Err(why) => {
                 if attempts == 0 || attempts.is_multiple_of(10) {
-                    self.event(now_s, "localisation_failed", Some(task), format!("attempt {}: {why}", attempts + 1));
+                    self.event(
+                        now_s,
+                        EventKind::LocalisationFailed { attempt: attempts + 1, reason: why.to_string() },
+                        Some(task),
+                    );
                 }
                 self.phase = RobotPhase::Localise { task, attempts: attempts + 1, next_s: now_s + LOCALISE_RETRY_S };
             }
         }
+    }
+
+    /// Gives up the task the robot is driving to, localising or waiting for
+    /// (not one the arm works on): the robot chooses again. Used when a new
+    /// plan takes the task away from the robot.
+    pub fn abandon_task(&mut self) -> Option<usize> {
+        let task = match self.phase {
+            RobotPhase::Drive { task }
+            | RobotPhase::ToolChange { task, .. }
+            | RobotPhase::Localise { task, .. }
+            | RobotPhase::WaitZone { task } => task,
+            _ => return None,
+        };
+        self.nav = None;
+        self.localisation = None;
+        self.phase = RobotPhase::Select;
+        Some(task)
     }
 
     /// The localisation used by the current task.
@@ -622,8 +686,8 @@ impl RobotAgent {
         std::mem::take(&mut self.events)
     }
 
-    fn event(&mut self, t_s: f64, kind: &str, task: Option<usize>, detail: String) {
-        self.events.push(Event { t_s, kind: kind.into(), task: task.map(|t| self.task_ids[t].clone()), detail });
+    fn event(&mut self, t_s: f64, kind: EventKind, task: Option<usize>) {
+        self.events.push(Event { t_s, task: task.map(|t| self.task_ids[t].clone()), kind });
     }
 
     /// The task being worked on (any phase but select/done).
@@ -671,12 +735,8 @@ impl RobotAgent {
                     dispatch.prefer(t, AgentKind::Robot);
                     self.event(
                         now_s,
-                        "gaze_reorder",
+                        EventKind::GazeReorder { zone, instead_of: self.task_ids[first].clone() },
                         Some(t),
-                        format!(
-                            "operator looks at zone {zone}; {} moved ahead of {}",
-                            self.task_ids[t], self.task_ids[first]
-                        ),
                     );
                     return Some(t);
                 }
@@ -716,12 +776,8 @@ impl RobotAgent {
                 self.jump_hold_until_s = now_s + self.cell_params.pose_jump_hold_s;
                 self.event(
                     now_s,
-                    "pose_jump",
+                    EventKind::PoseJump { moved_m: moved, elapsed_s: elapsed, hold_s: self.cell_params.pose_jump_hold_s },
                     self.current_task(),
-                    format!(
-                        "base pose jumped {moved:.2} m in {elapsed:.2} s; holding {:.1} s",
-                        self.cell_params.pose_jump_hold_s
-                    ),
                 );
                 // A new drive plan from the new pose.
                 if let RobotPhase::Drive { .. } = self.phase {
@@ -746,18 +802,17 @@ impl RobotAgent {
                     self.unresponsive = true;
                     self.event(
                         now_s,
-                        "base_unresponsive",
+                        EventKind::BaseUnresponsive {
+                            commanded_m: lin,
+                            commanded_rad: ang,
+                            moved_m: moved,
+                            turned_rad: turned,
+                        },
                         self.current_task(),
-                        format!("commanded {lin:.2} m and {ang:.2} rad in {UNRESPONSIVE_S} s, moved {moved:.3} m and {turned:.3} rad"),
                     );
                 } else if !stuck && self.unresponsive {
                     self.unresponsive = false;
-                    self.event(
-                        now_s,
-                        "base_responding",
-                        self.current_task(),
-                        "the base follows its commands again".into(),
-                    );
+                    self.event(now_s, EventKind::BaseResponding, self.current_task());
                 }
                 self.watch = Some((now_s, pose, 0.0, 0.0));
             }
@@ -794,13 +849,14 @@ impl RobotAgent {
         true
     }
 
-    fn start_arm(&mut self, task: usize, pose: &Pose2, q: &[f64]) -> Result<(), String> {
-        let loc = self.localisation.ok_or("not localised")?;
-        let target = self.cell_params.targets_in_pack[self.task_zone[task]].ok_or("zone without robot target")?;
+    fn start_arm(&mut self, task: usize, pose: &Pose2, q: &[f64]) -> Result<(), TaskStartError> {
+        let arm_error = |e: &dyn std::fmt::Display| TaskStartError::Arm(e.to_string());
+        let loc = self.localisation.ok_or(TaskStartError::NotLocalised)?;
+        let target = self.cell_params.targets_in_pack[self.task_zone[task]].ok_or(TaskStartError::NoTarget)?;
         let arm_from_base = self.cell_params.base_from_arm.inverse();
         let mut above = arm_from_base * loc.base_from_pack * target;
         above.z += self.cell_params.task.hover_m;
-        forward_kinematics(&self.chain, &mut self.data, q).map_err(|e| e.to_string())?;
+        forward_kinematics(&self.chain, &mut self.data, q).map_err(|e| arm_error(&e))?;
         let home = self.data.base_from_tcp();
         let t = &self.cell_params.task;
         let work_s = (self.task_duration_s[task] - t.approach_s - t.lift_s - t.return_s).max(1.0);
@@ -813,7 +869,7 @@ impl RobotAgent {
             return_s: t.return_s,
             position_tolerance_m: 0.01,
         };
-        let cycle = TaskCycle::new(params, home).map_err(|e| e.to_string())?;
+        let cycle = TaskCycle::new(params, home).map_err(|e| arm_error(&e))?;
         let world_from_arm = world_from_base(pose) * self.cell_params.base_from_arm;
         let ctl = ArmController::new(
             self.chain.clone(),
@@ -822,7 +878,7 @@ impl RobotAgent {
             world_from_arm,
             None,
         )
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| arm_error(&e))?;
         self.arm = Some((ctl, cycle));
         Ok(())
     }
@@ -848,13 +904,13 @@ impl RobotAgent {
                 RobotPhase::Select => match self.choose(dispatch, p.gazed_zone, now) {
                     None => {
                         self.phase = RobotPhase::Done;
-                        self.event(now, "robot_done", None, "no robot tasks left".into());
+                        self.event(now, EventKind::RobotDone, None);
                     }
                     Some(task) => {
                         self.localisation = None;
                         let Some(pose) = p.base_pose else { break };
                         if self.start_drive(task, &pose) {
-                            self.event(now, "drive_start", Some(task), format!("to zone {}", self.task_zone[task]));
+                            self.event(now, EventKind::DriveStart { zone: self.task_zone[task] }, Some(task));
                             self.phase = RobotPhase::Drive { task };
                         } else {
                             self.phase = self.after_drive(task, now);
@@ -870,11 +926,11 @@ impl RobotAgent {
                     match self.start_arm(task, &pose, q) {
                         Ok(()) => {
                             dispatch.start(task, AgentKind::Robot, now);
-                            self.event(now, "task_start", Some(task), "robot".into());
+                            self.event(now, EventKind::TaskStart { agent: AgentKind::Robot }, Some(task));
                             self.phase = RobotPhase::Arm { task };
                         }
                         Err(e) => {
-                            self.event(now, "task_error", Some(task), e);
+                            self.event(now, EventKind::TaskError { reason: e.to_string() }, Some(task));
                             self.phase = RobotPhase::Localise { task, attempts: 0, next_s: now + LOCALISE_RETRY_S };
                         }
                     }
@@ -902,9 +958,8 @@ impl RobotAgent {
                     self.nav = None;
                     self.event(
                         now,
-                        "drive_end",
+                        EventKind::DriveEnd { position_m: [pose.position.x, pose.position.y] },
                         Some(task),
-                        format!("at ({:.2}, {:.2})", pose.position.x, pose.position.y),
                     );
                     self.phase = self.after_drive(task, now);
                     self.last_base_cmd = BaseCommand::default();
@@ -950,7 +1005,7 @@ impl RobotAgent {
                 let mut cmd = match ctl.step(&input, dt) {
                     Ok(c) => c,
                     Err(e) => {
-                        self.event(now, "arm_error", Some(task), e.to_string());
+                        self.event(now, EventKind::ArmError { reason: e.to_string() }, Some(task));
                         return out;
                     }
                 };
@@ -970,7 +1025,7 @@ impl RobotAgent {
                 self.note_decision(&d, false, now);
                 if done {
                     dispatch.finish(task, now);
-                    self.event(now, "task_end", Some(task), "robot".into());
+                    self.event(now, EventKind::TaskEnd { agent: AgentKind::Robot }, Some(task));
                     self.arm = None;
                     self.phase = RobotPhase::Select;
                 }
@@ -985,7 +1040,7 @@ impl RobotAgent {
     fn after_drive(&mut self, task: usize, now: f64) -> RobotPhase {
         let tool = self.task_tool[task];
         if tool.is_some() && tool != self.tool {
-            self.event(now, "tool_change", Some(task), format!("{:.0} s", self.tool_change_s));
+            self.event(now, EventKind::ToolChange { duration_s: self.tool_change_s }, Some(task));
             RobotPhase::ToolChange { task, until_s: now + self.tool_change_s }
         } else {
             RobotPhase::Localise { task, attempts: 0, next_s: now }
@@ -1000,16 +1055,11 @@ impl RobotAgent {
         if entered {
             self.stop_events += 1;
             let task = self.current_task();
+            let part = if base { RobotPart::Base } else { RobotPart::Arm };
             self.event(
                 now,
-                "protective_stop",
+                EventKind::ProtectiveStop { part, reason: format!("{:?}", d.reason), separation_m: d.separation_m },
                 task,
-                format!(
-                    "{} stop: {:?}, separation {:.3} m",
-                    if base { "base" } else { "arm" },
-                    d.reason,
-                    d.separation_m
-                ),
             );
         }
     }

@@ -1,22 +1,32 @@
-//! The whole recell cell (issue 9): the cell file ([`cell`]), the executive
-//! that runs the planner's schedule on the robot ([`executive`]), the
-//! simulated operator ([`operator`]), the simulation of the whole cell with
-//! faults ([`run`]), whole-cell sweeps ([`sweep`]), and the log that becomes
-//! an MCAP recording and an HTML report ([`log`]).
+//! The whole recell cell: the cell file ([`cell`]); the runtime that runs it
+//! whoever drives it ([`runtime`]), around the executive that runs the
+//! planner's schedule on the robot ([`executive`]), the localisation from
+//! marker images ([`localise`]) and re-planning ([`replan`]); the simulated
+//! world ([`sim_world`], with the simulated operator of [`operator`]) and
+//! the in-process simulation driver with faults ([`run`]); whole-cell
+//! sweeps ([`sweep`]); and the log that becomes an MCAP recording and an
+//! HTML report ([`log`]). The types they share are in [`types`], the errors
+//! in [`error`].
 
 #![warn(missing_docs)]
 
 pub mod cell;
+pub mod error;
 pub mod executive;
 pub mod localise;
 pub mod log;
 pub mod operator;
+pub mod replan;
 pub mod run;
+pub mod runtime;
+pub mod sim_world;
 pub mod sweep;
+pub mod types;
 
 pub use cell::{Cell, CellError, CellFile};
-pub use executive::{
-    Dispatcher, Event, HumanByPlan, HumanByReports, Localisation, Perception, RobotAgent, RobotCommand, RobotPhase,
-};
-pub use log::{CellLog, CellMetrics, CellSample};
-pub use run::{CellRun, Faults, PoseJump, SimOptions, plan, simulate};
+pub use error::{LocaliseError, ReportError, RunError, SetupError, TaskStartError};
+pub use executive::{Dispatcher, HumanByPlan, HumanByReports, Perception, RobotAgent, RobotCommand, RobotPhase};
+pub use log::CellLog;
+pub use run::{Faults, PoseJump, SimOptions, plan, simulate};
+pub use runtime::{CellInput, CellOutput, CellRun, CellRuntime, OperatorInterface, OperatorReport, RuntimeOptions};
+pub use types::{CellMetrics, CellSample, Event, EventKind, Localisation};

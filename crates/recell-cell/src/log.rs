@@ -16,7 +16,8 @@ use recell_io::report::{Frame, GanttBar, Polyline, RunReport, TimePlot};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use crate::executive::Event;
+pub use crate::types::{CellMetrics, CellSample, DetectionRecord, TaskRecord};
+use crate::types::{Event, EventKind};
 
 /// The midpoints (x, y) of the operator's known capsules, m.
 pub fn operator_midpoints(operator: &recell_core::skeleton::OperatorCapsules) -> Vec<[f64; 2]> {
@@ -33,206 +34,6 @@ fn known_capsules(
     operator: &recell_core::skeleton::OperatorCapsules,
 ) -> impl Iterator<Item = &recell_core::shapes::Capsule> {
     operator.capsules.iter().zip(&operator.valid).filter(|(_, v)| **v).map(|(c, _)| c)
-}
-
-/// Numbers that may be unknown (NaN) or unbounded (no operator in view):
-/// written as JSON `null`, read back as NaN.
-mod maybe {
-    use serde::{Deserialize, Deserializer, Serializer};
-
-    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
-        if v.is_finite() { s.serialize_f64(*v) } else { s.serialize_none() }
-    }
-
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
-        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
-    }
-}
-
-/// The cell at one instant (the recording's `/cell/sample` channel).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct CellSample {
-    /// Time, s.
-    pub t_s: f64,
-    /// True base pose (x, y, yaw), m and rad.
-    pub base: [f64; 3],
-    /// Base pose the robot believed (null when stale).
-    pub base_sensed: Option<[f64; 3]>,
-    /// TCP in the world, m.
-    pub tcp: [f64; 3],
-    /// Operator capsule midpoints (x, y), m.
-    pub operator: Vec<[f64; 2]>,
-    /// Operator capsules seen from above, `[ax, ay, bx, by, radius]`, m
-    /// (empty in recordings made before they were kept).
-    #[serde(default)]
-    pub operator_capsules: Vec<[f64; 5]>,
-    /// True robot–operator separation (arm spheres and base footprint to capsules, surface to surface), m.
-    #[serde(with = "maybe")]
-    pub separation_m: f64,
-    /// Of which the arm's, m.
-    #[serde(with = "maybe")]
-    pub arm_separation_m: f64,
-    /// And the base's, m.
-    #[serde(with = "maybe")]
-    pub base_separation_m: f64,
-    /// Protective separation distance S_p of the supervisor's last decision, m.
-    #[serde(with = "maybe")]
-    pub protective_m: f64,
-    /// Base footprint to the table's edge, m.
-    #[serde(with = "maybe")]
-    pub table_clearance_m: f64,
-    /// Supervisor verdict: `pass`, `limited`, `protective_stop`.
-    pub verdict: String,
-    /// Arm repulsion ratio (0..1).
-    pub repulsion_ratio: f64,
-    /// Robot and operator status.
-    pub status: String,
-}
-
-/// One executed (or planned) task.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct TaskRecord {
-    /// Task id.
-    pub task: String,
-    /// `human` or `robot`.
-    pub agent: String,
-    /// Zone id.
-    pub zone: String,
-    /// Work start, s.
-    pub start_s: f64,
-    /// Work end, s.
-    pub end_s: f64,
-}
-
-/// One localisation from the marker camera.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct DetectionRecord {
-    /// When, s.
-    pub t_s: f64,
-    /// For which task.
-    pub task: String,
-    /// Marker ids detected.
-    pub ids: Vec<u32>,
-    /// Markers that agreed with the pose.
-    pub inliers: usize,
-    /// Reprojection RMS, px (null when it failed).
-    pub rms_px: Option<f64>,
-    /// Error of the arm's target as localised, mm (null when it failed).
-    pub target_error_mm: Option<f64>,
-    /// Error the base's pose estimate alone would have given, mm.
-    pub odometry_error_mm: f64,
-}
-
-impl DetectionRecord {
-    /// A successful localisation for `task` at `t_s`.
-    pub fn found(
-        t_s: f64,
-        task: &str,
-        found: &crate::localise::ImageLocalisation,
-        target_error_mm: Option<f64>,
-        odometry_error_mm: f64,
-    ) -> Self {
-        Self {
-            t_s,
-            task: task.to_string(),
-            ids: found.ids.clone(),
-            inliers: found.localisation.markers,
-            rms_px: Some(found.localisation.rms_px),
-            target_error_mm,
-            odometry_error_mm,
-        }
-    }
-
-    /// A failed attempt for `task` at `t_s` (no markers, no pose).
-    pub fn failed(t_s: f64, task: &str, odometry_error_mm: f64) -> Self {
-        Self {
-            t_s,
-            task: task.to_string(),
-            ids: Vec::new(),
-            inliers: 0,
-            rms_px: None,
-            target_error_mm: None,
-            odometry_error_mm,
-        }
-    }
-}
-
-/// The run's key figures.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct CellMetrics {
-    /// Cell name.
-    pub cell: String,
-    /// The planner's makespan, s.
-    pub planned_makespan_s: f64,
-    /// The simulated cycle time (last task end), s.
-    pub executed_makespan_s: f64,
-    /// Whether every task was done.
-    pub completed: bool,
-    /// Tasks done / in the plan.
-    pub tasks_done: usize,
-    /// Tasks in the plan.
-    pub tasks_total: usize,
-    /// Robot–operator contacts (entries into zero separation).
-    pub contacts: usize,
-    /// Protective stops of the supervisors (arm and base).
-    pub protective_stops: usize,
-    /// Time stopped by the supervisors, s.
-    pub stop_time_s: f64,
-    /// Smallest true separation, m.
-    #[serde(with = "maybe")]
-    pub min_separation_m: f64,
-    /// Entries below the near-miss distance without contact.
-    pub near_misses: usize,
-    /// The near-miss distance, m.
-    pub near_miss_m: f64,
-    /// Successful localisations.
-    pub localisations: usize,
-    /// Failed localisation attempts.
-    pub localisation_failures: usize,
-    /// Largest target error after localisation, mm.
-    pub max_target_error_mm: f64,
-    /// Largest error the pose estimate alone would have given, mm.
-    pub max_odometry_error_mm: f64,
-    /// Detected pose jumps.
-    pub pose_jumps: usize,
-    /// Times the base did not follow its commands.
-    pub base_unresponsive: usize,
-    /// Robot tasks taken out of order because of the gaze cue.
-    pub gaze_reorders: usize,
-    /// Smallest clearance of the base footprint to the table, m.
-    #[serde(with = "maybe")]
-    pub min_table_clearance_m: f64,
-    /// Simulated time, s.
-    pub sim_time_s: f64,
-}
-
-impl CellMetrics {
-    /// The figures at the start of a run: nothing done, nothing seen yet.
-    pub fn start(cell: &str, planned_makespan_s: f64, tasks_total: usize) -> Self {
-        Self {
-            cell: cell.into(),
-            planned_makespan_s,
-            executed_makespan_s: 0.0,
-            completed: false,
-            tasks_done: 0,
-            tasks_total,
-            contacts: 0,
-            protective_stops: 0,
-            stop_time_s: 0.0,
-            min_separation_m: f64::INFINITY,
-            near_misses: 0,
-            near_miss_m: crate::run::NEAR_MISS_M,
-            localisations: 0,
-            localisation_failures: 0,
-            max_target_error_mm: 0.0,
-            max_odometry_error_mm: 0.0,
-            pose_jumps: 0,
-            base_unresponsive: 0,
-            gaze_reorders: 0,
-            min_table_clearance_m: f64::INFINITY,
-            sim_time_s: 0.0,
-        }
-    }
 }
 
 /// Everything a run leaves.
@@ -555,9 +356,9 @@ impl CellLog {
         let mut drive_start: Option<(f64, String)> = None;
         let mut stop_start: Option<f64> = None;
         for e in &self.events {
-            match e.kind.as_str() {
-                "drive_start" => drive_start = Some((e.t_s, e.task.clone().unwrap_or_default())),
-                "drive_end" => {
+            match e.kind {
+                EventKind::DriveStart { .. } => drive_start = Some((e.t_s, e.task.clone().unwrap_or_default())),
+                EventKind::DriveEnd { .. } => {
                     if let Some((t0, task)) = drive_start.take() {
                         gantt.push(GanttBar {
                             agent: "robot".into(),

@@ -10,7 +10,8 @@ use recell_plan::Schedule;
 use serde::{Deserialize, Serialize};
 
 use crate::cell::{Cell, GazeSection};
-use crate::run::{RunError, SimOptions, simulate};
+use crate::error::RunError;
+use crate::run::{SimOptions, simulate};
 
 /// The ranges sampled uniformly.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

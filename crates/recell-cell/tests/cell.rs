@@ -5,7 +5,7 @@
 use std::collections::HashMap;
 
 use recell_cell::cell::{BUNDLED_CELL, Cell, CellError};
-use recell_cell::executive::Event;
+use recell_cell::{Event, EventKind};
 use recell_cell::log::{CellLog, TaskRecord};
 use recell_cell::run::{Faults, PoseJump, SimOptions, plan, simulate};
 use recell_plan::Schedule;
@@ -17,7 +17,12 @@ fn short_cell(n: usize) -> (Cell, Schedule) {
 }
 
 fn events<'a>(log: &'a CellLog, kind: &str) -> Vec<&'a Event> {
-    log.events.iter().filter(|e| e.kind == kind).collect()
+    log.events.iter().filter(|e| e.name() == kind).collect()
+}
+
+/// Whether `e` is a protective stop for operator data that is too old.
+fn stale_stop(e: &Event) -> bool {
+    matches!(&e.kind, EventKind::ProtectiveStop { reason, .. } if reason.contains("StaleOperator"))
 }
 
 /// The executed work windows of the robot's tasks.
@@ -140,7 +145,7 @@ fn a_skeleton_dropout_stops_the_arm_within_the_age_limit_and_the_run_goes_on() {
     };
     let run = simulate(&cell, &schedule, &options, None).unwrap();
     let stops = events(&run.log, "protective_stop");
-    let stale = stops.iter().find(|e| e.detail.contains("StaleOperator") && e.t_s >= from).expect("a stale stop");
+    let stale = stops.iter().find(|e| stale_stop(e) && e.t_s >= from).expect("a stale stop");
     let age = cell.file.safety.supervisor.max_operator_age_s;
     assert!(stale.t_s <= from + age + 0.02, "stopped at {} for a dropout from {from}", stale.t_s);
     // Stopped for (about) the whole dropout, then resumed.
@@ -177,7 +182,7 @@ fn skeleton_latency_beyond_the_age_limit_keeps_the_robot_stopped() {
             .filter(|s| s.status.contains("driving") && s.t_s > 0.2)
             .all(|s| s.verdict == "protective_stop")
     );
-    assert!(events(&run.log, "protective_stop").iter().any(|e| e.detail.contains("StaleOperator")));
+    assert!(events(&run.log, "protective_stop").iter().any(|e| stale_stop(e)));
     assert!(robot_tasks(&run.log).is_empty());
     assert_eq!(run.metrics.contacts, 0);
 }
@@ -316,7 +321,7 @@ fn the_gaze_cue_takes_the_robot_task_away_from_the_zone_the_operator_looks_at() 
     // The operator looks at the zone of the robot's planned next task: the other one goes first.
     let (_, chosen, events) = first_task(Some(gaze), Some(planned_zone));
     assert_ne!(chosen, planned);
-    assert!(events.iter().any(|e| e.kind == "gaze_reorder"), "{events:?}");
+    assert!(events.iter().any(|e| e.name() == "gaze_reorder"), "{events:?}");
     // Looking elsewhere, or no cue: the plan's order.
     let far_zone = inst.tasks[chosen].zone;
     assert_eq!(first_task(Some(gaze), Some(far_zone)).1, planned);
@@ -453,7 +458,7 @@ fn the_operator_reports_progress_and_wrong_reports_are_refused() {
     let inst = &cell.instance;
     let mut dispatch = Dispatcher::new(inst, &schedule);
     let mut human = HumanByReports::new();
-    assert!(human.report_done(inst, &mut dispatch, "D1", 0.0).unwrap_err().contains("no operator task"));
+    assert!(human.report_done(inst, &mut dispatch, "D1", 0.0).unwrap_err().to_string().contains("no operator task"));
     let first = human.advance(&mut dispatch, 1.0).expect("the operator's first task may start at once");
     assert_eq!(Some(first), human.running());
     assert_eq!(first, schedule_first_human(&cell, &schedule));
@@ -462,8 +467,8 @@ fn the_operator_reports_progress_and_wrong_reports_are_refused() {
     assert!(matches!(dispatch.states[first], TaskState::Running { agent: AgentKind::Human, .. }));
     let other = inst.tasks.iter().position(|t| t.id != inst.tasks[first].id).unwrap();
     let e = human.report_done(inst, &mut dispatch, &inst.tasks[other].id, 2.0).unwrap_err();
-    assert!(e.contains("not the operator's current task"), "{e}");
-    assert!(human.report_done(inst, &mut dispatch, "D99", 2.0).unwrap_err().contains("not a task"));
+    assert!(e.to_string().contains("not the operator's current task"), "{e}");
+    assert!(human.report_done(inst, &mut dispatch, "D99", 2.0).unwrap_err().to_string().contains("not a task"));
     let id = inst.tasks[first].id.clone();
     assert_eq!(human.report_done(inst, &mut dispatch, &format!(" {id}\n"), 3.0), Ok(first));
     assert!(matches!(dispatch.states[first], TaskState::Done { end_s, .. } if end_s == 3.0));

@@ -1,0 +1,480 @@
+//! The simulated cell's world: the base and the arm as the robot's drivers
+//! would move them, the SLAM pose and the Kinect skeleton streams through
+//! their sensor models, the synthetic marker camera, the simulated operator
+//! who follows the operator display and reports starts and ends, and the
+//! faults of [`Faults`]. The world knows the truth; the runtime sees only
+//! what [`SimWorld::input`] hands it. Both the in-process driver
+//! ([`crate::run::simulate`]) and the DDS world of `recell-ros` step this
+//! one world.
+
+use nalgebra::{Isometry3, Point2, Point3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use recell_arm::SphereModel;
+use recell_core::shapes::Sphere;
+use recell_core::skeleton::{
+    FusedSkeleton, JOINT_COUNT, OperatorCapsules, SkeletonFrame, TrackingState, body_capsules,
+};
+use recell_kin::{Chain, ChainData, forward_kinematics};
+use recell_nav::{Command, Pose2};
+use recell_plan::AgentKind;
+use recell_sim::Sensor;
+use recell_sim::base::{Base, BaseModel};
+use recell_sim::camera::{SyntheticCamera, occluding_balls};
+use recell_vision::GrayImage;
+
+use crate::cell::{Cell, GazeSection, world_from_base};
+use crate::error::{RunError, SetupError};
+use crate::executive::arm_model;
+use crate::operator::SimOperator;
+use crate::replan::PlanReply;
+use crate::run::{SimOptions, inside};
+use crate::runtime::{CameraImage, CellInput, CellOutput, OperatorDisplay, OperatorReport, Stamped, Truth};
+
+/// How long the sensors run before the robot starts, s.
+pub const WARMUP_S: f64 = 0.5;
+
+/// A commanded base that stood still at least this long starts a new drive
+/// (and a new SLAM bias is drawn), s.
+const NEW_DRIVE_AFTER_S: f64 = 0.5;
+
+/// The simulated operator's side of the plan.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum HumanPhase {
+    Select,
+    ToolWalk { task: usize },
+    ToolChange { task: usize, until_s: f64 },
+    Walk { task: usize },
+    WaitZone { task: usize },
+    Work { task: usize, until_s: f64 },
+    Done,
+}
+
+/// The simulated world (see the module's documentation).
+pub struct SimWorld<'c> {
+    cell: &'c Cell,
+    options: SimOptions,
+    rng: ChaCha8Rng,
+    dt_s: f64,
+    tick: u64,
+    t_s: f64,
+    // The robot.
+    base: Base,
+    pose_sensor: Sensor<Pose2>,
+    slam_bias: Pose2,
+    standing_s: f64,
+    q: Vec<f64>,
+    q_free: Vec<f64>,
+    locked_joint: usize,
+    chain: Chain,
+    spheres: SphereModel,
+    data: ChainData,
+    placed: Vec<Sphere>,
+    // The marker camera.
+    camera: SyntheticCamera,
+    blind_camera: SyntheticCamera,
+    frame_no: u64,
+    image: Option<(f64, GrayImage, Pose2)>,
+    // The operator and the skeleton cameras.
+    operator: SimOperator,
+    human: HumanPhase,
+    human_tool: Option<usize>,
+    human_tool_change_s: f64,
+    display: OperatorDisplay,
+    reports: Vec<OperatorReport>,
+    kinects: Vec<Sensor<[Point3<f64>; JOINT_COUNT]>>,
+    world_from_kinect: Vec<Isometry3<f64>>,
+    last_frame_s: Vec<f64>,
+    frames: Vec<SkeletonFrame>,
+    truth_caps: OperatorCapsules,
+    gaze: Option<GazeSection>,
+    gaze_misread: Vec<Option<usize>>,
+    gazed_zone: Option<usize>,
+    // This tick's sensed values.
+    base_pose: Option<Stamped<Pose2>>,
+}
+
+impl<'c> SimWorld<'c> {
+    /// The world of `cell` at time 0, its sensors warmed up.
+    pub fn new(cell: &'c Cell, options: &SimOptions) -> Result<Self, RunError> {
+        let f = &cell.file;
+        let inst = &cell.instance;
+        let seed = options.seed.unwrap_or(f.sim.seed);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let dt_s = 1.0 / f.robot.task.rate_hz;
+        let (chain, spheres) = arm_model(cell)?;
+        let arm: recell_kin::Robot = f.robot.arm.parse().map_err(|e| SetupError::field("robot.arm", e))?;
+        let mut q = arm.home();
+        if f.robot.lock_joint > 0 {
+            q[f.robot.lock_joint - 1] = f.robot.lock_value_rad;
+        }
+        let q_free = cell.arm_home().map_err(|e| SetupError::field("robot.arm", e))?;
+        let base_model = BaseModel::by_name(&f.robot.base)
+            .ok_or_else(|| SetupError::field("robot.base", format!("unknown base '{}'", f.robot.base)))?;
+        let base = Base::new(base_model, cell.robot_start());
+        let pose_sensor = Sensor::new(f.robot.nav.pose_sensor).map_err(|e| SetupError::field("robot.nav.pose_sensor", e))?;
+        let camera = cell.marker_camera(seed ^ 0x5eed);
+        let mut blind_camera = camera.clone();
+        blind_camera.map.markers.clear();
+        let o = &f.operator;
+        let operator = SimOperator::new(
+            Point2::new(o.start[0], o.start[1]),
+            o.walk_speed_m_s * options.operator_speed_scale,
+            o.corners.iter().map(|c| Point2::new(c[0], c[1])).collect(),
+            Point2::new(f.workbench.center_m[0], f.workbench.center_m[1]),
+            f.workbench.size_m,
+        );
+        let world_from_kinect: Vec<Isometry3<f64>> = f.kinects.iter().map(|k| k.world_from_camera()).collect();
+        let kinects = f
+            .kinects
+            .iter()
+            .map(|k| {
+                let mut spec = k.sensor;
+                spec.latency_s += options.faults.skeleton_extra_latency_s;
+                if let Some(n) = options.skeleton_noise_m {
+                    spec.noise_std = n;
+                }
+                Sensor::new(spec)
+            })
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| SetupError::field("kinect.sensor", e))?;
+        let human_agent = inst.agents.iter().find(|a| a.kind == AgentKind::Human).ok_or(SetupError::NoAgent("human"))?;
+        let gaze = options.gaze.or(f.gaze).filter(|g| g.enabled);
+        let mut gaze_misread = vec![None; inst.tasks.len()];
+        for m in gaze_misread.iter_mut() {
+            if let Some(g) = gaze
+                && rng.random::<f64>() >= g.accuracy
+            {
+                *m = Some(rng.random_range(0..inst.zones.len()));
+            }
+        }
+        let data = ChainData::new(&chain);
+        let placed = vec![Sphere::new(Point3::origin(), 0.0); spheres.spheres().len()];
+        let n_kinects = kinects.len();
+        let mut world = Self {
+            cell,
+            options: options.clone(),
+            rng,
+            dt_s,
+            tick: 0,
+            t_s: 0.0,
+            base,
+            pose_sensor,
+            slam_bias: Pose2::new(0.0, 0.0, 0.0),
+            standing_s: f64::INFINITY,
+            q,
+            q_free,
+            locked_joint: f.robot.lock_joint,
+            chain,
+            spheres,
+            data,
+            placed,
+            camera,
+            blind_camera,
+            frame_no: 0,
+            image: None,
+            operator,
+            human: HumanPhase::Select,
+            human_tool: None,
+            human_tool_change_s: human_agent.tool_change_s,
+            display: OperatorDisplay::default(),
+            reports: Vec::new(),
+            kinects,
+            world_from_kinect,
+            last_frame_s: vec![f64::NEG_INFINITY; n_kinects],
+            frames: Vec::with_capacity(n_kinects),
+            truth_caps: OperatorCapsules::none(0.0),
+            gaze,
+            gaze_misread,
+            gazed_zone: None,
+            base_pose: None,
+        };
+        // The sensors run for a while before t = 0 so that the streams are
+        // up when the robot starts: their clocks run WARMUP_S ahead.
+        let warmup_ticks = (WARMUP_S / dt_s).ceil() as i64;
+        for k in -warmup_ticks..0 {
+            let t = k as f64 * dt_s;
+            let truth = world.operator.skeleton_at(t);
+            for (c, sensor) in world.kinects.iter_mut().enumerate() {
+                let camera_from_world = world.world_from_kinect[c].inverse();
+                sensor.update(t + WARMUP_S, &truth.joints.map(|p| camera_from_world * p), &mut world.rng);
+            }
+            world.pose_sensor.update(t + WARMUP_S, &world.base.pose, &mut world.rng);
+        }
+        Ok(world)
+    }
+
+    /// Now, s.
+    pub fn time_s(&self) -> f64 {
+        self.t_s
+    }
+
+    /// The control period, s.
+    pub fn dt_s(&self) -> f64 {
+        self.dt_s
+    }
+
+    /// The true base pose.
+    pub fn base_pose(&self) -> Pose2 {
+        self.base.pose
+    }
+
+    /// The arm's joint positions (all joints), rad.
+    pub fn joint_positions(&self) -> &[f64] {
+        &self.q
+    }
+
+    /// Whether the simulated operator has no tasks left.
+    pub fn operator_done(&self) -> bool {
+        self.human == HumanPhase::Done
+    }
+
+    /// Moves the operator to now and lets the sensors sample: what
+    /// [`SimWorld::input`] then hands to the runtime.
+    pub fn sense(&mut self) {
+        let t = self.t_s;
+        let dt = self.dt_s;
+        self.operator.step(dt);
+        let truth = self.operator.skeleton_at(t);
+        let dropout = inside(&self.options.faults.skeleton_dropouts, t);
+        self.frames.clear();
+        for (c, k) in self.kinects.iter_mut().enumerate() {
+            let camera_from_world = self.world_from_kinect[c].inverse();
+            k.update(t + WARMUP_S, &truth.joints.map(|p| camera_from_world * p), &mut self.rng);
+            if dropout {
+                continue;
+            }
+            if let Some(r) = k.latest(t + WARMUP_S) {
+                let time_s = r.sampled_at_s - WARMUP_S;
+                if time_s > self.last_frame_s[c] {
+                    self.last_frame_s[c] = time_s;
+                    self.frames.push(SkeletonFrame {
+                        time_s,
+                        camera: c as u32,
+                        joints: r.value,
+                        states: [TrackingState::Tracked; JOINT_COUNT],
+                    });
+                }
+            }
+        }
+        self.truth_caps = body_capsules(&FusedSkeleton::from_single(&truth), &self.cell.file.operator.body);
+
+        // The base pose estimate: the localisation bias of this drive
+        // (AMCL-class error), plus any injected jump.
+        let mut pose_truth = self.base.pose;
+        pose_truth.position += self.slam_bias.position.coords;
+        pose_truth.heading_rad += self.slam_bias.heading_rad;
+        for j in &self.options.faults.pose_jumps {
+            if t >= j.t_s && t < j.t_s + j.duration_s {
+                pose_truth.position.x += j.dx_m;
+                pose_truth.position.y += j.dy_m;
+            }
+        }
+        self.pose_sensor.update(t + WARMUP_S, &pose_truth, &mut self.rng);
+        self.base_pose =
+            self.pose_sensor.latest(t + WARMUP_S).map(|r| Stamped { t_s: r.sampled_at_s - WARMUP_S, value: r.value });
+
+        // Gaze: the operator looks at where it will work next.
+        let inst = &self.cell.instance;
+        self.gazed_zone = self.gaze.and_then(|g| {
+            let looking_at = match self.human {
+                HumanPhase::Work { until_s, .. } if until_s - t <= g.lead_s => self.display.next,
+                HumanPhase::ToolWalk { task }
+                | HumanPhase::ToolChange { task, .. }
+                | HumanPhase::Walk { task }
+                | HumanPhase::WaitZone { task } => Some(task),
+                _ => None,
+            }?;
+            Some(self.gaze_misread[looking_at].unwrap_or(inst.tasks[looking_at].zone))
+        });
+    }
+
+    /// What the robot perceives this tick (after [`SimWorld::sense`]), with
+    /// the answer to a plan request when the driver has one.
+    pub fn input<'w>(&'w self, plan: Option<&'w PlanReply>) -> CellInput<'w> {
+        let t = self.t_s;
+        CellInput {
+            t_s: t,
+            base_pose: self.base_pose,
+            joint_positions: Some(Stamped { t_s: t, value: &self.q }),
+            skeletons: &self.frames,
+            image: self.image.as_ref().map(|(t_s, image, pose)| CameraImage {
+                t_s: *t_s,
+                image,
+                true_base_pose: Some(*pose),
+            }),
+            reports: &self.reports,
+            gazed_zone: self.gazed_zone,
+            plan,
+            truth: Some(Truth { base_pose: self.base.pose, operator: &self.truth_caps }),
+        }
+    }
+
+    /// The skeleton frames that arrived this tick (camera frames).
+    pub fn skeleton_frames(&self) -> &[SkeletonFrame] {
+        &self.frames
+    }
+
+    /// The base pose reading of this tick.
+    pub fn sensed_base_pose(&self) -> Option<Stamped<Pose2>> {
+        self.base_pose
+    }
+
+    /// The marker image taken for the last trigger, if not yet handed over.
+    pub fn camera_image(&self) -> Option<&(f64, GrayImage, Pose2)> {
+        self.image.as_ref()
+    }
+
+    /// The operator's reports of this tick.
+    pub fn operator_reports(&self) -> &[OperatorReport] {
+        &self.reports
+    }
+
+    /// Applies the runtime's commands: the base and the arm move, the
+    /// operator reads the display, the camera takes the image it was asked
+    /// for; then the clock advances one tick.
+    pub fn apply(&mut self, out: &CellOutput) -> Result<(), RunError> {
+        let t = self.t_s;
+        let dt = self.dt_s;
+        self.image = None;
+        self.reports.clear();
+        if out.camera_trigger {
+            self.capture(t)?;
+        }
+        self.display = out.display;
+        self.operator_decides(t);
+
+        // The base: nobody may read its commands (a fault); a new drive
+        // starts with a new localisation bias.
+        let unread = inside(&self.options.faults.base_commands_unread, t);
+        let cmd = if unread { Command::STOP } else { Command { v: out.base_v_m_s, omega: out.base_omega_rad_s } };
+        let moving = cmd.v.abs() > 1e-9 || cmd.omega.abs() > 1e-9;
+        if moving && self.standing_s >= NEW_DRIVE_AFTER_S {
+            let s = self.cell.file.sim.slam_bias_std_m;
+            let a = self.cell.file.sim.slam_bias_std_rad;
+            self.slam_bias = Pose2::new(gauss(&mut self.rng) * s, gauss(&mut self.rng) * s, gauss(&mut self.rng) * a);
+        }
+        self.standing_s = if moving { 0.0 } else { self.standing_s + dt };
+        self.base.step(&cmd, dt);
+        // The arm's velocity controller integrates the commanded velocities.
+        let n = out.arm_joints.min(self.q.len());
+        for (i, (qi, v)) in self.q.iter_mut().zip(&out.arm_joint_velocities[..n]).enumerate() {
+            if i + 1 != self.locked_joint {
+                *qi += v * dt;
+            }
+        }
+        self.tick += 1;
+        self.t_s = self.tick as f64 * dt;
+        Ok(())
+    }
+
+    /// The marker camera's image now, with the arm's links and the operator
+    /// hiding the markers they cover.
+    fn capture(&mut self, t: f64) -> Result<(), RunError> {
+        let mut k = 0;
+        for (i, v) in self.q.iter().enumerate() {
+            if i + 1 != self.locked_joint {
+                self.q_free[k] = *v;
+                k += 1;
+            }
+        }
+        forward_kinematics(&self.chain, &mut self.data, &self.q_free).map_err(|e| RunError::World(e.to_string()))?;
+        let world_from_base_true = world_from_base(&self.base.pose);
+        let world_from_arm = world_from_base_true * self.cell.base_from_arm();
+        self.spheres.place(&self.data, &world_from_arm, &mut self.placed);
+        let operator: Vec<_> = self.truth_caps.iter_valid().map(|(_, c)| *c).collect();
+        let in_the_way = occluding_balls(&self.placed, &operator);
+        let cam = if inside(&self.options.faults.marker_loss, t) { &self.blind_camera } else { &self.camera };
+        self.frame_no += 1;
+        let image = cam
+            .capture_occluded(&world_from_base_true, &in_the_way, self.frame_no)
+            .map_err(|e| RunError::World(format!("marker camera: {e}")))?;
+        self.image = Some((t, image, self.base.pose));
+        Ok(())
+    }
+
+    /// The simulated operator follows the display: walks to the next
+    /// task's spot (by the tool board when it needs another tool), waits
+    /// until the task may start, reports it started, works, reports it done.
+    fn operator_decides(&mut self, t: f64) {
+        let cell = self.cell;
+        let inst = &cell.instance;
+        let o = &cell.file.operator;
+        let display = self.display;
+        loop {
+            // A new plan may change the operator's next task on the way.
+            if let HumanPhase::ToolWalk { task }
+            | HumanPhase::ToolChange { task, .. }
+            | HumanPhase::Walk { task }
+            | HumanPhase::WaitZone { task } = self.human
+                && display.next != Some(task)
+            {
+                self.human = HumanPhase::Select;
+            }
+            match self.human {
+                HumanPhase::Select => match display.next {
+                    None if display.current.is_none() => {
+                        self.human = HumanPhase::Done;
+                        self.operator.stand();
+                    }
+                    None => break,
+                    Some(task) => {
+                        let tool = inst.tasks[task].mode(AgentKind::Human).map(|m| m.tool);
+                        self.human = if tool.is_some() && tool != self.human_tool {
+                            self.human_tool = tool;
+                            match o.tool_board {
+                                Some(b) => {
+                                    self.operator.walk_to(Point2::new(b[0], b[1]));
+                                    HumanPhase::ToolWalk { task }
+                                }
+                                None => HumanPhase::ToolChange { task, until_s: t + self.human_tool_change_s },
+                            }
+                        } else {
+                            self.walk_to_spot(task);
+                            HumanPhase::Walk { task }
+                        };
+                    }
+                },
+                HumanPhase::ToolWalk { task } if self.operator.arrived() => {
+                    self.human = HumanPhase::ToolChange { task, until_s: t + self.human_tool_change_s };
+                }
+                HumanPhase::ToolChange { task, until_s } if t >= until_s => {
+                    self.walk_to_spot(task);
+                    self.human = HumanPhase::Walk { task };
+                }
+                HumanPhase::Walk { task } if self.operator.arrived() => self.human = HumanPhase::WaitZone { task },
+                HumanPhase::WaitZone { task } if display.may_start => {
+                    self.reports.push(OperatorReport::Started(inst.tasks[task].id.clone()));
+                    let zone = inst.tasks[task].zone;
+                    let target =
+                        cell.world_from_pack() * cell.zones[zone].operator_target_in_pack.unwrap_or(Point3::origin());
+                    self.operator.start_work(target, t, o.reach_period_s);
+                    let d = inst.tasks[task].mode(AgentKind::Human).map_or(0.0, |m| m.duration_s);
+                    self.human = HumanPhase::Work { task, until_s: t + d * self.options.operator_work_scale };
+                }
+                HumanPhase::Work { task, until_s } if t >= until_s => {
+                    self.reports.push(OperatorReport::Done(inst.tasks[task].id.clone()));
+                    self.operator.stand();
+                    // The display shows this task as current until the runtime
+                    // reads the report; the next one is already known.
+                    self.human = HumanPhase::Select;
+                }
+                _ => break,
+            }
+        }
+    }
+
+    fn walk_to_spot(&mut self, task: usize) {
+        let zone = self.cell.instance.tasks[task].zone;
+        if let Some(spot) = self.cell.zones[zone].operator_spot {
+            self.operator.walk_to(spot);
+        }
+    }
+}
+
+fn gauss(rng: &mut ChaCha8Rng) -> f64 {
+    // Box–Muller.
+    let u1: f64 = rng.random::<f64>().max(1e-300);
+    let u2: f64 = rng.random();
+    (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+}
