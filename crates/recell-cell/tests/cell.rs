@@ -210,6 +210,7 @@ fn lost_markers_hold_the_arm_until_they_are_seen_again() {
 fn markers_lost_for_good_stop_the_robot_and_keep_the_partial_results() {
     let (mut cell, schedule, _) = baseline(6);
     cell.file.sim.max_time_s = 400.0;
+    cell.file.replan.enabled = false;
     let options =
         SimOptions { faults: Faults { marker_loss: vec![[0.0, 1e9]], ..Faults::default() }, ..SimOptions::default() };
     let run = simulate(&cell, &schedule, &options, None).unwrap();
@@ -483,4 +484,94 @@ fn the_operator_reports_progress_and_wrong_reports_are_refused() {
 fn schedule_first_human(cell: &Cell, schedule: &Schedule) -> usize {
     let a = cell.instance.agents.iter().position(|a| a.kind == recell_plan::AgentKind::Human).unwrap();
     schedule.agents[a].tasks[0].task
+}
+
+/// Checks precedence and zone exclusion on the executed tasks of a run.
+fn assert_precedence_and_zones(cell: &Cell, log: &CellLog) {
+    let inst = &cell.instance;
+    let by_id: HashMap<&str, &TaskRecord> = log.executed.iter().map(|t| (t.task.as_str(), t)).collect();
+    for task in &inst.tasks {
+        let Some(done) = by_id.get(task.id.as_str()) else { continue };
+        for p in &task.predecessors {
+            let pred = by_id[inst.tasks[*p].id.as_str()];
+            assert!(done.start_s >= pred.end_s - 1e-9, "{} started before {} ended", task.id, inst.tasks[*p].id);
+        }
+    }
+    for r in robot_tasks(log) {
+        for h in log.executed.iter().filter(|t| t.agent == "human" && t.zone == r.zone) {
+            assert!(h.end_s <= r.start_s + 1e-9 || r.end_s <= h.start_s + 1e-9, "{} and {} overlap", r.task, h.task);
+        }
+    }
+}
+
+#[test]
+fn markers_lost_for_good_hand_the_robot_task_to_the_operator() {
+    let (mut cell, schedule, _) = baseline(6);
+    cell.file.sim.max_time_s = 900.0;
+    cell.file.replan.localisation_attempts = 5;
+    let options =
+        SimOptions { faults: Faults { marker_loss: vec![[0.0, 1e9]], ..Faults::default() }, ..SimOptions::default() };
+    let run = simulate(&cell, &schedule, &options, None).unwrap();
+    assert!(robot_tasks(&run.log).is_empty(), "the arm worked without localisation");
+    let requested: Vec<_> = events(&run.log, "replan_requested");
+    assert!(
+        requested.iter().any(|e| matches!(
+            &e.kind,
+            EventKind::ReplanRequested { cause: recell_cell::types::ReplanCause::LocalisationLost { .. }, .. }
+        )),
+        "{requested:?}"
+    );
+    assert!(run.metrics.replans >= 1, "{:?}", run.metrics);
+    // Every robot task the operator can do went to the operator and was done.
+    let inst = &cell.instance;
+    let planned_robot: Vec<&str> = run.log.planned.iter().filter(|t| t.agent == "robot").map(|t| t.task.as_str()).collect();
+    for id in planned_robot {
+        let k = inst.task_index(id).unwrap();
+        if inst.tasks[k].mode(recell_plan::AgentKind::Human).is_some() {
+            assert!(run.log.executed.iter().any(|t| t.task == id && t.agent == "human"), "{id} not handed over");
+        }
+    }
+    assert_precedence_and_zones(&cell, &run.log);
+}
+
+#[test]
+fn an_operator_30_percent_slower_is_replanned_and_the_cycle_is_shorter() {
+    let cell = Cell::bundled().unwrap();
+    let schedule = plan(&cell);
+    let options = SimOptions { operator_work_scale: 1.3, keep_samples: false, ..SimOptions::default() };
+    let mut fixed = cell.clone();
+    fixed.file.replan.enabled = false;
+    let without = simulate(&fixed, &schedule, &options, None).unwrap();
+    let with = simulate(&cell, &schedule, &options, None).unwrap();
+    assert!(without.metrics.completed && with.metrics.completed);
+    assert_eq!(without.metrics.replans, 0);
+    assert!(with.metrics.replans >= 1, "{:?}", with.metrics);
+    // The re-plan is recorded with its old and new cycle estimates, and the
+    // new one is the shorter.
+    let replans: Vec<_> = events(&with.log, "replanned");
+    assert!(replans.iter().any(|e| matches!(
+        e.kind,
+        EventKind::Replanned { old_estimate_s, new_estimate_s, reassigned } if new_estimate_s < old_estimate_s && reassigned > 0
+    )), "{replans:?}");
+    let pace = events(&with.log, "replan_requested");
+    assert!(pace.iter().any(|e| matches!(
+        e.kind,
+        EventKind::ReplanRequested { cause: recell_cell::types::ReplanCause::OperatorPace { ratio }, .. } if (ratio - 1.3).abs() < 0.02
+    )), "{pace:?}");
+    println!(
+        "operator x1.3: cycle {:.0} s without re-planning, {:.0} s with ({} re-plans); planned {:.0} s",
+        without.metrics.executed_makespan_s,
+        with.metrics.executed_makespan_s,
+        with.metrics.replans,
+        schedule.makespan_s
+    );
+    assert!(
+        with.metrics.executed_makespan_s < without.metrics.executed_makespan_s,
+        "with {} vs without {}",
+        with.metrics.executed_makespan_s,
+        without.metrics.executed_makespan_s
+    );
+    assert_eq!(with.metrics.contacts, 0);
+    assert_precedence_and_zones(&cell, &with.log);
+    assert_precedence_and_zones(&cell, &without.log);
 }
