@@ -418,6 +418,25 @@ pub struct RosSection {
     /// See `operator_task_topic`.
     #[serde(default = "default_operator_done_topic")]
     pub operator_done_topic: String,
+    /// An operator interface with a start button: the operator reports each
+    /// task started here (its id) and it starts only then, if it may.
+    /// Empty: a task starts as soon as it may.
+    #[serde(default)]
+    pub operator_start_topic: String,
+    /// The operator's next task goes out here as its id, followed by
+    /// ` ready` when it may start (empty: not sent).
+    #[serde(default)]
+    pub operator_next_topic: String,
+    /// A marker camera that takes an image when asked: the request goes
+    /// out here (`std_msgs/String`). Empty: the camera streams.
+    #[serde(default)]
+    pub camera_trigger_topic: String,
+    /// Follow a simulator's clock (`rosgraph_msgs/Clock` on `/clock`, as
+    /// `use_sim_time` does in ROS): one tick per clock value, message
+    /// stamps as the inputs' times, each finished tick acknowledged on
+    /// `/recell/tick` for a simulator in lockstep.
+    #[serde(default)]
+    pub use_sim_time: bool,
 }
 
 fn loopback() -> Vec<String> {
@@ -453,6 +472,10 @@ impl Default for RosSection {
             max_image_age_s: default_image_age(),
             operator_task_topic: default_operator_task_topic(),
             operator_done_topic: default_operator_done_topic(),
+            operator_start_topic: String::new(),
+            operator_next_topic: String::new(),
+            camera_trigger_topic: String::new(),
+            use_sim_time: false,
         }
     }
 }
@@ -962,6 +985,9 @@ fn check_file(f: &CellFile, field: &FieldErr) -> Result<(), CellError> {
         ("ros.camera_topic", &f.ros.camera_topic),
         ("ros.operator_task_topic", &f.ros.operator_task_topic),
         ("ros.operator_done_topic", &f.ros.operator_done_topic),
+        ("ros.operator_start_topic", &f.ros.operator_start_topic),
+        ("ros.operator_next_topic", &f.ros.operator_next_topic),
+        ("ros.camera_trigger_topic", &f.ros.camera_trigger_topic),
     ] {
         let absolute = topic.starts_with('/') && topic.len() > 1 && !topic.contains(char::is_whitespace);
         if !topic.is_empty() && !absolute {

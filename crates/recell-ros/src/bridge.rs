@@ -14,7 +14,9 @@ use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions, QosProfile};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::msg::{Float64MultiArray, Image, JointState, PoseArray, PoseWithCovarianceStamped, StringMessage, Twist};
+use crate::msg::{
+    Clock, Float64MultiArray, Image, JointState, PoseArray, PoseWithCovarianceStamped, StringMessage, Time, Twist,
+};
 
 /// The bridge could not be set up or could not send.
 #[derive(Debug, Error)]
@@ -60,6 +62,20 @@ pub struct Topics {
     pub operator_task: String,
     /// Tasks the operator reports done in, `std_msgs/String` (empty: none).
     pub operator_done: String,
+    /// Tasks the operator reports started in, `std_msgs/String` (empty: none).
+    pub operator_start: String,
+    /// The operator's next task out, `std_msgs/String`: its id, followed by
+    /// ` ready` when it may start (empty: none).
+    pub operator_next: String,
+    /// Simulated time in, `rosgraph_msgs/Clock` (empty: the wall clock).
+    /// With a clock the controller runs once per new clock value.
+    pub clock: String,
+    /// Marker camera trigger out, `std_msgs/String` with the reason
+    /// (empty: the camera streams).
+    pub camera_trigger: String,
+    /// The time of each finished tick out, `rosgraph_msgs/Clock` (empty:
+    /// none); a simulator in lockstep waits for it.
+    pub tick: String,
 }
 
 impl Default for Topics {
@@ -73,6 +89,11 @@ impl Default for Topics {
             camera_image: String::new(),
             operator_task: String::new(),
             operator_done: String::new(),
+            operator_start: String::new(),
+            operator_next: String::new(),
+            clock: String::new(),
+            camera_trigger: String::new(),
+            tick: String::new(),
         }
     }
 }
@@ -137,6 +158,9 @@ impl<T> Stamped<T> {
     }
 }
 
+/// Skeleton messages queued between two ticks at most (older ones are dropped).
+const MAX_QUEUED_SKELETONS: usize = 64;
+
 /// The latest valid input of each kind.
 #[derive(Debug, Clone, Default)]
 pub struct Inputs {
@@ -146,11 +170,18 @@ pub struct Inputs {
     pub joint_state: Option<Stamped<JointState>>,
     /// Latest skeleton.
     pub skeleton: Option<Stamped<PoseArray>>,
+    /// Skeletons since the consumer last emptied the queue (several
+    /// cameras publish on one topic; each message says its frame).
+    pub skeletons: Vec<Stamped<PoseArray>>,
+    /// Latest simulated time (only with a clock topic).
+    pub clock: Option<Stamped<Clock>>,
     /// Latest camera image (only with a camera topic).
     pub camera_image: Option<Stamped<Image>>,
     /// Every operator report so far, in arrival order (a consumer keeps how
     /// many it has read).
     pub operator_reports: Vec<Stamped<String>>,
+    /// Every operator start report so far, in arrival order.
+    pub operator_starts: Vec<Stamped<String>>,
 }
 
 /// What the controller asks the robot to do.
@@ -163,12 +194,26 @@ pub struct Commands {
     /// The task to show the operator (None: leave what was shown). Sent when
     /// it changes and once a second.
     pub operator_task: Option<String>,
+    /// The operator's next task (None: leave what was shown), as
+    /// [`Topics::operator_next`] describes. Sent when it changes and once a second.
+    pub operator_next: Option<String>,
+    /// Ask the marker camera for an image.
+    pub camera_trigger: bool,
+    /// Acknowledge the tick of this time (after the commands).
+    pub tick: Option<Time>,
 }
 
 impl Commands {
     /// Zero base velocity and `arm_joints` zero joint velocities.
     pub fn zero(arm_joints: usize) -> Self {
-        Self { base: Twist::default(), arm_joint_velocities: vec![0.0; arm_joints], operator_task: None }
+        Self {
+            base: Twist::default(),
+            arm_joint_velocities: vec![0.0; arm_joints],
+            operator_task: None,
+            operator_next: None,
+            camera_trigger: false,
+            tick: None,
+        }
     }
 
     fn is_finite(&self) -> bool {
@@ -214,9 +259,15 @@ pub struct RosBridge {
     skeleton_sub: Subscription<PoseArray>,
     camera_sub: Option<Subscription<Image>>,
     operator_done_sub: Option<Subscription<StringMessage>>,
+    operator_start_sub: Option<Subscription<StringMessage>>,
+    clock_sub: Option<Subscription<Clock>>,
     operator_task_pub: Option<Publisher<StringMessage>>,
-    /// The operator task last announced and when.
+    operator_next_pub: Option<Publisher<StringMessage>>,
+    trigger_pub: Option<Publisher<StringMessage>>,
+    tick_pub: Option<Publisher<Clock>>,
+    /// The operator task and next task last announced and when.
     announced: Option<(String, Instant)>,
+    announced_next: Option<(String, Instant)>,
     cmd_vel_pub: Publisher<Twist>,
     arm_pub: Publisher<Float64MultiArray>,
     inputs: Inputs,
@@ -285,6 +336,26 @@ impl RosBridge {
             .map(|topic| node.create_publisher(&topic, None))
             .transpose()
             .map_err(setup)?;
+        let operator_start_sub = optional_topic(&mut node, &t.operator_start, ("std_msgs", "String"), &qos)?
+            .map(|topic| node.create_subscription(&topic, None))
+            .transpose()
+            .map_err(setup)?;
+        let operator_next_pub = optional_topic(&mut node, &t.operator_next, ("std_msgs", "String"), &qos)?
+            .map(|topic| node.create_publisher(&topic, None))
+            .transpose()
+            .map_err(setup)?;
+        let clock_sub = optional_topic(&mut node, &t.clock, ("rosgraph_msgs", "Clock"), &qos)?
+            .map(|topic| node.create_subscription(&topic, None))
+            .transpose()
+            .map_err(setup)?;
+        let trigger_pub = optional_topic(&mut node, &t.camera_trigger, ("std_msgs", "String"), &qos)?
+            .map(|topic| node.create_publisher(&topic, None))
+            .transpose()
+            .map_err(setup)?;
+        let tick_pub = optional_topic(&mut node, &t.tick, ("rosgraph_msgs", "Clock"), &qos)?
+            .map(|topic| node.create_publisher(&topic, None))
+            .transpose()
+            .map_err(setup)?;
         let cmd_vel_pub = node.create_publisher(&cmd_topic, None).map_err(setup)?;
         let arm_pub = node.create_publisher(&arm_topic, None).map_err(setup)?;
         Ok(Self {
@@ -295,8 +366,14 @@ impl RosBridge {
             skeleton_sub,
             camera_sub,
             operator_done_sub,
+            operator_start_sub,
+            clock_sub,
             operator_task_pub,
+            operator_next_pub,
+            trigger_pub,
+            tick_pub,
             announced: None,
+            announced_next: None,
             cmd_vel_pub,
             arm_pub,
             inputs: Inputs::default(),
@@ -372,7 +449,12 @@ impl RosBridge {
                     } else if !m.poses.iter().all(|p| p.is_finite()) {
                         self.reject(&topic, "non-finite joint position".into());
                     } else {
-                        self.inputs.skeleton = Some(Stamped { message: m, received: Instant::now() });
+                        let stamped = Stamped { message: m, received: Instant::now() };
+                        if self.inputs.skeletons.len() >= MAX_QUEUED_SKELETONS {
+                            self.inputs.skeletons.remove(0);
+                        }
+                        self.inputs.skeletons.push(stamped.clone());
+                        self.inputs.skeleton = Some(stamped);
                         accepted += 1;
                     }
                 }
@@ -422,7 +504,46 @@ impl RosBridge {
                 Err(e) => self.reject(&topic, format!("malformed: {e:?}")),
             }
         }
+        while let Some(sub) = &self.operator_start_sub {
+            let taken = sub.take();
+            let topic = self.config.topics.operator_start.clone();
+            match taken {
+                Ok(Some((m, _))) => {
+                    if m.data.len() > self.config.max_report_bytes {
+                        let why =
+                            format!("{} bytes exceed the limit of {}", m.data.len(), self.config.max_report_bytes);
+                        self.reject(&topic, why);
+                    } else if self.inputs.operator_starts.len() >= self.config.max_reports {
+                        self.reject(&topic, format!("more than {} operator reports", self.config.max_reports));
+                    } else {
+                        self.inputs.operator_starts.push(Stamped { message: m.data, received: Instant::now() });
+                        accepted += 1;
+                    }
+                }
+                Ok(None) => break,
+                Err(e) => self.reject(&topic, format!("malformed: {e:?}")),
+            }
+        }
+        while let Some(sub) = &self.clock_sub {
+            let taken = sub.take();
+            match taken {
+                Ok(Some((m, _))) => {
+                    self.inputs.clock = Some(Stamped { message: m, received: Instant::now() });
+                    accepted += 1;
+                }
+                Ok(None) => break,
+                Err(e) => {
+                    let topic = self.config.topics.clock.clone();
+                    self.reject(&topic, format!("malformed: {e:?}"));
+                }
+            }
+        }
         accepted
+    }
+
+    /// The latest valid inputs, for the consumer to empty its queues.
+    pub fn inputs_mut(&mut self) -> &mut Inputs {
+        &mut self.inputs
     }
 
     /// The latest valid inputs.
@@ -455,6 +576,25 @@ impl RosBridge {
         Ok(())
     }
 
+    /// Shows the operator's next task (when there is a topic for it), as
+    /// [`RosBridge::announce`] does.
+    pub fn announce_next(&mut self, next: &str) -> Result<(), BridgeError> {
+        let Some(publisher) = &self.operator_next_pub else { return Ok(()) };
+        let now = Instant::now();
+        let due = match &self.announced_next {
+            Some((last, at)) => last != next || now.saturating_duration_since(*at) >= Duration::from_secs(1),
+            None => true,
+        };
+        if due {
+            publisher.publish(StringMessage { data: next.to_string() }).map_err(|e| BridgeError::Publish {
+                topic: self.config.topics.operator_next.clone(),
+                reason: format!("{e:?}"),
+            })?;
+            self.announced_next = Some((next.to_string(), now));
+        }
+        Ok(())
+    }
+
     /// Publishes a command. Non-finite commands are replaced by zeros.
     pub fn publish(&self, commands: &Commands) -> Result<(), BridgeError> {
         let safe;
@@ -475,7 +615,22 @@ impl RosBridge {
                 reason: format!("{e:?}"),
             })?;
         }
+        if commands.camera_trigger
+            && let Some(p) = &self.trigger_pub
+        {
+            p.publish(StringMessage { data: "localise".into() }).map_err(|e| BridgeError::Publish {
+                topic: self.config.topics.camera_trigger.clone(),
+                reason: format!("{e:?}"),
+            })?;
+        }
         Ok(())
+    }
+
+    /// Acknowledges the tick of time `t` (after its commands).
+    fn acknowledge(&self, t: Time) -> Result<(), BridgeError> {
+        let Some(p) = &self.tick_pub else { return Ok(()) };
+        p.publish(Clock { clock: t })
+            .map_err(|e| BridgeError::Publish { topic: self.config.topics.tick.clone(), reason: format!("{e:?}") })
     }
 }
 
@@ -493,6 +648,11 @@ pub struct Freshness {
 }
 
 impl Freshness {
+    /// No input required: the controller judges staleness itself.
+    pub fn none() -> Self {
+        Self { max_age: Duration::ZERO, base_pose: false, joint_state: false, skeleton: false }
+    }
+
     /// Whether every required input is present and younger than `max_age`.
     pub fn holds(&self, inputs: &Inputs, now: Instant) -> bool {
         let fresh = |age: Option<Duration>| age.is_some_and(|a| a <= self.max_age);
@@ -524,12 +684,15 @@ pub fn stop_on_signals() -> Result<Arc<AtomicBool>, BridgeError> {
     Ok(flag)
 }
 
-/// Runs the control loop until `stop` is raised: on every new input and at
-/// least every `1/rate_hz` seconds it polls the inputs and publishes either
-/// the controller's command (inputs fresh, controller returned `Some`) or
-/// zero velocities (an input stale or missing, or the controller returned
-/// `None`, e.g. its safety supervisor said stop). On stop it publishes zero
-/// velocities once more and returns.
+/// Runs the control loop until `stop` is raised. On the wall clock (no clock
+/// topic) it runs the controller on every new input and at least every
+/// `1/rate_hz` seconds; with a clock topic (`use_sim_time`) once per new
+/// clock value, after every input that arrived before it. It publishes
+/// either the controller's command (inputs fresh, controller returned
+/// `Some`) or zero velocities (an input stale or missing, or the controller
+/// returned `None`, e.g. its safety supervisor said stop), then the tick's
+/// acknowledgement. On stop it publishes zero velocities once more and
+/// returns.
 pub fn run_loop<F>(
     bridge: &mut RosBridge,
     rate_hz: f64,
@@ -539,8 +702,10 @@ pub fn run_loop<F>(
     mut controller: F,
 ) -> Result<LoopStats, BridgeError>
 where
-    F: FnMut(&Inputs, Instant) -> Option<Commands>,
+    F: FnMut(&mut Inputs, Instant) -> Option<Commands>,
 {
+    let sim_time = bridge.clock_sub.is_some();
+    let mut last_clock: Option<Time> = None;
     let period = Duration::from_secs_f64(1.0 / rate_hz.max(1.0));
     let mut poll = Poll::new().map_err(setup)?;
     let registry = poll.registry();
@@ -552,6 +717,12 @@ where
     }
     if let Some(sub) = bridge.operator_done_sub.as_mut() {
         registry.register(sub, Token(4), Interest::READABLE).map_err(setup)?;
+    }
+    if let Some(sub) = bridge.operator_start_sub.as_mut() {
+        registry.register(sub, Token(5), Interest::READABLE).map_err(setup)?;
+    }
+    if let Some(sub) = bridge.clock_sub.as_mut() {
+        registry.register(sub, Token(6), Interest::READABLE).map_err(setup)?;
     }
     let mut events = Events::with_capacity(16);
     let mut stats = LoopStats::default();
@@ -567,17 +738,25 @@ where
         }
         let got = bridge.poll_inputs();
         let now = Instant::now();
-        if got == 0 && now < next_tick {
-            continue;
-        }
-        if now >= next_tick {
-            next_tick = now + period;
+        if sim_time {
+            let clock = bridge.inputs.clock.as_ref().map(|c| c.message.clock);
+            if clock.is_none() || clock == last_clock {
+                continue;
+            }
+            last_clock = clock;
+        } else {
+            if got == 0 && now < next_tick {
+                continue;
+            }
+            if now >= next_tick {
+                next_tick = now + period;
+            }
         }
         let command = if !freshness.holds(&bridge.inputs, now) {
             stats.stale_stops += 1;
             zero.clone()
         } else {
-            match controller(&bridge.inputs, now) {
+            match controller(&mut bridge.inputs, now) {
                 Some(c) => c,
                 None => {
                     stats.controller_stops += 1;
@@ -588,6 +767,12 @@ where
         bridge.publish(&command)?;
         if let Some(task) = &command.operator_task {
             bridge.announce(task)?;
+        }
+        if let Some(next) = &command.operator_next {
+            bridge.announce_next(next)?;
+        }
+        if let Some(t) = last_clock.filter(|_| sim_time) {
+            bridge.acknowledge(t)?;
         }
         stats.published += 1;
     }

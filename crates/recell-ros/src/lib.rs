@@ -18,6 +18,7 @@
 #![warn(missing_docs)]
 
 pub mod bridge;
+pub mod cell_driver;
 pub mod msg;
 
 pub use bridge::{

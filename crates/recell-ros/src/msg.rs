@@ -14,6 +14,34 @@ pub struct Time {
     pub nanosec: u32,
 }
 
+impl Time {
+    /// The time `t_s` seconds after the clock's zero, to the nanosecond
+    /// (clamped to the message's range).
+    pub fn from_secs(t_s: f64) -> Self {
+        let t = if t_s.is_finite() { t_s.clamp(i32::MIN as f64, i32::MAX as f64) } else { 0.0 };
+        let sec = t.floor();
+        let mut nanosec = ((t - sec) * 1e9).round();
+        let mut sec = sec as i64;
+        if nanosec >= 1e9 {
+            nanosec -= 1e9;
+            sec += 1;
+        }
+        Self { sec: sec.clamp(i32::MIN as i64, i32::MAX as i64) as i32, nanosec: nanosec as u32 }
+    }
+
+    /// Seconds after the clock's zero.
+    pub fn as_secs(&self) -> f64 {
+        f64::from(self.sec) + f64::from(self.nanosec) * 1e-9
+    }
+}
+
+/// `rosgraph_msgs/Clock`: the simulated time on `/clock` (`use_sim_time`).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Clock {
+    /// The time.
+    pub clock: Time,
+}
+
 /// `std_msgs/Header`.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Header {
@@ -297,7 +325,7 @@ pub struct StringMessage {
 macro_rules! impl_message {
     ($($t:ty),*) => { $(impl ros2_client::Message for $t {})* };
 }
-impl_message!(PoseWithCovarianceStamped, PoseArray, JointState, Twist, Float64MultiArray, Image, StringMessage);
+impl_message!(PoseWithCovarianceStamped, PoseArray, JointState, Twist, Float64MultiArray, Image, StringMessage, Clock);
 
 #[cfg(test)]
 mod tests {
@@ -357,6 +385,16 @@ mod tests {
         assert!(depth.problem().unwrap().contains("16UC1"));
         let empty = Image { width: 0, ..ok };
         assert!(empty.problem().unwrap().contains("empty"));
+    }
+
+    #[test]
+    fn times_round_trip_to_the_nanosecond() {
+        for t in [0.0, 0.01, 1.5, 477.123456789, 3374.99, -2.25] {
+            let back = Time::from_secs(t).as_secs();
+            assert!((back - t).abs() <= 0.6e-9, "{t} -> {back}");
+        }
+        assert_eq!(Time::from_secs(1.9999999999), Time { sec: 2, nanosec: 0 });
+        assert_eq!(Time::from_secs(f64::NAN), Time::default());
     }
 
     #[test]

@@ -41,7 +41,7 @@ fn run_in_namespace() {
             Some(Commands {
                 base: Twist { linear: Vector3 { x, y: 0.0, z: 0.0 }, angular: Vector3::default() },
                 arm_joint_velocities: vec![0.1; ARM_JOINTS],
-                operator_task: None,
+                ..Commands::zero(ARM_JOINTS)
             })
         })
         .expect("loop");
