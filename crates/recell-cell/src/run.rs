@@ -76,6 +76,9 @@ pub struct SimOptions {
     pub skeleton_noise_m: Option<f64>,
     /// Keep the samples (off in sweeps).
     pub keep_samples: bool,
+    /// Keep every tick's inputs and outputs ([`CellRun::trace`]), for an
+    /// offline replay.
+    pub keep_inputs: bool,
 }
 
 impl Default for SimOptions {
@@ -88,6 +91,7 @@ impl Default for SimOptions {
             operator_speed_scale: 1.0,
             skeleton_noise_m: None,
             keep_samples: true,
+            keep_inputs: false,
         }
     }
 }
@@ -219,16 +223,23 @@ pub fn simulate(
     let mut world = SimWorld::new(cell, options)?;
     let max_ticks = (cell.file.sim.max_time_s / world.dt_s()).ceil() as u64;
     let mut reply: Option<PlanReply> = None;
+    let mut outputs = Vec::new();
     for _ in 0..=max_ticks {
         world.sense();
         let out = runtime.tick(&world.input(reply.as_ref()));
+        if options.keep_inputs {
+            outputs.push(out);
+        }
         reply = if out.plan_request { runtime.plan_request().map(|r| r.solve()) } else { None };
         world.apply(&out)?;
         if out.done && world.operator_done() {
             break;
         }
     }
-    Ok(runtime.finish()?)
+    let inputs = runtime.inputs().map(<[_]>::to_vec);
+    let mut run = runtime.finish()?;
+    run.trace = inputs.map(|i| (i, outputs));
+    Ok(run)
 }
 
 /// The runtime's options for a simulated run: the cell's Kinects, an
@@ -237,6 +248,7 @@ pub fn runtime_options(cell: &Cell, options: &SimOptions) -> RuntimeOptions {
     let mut o = RuntimeOptions::for_cell(cell, OperatorInterface::StartAndDoneReports);
     o.gaze = options.gaze;
     o.keep_samples = options.keep_samples;
+    o.keep_inputs = options.keep_inputs;
     let seed = options.seed.unwrap_or(cell.file.sim.seed);
     o.settings = json!({ "cell": cell.file, "source": cell.source, "options": options, "seed": seed });
     o

@@ -289,6 +289,8 @@ pub struct CellRun {
     pub metrics: CellMetrics,
     /// The log (samples only when kept).
     pub log: CellLog,
+    /// Every tick's inputs and the runtime's outputs, when kept.
+    pub trace: Option<(Vec<InputRecord>, Vec<CellOutput>)>,
 }
 
 /// The cell runtime (see the module's documentation).
@@ -906,7 +908,7 @@ impl<'c> CellRuntime<'c> {
             r.finish(&self.metrics)?;
         }
         self.log.metrics = Some(self.metrics.clone());
-        Ok(CellRun { metrics: self.metrics, log: self.log })
+        Ok(CellRun { metrics: self.metrics, log: self.log, trace: None })
     }
 
     /// Feeds recorded inputs into a fresh runtime of the same cell, plan and

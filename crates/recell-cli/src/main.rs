@@ -42,6 +42,10 @@ enum Command {
     /// Run the cell's executive on real robots over ROS 2 (no ROS installation needed).
     #[cfg(feature = "ros")]
     Ros(cmd::ros::RosArgs),
+    /// The simulated cell on ROS 2 (robot drivers, sensors, operator), in
+    /// lockstep with `recell ros --use-sim-time`.
+    #[cfg(feature = "ros")]
+    RosWorld(cmd::ros_world::RosWorldArgs),
     /// Kinematics of the catalog robots (UR5, UR5e, FR3) or a URDF chain.
     #[command(subcommand)]
     Kin(cmd::kin::KinCommand),
@@ -83,6 +87,8 @@ fn main() -> ExitCode {
         Command::Replay(args) => cmd::cell::replay(args, &out),
         #[cfg(feature = "ros")]
         Command::Ros(args) => cmd::ros::run(args, &out),
+        #[cfg(feature = "ros")]
+        Command::RosWorld(args) => cmd::ros_world::run(args, &out),
         Command::Gaze(c) => cmd::gaze::run(c, &out),
         Command::Kin(c) => cmd::kin::run(c, &out),
         Command::Dyn(c) => cmd::dynamics::run(c, &out),

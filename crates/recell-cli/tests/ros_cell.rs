@@ -77,8 +77,8 @@ fn the_cell_runs_over_ros2_with_cyclonedds() {
     // The recording replays and shows why the robot stopped.
     let log = recell_cell::log::CellLog::from_recording(&recording).unwrap();
     assert!(!log.samples.is_empty());
-    assert!(log.events.iter().any(|e| e.kind == "pose_jump"), "{:?}", log.events);
-    assert!(log.events.iter().any(|e| e.kind == "drive_start"));
+    assert!(log.events.iter().any(|e| e.name() == "pose_jump"), "{:?}", log.events);
+    assert!(log.events.iter().any(|e| e.name() == "drive_start"));
     assert!(log.metrics.is_some());
     std::fs::remove_dir_all(&dir).ok();
     println!("the_cell_runs_over_ros2_with_cyclonedds ok");

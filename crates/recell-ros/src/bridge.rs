@@ -158,6 +158,9 @@ impl<T> Stamped<T> {
     }
 }
 
+/// With a simulated clock, how long a tick waits for the joint states of its time.
+const LOCKSTEP_WAIT: Duration = Duration::from_secs(1);
+
 /// Skeleton messages queued between two ticks at most (older ones are dropped).
 const MAX_QUEUED_SKELETONS: usize = 64;
 
@@ -222,7 +225,7 @@ impl Commands {
     }
 }
 
-fn topic_name(full: &str) -> Result<Name, BridgeError> {
+pub(crate) fn topic_name(full: &str) -> Result<Name, BridgeError> {
     let (ns, base) = match full.rsplit_once('/') {
         Some(("", base)) => ("/", base),
         Some((ns, base)) => (ns, base),
@@ -231,7 +234,7 @@ fn topic_name(full: &str) -> Result<Name, BridgeError> {
     Name::new(ns, base).map_err(|e| BridgeError::Name { name: full.into(), reason: format!("{e:?}") })
 }
 
-fn setup(e: impl std::fmt::Debug) -> BridgeError {
+pub(crate) fn setup(e: impl std::fmt::Debug) -> BridgeError {
     BridgeError::Setup(format!("{e:?}"))
 }
 
@@ -324,7 +327,10 @@ impl RosBridge {
             .reliability_best_effort()
             .durability(Durability::Volatile)
             .history(History::KeepLast { depth: 1 });
-        let camera_sub = optional_topic(&mut node, &t.camera_image, ("sensor_msgs", "Image"), &sensor_qos)?
+        // A simulator in lockstep (a clock topic) publishes its camera
+        // reliably: a lost image would make the run differ from one in process.
+        let camera_qos = if t.clock.is_empty() { sensor_qos } else { qos.clone() };
+        let camera_sub = optional_topic(&mut node, &t.camera_image, ("sensor_msgs", "Image"), &camera_qos)?
             .map(|topic| node.create_subscription(&topic, None))
             .transpose()
             .map_err(setup)?;
@@ -706,6 +712,7 @@ where
 {
     let sim_time = bridge.clock_sub.is_some();
     let mut last_clock: Option<Time> = None;
+    let mut clock_seen: Option<Instant> = None;
     let period = Duration::from_secs_f64(1.0 / rate_hz.max(1.0));
     let mut poll = Poll::new().map_err(setup)?;
     let registry = poll.registry();
@@ -732,7 +739,9 @@ where
         let timeout = next_tick.saturating_duration_since(Instant::now());
         // A signal (the SIGINT/SIGTERM that raises `stop`) interrupts the
         // wait: go round and look at the flag.
-        match poll.poll(&mut events, Some(timeout.min(period))) {
+        // With a simulated clock only new messages matter: sleep until one comes.
+        let wait = if sim_time { period } else { timeout.min(period) };
+        match poll.poll(&mut events, Some(wait)) {
             Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
             other => other.map_err(setup)?,
         }
@@ -743,6 +752,15 @@ where
             if clock.is_none() || clock == last_clock {
                 continue;
             }
+            // A simulator in lockstep publishes the joint states of every
+            // tick before its clock: wait for them (a message of another
+            // topic may overtake one of this), at most LOCKSTEP_WAIT.
+            let joints_stamp = bridge.inputs.joint_state.as_ref().map(|j| j.message.header.stamp);
+            let since = *clock_seen.get_or_insert(now);
+            if joints_stamp != clock && now.saturating_duration_since(since) < LOCKSTEP_WAIT {
+                continue;
+            }
+            clock_seen = None;
             last_clock = clock;
         } else {
             if got == 0 && now < next_tick {

@@ -20,6 +20,7 @@
 pub mod bridge;
 pub mod cell_driver;
 pub mod msg;
+pub mod world_driver;
 
 pub use bridge::{
     BridgeConfig, BridgeError, Commands, Freshness, Inputs, LoopStats, RosBridge, Stamped, Topics, run_loop,

@@ -122,6 +122,15 @@ pub fn in_loopback_netns(test: &str, python_module: &str) -> bool {
         );
         return false;
     }
+    in_loopback_namespace(test)
+}
+
+/// [`in_loopback_netns`] for tests that need no Python peer.
+pub fn in_loopback_namespace(test: &str) -> bool {
+    use std::process::Command;
+    if std::env::var_os(NETNS_CHILD_ENV).is_some() {
+        return true;
+    }
     let probe = Command::new("unshare").args(["-n", "true"]).status();
     if !matches!(probe, Ok(s) if s.success()) {
         eprintln!("SKIPPED: cannot create a network namespace here (unshare -n needs root)");

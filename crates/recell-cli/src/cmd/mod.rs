@@ -12,6 +12,8 @@ pub mod markers;
 pub mod plan;
 #[cfg(feature = "ros")]
 pub mod ros;
+#[cfg(feature = "ros")]
+pub mod ros_world;
 pub mod sim;
 pub mod sim_arm;
 pub mod sweep;

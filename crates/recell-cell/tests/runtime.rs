@@ -1,0 +1,119 @@
+//! The cell runtime on its own: a run's inputs fed back reproduce its
+//! commands bit for bit, and the staleness rules hold whoever drives it.
+
+use recell_cell::cell::Cell;
+use recell_cell::run::{SimOptions, plan, runtime_options, simulate};
+use recell_cell::runtime::{CellInput, CellOutput, CellRuntime, OperatorInterface, RuntimeOptions, Stamped};
+use recell_nav::Pose2;
+
+/// Every number of an output, as bits.
+fn bits(o: &CellOutput) -> Vec<u64> {
+    let mut v = vec![o.base_v_m_s.to_bits(), o.base_omega_rad_s.to_bits()];
+    v.extend(o.arm_joint_velocities.iter().map(|x| x.to_bits()));
+    v.extend([
+        o.arm_joints as u64,
+        o.display.current.map_or(u64::MAX, |k| k as u64),
+        o.display.next.map_or(u64::MAX, |k| k as u64),
+        u64::from(o.display.may_start),
+        u64::from(o.camera_trigger),
+        u64::from(o.plan_request),
+        u64::from(o.held),
+        u64::from(o.done),
+        o.verdict as u64,
+    ]);
+    v
+}
+
+#[test]
+fn the_recorded_inputs_replay_to_the_same_commands_bit_for_bit() {
+    let cell = Cell::bundled().unwrap().with_first_tasks(6).unwrap();
+    let schedule = plan(&cell);
+    let options = SimOptions { keep_inputs: true, operator_work_scale: 1.3, ..SimOptions::default() };
+    let run = simulate(&cell, &schedule, &options, None).unwrap();
+    let (inputs, outputs) = run.trace.expect("the trace was kept");
+    assert_eq!(inputs.len(), outputs.len());
+    assert!(outputs.len() > 10_000, "{} ticks", outputs.len());
+    // The run moved the base and the arm, asked for images, and finished.
+    assert!(outputs.iter().any(|o| o.base_v_m_s.abs() > 0.1));
+    assert!(outputs.iter().any(|o| o.arm().iter().any(|v| v.abs() > 1e-3)));
+    assert!(outputs.iter().any(|o| o.camera_trigger));
+    assert!(inputs.iter().any(|i| i.image.is_some()) && inputs.iter().any(|i| !i.reports.is_empty()));
+    assert!(outputs.last().unwrap().done);
+    let replayed = CellRuntime::replay(&cell, &schedule, runtime_options(&cell, &options), &inputs).unwrap();
+    assert_eq!(replayed.len(), outputs.len());
+    for (k, (a, b)) in outputs.iter().zip(&replayed).enumerate() {
+        assert_eq!(bits(a), bits(b), "tick {k} at {} s differs: {a:?} vs {b:?}", inputs[k].t_s);
+    }
+    // A changed input changes the commands: the replay is not a copy.
+    let mut changed = inputs.clone();
+    for i in changed.iter_mut().skip(200) {
+        if let Some(p) = i.base_pose.as_mut() {
+            p.value.position.y += 0.2;
+        }
+    }
+    let other = CellRuntime::replay(&cell, &schedule, runtime_options(&cell, &options), &changed).unwrap();
+    assert!(outputs.iter().zip(&other).any(|(a, b)| bits(a) != bits(b)));
+}
+
+#[test]
+fn stale_or_missing_base_pose_and_joints_hold_the_robot() {
+    let cell = Cell::bundled().unwrap().with_first_tasks(6).unwrap();
+    let schedule = plan(&cell);
+    let options = RuntimeOptions::for_cell(&cell, OperatorInterface::ByPlan);
+    let mut runtime = CellRuntime::new(&cell, &schedule, options).unwrap();
+    let q = cell.arm_home().unwrap();
+    let mut q_full = q.clone();
+    if cell.file.robot.lock_joint > 0 {
+        q_full.insert(cell.file.robot.lock_joint - 1, cell.file.robot.lock_value_rad);
+    }
+    let start = cell.robot_start();
+    let input = |t: f64, pose_t: Option<f64>, joints_t: Option<f64>| CellInput {
+        t_s: t,
+        base_pose: pose_t.map(|t_s| Stamped { t_s, value: start }),
+        joint_positions: joints_t.map(|t_s| Stamped { t_s, value: q_full.as_slice() }),
+        skeletons: &[],
+        image: None,
+        reports: &[],
+        gazed_zone: None,
+        plan: None,
+        truth: None,
+    };
+    let age = cell.file.ros.max_input_age_s;
+    let fresh = runtime.tick(&input(0.0, Some(0.0), Some(0.0)));
+    assert!(!fresh.held);
+    // Missing pose, missing joints, a pose older than the limit, one from the future.
+    for (k, (pose_t, joints_t)) in
+        [(None, Some(0.01)), (Some(0.01), None), (Some(0.02 - age - 0.01), Some(0.02)), (Some(1.0), Some(0.03))]
+            .into_iter()
+            .enumerate()
+    {
+        let t = 0.01 * (k + 1) as f64;
+        let out = runtime.tick(&input(t, pose_t, joints_t));
+        assert!(out.held, "case {k}");
+        assert_eq!((out.base_v_m_s, out.base_omega_rad_s), (0.0, 0.0));
+        assert!(out.arm().iter().all(|v| *v == 0.0));
+    }
+    let back = runtime.tick(&input(0.06, Some(0.06), Some(0.06)));
+    assert!(!back.held);
+    let events: Vec<&str> = runtime.take_new_events().iter().map(|e| e.name()).collect();
+    assert!(events.contains(&"inputs_stale") && events.contains(&"inputs_fresh"), "{events:?}");
+    assert!(runtime.metrics().stale_ticks >= 4);
+    // A pose that is not finite is no pose.
+    let bad = Pose2::new(f64::NAN, 0.0, 0.0);
+    let out = runtime.tick(&CellInput {
+        base_pose: Some(Stamped { t_s: 0.07, value: bad }),
+        ..input(0.07, Some(0.07), Some(0.07))
+    });
+    assert!(out.held);
+}
+
+#[test]
+fn two_runs_of_the_same_cell_and_seed_are_identical() {
+    let cell = Cell::bundled().unwrap().with_first_tasks(4).unwrap();
+    let schedule = plan(&cell);
+    let options = SimOptions { seed: Some(3), keep_samples: false, ..SimOptions::default() };
+    let a = simulate(&cell, &schedule, &options, None).unwrap();
+    let b = simulate(&cell, &schedule, &options, None).unwrap();
+    assert_eq!(a.log, b.log);
+    assert_eq!(a.metrics, b.metrics);
+}
