@@ -323,7 +323,9 @@ pub struct DetectionRecord {
     /// when no truth is known, as on a real robot).
     pub target_error_mm: Option<f64>,
     /// Error the base's pose estimate alone would have given, mm (against
-    /// the truth in simulation; against the markers on a real robot).
+    /// the truth in simulation; against the markers on a real robot; null
+    /// when unknown).
+    #[serde(with = "maybe")]
     pub odometry_error_mm: f64,
 }
 

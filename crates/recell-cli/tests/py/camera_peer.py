@@ -101,7 +101,8 @@ def main():
                         arm_moving_after += 1
                 q = [qi + d * dt for qi, d in zip(q, a.data)]
         for m in shown_r.take(N=10):
-            if isinstance(m, String) and (not shown or shown[-1] != m.data):
+            # An empty display: nothing for the operator to do now.
+            if isinstance(m, String) and m.data and (not shown or shown[-1] != m.data):
                 shown.append(m.data)
                 report_due = max(t, report_from) + report_after
         if not bogus_sent and t >= 1.0:
