@@ -794,9 +794,13 @@ impl Cell {
 
     /// The arm's home pose, rad, without the locked joint (the chain the
     /// executive drives).
-    pub fn arm_home(&self) -> Result<Vec<f64>, String> {
+    pub fn arm_home(&self) -> Result<Vec<f64>, CellError> {
         let r = &self.file.robot;
-        let arm: recell_kin::Robot = r.arm.parse().map_err(|e| format!("robot.arm: {e}"))?;
+        let arm: recell_kin::Robot = r.arm.parse().map_err(|e: recell_kin::KinError| CellError::Field {
+            file: self.source.clone(),
+            field: "robot.arm".into(),
+            message: e.to_string(),
+        })?;
         let mut q = arm.home();
         if r.lock_joint > 0 {
             q.remove(r.lock_joint - 1);

@@ -13,6 +13,9 @@ pub enum SetupError {
         /// What is wrong.
         message: String,
     },
+    /// The cell file's own error.
+    #[error(transparent)]
+    Cell(#[from] crate::CellError),
     /// The plan has no agent of a kind the cell needs.
     #[error("the plan has no {0} agent")]
     NoAgent(&'static str),

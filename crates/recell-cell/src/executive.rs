@@ -340,7 +340,6 @@ pub struct RobotCommand {
     pub repulsion_ratio: f64,
 }
 
-
 /// Where the robot is in its task.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", tag = "phase")]
@@ -381,7 +380,6 @@ pub enum RobotPhase {
     /// No tasks left.
     Done,
 }
-
 
 /// How long to wait between localisation attempts, s.
 const LOCALISE_RETRY_S: f64 = 1.0;
@@ -485,22 +483,22 @@ pub fn base_operator_distance(pose: &Pose2, radius_m: f64, op: &OperatorCapsules
 /// and its collision spheres (the bundled set, or the cell's file).
 pub fn arm_model(cell: &Cell) -> Result<(Chain, SphereModel), SetupError> {
     let f = &cell.file;
-        let robot: recell_kin::Robot = f.robot.arm.parse().map_err(|e| SetupError::field("robot.arm", e))?;
-        let full = robot.chain();
-        let chain = if f.robot.lock_joint > 0 {
-            full.lock(f.robot.lock_joint, f.robot.lock_value_rad).map_err(|e| SetupError::field("robot.lock_joint", e))?
-        } else {
-            full.clone()
-        };
-        let spheres = match &f.robot.spheres {
-            None => SphereModel::bundled(robot, &full),
-            Some(p) => {
-                let text = std::fs::read_to_string(p)
-                    .map_err(|e| SetupError::File { path: p.display().to_string(), message: e.to_string() })?;
-                SphereModel::from_toml(&text, &full)
-            }
+    let robot: recell_kin::Robot = f.robot.arm.parse().map_err(|e| SetupError::field("robot.arm", e))?;
+    let full = robot.chain();
+    let chain = if f.robot.lock_joint > 0 {
+        full.lock(f.robot.lock_joint, f.robot.lock_value_rad).map_err(|e| SetupError::field("robot.lock_joint", e))?
+    } else {
+        full.clone()
+    };
+    let spheres = match &f.robot.spheres {
+        None => SphereModel::bundled(robot, &full),
+        Some(p) => {
+            let text = std::fs::read_to_string(p)
+                .map_err(|e| SetupError::File { path: p.display().to_string(), message: e.to_string() })?;
+            SphereModel::from_toml(&text, &full)
         }
-        .map_err(|e| SetupError::field("robot.spheres", e))?;
+    }
+    .map_err(|e| SetupError::field("robot.spheres", e))?;
     Ok((chain, spheres))
 }
 
@@ -545,7 +543,8 @@ impl RobotAgent {
             v_max_m_s: n.v_max_m_s,
             gaze: f.gaze.filter(|g| g.enabled),
         };
-        let robot_agent = inst.agents.iter().find(|a| a.kind == AgentKind::Robot).ok_or(SetupError::NoAgent("robot"))?;
+        let robot_agent =
+            inst.agents.iter().find(|a| a.kind == AgentKind::Robot).ok_or(SetupError::NoAgent("robot"))?;
         let mut supervisor = f.safety.supervisor;
         supervisor.log_capacity = supervisor.log_capacity.min(1024);
         let data = ChainData::new(&chain);
@@ -776,7 +775,11 @@ impl RobotAgent {
                 self.jump_hold_until_s = now_s + self.cell_params.pose_jump_hold_s;
                 self.event(
                     now_s,
-                    EventKind::PoseJump { moved_m: moved, elapsed_s: elapsed, hold_s: self.cell_params.pose_jump_hold_s },
+                    EventKind::PoseJump {
+                        moved_m: moved,
+                        elapsed_s: elapsed,
+                        hold_s: self.cell_params.pose_jump_hold_s,
+                    },
                     self.current_task(),
                 );
                 // A new drive plan from the new pose.
@@ -956,11 +959,7 @@ impl RobotAgent {
                 let cmd = nav.step(Some(&pose), dt);
                 if nav.reached() {
                     self.nav = None;
-                    self.event(
-                        now,
-                        EventKind::DriveEnd { position_m: [pose.position.x, pose.position.y] },
-                        Some(task),
-                    );
+                    self.event(now, EventKind::DriveEnd { position_m: [pose.position.x, pose.position.y] }, Some(task));
                     self.phase = self.after_drive(task, now);
                     self.last_base_cmd = BaseCommand::default();
                     return out;

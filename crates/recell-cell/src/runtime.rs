@@ -343,7 +343,7 @@ impl<'c> CellRuntime<'c> {
     /// A runtime for `cell` executing `schedule` (from [`crate::run::plan`]).
     pub fn new(cell: &'c Cell, schedule: &Schedule, options: RuntimeOptions) -> Result<Self, SetupError> {
         let f = &cell.file;
-        let q_home = cell.arm_home().map_err(|e| SetupError::field("robot.arm", e))?;
+        let q_home = cell.arm_home()?;
         let mut agent = RobotAgent::new(cell, &q_home)?;
         agent.set_gaze(options.gaze.or(f.gaze));
         let detector = Detector::new(cell.markers.dictionary, DetectorParams::default())
@@ -360,12 +360,7 @@ impl<'c> CellRuntime<'c> {
         let placed = vec![Sphere::new(Point3::origin(), 0.0); agent.sphere_model().spheres().len()];
         let planned = crate::run::planned_records(cell, schedule);
         let scene = crate::run::static_scene(cell);
-        let log = CellLog {
-            settings: options.settings.clone(),
-            scene,
-            planned,
-            ..CellLog::default()
-        };
+        let log = CellLog { settings: options.settings.clone(), scene, planned, ..CellLog::default() };
         Ok(Self {
             cell,
             dispatch: Dispatcher::new(&cell.instance, schedule),
@@ -595,7 +590,8 @@ impl<'c> CellRuntime<'c> {
                 self.metrics.localisation_failures += 1;
                 let record = DetectionRecord::failed(t, &inst.tasks[task].id, f64::NAN);
                 self.detection(record);
-                let why = LocaliseError::NoImage(format!("no camera image within {} s of the request", self.max_image_age_s));
+                let why =
+                    LocaliseError::NoImage(format!("no camera image within {} s of the request", self.max_image_age_s));
                 self.agent.deliver_localisation(t, Err(why));
             }
         }
@@ -725,9 +721,11 @@ impl<'c> CellRuntime<'c> {
     fn display(&self) -> OperatorDisplay {
         let current = match &self.human {
             HumanSide::Reports(h) => h.running(),
-            HumanSide::ByPlan(_) => self.dispatch.states.iter().position(
-                |s| matches!(s, TaskState::Running { agent: AgentKind::Human, .. }),
-            ),
+            HumanSide::ByPlan(_) => self
+                .dispatch
+                .states
+                .iter()
+                .position(|s| matches!(s, TaskState::Running { agent: AgentKind::Human, .. })),
         };
         let next = self.dispatch.remaining(AgentKind::Human).first().copied();
         OperatorDisplay {
@@ -830,7 +828,8 @@ impl<'c> CellRuntime<'c> {
         let on_schedule = t >= self.next_record_s;
         if on_schedule {
             self.next_record_s = if self.next_record_s.is_finite() {
-                self.next_record_s + self.record_every_s * ((t - self.next_record_s) / self.record_every_s).floor().max(0.0)
+                self.next_record_s
+                    + self.record_every_s * ((t - self.next_record_s) / self.record_every_s).floor().max(0.0)
                     + self.record_every_s
             } else {
                 t + self.record_every_s

@@ -108,11 +108,12 @@ impl<'c> SimWorld<'c> {
         if f.robot.lock_joint > 0 {
             q[f.robot.lock_joint - 1] = f.robot.lock_value_rad;
         }
-        let q_free = cell.arm_home().map_err(|e| SetupError::field("robot.arm", e))?;
+        let q_free = cell.arm_home().map_err(SetupError::from)?;
         let base_model = BaseModel::by_name(&f.robot.base)
             .ok_or_else(|| SetupError::field("robot.base", format!("unknown base '{}'", f.robot.base)))?;
         let base = Base::new(base_model, cell.robot_start());
-        let pose_sensor = Sensor::new(f.robot.nav.pose_sensor).map_err(|e| SetupError::field("robot.nav.pose_sensor", e))?;
+        let pose_sensor =
+            Sensor::new(f.robot.nav.pose_sensor).map_err(|e| SetupError::field("robot.nav.pose_sensor", e))?;
         let camera = cell.marker_camera(seed ^ 0x5eed);
         let mut blind_camera = camera.clone();
         blind_camera.map.markers.clear();
@@ -138,7 +139,8 @@ impl<'c> SimWorld<'c> {
             })
             .collect::<Result<Vec<_>, _>>()
             .map_err(|e| SetupError::field("kinect.sensor", e))?;
-        let human_agent = inst.agents.iter().find(|a| a.kind == AgentKind::Human).ok_or(SetupError::NoAgent("human"))?;
+        let human_agent =
+            inst.agents.iter().find(|a| a.kind == AgentKind::Human).ok_or(SetupError::NoAgent("human"))?;
         let gaze = options.gaze.or(f.gaze).filter(|g| g.enabled);
         let mut gaze_misread = vec![None; inst.tasks.len()];
         for m in gaze_misread.iter_mut() {

@@ -5,9 +5,9 @@
 use std::collections::HashMap;
 
 use recell_cell::cell::{BUNDLED_CELL, Cell, CellError};
-use recell_cell::{Event, EventKind};
 use recell_cell::log::{CellLog, TaskRecord};
 use recell_cell::run::{Faults, PoseJump, SimOptions, plan, simulate};
+use recell_cell::{Event, EventKind};
 use recell_plan::Schedule;
 
 fn short_cell(n: usize) -> (Cell, Schedule) {
@@ -524,7 +524,8 @@ fn markers_lost_for_good_hand_the_robot_task_to_the_operator() {
     assert!(run.metrics.replans >= 1, "{:?}", run.metrics);
     // Every robot task the operator can do went to the operator and was done.
     let inst = &cell.instance;
-    let planned_robot: Vec<&str> = run.log.planned.iter().filter(|t| t.agent == "robot").map(|t| t.task.as_str()).collect();
+    let planned_robot: Vec<&str> =
+        run.log.planned.iter().filter(|t| t.agent == "robot").map(|t| t.task.as_str()).collect();
     for id in planned_robot {
         let k = inst.task_index(id).unwrap();
         if inst.tasks[k].mode(recell_plan::AgentKind::Human).is_some() {

@@ -100,10 +100,8 @@ fn stale_or_missing_base_pose_and_joints_hold_the_robot() {
     assert!(runtime.metrics().stale_ticks >= 4);
     // A pose that is not finite is no pose.
     let bad = Pose2::new(f64::NAN, 0.0, 0.0);
-    let out = runtime.tick(&CellInput {
-        base_pose: Some(Stamped { t_s: 0.07, value: bad }),
-        ..input(0.07, Some(0.07), Some(0.07))
-    });
+    let out = runtime
+        .tick(&CellInput { base_pose: Some(Stamped { t_s: 0.07, value: bad }), ..input(0.07, Some(0.07), Some(0.07)) });
     assert!(out.held);
 }
 

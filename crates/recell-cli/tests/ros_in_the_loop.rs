@@ -86,7 +86,11 @@ fn a_run_over_dds_equals_the_run_in_process() {
     let in_process = simulate(&cell, &schedule, &SimOptions::default(), None).unwrap().log;
 
     let events = |log: &CellLog| -> Vec<(String, Option<String>, f64)> {
-        log.events.iter().filter(|e| e.t_s <= COMPARED_S).map(|e| (e.name().to_string(), e.task.clone(), e.t_s)).collect()
+        log.events
+            .iter()
+            .filter(|e| e.t_s <= COMPARED_S)
+            .map(|e| (e.name().to_string(), e.task.clone(), e.t_s))
+            .collect()
     };
     let (a, b) = (events(&in_process), events(&over_dds));
     println!("{} events compared, the last at {:.2} s", a.len(), a.last().map_or(0.0, |e| e.2));

@@ -66,8 +66,10 @@ pub fn bridge_config(cell: &Cell) -> Result<BridgeConfig, DriverError> {
         .interfaces
         .iter()
         .map(|a| {
-            a.parse()
-                .map_err(|_| DriverError::Config { field: "ros.interfaces", message: format!("'{a}' is not an IP address") })
+            a.parse().map_err(|_| DriverError::Config {
+                field: "ros.interfaces",
+                message: format!("'{a}' is not an IP address"),
+            })
         })
         .collect::<Result<Vec<_>, _>>()?;
     let mut config = BridgeConfig { domain_id: r.domain_id, networks, ..BridgeConfig::default() };
@@ -159,109 +161,117 @@ pub fn run_cell(
     let mut gray = GrayImage { width: 0, height: 0, data: Vec::new() };
     let mut reply: Option<PlanReply> = None;
     let mut solving: Option<mpsc::Receiver<PlanReply>> = None;
-    let stats = run_loop(&mut bridge, cell.file.ros.rate_hz, Freshness::none(), arm_joints, stop, |inputs: &mut Inputs, now| {
-        let t = match (&inputs.clock, sim_time) {
-            (Some(c), true) => c.message.clock.as_secs(),
-            _ => wall_s(now),
-        };
-        let base_pose = inputs.base_pose.as_ref().map(|p| {
-            let pose = &p.message.pose.pose;
-            Stamped {
-                t_s: stamp_s(&p.message.header, p.received),
-                value: Pose2::new(pose.position.x, pose.position.y, pose.yaw()),
-            }
-        });
-        let joint_positions = inputs.joint_state.as_ref().map(|j| {
-            joints.clear();
-            joints.extend_from_slice(&j.message.position);
-            stamp_s(&j.message.header, j.received)
-        });
-        frames.clear();
-        for s in inputs.skeletons.drain(..) {
-            if s.message.poses.len() != JOINT_COUNT {
-                continue;
-            }
-            let mut points = [Point3::origin(); JOINT_COUNT];
-            for (p, pose) in points.iter_mut().zip(&s.message.poses) {
-                *p = Point3::new(pose.position.x, pose.position.y, pose.position.z);
-            }
-            frames.push(SkeletonFrame {
-                time_s: stamp_s(&s.message.header, s.received),
-                camera: camera_index(&s.message.header.frame_id, kinects) as u32,
-                joints: points,
-                states: [TrackingState::Tracked; JOINT_COUNT],
+    let stats = run_loop(
+        &mut bridge,
+        cell.file.ros.rate_hz,
+        Freshness::none(),
+        arm_joints,
+        stop,
+        |inputs: &mut Inputs, now| {
+            let t = match (&inputs.clock, sim_time) {
+                (Some(c), true) => c.message.clock.as_secs(),
+                _ => wall_s(now),
+            };
+            let base_pose = inputs.base_pose.as_ref().map(|p| {
+                let pose = &p.message.pose.pose;
+                Stamped {
+                    t_s: stamp_s(&p.message.header, p.received),
+                    value: Pose2::new(pose.position.x, pose.position.y, pose.yaw()),
+                }
             });
-        }
-        let mut image_t = None;
-        if let Some(image) = inputs.camera_image.as_ref().filter(|i| Some(i.received) != last_image) {
-            last_image = Some(image.received);
-            if let Some(data) = image.message.to_gray() {
-                gray = GrayImage { width: image.message.width as usize, height: image.message.height as usize, data };
-                image_t = Some(stamp_s(&image.message.header, image.received));
-            }
-        }
-        reports.clear();
-        for s in inputs.operator_starts.iter().skip(read_starts) {
-            reports.push(OperatorReport::Started(s.message.clone()));
-        }
-        read_starts = inputs.operator_starts.len();
-        for r in inputs.operator_reports.iter().skip(read_done) {
-            reports.push(OperatorReport::Done(r.message.clone()));
-        }
-        read_done = inputs.operator_reports.len();
-        if let Some(rx) = &solving
-            && let Ok(r) = rx.try_recv()
-        {
-            reply = Some(r);
-            solving = None;
-        }
-        let input = CellInput {
-            t_s: t,
-            base_pose,
-            joint_positions: joint_positions.map(|t_s| Stamped { t_s, value: joints.as_slice() }),
-            skeletons: &frames,
-            image: image_t.map(|t_s| CameraImage { t_s, image: &gray, true_base_pose: None }),
-            reports: &reports,
-            gazed_zone: None,
-            plan: reply.as_ref(),
-            truth: None,
-        };
-        let out = runtime.tick(&input);
-        reply = None;
-        if out.plan_request
-            && solving.is_none()
-            && let Some(request) = runtime.plan_request()
-        {
-            if sim_time {
-                reply = Some(request.solve());
-            } else {
-                let request = request.clone();
-                let (tx, rx) = mpsc::channel();
-                std::thread::spawn(move || {
-                    let _ = tx.send(request.solve());
+            let joint_positions = inputs.joint_state.as_ref().map(|j| {
+                joints.clear();
+                joints.extend_from_slice(&j.message.position);
+                stamp_s(&j.message.header, j.received)
+            });
+            frames.clear();
+            for s in inputs.skeletons.drain(..) {
+                if s.message.poses.len() != JOINT_COUNT {
+                    continue;
+                }
+                let mut points = [Point3::origin(); JOINT_COUNT];
+                for (p, pose) in points.iter_mut().zip(&s.message.poses) {
+                    *p = Point3::new(pose.position.x, pose.position.y, pose.position.z);
+                }
+                frames.push(SkeletonFrame {
+                    time_s: stamp_s(&s.message.header, s.received),
+                    camera: camera_index(&s.message.header.frame_id, kinects) as u32,
+                    joints: points,
+                    states: [TrackingState::Tracked; JOINT_COUNT],
                 });
-                solving = Some(rx);
             }
-        }
-        for e in runtime.take_new_events() {
-            on_event(e);
-        }
-        let inst = &cell.instance;
-        let next = out.display.next.map_or(String::new(), |k| {
-            if out.display.may_start { format!("{} ready", inst.tasks[k].id) } else { inst.tasks[k].id.clone() }
-        });
-        Some(Commands {
-            base: Twist {
-                linear: Vector3 { x: out.base_v_m_s, y: 0.0, z: 0.0 },
-                angular: Vector3 { x: 0.0, y: 0.0, z: out.base_omega_rad_s },
-            },
-            arm_joint_velocities: out.arm().to_vec(),
-            operator_task: Some(runtime.display_text(&out.display).unwrap_or_default()),
-            operator_next: Some(next),
-            camera_trigger: out.camera_trigger,
-            tick: None,
-        })
-    })?;
+            let mut image_t = None;
+            if let Some(image) = inputs.camera_image.as_ref().filter(|i| Some(i.received) != last_image) {
+                last_image = Some(image.received);
+                if let Some(data) = image.message.to_gray() {
+                    gray =
+                        GrayImage { width: image.message.width as usize, height: image.message.height as usize, data };
+                    image_t = Some(stamp_s(&image.message.header, image.received));
+                }
+            }
+            reports.clear();
+            for s in inputs.operator_starts.iter().skip(read_starts) {
+                reports.push(OperatorReport::Started(s.message.clone()));
+            }
+            read_starts = inputs.operator_starts.len();
+            for r in inputs.operator_reports.iter().skip(read_done) {
+                reports.push(OperatorReport::Done(r.message.clone()));
+            }
+            read_done = inputs.operator_reports.len();
+            if let Some(rx) = &solving
+                && let Ok(r) = rx.try_recv()
+            {
+                reply = Some(r);
+                solving = None;
+            }
+            let input = CellInput {
+                t_s: t,
+                base_pose,
+                joint_positions: joint_positions.map(|t_s| Stamped { t_s, value: joints.as_slice() }),
+                skeletons: &frames,
+                image: image_t.map(|t_s| CameraImage { t_s, image: &gray, true_base_pose: None }),
+                reports: &reports,
+                gazed_zone: None,
+                plan: reply.as_ref(),
+                truth: None,
+            };
+            let out = runtime.tick(&input);
+            reply = None;
+            if out.plan_request
+                && solving.is_none()
+                && let Some(request) = runtime.plan_request()
+            {
+                if sim_time {
+                    reply = Some(request.solve());
+                } else {
+                    let request = request.clone();
+                    let (tx, rx) = mpsc::channel();
+                    std::thread::spawn(move || {
+                        let _ = tx.send(request.solve());
+                    });
+                    solving = Some(rx);
+                }
+            }
+            for e in runtime.take_new_events() {
+                on_event(e);
+            }
+            let inst = &cell.instance;
+            let next = out.display.next.map_or(String::new(), |k| {
+                if out.display.may_start { format!("{} ready", inst.tasks[k].id) } else { inst.tasks[k].id.clone() }
+            });
+            Some(Commands {
+                base: Twist {
+                    linear: Vector3 { x: out.base_v_m_s, y: 0.0, z: 0.0 },
+                    angular: Vector3 { x: 0.0, y: 0.0, z: out.base_omega_rad_s },
+                },
+                arm_joint_velocities: out.arm().to_vec(),
+                operator_task: Some(runtime.display_text(&out.display).unwrap_or_default()),
+                operator_next: Some(next),
+                camera_trigger: out.camera_trigger,
+                tick: None,
+            })
+        },
+    )?;
     let phase = runtime.agent().phase;
     let status = runtime.agent().status();
     let run = runtime.finish()?;

@@ -203,7 +203,8 @@ pub fn run_world(cell: &Cell, options: &SimOptions, until_s: f64) -> Result<Worl
     }
     let node = WorldNode::new(bridge_config(cell)?)?;
     node.wait_matched(MATCH_TIMEOUT)?;
-    let mut world = SimWorld::new(cell, options).map_err(|e| DriverError::Config { field: "cell", message: e.to_string() })?;
+    let mut world =
+        SimWorld::new(cell, options).map_err(|e| DriverError::Config { field: "cell", message: e.to_string() })?;
     let inst = &cell.instance;
     let arm_joints = world.joint_positions().len();
     let mut received = Received { out: CellOutput::zero(arm_joints) };
@@ -268,9 +269,7 @@ pub fn run_world(cell: &Cell, options: &SimOptions, until_s: f64) -> Result<Worl
         node.clock.publish(Clock { clock: stamp }).map_err(publish_error(CLOCK_TOPIC))?;
         // recell's commands for this tick.
         wait_for_tick(&node, stamp, inst, &mut received)?;
-        world
-            .apply(&received.out)
-            .map_err(|e| DriverError::Config { field: "cell", message: e.to_string() })?;
+        world.apply(&received.out).map_err(|e| DriverError::Config { field: "cell", message: e.to_string() })?;
         received.out.camera_trigger = false;
         ticks += 1;
     }
@@ -328,7 +327,10 @@ fn wait_for_tick(
         if Instant::now() > deadline {
             return Err(DriverError::Config {
                 field: "ros",
-                message: format!("recell ros did not acknowledge the tick at {:.3} s within {TICK_TIMEOUT:?}", stamp.as_secs()),
+                message: format!(
+                    "recell ros did not acknowledge the tick at {:.3} s within {TICK_TIMEOUT:?}",
+                    stamp.as_secs()
+                ),
             });
         }
         std::thread::sleep(Duration::from_micros(50));
