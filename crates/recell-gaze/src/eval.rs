@@ -12,6 +12,8 @@ use recell_kin::{Chain, ChainData, forward_kinematics};
 use serde::Serialize;
 
 use crate::GazeError;
+use crate::blink::{BlinkConfig, BlinkCounts, BlinkGate, MAX_RELEASE};
+use crate::calibrate::EyeOffsets;
 use crate::controller::{FollowerConfig, GazeFollower, GazeInput, Mode};
 use crate::filter::{FilterSpec, GazeFilter};
 use crate::openface::GazeSample;
@@ -58,6 +60,8 @@ pub struct RunConfig {
     pub reset_gap_s: f64,
     /// Ticks run after the last sample, s.
     pub tail_s: f64,
+    /// Blink removal before the mapping.
+    pub blinks: BlinkConfig,
 }
 
 impl Default for RunConfig {
@@ -70,6 +74,7 @@ impl Default for RunConfig {
             stale_after_s: 1.0,
             reset_gap_s: 1.0,
             tail_s: 2.0,
+            blinks: BlinkConfig::default(),
         }
     }
 }
@@ -102,10 +107,13 @@ pub struct FilteredSample {
     pub filtered_xy: [f64; 2],
 }
 
-/// The per-tick pipeline: filter, controller and simulated arm.
+/// The per-tick pipeline: calibration correction, blink gate, mapping,
+/// filter, controller and simulated arm.
 #[derive(Debug, Clone)]
 pub struct FollowLoop {
     config: RunConfig,
+    correction: Option<EyeOffsets>,
+    blinks: BlinkGate,
     mapping: TargetMapping,
     filter: GazeFilter,
     follower: GazeFollower,
@@ -136,6 +144,8 @@ impl FollowLoop {
             chain,
             data,
             config,
+            correction: None,
+            blinks: BlinkGate::new(config.blinks),
             mapping,
             latest: None,
             latest_raw: None,
@@ -148,11 +158,42 @@ impl FollowLoop {
         &self.follower
     }
 
+    /// Applies a per-person calibration of the eyes' gaze to every sample.
+    pub fn with_correction(mut self, correction: Option<EyeOffsets>) -> Self {
+        self.correction = correction;
+        self
+    }
+
+    /// What the blink gate removed so far.
+    pub fn blink_counts(&self) -> BlinkCounts {
+        self.blinks.counts()
+    }
+
     /// Takes a valid sample that arrived at `arrival_t` (the sample's own
-    /// timestamp drives the filter). Returns the filtered point, if the gaze
-    /// meets the work plane.
-    pub fn push_sample(&mut self, sample: &GazeSample, arrival_t: f64) -> Option<FilteredSample> {
+    /// timestamp drives the filter). Blink samples are dropped; `record`
+    /// gets the filtered point of every sample the blink gate passes on
+    /// that meets the work plane. Any sample, blink or not, shows that the
+    /// tracker is alive.
+    pub fn push_sample(&mut self, sample: &GazeSample, arrival_t: f64, mut record: impl FnMut(FilteredSample)) {
         self.last_fresh_t = arrival_t;
+        let sample = match &self.correction {
+            Some(c) => c.apply(sample),
+            None => *sample,
+        };
+        let mut released = [None; MAX_RELEASE];
+        let mut count = 0;
+        self.blinks.push(&sample, |s| {
+            released[count] = Some(*s);
+            count += 1;
+        });
+        for s in released[..count].iter().flatten() {
+            if let Some(f) = self.feed(s) {
+                record(f);
+            }
+        }
+    }
+
+    fn feed(&mut self, sample: &GazeSample) -> Option<FilteredSample> {
         match self.mapping.target(sample) {
             GazeTarget::Point(p) => {
                 let f = self.filter.filter(sample.timestamp_s, Vector2::new(p.x, p.y));
@@ -202,41 +243,48 @@ pub struct Trace {
     pub ticks: Vec<Tick>,
     /// Every sample that met the work plane.
     pub samples: Vec<FilteredSample>,
+    /// What the blink gate removed.
+    pub blinks: BlinkCounts,
 }
 
 /// Replays recorded samples on the control clock: the tick at `t` sees
 /// every sample with a timestamp up to `t`.
 pub fn run_replay(chain: Chain, samples: &[GazeSample], config: RunConfig) -> Result<Trace, GazeError> {
-    run_replay_with_mapping(chain, samples, config, TargetMapping::Ray(config.mapping))
+    run_replay_with_mapping(chain, samples, config, TargetMapping::Ray(config.mapping), None)
 }
 
-/// [`run_replay`] with samples mapped by `mapping`.
+/// [`run_replay`] with samples mapped by `mapping`, after a per-person
+/// `correction` of the eyes' gaze when one is given.
 pub fn run_replay_with_mapping(
     chain: Chain,
     samples: &[GazeSample],
     config: RunConfig,
     mapping: TargetMapping,
+    correction: Option<EyeOffsets>,
 ) -> Result<Trace, GazeError> {
-    let mut pipeline = FollowLoop::with_mapping(chain, config, mapping)?;
+    let mut pipeline = FollowLoop::with_mapping(chain, config, mapping)?.with_correction(correction);
     let dt = 1.0 / config.rate_hz;
     let (Some(first), Some(last)) = (samples.first(), samples.last()) else {
-        return Ok(Trace { ticks: Vec::new(), samples: Vec::new() });
+        return Ok(Trace { ticks: Vec::new(), samples: Vec::new(), blinks: BlinkCounts::default() });
     };
     let start = first.timestamp_s;
     let end = last.timestamp_s.max(start) + config.tail_s;
     let count = ((end - start) / dt).ceil() as usize;
-    let mut trace = Trace { ticks: Vec::with_capacity(count + 1), samples: Vec::with_capacity(samples.len()) };
+    let mut trace = Trace {
+        ticks: Vec::with_capacity(count + 1),
+        samples: Vec::with_capacity(samples.len()),
+        blinks: BlinkCounts::default(),
+    };
     let mut next = 0;
     for k in 0..=count {
         let t = start + k as f64 * dt;
         while next < samples.len() && samples[next].timestamp_s <= t {
-            if let Some(f) = pipeline.push_sample(&samples[next], samples[next].timestamp_s) {
-                trace.samples.push(f);
-            }
+            pipeline.push_sample(&samples[next], samples[next].timestamp_s, |f| trace.samples.push(f));
             next += 1;
         }
         trace.ticks.push(pipeline.tick(t));
     }
+    trace.blinks = pipeline.blink_counts();
     Ok(trace)
 }
 

@@ -1,7 +1,10 @@
 //! Gaze-driven arm control (dissertation sections 4.1 and 4.3).
 //!
-//! - [`openface`]: the CSV OpenFace 2.0's FeatureExtraction writes, from a
-//!   finished file, standard input, or a file still being written.
+//! - [`openface`]: the CSV OpenFace 2.0's FeatureExtraction and
+//!   FaceLandmarkVidMulti write, from a finished file, standard input, or a
+//!   file still being written.
+//! - [`blink`]: blink samples removed (AU45, or the gaze's own excursion).
+//! - [`calibrate`]: the per-person calibration from fixations on known points.
 //! - [`target`]: from a sample to the gaze point on the work plane in the
 //!   robot base frame (gaze ray and camera calibration, or the angle mapping).
 //! - [`filter`]: moving mean and One Euro filter on the timestamped stream.
@@ -10,6 +13,8 @@
 //!   OpenFace-format rows; [`eval`]: the experiment loop and its metrics.
 #![warn(missing_docs)]
 
+pub mod blink;
+pub mod calibrate;
 pub mod controller;
 pub mod error;
 pub mod eval;
@@ -22,6 +27,10 @@ pub mod target;
 pub use controller::{FollowerConfig, FollowerOutput, GazeFollower, GazeInput, Mode};
 pub use error::GazeError;
 pub use filter::{FilterSpec, GazeFilter, MovingMean, OneEuro, OneEuroParams};
-pub use openface::{Columns, GazeSample, ReadResult, ReaderConfig, SkipCounts, TailReader, read_all};
+pub use blink::{BlinkConfig, BlinkCounts, BlinkGate, BlinkSource};
+pub use calibrate::{CalibrationPoint, EyeOffsets, GazeCalibration, calibrate};
+pub use openface::{
+    ColumnSet, Columns, FaceChoice, GazeSample, HeadPose, ReadResult, ReaderConfig, SkipCounts, TailReader, read_all,
+};
 pub use sim::SimUr5;
 pub use target::{AngleMapping, GazeRayMapping, GazeTarget, LinearAngleMapping, SetupGeometry};

@@ -241,6 +241,40 @@ pub struct SynthConfig {
     pub noise: NoiseModel,
     /// Write `", "` between fields as OpenFace up to 2.0.x did.
     pub spaced_header: bool,
+    /// Column groups and artefacts of real files.
+    pub artefacts: Artefacts,
+}
+
+/// Which columns are written and which artefacts of real OpenFace files
+/// are reproduced.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Artefacts {
+    /// Write the pose columns (`-pose`).
+    pub pose: bool,
+    /// Write the action units (`-aus`): `AU45_r` follows the lids' closure
+    /// during a blink (peak 0.5–4 per blink), `AU45_c` is 1 where
+    /// `AU45_r ≥ 1`.
+    pub aus: bool,
+    /// Write the 2D and 3D eye landmarks.
+    pub eye_landmarks: bool,
+    /// Rows before this time are OpenFace's constant garbage on a lost
+    /// face: `success = 0`, confidence 0.00, gaze angles (0.014, 0.195),
+    /// `pose_Tz` 28,614,018 mm, s.
+    pub garbage_start_s: f64,
+    /// Rows in the last this many seconds carry confidence 0.03 and the
+    /// last good gaze, stale but plausible, s.
+    pub stale_tail_s: f64,
+    /// A second person (FaceLandmarkVidMulti, `face_id` 1) in every frame,
+    /// written after the operator, looking at a fixed point away from the
+    /// bench.
+    pub second_face: bool,
+}
+
+impl Default for Artefacts {
+    /// `-gaze -pose -aus`, no garbage, no stale tail, one face.
+    fn default() -> Self {
+        Self { pose: true, aus: true, eye_landmarks: true, garbage_start_s: 0.0, stale_tail_s: 0.0, second_face: false }
+    }
 }
 
 impl Default for SynthConfig {
@@ -258,6 +292,7 @@ impl Default for SynthConfig {
             second_lap_fixations: 4,
             noise: NoiseModel::default(),
             spaced_header: false,
+            artefacts: Artefacts::default(),
         }
     }
 }
@@ -369,6 +404,9 @@ pub struct SynthSummary {
     pub per_eye_mean_error_deg: f64,
     /// Mean angular error of the two eyes' mean direction, deg.
     pub binocular_mean_error_deg: f64,
+    /// The session's per-person offset of each eye's gaze angles (common
+    /// and per-eye bias; what a calibration should find), `[eye][axis]`, deg.
+    pub eye_offset_deg: [[f64; 2]; 2],
 }
 
 /// OpenFace's gaze angles of a camera-frame direction (its convention: a
@@ -382,7 +420,7 @@ pub fn direction_from_angles(angle_x: f64, angle_y: f64) -> Vector3<f64> {
     Vector3::new(angle_x.tan(), angle_y.tan(), -1.0).normalize()
 }
 
-fn header(spaced: bool) -> String {
+fn header(spaced: bool, a: &Artefacts) -> String {
     let mut names: Vec<String> = ["frame", "face_id", "timestamp", "confidence", "success"].map(String::from).to_vec();
     for eye in 0..2 {
         for axis in ["x", "y", "z"] {
@@ -391,16 +429,22 @@ fn header(spaced: bool) -> String {
     }
     names.push("gaze_angle_x".into());
     names.push("gaze_angle_y".into());
-    for axis in ["x", "y", "X", "Y", "Z"] {
-        for k in 0..EYE_LANDMARKS {
-            names.push(format!("eye_lmk_{axis}_{k}"));
+    if a.eye_landmarks {
+        for axis in ["x", "y", "X", "Y", "Z"] {
+            for k in 0..EYE_LANDMARKS {
+                names.push(format!("eye_lmk_{axis}_{k}"));
+            }
         }
     }
-    for n in ["pose_Tx", "pose_Ty", "pose_Tz", "pose_Rx", "pose_Ry", "pose_Rz"] {
-        names.push(n.into());
+    if a.pose {
+        for n in ["pose_Tx", "pose_Ty", "pose_Tz", "pose_Rx", "pose_Ry", "pose_Rz"] {
+            names.push(n.into());
+        }
     }
-    names.extend(AU_REGRESSION.iter().map(|a| format!("{a}_r")));
-    names.extend(AU_CLASS.iter().map(|a| format!("{a}_c")));
+    if a.aus {
+        names.extend(AU_REGRESSION.iter().map(|a| format!("{a}_r")));
+        names.extend(AU_CLASS.iter().map(|a| format!("{a}_c")));
+    }
     names.join(if spaced { ", " } else { "," })
 }
 
@@ -411,7 +455,13 @@ pub fn write_session(config: &SynthConfig, out: &mut impl Write) -> std::io::Res
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
     let script = Script::plan(config, &mut rng);
     let sep = if config.spaced_header { ", " } else { "," };
-    writeln!(out, "{}", header(config.spaced_header))?;
+    let art = config.artefacts;
+    writeln!(out, "{}", header(config.spaced_header, &art))?;
+    // AU45's intensity per blink from its own stream, so that the column
+    // choice leaves the gaze of a seed unchanged.
+    let mut au_rng = ChaCha8Rng::seed_from_u64(config.seed ^ 0x0a45_0a45);
+    let mut au45_peak = au_rng.random_range(0.5..4.0);
+    let mut last_good: Option<Vec<String>> = None;
     let g = &config.geometry;
     let camera_from_base = g.base_from_camera().inverse();
     let eyes = g.eyes_in_base();
@@ -481,10 +531,12 @@ pub fn write_session(config: &SynthConfig, out: &mut impl Write) -> std::io::Res
         // A blink pulls both eyes' gaze down (+y, down, in the camera frame).
         while blinks && t >= blink_start + n.blink_duration_s {
             blink_start += n.blink_duration_s + blink_interval(&mut rng);
+            au45_peak = au_rng.random_range(0.5..4.0);
         }
         let u = (t - blink_start) / n.blink_duration_s;
-        if blinks && (0.0..1.0).contains(&u) {
-            common[1] += n.blink_drop_deg * (PI * u).sin();
+        let closure = if blinks && (0.0..1.0).contains(&u) { (PI * u).sin() } else { 0.0 };
+        if closure > 0.0 {
+            common[1] += n.blink_drop_deg * closure;
         }
         let vergence = [
             eye_bias[0] + n.vergence_deg * unit.sample(&mut rng),
@@ -567,29 +619,69 @@ pub fn write_session(config: &SynthConfig, out: &mut impl Write) -> std::io::Res
             lmk3.push(p3.coords * 1000.0);
         }
         let fmt1 = |v: f64| if zero { "0.0".to_string() } else { format!("{v:.1}") };
-        fields.extend(lmk2.iter().map(|l| fmt1(l.0)));
-        fields.extend(lmk2.iter().map(|l| fmt1(l.1)));
-        for axis in 0..3 {
-            fields.extend(lmk3.iter().map(|l| fmt1(l[axis])));
+        if art.eye_landmarks {
+            fields.extend(lmk2.iter().map(|l| fmt1(l.0)));
+            fields.extend(lmk2.iter().map(|l| fmt1(l.1)));
+            for axis in 0..3 {
+                fields.extend(lmk3.iter().map(|l| fmt1(l[axis])));
+            }
         }
         // Head pose: position (mm) and a rotation facing the work area.
         let look = camera_from_base.rotation * (target - head);
         let (yaw, pitch) = (look.x.atan2(-look.z) * 0.3, look.y.atan2(-look.z) * 0.5);
-        for v in head_in_camera.coords.iter() {
-            fields.push(fmt1(v * 1000.0));
+        if art.pose {
+            for v in head_in_camera.coords.iter() {
+                fields.push(fmt1(v * 1000.0));
+            }
+            for v in [pitch, yaw, 0.02 * (0.2 * t).sin()] {
+                fields.push(if zero { "0.000".into() } else { format!("{v:.3}") });
+            }
         }
-        for v in [pitch, yaw, 0.02 * (0.2 * t).sin()] {
-            fields.push(if zero { "0.000".into() } else { format!("{v:.3}") });
-        }
-        for _ in AU_REGRESSION {
+        // The AU draws are made whether or not they are written.
+        let au45_r = if zero { 0.0 } else { au45_peak * closure };
+        let mut aus = Vec::with_capacity(AU_REGRESSION.len() + AU_CLASS.len());
+        for name in AU_REGRESSION {
             let v: f64 = if zero { 0.0 } else { rng.random_range(0.0..0.8f64).powi(2) };
-            fields.push(format!("{v:.2}"));
+            aus.push(format!("{:.2}", if name == "AU45" { au45_r.max(v * 0.3) } else { v }));
         }
-        for _ in AU_CLASS {
+        for name in AU_CLASS {
             let v = if !zero && rng.random_bool(0.1) { 1.0 } else { 0.0 };
-            fields.push(format!("{v:.1}"));
+            let v = if name == "AU45" { f64::from(u8::from(au45_r >= 1.0)) } else { v };
+            aus.push(format!("{v:.1}"));
+        }
+        if art.aus {
+            fields.extend(aus);
+        }
+        if t < art.garbage_start_s {
+            garbage_row(&mut fields, &art);
+            failed += u64::from(!failure);
+        } else if t > duration - art.stale_tail_s {
+            // Stale: the last good row's values at confidence 0.03.
+            if let Some(good) = &last_good {
+                fields[3..].clone_from_slice(&good[3..]);
+                fields[3] = "0.03".into();
+            }
+        } else if !zero && !nan {
+            last_good = Some(fields.clone());
         }
         writeln!(out, "{}", fields.join(sep))?;
+        if art.second_face {
+            // A colleague looking at a fixed point beside the camera.
+            let mut other = fields.clone();
+            if let Some(good) = &last_good {
+                other.clone_from_slice(good);
+            }
+            other[0] = frame.to_string();
+            other[1] = "1".into();
+            other[2] = format!("{t:.3}");
+            let away = direction_from_angles(0.45, -0.1);
+            for (k, v) in [away.x, away.y, away.z, away.x, away.y, away.z].iter().enumerate() {
+                other[5 + k] = format!("{v:.6}");
+            }
+            other[11] = "0.450".into();
+            other[12] = "-0.100".into();
+            writeln!(out, "{}", other.join(sep))?;
+        }
         t += dt;
     }
     let summary = SynthSummary {
@@ -598,8 +690,32 @@ pub fn write_session(config: &SynthConfig, out: &mut impl Write) -> std::io::Res
         duration_s: duration,
         per_eye_mean_error_deg: per_eye_sum / per_eye_n.max(1) as f64,
         binocular_mean_error_deg: bino_sum / (per_eye_n / 2).max(1) as f64,
+        eye_offset_deg: [
+            [common_bias[0] + eye_bias[0], common_bias[1] + eye_bias[1]],
+            [common_bias[0] - eye_bias[0], common_bias[1] - eye_bias[1]],
+        ],
     };
     Ok((script, summary))
+}
+
+/// Overwrites a row with the constant garbage OpenFace writes on a lost
+/// face in some files (seen in a real recording: success 0, confidence
+/// 0.00, gaze angles (0.014, 0.195), `pose_Tz` 28,614,018 mm).
+fn garbage_row(fields: &mut [String], art: &Artefacts) {
+    fields[3] = "0.00".into();
+    fields[4] = "0".into();
+    let g = direction_from_angles(0.014, 0.195);
+    for (k, v) in [g.x, g.y, g.z, g.x, g.y, g.z].iter().enumerate() {
+        fields[5 + k] = format!("{v:.6}");
+    }
+    fields[11] = "0.014".into();
+    fields[12] = "0.195".into();
+    if art.pose {
+        let pose_start = 13 + if art.eye_landmarks { 5 * EYE_LANDMARKS } else { 0 };
+        for (k, v) in ["-1843.2", "4411.7", "28614018.0", "0.512", "-0.103", "3.096"].iter().enumerate() {
+            fields[pose_start + k] = (*v).into();
+        }
+    }
 }
 
 /// Writes the script as CSV: `fixation,start_s,end_s,saccade_s,x_m,y_m`

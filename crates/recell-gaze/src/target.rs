@@ -43,10 +43,12 @@ pub struct GazeRayMapping {
 }
 
 impl GazeRayMapping {
-    /// The gaze point for one sample.
+    /// The gaze point for one sample; `Away` for a sample without head
+    /// pose (a file written without `-pose` has no ray origin).
     pub fn target(&self, sample: &GazeSample) -> GazeTarget {
+        let Some(head) = sample.head else { return GazeTarget::Away };
         let direction_in_camera = sample.gaze_0_in_camera + sample.gaze_1_in_camera;
-        self.target_from_ray(&Point3::from(sample.head_in_camera_m), &direction_in_camera)
+        self.target_from_ray(&Point3::from(head.position_in_camera_m), &direction_in_camera)
     }
 
     /// The gaze point of a ray given in the camera frame (direction need not
@@ -263,8 +265,13 @@ mod tests {
             gaze_0_in_camera: -Vector3::z(),
             gaze_1_in_camera: -Vector3::z(),
             gaze_angle_rad: nalgebra::Vector2::new(x, y),
-            head_in_camera_m: Vector3::new(0.0, 0.0, 0.8),
-            head_rotation_rad: Vector3::zeros(),
+            head: Some(crate::openface::HeadPose {
+                position_in_camera_m: Vector3::new(0.0, 0.0, 0.8),
+                rotation_rad: Vector3::zeros(),
+            }),
+            eye_centres_in_camera_m: None,
+            au45_intensity: None,
+            au45_present: None,
         }
     }
 
@@ -313,8 +320,13 @@ mod tests {
                 gaze_0_in_camera: d.normalize(),
                 gaze_1_in_camera: d.normalize(),
                 gaze_angle_rad: Vector2::new(d.x.atan2(-d.z), d.y.atan2(-d.z)),
-                head_in_camera_m: eyes.coords,
-                head_rotation_rad: Vector3::zeros(),
+                head: Some(crate::openface::HeadPose {
+                    position_in_camera_m: eyes.coords,
+                    rotation_rad: Vector3::zeros(),
+                }),
+                eye_centres_in_camera_m: None,
+                au45_intensity: None,
+                au45_present: None,
             };
             let GazeTarget::Point(p) = linear.target(&sample) else { panic!("angle mapping is never away") };
             assert!((p.x - point[0]).hypot(p.y - point[1]) < tolerance, "{point:?} → {p}");

@@ -40,7 +40,7 @@ fn errors_at_rest(config: &SynthConfig, script: &Script, samples: &[GazeSample])
         if seg.fixation.is_none() || s.timestamp_s < seg.start_s + seg.saccade_s + 0.1 {
             continue;
         }
-        let head = base_from_camera * Point3::from(s.head_in_camera_m);
+        let head = base_from_camera * Point3::from(s.head.expect("pose columns").position_in_camera_m);
         let p = script.point_at(s.timestamp_s);
         let truth: Vector3<f64> = camera_from_base.rotation * (Point3::new(p.x, p.y, 0.0) - head);
         let (tx, ty) = gaze_angles(&truth);

@@ -46,8 +46,9 @@ fn extra_columns_in_another_order() {
     assert_eq!(s.gaze_angle_rad.y, 0.25);
     assert_eq!(s.gaze_0_in_camera.x, 0.05);
     assert_eq!(s.gaze_1_in_camera.z, -0.9);
-    assert!((s.head_in_camera_m.z - 0.6005).abs() < 1e-12);
-    assert_eq!(s.head_rotation_rad.z, 0.01);
+    let head = s.head.expect("pose columns");
+    assert!((head.position_in_camera_m.z - 0.6005).abs() < 1e-12);
+    assert_eq!(head.rotation_rad.z, 0.01);
 }
 
 #[test]
