@@ -10,7 +10,9 @@
 //!   whose `AU45_c` is 1 or whose `AU45_r` reaches
 //!   [`BlinkConfig::au45_intensity_min`] is a blink sample and is dropped.
 //!   No delay.
-//! - **The gaze itself**, when the file has no AU45: a sample that looks
+//! - **The gaze itself**, on every sample AU45 does not mark (all of them
+//!   when the file has no AU45: weak blinks stay under AU45's threshold
+//!   while the gaze still drops): a sample that looks
 //!   down by more than [`BlinkConfig::drop_min_rad`] from the last passed
 //!   sample (and moved less than that sideways) is held back. If a later
 //!   sample returns to within that distance of where the gaze was while the
@@ -35,7 +37,9 @@ pub const MAX_RELEASE: usize = HOLD + 1;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum BlinkSource {
-    /// AU45 when the sample has it, else the gaze.
+    /// AU45 when the sample has it, and the gaze's excursion on the samples
+    /// AU45 calls open (a weak blink's AU45 stays under the threshold while
+    /// the gaze still drops).
     Auto,
     /// AU45 only (samples without it pass).
     ActionUnit,
@@ -63,7 +67,12 @@ pub struct BlinkConfig {
 
 impl Default for BlinkConfig {
     fn default() -> Self {
-        Self { source: BlinkSource::Auto, au45_intensity_min: 1.0, drop_min_rad: 2f64.to_radians(), max_duration_s: 0.3 }
+        Self {
+            source: BlinkSource::Auto,
+            au45_intensity_min: 1.0,
+            drop_min_rad: 2f64.to_radians(),
+            max_duration_s: 0.3,
+        }
     }
 }
 
@@ -115,8 +124,15 @@ impl BlinkGate {
         match self.config.source {
             BlinkSource::Off => emit(sample),
             BlinkSource::ActionUnit => self.push_au(sample, &mut emit),
-            BlinkSource::Auto if has_au => self.push_au(sample, &mut emit),
-            BlinkSource::Auto | BlinkSource::Gaze => self.push_gaze(sample, &mut emit),
+            BlinkSource::Gaze => self.push_gaze(sample, &mut emit),
+            BlinkSource::Auto if !has_au => self.push_gaze(sample, &mut emit),
+            BlinkSource::Auto => {
+                let mut open = None;
+                self.push_au(sample, &mut |s: &GazeSample| open = Some(*s));
+                if let Some(s) = open {
+                    self.push_gaze(&s, &mut emit);
+                }
+            }
         }
     }
 

@@ -271,11 +271,8 @@ fn fit_affine(windows: &[Window], used: &[bool], tcp_z: f64) -> Result<LinearAng
     };
     let inverse = normal.try_inverse().ok_or_else(degenerate)?;
     let [cx, cy] = rhs.map(|r| inverse * r);
-    let mapping = LinearAngleMapping {
-        origin_xy: [cx[0], cy[0]],
-        gains_m_per_rad: [[cx[1], cx[2]], [cy[1], cy[2]]],
-        tcp_z,
-    };
+    let mapping =
+        LinearAngleMapping { origin_xy: [cx[0], cy[0]], gains_m_per_rad: [[cx[1], cx[2]], [cy[1], cy[2]]], tcp_z };
     mapping.validate().map_err(|_| degenerate())?;
     Ok(mapping)
 }
@@ -402,12 +399,8 @@ mod tests {
         assert!((c.gaze_angle_rad.x - a[0]).abs() < 1e-12);
         // With the head rolled 90°, the head-frame x offset acts along camera y.
         let rolled = HeadPose { rotation_rad: Vector3::new(0.0, 0.0, std::f64::consts::FRAC_PI_2), ..head };
-        let straight = GazeSample {
-            head: Some(rolled),
-            gaze_0_in_camera: -Vector3::z(),
-            gaze_1_in_camera: -Vector3::z(),
-            ..s
-        };
+        let straight =
+            GazeSample { head: Some(rolled), gaze_0_in_camera: -Vector3::z(), gaze_1_in_camera: -Vector3::z(), ..s };
         let only_x = EyeOffsets { eye_offsets_deg: [[2.0, 0.0], [2.0, 0.0]], head_frame: true };
         let a = angles(&only_x.apply(&straight).gaze_0_in_camera);
         assert!(a[0].abs() < 1e-9 && (a[1].abs() - 2f64.to_radians()).abs() < 1e-9, "{a:?}");

@@ -475,7 +475,7 @@ pub struct FilterQuality {
 }
 
 /// The gaze lag and jitter of `filter` on `samples` without simulating the
-/// arm: the same pipeline as [`run_replay`] (mapping, filter with resets,
+/// arm: the same pipeline as [`run_replay`] (blink gate, mapping, filter with resets,
 /// the held point going stale) on the grid [`evaluate`] correlates on
 /// (every other control tick), so the numbers equal those of a full run;
 /// fast enough to sweep filter parameters.
@@ -502,23 +502,28 @@ pub fn filter_quality(
     let (mut reference, mut response) = (Vec::with_capacity(count / every + 1), Vec::with_capacity(count / every + 1));
     let mut filtered = Vec::with_capacity(samples.len());
     let (mut next, mut held, mut fresh_t): (usize, Option<[f64; 2]>, f64) = (0, None, f64::NEG_INFINITY);
+    let mut gate = BlinkGate::new(config.blinks);
+    let mut released = Vec::with_capacity(MAX_RELEASE);
     for k in 0..=count {
         let t = start + k as f64 * dt;
         while next < samples.len() && samples[next].timestamp_s <= t {
-            let sample = &samples[next];
-            fresh_t = sample.timestamp_s;
-            held = match config.mapping.target(sample) {
-                GazeTarget::Point(p) => {
-                    let f = filter.filter(sample.timestamp_s, Vector2::new(p.x, p.y));
-                    filtered.push(FilteredSample {
-                        t: sample.timestamp_s,
-                        raw_xy: [p.x, p.y],
-                        filtered_xy: [f.x, f.y],
-                    });
-                    Some([f.x, f.y])
-                }
-                GazeTarget::Away => None,
-            };
+            fresh_t = samples[next].timestamp_s;
+            released.clear();
+            gate.push(&samples[next], |s| released.push(*s));
+            for sample in &released {
+                held = match config.mapping.target(sample) {
+                    GazeTarget::Point(p) => {
+                        let f = filter.filter(sample.timestamp_s, Vector2::new(p.x, p.y));
+                        filtered.push(FilteredSample {
+                            t: sample.timestamp_s,
+                            raw_xy: [p.x, p.y],
+                            filtered_xy: [f.x, f.y],
+                        });
+                        Some([f.x, f.y])
+                    }
+                    GazeTarget::Away => None,
+                };
+            }
             next += 1;
         }
         if k % every == 0 {

@@ -24,11 +24,11 @@ pub mod sim;
 pub mod synth;
 pub mod target;
 
+pub use blink::{BlinkConfig, BlinkCounts, BlinkGate, BlinkSource};
+pub use calibrate::{CalibrationPoint, EyeOffsets, GazeCalibration, calibrate};
 pub use controller::{FollowerConfig, FollowerOutput, GazeFollower, GazeInput, Mode};
 pub use error::GazeError;
 pub use filter::{FilterSpec, GazeFilter, MovingMean, OneEuro, OneEuroParams};
-pub use blink::{BlinkConfig, BlinkCounts, BlinkGate, BlinkSource};
-pub use calibrate::{CalibrationPoint, EyeOffsets, GazeCalibration, calibrate};
 pub use openface::{
     ColumnSet, Columns, FaceChoice, GazeSample, HeadPose, ReadResult, ReaderConfig, SkipCounts, TailReader, read_all,
 };

@@ -327,10 +327,10 @@ impl Columns {
             return RowOutcome::Skipped(SkipReason::Malformed);
         }
         let vec3 = |v: &[f64]| Vector3::new(v[0], v[1], v[2]);
-        let head = self.set.pose.then(|| HeadPose {
-            position_in_camera_m: vec3(&pose[0..3]) * 1e-3,
-            rotation_rad: vec3(&pose[3..6]),
-        });
+        let head = self
+            .set
+            .pose
+            .then(|| HeadPose { position_in_camera_m: vec3(&pose[0..3]) * 1e-3, rotation_rad: vec3(&pose[3..6]) });
         let eye_centres_in_camera_m = self
             .set
             .eye_landmarks_3d

@@ -243,6 +243,10 @@ pub struct SynthConfig {
     pub spaced_header: bool,
     /// Column groups and artefacts of real files.
     pub artefacts: Artefacts,
+    /// The person: when given, the per-session biases are drawn from this
+    /// seed instead of `seed`, so that two sessions (a calibration and a
+    /// task) can share one person.
+    pub person_seed: Option<u64>,
 }
 
 /// Which columns are written and which artefacts of real OpenFace files
@@ -293,6 +297,7 @@ impl Default for SynthConfig {
             noise: NoiseModel::default(),
             spaced_header: false,
             artefacts: Artefacts::default(),
+            person_seed: None,
         }
     }
 }
@@ -407,6 +412,8 @@ pub struct SynthSummary {
     /// The session's per-person offset of each eye's gaze angles (common
     /// and per-eye bias; what a calibration should find), `[eye][axis]`, deg.
     pub eye_offset_deg: [[f64; 2]; 2],
+    /// Blinks that started within the session.
+    pub blinks: u64,
 }
 
 /// OpenFace's gaze angles of a camera-frame direction (its convention: a
@@ -462,6 +469,7 @@ pub fn write_session(config: &SynthConfig, out: &mut impl Write) -> std::io::Res
     let mut au_rng = ChaCha8Rng::seed_from_u64(config.seed ^ 0x0a45_0a45);
     let mut au45_peak = au_rng.random_range(0.5..4.0);
     let mut last_good: Option<Vec<String>> = None;
+    let mut blink_count = 0u64;
     let g = &config.geometry;
     let camera_from_base = g.base_from_camera().inverse();
     let eyes = g.eyes_in_base();
@@ -472,8 +480,13 @@ pub fn write_session(config: &SynthConfig, out: &mut impl Write) -> std::io::Res
         let phi = rng.random_range(0.0..2.0 * PI);
         [magnitude * phi.cos(), magnitude * phi.sin()]
     };
-    let eye_bias = random_direction(&mut rng, n.eye_bias_deg);
-    let common_bias = random_direction(&mut rng, n.common_bias_deg);
+    let mut eye_bias = random_direction(&mut rng, n.eye_bias_deg);
+    let mut common_bias = random_direction(&mut rng, n.common_bias_deg);
+    if let Some(person) = config.person_seed {
+        let mut person_rng = ChaCha8Rng::seed_from_u64(person);
+        eye_bias = random_direction(&mut person_rng, n.eye_bias_deg);
+        common_bias = random_direction(&mut person_rng, n.common_bias_deg);
+    }
     let mut drift = [0.0f64; 2];
     // Frame errors (common, then per eye), started in their stationary
     // distribution when they are correlated; drawn anew each frame otherwise.
@@ -530,6 +543,7 @@ pub fn write_session(config: &SynthConfig, out: &mut impl Write) -> std::io::Res
         }
         // A blink pulls both eyes' gaze down (+y, down, in the camera frame).
         while blinks && t >= blink_start + n.blink_duration_s {
+            blink_count += 1;
             blink_start += n.blink_duration_s + blink_interval(&mut rng);
             au45_peak = au_rng.random_range(0.5..4.0);
         }
@@ -690,6 +704,7 @@ pub fn write_session(config: &SynthConfig, out: &mut impl Write) -> std::io::Res
         duration_s: duration,
         per_eye_mean_error_deg: per_eye_sum / per_eye_n.max(1) as f64,
         binocular_mean_error_deg: bino_sum / (per_eye_n / 2).max(1) as f64,
+        blinks: blink_count + u64::from(blinks && blink_start <= t),
         eye_offset_deg: [
             [common_bias[0] + eye_bias[0], common_bias[1] + eye_bias[1]],
             [common_bias[0] - eye_bias[0], common_bias[1] - eye_bias[1]],
