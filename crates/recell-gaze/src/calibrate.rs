@@ -10,7 +10,7 @@
 //! - for the **angle mapping**, the affine map `[x, y] = o + G a` from the
 //!   gaze angles to the bench point (least squares over the fixations);
 //! - for the **plane mapping** (the gaze ray), per-eye angular offsets
-//!   ([`EyeOffsets`]): the median difference, over the fixations, between
+//!   ([`EyeOffsets`]): the mean over the fixations of the median difference between
 //!   each eye's measured gaze angles and those of the ray from that eye's
 //!   centre (the mean of its 3D eye landmarks, else the head position) to
 //!   the point. The offsets are taken in the head frame (`pose_R*`), so a
@@ -291,8 +291,8 @@ fn eye_angles(s: &GazeSample, point: &Point3<f64>, ray: &GazeRayMapping) -> Opti
     }))
 }
 
-/// Per-eye offsets: the median over windows of each window's median
-/// angular difference.
+/// Per-eye offsets: the mean over the used windows of each window's
+/// median angular difference.
 fn fit_offsets(windows: &[Window], used: &[bool], ray: &GazeRayMapping) -> EyeOffsets {
     let mut per_window: [[Vec<f64>; 2]; 2] = Default::default();
     for (w, _) in windows.iter().zip(used).filter(|(_, u)| **u) {
@@ -317,8 +317,9 @@ fn fit_offsets(windows: &[Window], used: &[bool], ray: &GazeRayMapping) -> EyeOf
     let mut eye_offsets_deg = [[0.0; 2]; 2];
     for eye in 0..2 {
         for axis in 0..2 {
-            if !per_window[eye][axis].is_empty() {
-                eye_offsets_deg[eye][axis] = median(&mut per_window[eye][axis]).to_degrees();
+            let v = &per_window[eye][axis];
+            if !v.is_empty() {
+                eye_offsets_deg[eye][axis] = (v.iter().sum::<f64>() / v.len() as f64).to_degrees();
             }
         }
     }

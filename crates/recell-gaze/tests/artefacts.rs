@@ -259,7 +259,9 @@ fn blinks_without_au45_are_found_in_the_gaze() {
         eprintln!("{what}: leaks {leaks}, none {raw_leaks}; found {found} of {truth}");
         assert!(raw_leaks > 50, "{what}: unfiltered, blinks move the goal: {raw_leaks} ticks");
         assert!(leaks * 8 <= raw_leaks, "{what}: {leaks} ticks with a blink in the goal (none: {raw_leaks})");
-        assert!(found >= truth / 2, "{what}: found {found} of {truth}");
+        // At 2–3 Hz a 0.2 s blink falls on a sample about half the time.
+        let seen = if what == "2–3 Hz" { truth / 4 } else { truth * 3 / 4 };
+        assert!(found >= seen, "{what}: found {found} of {truth}");
     }
 }
 
