@@ -7,12 +7,12 @@
 //! over frames, blinks pulling the gaze down), at either rate; and the
 //! synthetic OpenFace has the ~9° per-eye error of 4.1.2 as a session bias.
 
-use recell_gaze::FilterSpec;
 use recell_gaze::eval::{
     COMPARISON_SEEDS, ComparisonCase, ComparisonRow, RunConfig, compare, comparison_cases, comparison_filters,
     filter_quality, synthetic_sessions, tuned_one_euro,
 };
 use recell_gaze::synth::{NoiseModel, SynthConfig, write_session};
+use recell_gaze::{BlinkConfig, BlinkSource, FilterSpec};
 
 fn chain() -> recell_kin::Chain {
     recell_kin::ur5().with_tool(recell_kin::catalog::rg2_tool())
@@ -189,23 +189,29 @@ fn with_half_the_white_frame_noise_one_euro_reaches_it_at_the_loop_rate() {
 }
 
 #[test]
-fn without_the_blink_artefact_and_with_half_the_frame_noise_one_euro_reaches_it_at_the_loop_rate() {
+fn with_half_the_frame_noise_one_euro_reaches_it_at_the_loop_rate_once_blinks_are_removed() {
     // The verdict turns on two magnitudes the sources do not give: with the
     // default's structure (frame error correlated over 0.1 s, outliers) but
-    // half its frame noise and no blink artefact, the setting the sweep
-    // picked for it on seeds 101–132 reaches the goal at 2–3 Hz; with the blinks
-    // (at half size too) the same setting does not.
+    // half its frame noise, the setting the sweep picked for it on seeds
+    // 101–132 reaches the goal at 2–3 Hz without the blink artefact, and
+    // with it (at half size too) once the blink gate removes the blinks;
+    // with the gate off it does not.
     let case = comparison_cases()[0];
     let half = case.synth.noise.with_frame_noise_scaled(0.5);
     let filters = [FilterSpec::Mean { window: 5 }, "one-euro:0.02,1,30".parse().unwrap()];
+    let reaches = |case: &ComparisonCase, synth: &SynthConfig, what: &str| {
+        let q = lag_and_jitter(case, synth, &filters);
+        let ((m5_lag, m5_jitter), (lag, jitter)) = (q[0], q[1]);
+        eprintln!("{what}: lag ×{:.2}, jitter ×{:.2}", lag / m5_lag, jitter / m5_jitter);
+        jitter <= m5_jitter && lag <= m5_lag / 3.0
+    };
     let quiet = SynthConfig { noise: NoiseModel { blink_drop_deg: 0.0, ..half }, ..case.synth };
-    let q = lag_and_jitter(&case, &quiet, &filters);
-    let ((m5_lag, m5_jitter), (lag, jitter)) = (q[0], q[1]);
-    eprintln!("no blinks: lag ×{:.2}, jitter ×{:.2}", lag / m5_lag, jitter / m5_jitter);
-    assert!(jitter <= m5_jitter && lag <= m5_lag / 3.0, "lag {lag} vs {m5_lag}, jitter {jitter} vs {m5_jitter}");
+    assert!(reaches(&case, &quiet, "no blinks"));
     let blinking = SynthConfig { noise: half, ..case.synth };
-    let q = lag_and_jitter(&case, &blinking, &filters);
-    let ((m5_lag, m5_jitter), (lag, jitter)) = (q[0], q[1]);
-    eprintln!("blinks: lag ×{:.2}, jitter ×{:.2}", lag / m5_lag, jitter / m5_jitter);
-    assert!(!(jitter <= m5_jitter && lag <= m5_lag / 3.0), "lag {lag} vs {m5_lag}, jitter {jitter} vs {m5_jitter}");
+    assert!(reaches(&case, &blinking, "blinks removed"));
+    let ungated = ComparisonCase {
+        run: RunConfig { blinks: BlinkConfig { source: BlinkSource::Off, ..BlinkConfig::default() }, ..case.run },
+        ..case
+    };
+    assert!(!reaches(&ungated, &blinking, "blinks kept"));
 }

@@ -1,7 +1,8 @@
-//! `recell gaze follow|simulate`: the gaze-following UR5 of section 4.3 on
-//! the simulated arm, from an OpenFace 2.0 CSV (a finished file, a file
-//! OpenFace is still writing, or standard input), and the synthetic
-//! OpenFace generator.
+//! `recell gaze follow|calibrate|simulate`: the gaze-following UR5 of
+//! section 4.3 on the simulated arm, from an OpenFace 2.0 CSV (a finished
+//! file, a file OpenFace is still writing, or standard input); the
+//! per-person calibration from fixations on known bench points; and the
+//! synthetic OpenFace generator.
 
 use std::fs::File;
 use std::io::{BufReader, BufWriter, Write};
@@ -15,7 +16,9 @@ use recell_gaze::eval::{
 };
 use recell_gaze::synth::{Script, SynthConfig, read_script, write_script, write_session};
 use recell_gaze::{
-    FilterSpec, GazeFollower, LinearAngleMapping, ReaderConfig, SetupGeometry, SkipCounts, TailReader, read_all,
+    BlinkConfig, BlinkCounts, BlinkSource, CalibrationPoint, EyeOffsets, FaceChoice, FilterSpec, GazeCalibration,
+    GazeFollower, LinearAngleMapping, ReadResult, ReaderConfig, SetupGeometry, SkipCounts, TailReader, calibrate,
+    read_all,
 };
 use recell_io::plot::{ChartSpec, Series, line_chart};
 use recell_kin::Chain;
@@ -28,6 +31,8 @@ use crate::output::{Output, bad_input};
 pub enum GazeCommand {
     /// Drive the simulated UR5 from an OpenFace CSV and report lag, jitter and tracking.
     Follow(FollowArgs),
+    /// Fit a per-person calibration from fixations on K ≥ 5 known bench points.
+    Calibrate(CalibrateArgs),
     /// Write a synthetic OpenFace 2.0 CSV of an operator tracing a rectangle.
     Simulate(SimulateArgs),
 }
@@ -75,9 +80,71 @@ pub struct FollowArgs {
     /// Rows with a lower tracker confidence are skipped.
     #[arg(long, default_value_t = 0.75)]
     pub min_confidence: f64,
+    /// Follow this face_id (FaceLandmarkVidMulti); default: the face of the
+    /// first row that passes the success and confidence gates.
+    #[arg(long)]
+    pub face_id: Option<u32>,
+    /// Blink removal: auto (AU45 when the file has it, else the gaze's
+    /// downward excursion), au45, gaze or off.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub blinks: BlinkArg,
+    /// A calibration written by `recell gaze calibrate` (its angle mapping
+    /// with --mapping angle, its eye offsets with --mapping plane).
+    #[arg(long)]
+    pub calibration: Option<PathBuf>,
     /// Folder for the plots (figs. 4.12–4.17) and the trace CSV.
     #[arg(long)]
     pub out: Option<PathBuf>,
+}
+
+/// Blink removal on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum BlinkArg {
+    /// AU45 when present, else the gaze.
+    Auto,
+    /// AU45 only.
+    Au45,
+    /// The gaze's downward excursion only.
+    Gaze,
+    /// None.
+    Off,
+}
+
+impl From<BlinkArg> for BlinkSource {
+    fn from(b: BlinkArg) -> Self {
+        match b {
+            BlinkArg::Auto => Self::Auto,
+            BlinkArg::Au45 => Self::ActionUnit,
+            BlinkArg::Gaze => Self::Gaze,
+            BlinkArg::Off => Self::Off,
+        }
+    }
+}
+
+/// Arguments of `recell gaze calibrate`.
+#[derive(Debug, Args)]
+pub struct CalibrateArgs {
+    /// OpenFace CSV of the calibration session.
+    #[arg(long)]
+    pub openface: PathBuf,
+    /// The fixations: CSV `fixation,start_s,end_s,saccade_s,x_m,y_m` (the
+    /// script format `gaze simulate` writes as `.truth.csv`; rows with an
+    /// empty fixation are ignored), times on the OpenFace clock, points on
+    /// the bench in the robot base frame.
+    #[arg(long)]
+    pub points: PathBuf,
+    /// Samples this long after each saccade's end are left out, s.
+    #[arg(long, default_value_t = 0.3)]
+    pub settle: f64,
+    /// Rows with a lower tracker confidence are skipped.
+    #[arg(long, default_value_t = 0.75)]
+    pub min_confidence: f64,
+    /// Follow this face_id; default: the first confidently tracked face.
+    #[arg(long)]
+    pub face_id: Option<u32>,
+    /// The TOML to write (read by `gaze follow --calibration`).
+    #[arg(long)]
+    pub out: PathBuf,
 }
 
 /// How a sample becomes a target point.
@@ -186,6 +253,7 @@ pub fn scenario_config(scenario: Scenario, seed: u64) -> SynthConfig {
 pub fn run(command: GazeCommand, out: &Output) -> anyhow::Result<()> {
     match command {
         GazeCommand::Follow(args) => follow(args, out),
+        GazeCommand::Calibrate(args) => calibrate_command(args, out),
         GazeCommand::Simulate(args) => simulate(args, out),
     }
 }
@@ -257,40 +325,70 @@ fn follow_report(args: &FollowArgs, out: &Output) -> anyhow::Result<(serde_json:
     if stdin && args.live {
         return Err(bad_input("--live follows a file; standard input is read as it comes without it"));
     }
-    let reader_config = ReaderConfig { min_confidence: args.min_confidence, ..ReaderConfig::default() };
-    let config =
-        RunConfig { filter, stale_after_s: args.stale_after, reset_gap_s: args.stale_after, ..RunConfig::default() };
+    let reader_config = reader_config(args.min_confidence, args.face_id);
+    let config = RunConfig {
+        filter,
+        stale_after_s: args.stale_after,
+        reset_gap_s: args.stale_after,
+        blinks: BlinkConfig { source: args.blinks.into(), ..BlinkConfig::default() },
+        ..RunConfig::default()
+    };
+    let calibration = match &args.calibration {
+        Some(path) => Some(read_calibration(path)?),
+        None => None,
+    };
+    if calibration.is_some() && args.mapping == MappingKind::Angle && args.angle_config.is_some() {
+        return Err(bad_input("--calibration and --angle-config both give the angle mapping; use one"));
+    }
     let truth_path = args.truth.clone().or_else(|| {
         let p = truth_path_for(&args.openface);
         (!stdin && p.exists()).then_some(p)
     });
-    let mapping = target_mapping(
+    let mut mapping = target_mapping(
         args.mapping,
         args.angle_config.as_deref(),
         args.angle_gains.as_deref(),
         args.angle_origin.as_deref(),
         &config,
     )?;
-    let chain = ur5_rg2();
-    let (trace, rows_read, skipped) = if args.live {
-        run_live(args, chain.clone(), config, mapping, reader_config, out)?
-    } else {
-        let name = args.openface.display().to_string();
-        let read = if stdin {
-            read_all(std::io::stdin().lock(), "stdin", &reader_config)
-        } else {
-            let file = File::open(&args.openface).map_err(|e| bad_input(format!("{name}: {e}")))?;
-            read_all(BufReader::new(file), &name, &reader_config)
-        };
-        let read = read.map_err(|e| match e {
-            recell_gaze::GazeError::Io { .. } => anyhow::Error::new(e),
-            other => bad_input(format!("{name}: {other}")),
-        })?;
-        if read.samples.is_empty() {
-            return Err(bad_input(format!("{name}: no valid OpenFace rows ({} read, all skipped)", read.rows_read)));
+    let mut correction: Option<EyeOffsets> = None;
+    if let Some(c) = &calibration {
+        match args.mapping {
+            MappingKind::Angle => {
+                let mut m = c.angle;
+                if let Some(g) = &args.angle_gains {
+                    let [xx, xy, yx, yy] = parse_floats::<4>(g, "--angle-gains")?;
+                    m.gains_m_per_rad = [[xx, xy], [yx, yy]];
+                }
+                if let Some(o) = &args.angle_origin {
+                    m.origin_xy = parse_floats::<2>(o, "--angle-origin")?;
+                }
+                mapping = TargetMapping::Angle(m);
+            }
+            MappingKind::Plane => {
+                correction = Some(c.plane.ok_or_else(|| {
+                    bad_input(format!(
+                        "{}: no [plane] section (the calibration session had no pose columns): use --mapping angle",
+                        args.calibration.as_ref().map_or(String::new(), |p| p.display().to_string())
+                    ))
+                })?);
+            }
         }
-        let trace = run_replay_with_mapping(chain.clone(), &read.samples, config, mapping)?;
-        (trace, read.rows_read, read.skipped)
+    }
+    let chain = ur5_rg2();
+    let name = args.openface.display().to_string();
+    let (trace, rows_read, skipped, followed_face, partial_pending) = if args.live {
+        run_live(args, chain.clone(), config, mapping, correction, reader_config, out)?
+    } else {
+        let read = read_openface(&args.openface, &reader_config)?;
+        if args.mapping == MappingKind::Plane && !read.columns.pose {
+            return Err(bad_input(format!(
+                "{name}: no pose columns (OpenFace run without -pose): the plane mapping needs the head position; \
+                 use --mapping angle"
+            )));
+        }
+        let trace = run_replay_with_mapping(chain.clone(), &read.samples, config, mapping, correction)?;
+        (trace, read.rows_read, read.skipped, read.followed_face, false)
     };
     let script = match &truth_path {
         Some(p) => {
@@ -313,6 +411,10 @@ fn follow_report(args: &FollowArgs, out: &Output) -> anyhow::Result<(serde_json:
         "rows_read": rows_read,
         "rows_skipped": skipped.total(),
         "skipped": skipped,
+        "followed_face": followed_face,
+        "partial_line_pending": partial_pending,
+        "blinks": trace.blinks,
+        "calibration": args.calibration.as_ref().map(|p| p.display().to_string()),
         "lag_s": metrics.lag_s,
         "tcp_lag_s": metrics.tcp_lag_s,
         "jitter_rest_m": metrics.jitter_rest_m,
@@ -324,7 +426,11 @@ fn follow_report(args: &FollowArgs, out: &Output) -> anyhow::Result<(serde_json:
         "max_tcp_speed_m_s": metrics.max_tcp_speed_m_s,
         "plots": plots,
     });
-    let text = human_summary(args, &filter, rows_read, &skipped, &metrics, script.is_some(), &plots);
+    let mut text = human_summary(args, &filter, rows_read, &skipped, &metrics, script.is_some(), &plots);
+    text += &format!(
+        "  blinks removed: {} ({} samples dropped, {} delayed)\n",
+        trace.blinks.blinks, trace.blinks.samples_dropped, trace.blinks.samples_delayed
+    );
     Ok((doc, text))
 }
 
@@ -374,12 +480,14 @@ fn run_live(
     chain: Chain,
     config: RunConfig,
     mapping: TargetMapping,
+    correction: Option<EyeOffsets>,
     reader_config: ReaderConfig,
     out: &Output,
-) -> anyhow::Result<(Trace, u64, SkipCounts)> {
+) -> anyhow::Result<LiveResult> {
     let mut reader = TailReader::new(&args.openface, reader_config);
-    let mut pipeline = FollowLoop::with_mapping(chain, config, mapping)?;
-    let mut trace = Trace { ticks: Vec::new(), samples: Vec::new() };
+    let mut pipeline = FollowLoop::with_mapping(chain, config, mapping)?.with_correction(correction);
+    let mut trace = Trace { ticks: Vec::new(), samples: Vec::new(), blinks: BlinkCounts::default() };
+    let mut followed_face = None;
     let mut new = Vec::new();
     let period = Duration::from_secs_f64(1.0 / config.rate_hz);
     let start = Instant::now();
@@ -402,11 +510,16 @@ fn run_live(
             out.status(&format!("waiting for {} to appear…", args.openface.display()));
             waiting_reported = true;
         }
+        if reader.column_set().is_some_and(|c| !c.pose) && matches!(mapping, TargetMapping::Ray(_)) {
+            return Err(bad_input(format!(
+                "{}: no pose columns (OpenFace run without -pose): use --mapping angle",
+                args.openface.display()
+            )));
+        }
         for sample in &new {
             clock_offset.get_or_insert(now - sample.timestamp_s);
-            if let Some(f) = pipeline.push_sample(sample, now) {
-                trace.samples.push(f);
-            }
+            followed_face = Some(sample.face_id);
+            pipeline.push_sample(sample, now, |f| trace.samples.push(f));
         }
         let tick = pipeline.tick(now);
         // Ticks are recorded on OpenFace's clock (that of the samples and of
@@ -426,7 +539,127 @@ fn run_live(
             std::thread::sleep(wait);
         }
     }
-    Ok((trace, reader.rows_read(), reader.skipped()))
+    trace.blinks = pipeline.blink_counts();
+    Ok((trace, reader.rows_read(), reader.skipped(), followed_face, reader.pending_bytes() > 0))
+}
+
+/// What a live run gives: the trace, rows read, rows skipped, the face
+/// followed and whether a cut-off last line was left unread.
+type LiveResult = (Trace, u64, SkipCounts, Option<u32>, bool);
+
+/// The reader settings of the flags.
+fn reader_config(min_confidence: f64, face_id: Option<u32>) -> ReaderConfig {
+    ReaderConfig { min_confidence, face: face_id.map_or(FaceChoice::FirstTracked, FaceChoice::Id) }
+}
+
+/// Reads a finished OpenFace file or standard input (`-`); bad content is
+/// bad input naming the source.
+fn read_openface(path: &Path, config: &ReaderConfig) -> anyhow::Result<ReadResult> {
+    let name = path.display().to_string();
+    let read = if path.as_os_str() == "-" {
+        read_all(std::io::stdin().lock(), "stdin", config)
+    } else {
+        let file = File::open(path).map_err(|e| bad_input(format!("{name}: {e}")))?;
+        read_all(BufReader::new(file), &name, config)
+    };
+    let read = read.map_err(|e| match e {
+        recell_gaze::GazeError::Io { .. } => anyhow::Error::new(e),
+        other => bad_input(format!("{name}: {other}")),
+    })?;
+    if read.samples.is_empty() {
+        return Err(bad_input(format!("{name}: no valid OpenFace rows ({} read, all skipped)", read.rows_read)));
+    }
+    Ok(read)
+}
+
+/// Reads a calibration TOML.
+fn read_calibration(path: &Path) -> anyhow::Result<GazeCalibration> {
+    let text = std::fs::read_to_string(path).map_err(|e| bad_input(format!("{}: {e}", path.display())))?;
+    let c: GazeCalibration = toml::from_str(&text).map_err(|e| bad_input(format!("{}: {e}", path.display())))?;
+    c.angle.validate().map_err(|e| bad_input(format!("{}: [angle]: {e}", path.display())))?;
+    if let Some(p) = &c.plane
+        && p.eye_offsets_deg.iter().flatten().any(|v| !v.is_finite())
+    {
+        return Err(bad_input(format!("{}: [plane] eye_offsets_deg: values must be finite", path.display())));
+    }
+    Ok(c)
+}
+
+fn calibrate_command(args: CalibrateArgs, out: &Output) -> anyhow::Result<()> {
+    let (doc, text) = calibrate_report(&args)?;
+    out.emit(&doc, || text)
+}
+
+/// Runs `gaze calibrate`: writes the TOML, returns the JSON and the summary.
+fn calibrate_report(args: &CalibrateArgs) -> anyhow::Result<(serde_json::Value, String)> {
+    if !(args.settle >= 0.0 && args.settle.is_finite()) {
+        return Err(bad_input("--settle must be a non-negative number of seconds"));
+    }
+    if !(0.0..=1.0).contains(&args.min_confidence) {
+        return Err(bad_input("--min-confidence must be in [0, 1]"));
+    }
+    let read = read_openface(&args.openface, &reader_config(args.min_confidence, args.face_id))?;
+    let text = std::fs::read_to_string(&args.points).map_err(|e| bad_input(format!("{}: {e}", args.points.display())))?;
+    let script = read_script(&text).map_err(|e| bad_input(format!("{}: {e}", args.points.display())))?;
+    let points: Vec<CalibrationPoint> = script
+        .segments
+        .iter()
+        .filter(|s| s.fixation.is_some())
+        .map(|s| CalibrationPoint {
+            point_xy_m: s.point_xy_m,
+            start_s: s.start_s + s.saccade_s + args.settle,
+            end_s: s.end_s,
+        })
+        .collect();
+    let run = RunConfig::default();
+    let result = calibrate(&read.samples, &points, &run.mapping, run.mapping.tcp_z)
+        .map_err(|e| bad_input(format!("{} with {}: {e}", args.openface.display(), args.points.display())))?;
+    let toml_text = toml::to_string(&result).context("serialising the calibration")?;
+    if let Some(parent) = args.out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
+    }
+    std::fs::write(&args.out, toml_text).with_context(|| format!("writing {}", args.out.display()))?;
+    let r = &result.report;
+    let doc = json!({
+        "openface": args.openface.display().to_string(),
+        "points_file": args.points.display().to_string(),
+        "out": args.out.display().to_string(),
+        "points": points.len(),
+        "points_used": r.points_used,
+        "samples_rejected": r.samples_rejected,
+        "angle": result.angle,
+        "plane": result.plane,
+        "angle_rms_deg": r.angle_rms_deg,
+        "angle_rms_m": r.angle_rms_m,
+        "plane_rms_deg": r.plane_rms_deg,
+        "plane_rms_m": r.plane_rms_m,
+        "per_point": r.points,
+    });
+    let mut text = format!(
+        "gaze calibrate {}: {} of {} points used, {} samples rejected\n  angle mapping: residual RMS {:.2}° ({:.1} mm on the bench)\n",
+        args.openface.display(),
+        r.points_used,
+        points.len(),
+        r.samples_rejected,
+        r.angle_rms_deg,
+        r.angle_rms_m * 1e3
+    );
+    match (&result.plane, r.plane_rms_deg, r.plane_rms_m) {
+        (Some(p), Some(deg), m) => {
+            let o = p.eye_offsets_deg;
+            text += &format!(
+                "  plane mapping: eye offsets ({:.2}°, {:.2}°) and ({:.2}°, {:.2}°), residual RMS {deg:.2}° ({} on the bench)\n",
+                o[0][0],
+                o[0][1],
+                o[1][0],
+                o[1][1],
+                m.map_or("n/a".into(), |m| format!("{:.1} mm", m * 1e3))
+            );
+        }
+        _ => text += "  plane mapping: not fitted (no pose columns)\n",
+    }
+    text += &format!("  wrote {}\n", args.out.display());
+    Ok((doc, text))
 }
 
 /// The plots of figs. 4.12–4.17: gaze and TCP paths in the plane, x and y
@@ -510,6 +743,9 @@ mod tests {
             stale_after: 1.0,
             idle_timeout: 5.0,
             min_confidence: 0.75,
+            face_id: None,
+            blinks: BlinkArg::Auto,
+            calibration: None,
             out: None,
         }
     }
@@ -590,6 +826,68 @@ mod tests {
         let swapped = FollowArgs { angle_gains: Some("1.9,0,0,-1.9".into()), ..angle_args };
         let (bad, _) = follow_report(&swapped, &out).unwrap();
         assert!(bad["tracking_error_rms_m"].as_f64().unwrap() > ep + 0.1, "{bad}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn a_file_without_pose_columns_follows_with_the_angle_mapping_only() {
+        use recell_gaze::synth::Artefacts;
+        let dir = scratch("nopose");
+        let csv = dir.join("gaze_only.csv");
+        let config = SynthConfig {
+            seed: 4,
+            artefacts: Artefacts { pose: false, ..Artefacts::default() },
+            ..SynthConfig::default()
+        };
+        let mut file = BufWriter::new(File::create(&csv).unwrap());
+        write_session(&config, &mut file).unwrap();
+        file.flush().unwrap();
+        drop(file);
+        let out = Output::new(true);
+        let e = follow_report(&follow_args(&csv), &out).unwrap_err();
+        assert!(is_bad_input(&e) && e.to_string().contains("no pose columns"), "{e}");
+        let (doc, _) = follow_report(&FollowArgs { mapping: MappingKind::Angle, ..follow_args(&csv) }, &out).unwrap();
+        assert!(doc["rows_read"].as_u64().unwrap() > 900);
+        assert!(doc["blinks"]["blinks"].as_u64().unwrap() > 0, "{doc}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn calibrate_writes_what_follow_reads_and_names_bad_points_files() {
+        let dir = scratch("calibrate");
+        let csv = dir.join("calib.csv");
+        let out = Output::new(true);
+        simulate(SimulateArgs { out: csv.clone(), seed: 2, scenario: Scenario::Dissertation, spaced: true }, &out)
+            .unwrap();
+        let toml_path = dir.join("operator.toml");
+        let args = CalibrateArgs {
+            openface: csv.clone(),
+            points: truth_path_for(&csv),
+            settle: 0.3,
+            min_confidence: 0.75,
+            face_id: None,
+            out: toml_path.clone(),
+        };
+        let (doc, text) = calibrate_report(&args).unwrap();
+        assert!(text.contains("eye offsets"), "{text}");
+        assert_eq!(doc["points"].as_u64(), Some(12));
+        assert!(doc["plane_rms_deg"].as_f64().unwrap() < 1.5, "{doc}");
+        let written = read_calibration(&toml_path).unwrap();
+        assert!(written.plane.is_some());
+        for mapping in [MappingKind::Plane, MappingKind::Angle] {
+            let follow = FollowArgs { mapping, calibration: Some(toml_path.clone()), ..follow_args(&csv) };
+            let (doc, _) = follow_report(&follow, &out).unwrap();
+            assert!(doc["fixations_reached"].as_u64().unwrap() >= 10, "{doc}");
+        }
+        // A points file with a bad row names the file and the line.
+        let bad = dir.join("points.csv");
+        std::fs::write(&bad, "fixation,start_s,end_s,saccade_s,x_m,y_m\n0,1,5,0.06,-0.6,0.1\n1,6,x,0.06,-0.6,0.2\n")
+            .unwrap();
+        let e = calibrate_report(&CalibrateArgs { points: bad, ..args }).unwrap_err();
+        assert!(is_bad_input(&e) && e.to_string().contains("points.csv") && e.to_string().contains("line 3"), "{e}");
+        std::fs::write(&toml_path, "[angle]\norigin_xy = [0.0, 0.0]\n").unwrap();
+        let e = read_calibration(&toml_path).unwrap_err();
+        assert!(is_bad_input(&e) && e.to_string().contains("operator.toml"), "{e}");
         std::fs::remove_dir_all(&dir).ok();
     }
 }
