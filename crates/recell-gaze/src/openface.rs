@@ -380,6 +380,7 @@ pub enum SkipReason {
 
 /// The result of parsing one row.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[allow(clippy::large_enum_variant, reason = "parse_row allocates nothing: the sample stays on the stack")]
 pub enum RowOutcome {
     /// A valid sample.
     Sample(GazeSample),

@@ -599,7 +599,8 @@ fn calibrate_report(args: &CalibrateArgs) -> anyhow::Result<(serde_json::Value, 
         return Err(bad_input("--min-confidence must be in [0, 1]"));
     }
     let read = read_openface(&args.openface, &reader_config(args.min_confidence, args.face_id))?;
-    let text = std::fs::read_to_string(&args.points).map_err(|e| bad_input(format!("{}: {e}", args.points.display())))?;
+    let text =
+        std::fs::read_to_string(&args.points).map_err(|e| bad_input(format!("{}: {e}", args.points.display())))?;
     let script = read_script(&text).map_err(|e| bad_input(format!("{}: {e}", args.points.display())))?;
     let points: Vec<CalibrationPoint> = script
         .segments
