@@ -1,5 +1,9 @@
 //! Body-tracker recordings, read into recell's per-body skeleton frames.
 //!
+//! - [`read_ntu`]: NTU RGB+D `.skeleton` files (below).
+//! - [`kinect_csv`]: Kinect V2 CSV exports, with or without timestamps,
+//!   whose columns a small mapping file names.
+//!
 //! [`read_ntu`] reads the NTU RGB+D `.skeleton` text format (Shahroudy et
 //! al., CVPR 2016; the layout of the dataset's `read_skeleton_file.m`): a
 //! Kinect V2 recording with several bodies per frame. The layout, one item
@@ -20,6 +24,8 @@
 //! carries no timestamps: frames are taken at the nominal 30 Hz of the
 //! Kinect V2 ([`NTU_FRAME_RATE_HZ`]), or at a rate given. Every error names
 //! the 1-based line and what was expected there.
+
+pub mod kinect_csv;
 
 use nalgebra::Point3;
 use recell_core::skeleton::{JOINT_COUNT, SkeletonFrame, TrackingState};
@@ -49,6 +55,14 @@ pub enum BodyError {
     /// The rate given is not a positive number.
     #[error("frame rate {0} Hz must be positive and finite")]
     BadRate(f64),
+    /// A column-mapping file is not valid.
+    #[error("{source_name}: {reason}")]
+    BadMapping {
+        /// File name.
+        source_name: String,
+        /// What is wrong.
+        reason: String,
+    },
 }
 
 /// One body in one frame, with the tracker's id for it.
