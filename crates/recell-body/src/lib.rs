@@ -3,6 +3,8 @@
 //! - [`read_ntu`]: NTU RGB+D `.skeleton` files (below).
 //! - [`kinect_csv`]: Kinect V2 CSV exports, with or without timestamps,
 //!   whose columns a small mapping file names.
+//! - [`guard`]: the implausible-jump rule and the bone envelope that keep
+//!   a recorded body's capsules safe.
 //!
 //! [`read_ntu`] reads the NTU RGB+D `.skeleton` text format (Shahroudy et
 //! al., CVPR 2016; the layout of the dataset's `read_skeleton_file.m`): a
@@ -25,6 +27,7 @@
 //! Kinect V2 ([`NTU_FRAME_RATE_HZ`]), or at a rate given. Every error names
 //! the 1-based line and what was expected there.
 
+pub mod guard;
 pub mod kinect_csv;
 
 use nalgebra::Point3;
