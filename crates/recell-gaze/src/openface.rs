@@ -445,11 +445,9 @@ pub fn read_all(mut input: impl BufRead, source_name: &str, config: &ReaderConfi
             break;
         }
         number += 1;
-        if !line.ends_with('\n') {
-            if !line.trim().is_empty() && columns.is_some() && !is_header(line.trim()) {
-                result.rows_read += 1;
-                result.skipped.add(SkipReason::PartialLine);
-            }
+        if !line.ends_with('\n') && columns.is_some() && !line.trim().is_empty() && !is_header(line.trim()) {
+            result.rows_read += 1;
+            result.skipped.add(SkipReason::PartialLine);
             break;
         }
         feed_line(&line, number, &mut columns, config, &mut result)?;

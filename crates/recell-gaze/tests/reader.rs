@@ -83,6 +83,15 @@ fn a_file_that_is_not_openface_names_the_missing_column() {
     let err = read_all("a,b,c\n1,2,3\n".as_bytes(), "x.csv", &ReaderConfig::default()).unwrap_err();
     assert!(err.to_string().contains("`frame`"), "{err}");
     assert!(read_all("".as_bytes(), "empty", &ReaderConfig::default()).is_err());
+    // A header whose newline has not been written yet is still a header;
+    // a data row without its newline is a cut-off write.
+    let header = "frame, timestamp, confidence, success, gaze_0_x, gaze_0_y, gaze_0_z, gaze_1_x, gaze_1_y, gaze_1_z, \
+                  gaze_angle_x, gaze_angle_y";
+    let only = read_all(header.as_bytes(), "header.csv", &ReaderConfig::default()).unwrap();
+    assert_eq!((only.rows_read, only.columns.pose), (0, false));
+    let cut = format!("{header}\n1, 0.0, 0.98, 1, 0, 0, -1, 0, 0, -1, 0.01, 0.2");
+    let r = read_all(cut.as_bytes(), "cut.csv", &ReaderConfig::default()).unwrap();
+    assert_eq!((r.samples.len(), r.skipped.partial_line), (0, 1));
 }
 
 /// Polls `reader` until `want` samples in total have arrived or 5 s pass.
