@@ -12,6 +12,8 @@
 //!    correction. Corners reordered so the first is the printed top-left.
 //! 7. Nested or overlapping detections: the larger one wins.
 
+use std::sync::Arc;
+
 use crate::contour::{self, Component, ContourBuffers};
 use crate::dictionary::{Dictionary, DictionaryName};
 use crate::homography;
@@ -151,7 +153,7 @@ pub struct DetectStats {
 /// frame of a given size, detection allocates only for its results.
 #[derive(Debug, Clone)]
 pub struct Detector {
-    dictionary: &'static Dictionary,
+    dictionary: Arc<Dictionary>,
     params: DetectorParams,
     threshold: ThresholdBuffers,
     dark: Vec<u8>,
@@ -168,11 +170,16 @@ pub struct Detector {
 }
 
 impl Detector {
-    /// A detector for `dictionary` with checked parameters.
+    /// A detector for a predefined dictionary with checked parameters.
     pub fn new(dictionary: DictionaryName, params: DetectorParams) -> Result<Self, VisionError> {
+        Self::with_dictionary(Arc::new(dictionary.dictionary().clone()), params)
+    }
+
+    /// A detector for any dictionary (one read from a file, say) with checked parameters.
+    pub fn with_dictionary(dictionary: Arc<Dictionary>, params: DetectorParams) -> Result<Self, VisionError> {
         params.validate()?;
         Ok(Self {
-            dictionary: dictionary.dictionary(),
+            dictionary,
             params,
             threshold: ThresholdBuffers::default(),
             dark: Vec::new(),
@@ -189,8 +196,8 @@ impl Detector {
     }
 
     /// The dictionary markers are looked up in.
-    pub fn dictionary(&self) -> &'static Dictionary {
-        self.dictionary
+    pub fn dictionary(&self) -> &Dictionary {
+        &self.dictionary
     }
 
     /// The detector's thresholds.

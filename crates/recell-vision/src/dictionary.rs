@@ -1,4 +1,5 @@
-//! OpenCV's predefined ArUco dictionaries, bit for bit.
+//! ArUco dictionaries: OpenCV's predefined ones bit for bit, and the files
+//! OpenCV's `Dictionary::writeDictionary` writes.
 //!
 //! The bit tables in `data/aruco_dictionaries.txt` were dumped from OpenCV
 //! 5.1.0 (`cv2.aruco.getPredefinedDictionary`) by `tools/aruco_dictionaries.py`
@@ -11,6 +12,7 @@ use std::str::FromStr;
 use std::sync::OnceLock;
 
 use crate::VisionError;
+use crate::opencv_yaml::{self, Entry, Node};
 
 /// The committed bit tables.
 const DATA: &str = include_str!("../data/aruco_dictionaries.txt");
@@ -132,11 +134,12 @@ impl FromStr for DictionaryName {
 }
 
 /// A dictionary: its marker side in bits, its codes and its correction power.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Dictionary {
-    /// Which predefined dictionary this is.
-    pub name: DictionaryName,
-    /// Number of inner bits per side (4 to 7), without the black border.
+    /// OpenCV's name for a predefined dictionary (`DICT_6X6_100`), or the
+    /// name a dictionary file was read under.
+    pub name: String,
+    /// Number of inner bits per side (3 to 8), without the black border.
     pub marker_size: usize,
     /// One code per id (see the module docs for the bit layout).
     pub codes: Vec<u64>,
@@ -172,7 +175,7 @@ impl Dictionary {
     pub fn code(&self, id: u32) -> Result<u64, VisionError> {
         self.codes.get(id as usize).copied().ok_or(VisionError::IdOutOfRange {
             id,
-            dictionary: self.name.opencv_name(),
+            dictionary: self.name.clone(),
             count: self.codes.len(),
         })
     }
@@ -199,6 +202,171 @@ impl Dictionary {
         }
         best
     }
+}
+
+/// Smallest and largest marker side (inner bits) a dictionary may have: a
+/// code of up to 8 × 8 bits fits a `u64`.
+pub const MARKER_SIZES: std::ops::RangeInclusive<usize> = 3..=8;
+
+impl Dictionary {
+    /// A dictionary from its parts, checked: marker side 3 to 8 bits, at
+    /// least one marker, every code within `marker_size²` bits, no code equal
+    /// to another one in any of its four rotations, and at most
+    /// `marker_size²` correction bits.
+    pub fn new(
+        name: impl Into<String>,
+        marker_size: usize,
+        codes: Vec<u64>,
+        max_correction_bits: u32,
+    ) -> Result<Self, VisionError> {
+        let bad = |field: &str, reason: String| VisionError::InvalidField { field: field.into(), reason };
+        if !MARKER_SIZES.contains(&marker_size) {
+            return Err(bad("marker_size", format!("{marker_size} bits per side, expected 3 to 8")));
+        }
+        if codes.is_empty() {
+            return Err(bad("codes", "no markers".into()));
+        }
+        let bits = marker_size * marker_size;
+        if let Some(id) = codes.iter().position(|&c| bits < 64 && c >> bits != 0) {
+            return Err(bad("codes", format!("marker {id} has more than {bits} bits")));
+        }
+        for (id, &code) in codes.iter().enumerate() {
+            if let Some((other, turns)) = duplicate_of(&codes[..id], code, marker_size) {
+                return Err(bad("codes", format!("marker {id} is marker {other} {}", turned(turns))));
+            }
+        }
+        if max_correction_bits as usize > bits {
+            return Err(bad("max_correction_bits", format!("{max_correction_bits} is more than the {bits} bits")));
+        }
+        Ok(Self { name: name.into(), marker_size, codes, max_correction_bits })
+    }
+
+    /// Reads the YAML that OpenCV's `Dictionary::writeDictionary` writes
+    /// (`nmarkers`, `markersize`, `maxCorrectionBits`, `marker_0`… as
+    /// row-major bit strings, 1 = white), from OpenCV 3, 4 or 5: with the
+    /// `%YAML:1.0` or `%YAML 1.2` header, with or without `---`, at the top
+    /// level or under one name (`writeDictionary(fs, name)`), with or
+    /// without `maxCorrectionBits` (0 when missing, as OpenCV reads it).
+    ///
+    /// Unlike OpenCV, which reads whatever it is given, it refuses a bit
+    /// string of the wrong length or with characters other than 0 and 1, a
+    /// missing marker, a `marker_N` beyond `nmarkers`, two markers that are
+    /// equal in some rotation, `markersize` outside 3..8 and no markers;
+    /// each error names the line and the field. `name` names the result
+    /// when the file gives none.
+    pub fn from_opencv_yaml(text: &str, name: &str) -> Result<Self, VisionError> {
+        let top = opencv_yaml::parse(text)?;
+        let (fields, name) = match top.as_slice() {
+            [Entry { key, value: Node::Map(inner), .. }] => (inner.as_slice(), key.as_str()),
+            _ => (top.as_slice(), name),
+        };
+        let required = |key: &str| {
+            opencv_yaml::get(fields, key).ok_or_else(|| VisionError::FileField {
+                line: 0,
+                field: key.into(),
+                reason: "missing (not an OpenCV dictionary file?)".into(),
+            })
+        };
+        let count_entry = required("nmarkers")?;
+        let count = opencv_yaml::as_int(count_entry)?;
+        if count < 1 {
+            return Err(opencv_yaml::field_error(
+                count_entry,
+                format!("{count}: a dictionary needs at least one marker"),
+            ));
+        }
+        let size_entry = required("markersize")?;
+        let size = opencv_yaml::as_int(size_entry)?;
+        if !(3..=8).contains(&size) {
+            return Err(opencv_yaml::field_error(size_entry, format!("{size} bits per side, expected 3 to 8")));
+        }
+        let size = size as usize;
+        let max_correction_bits = match opencv_yaml::get(fields, "maxCorrectionBits") {
+            Some(e) => {
+                let v = opencv_yaml::as_int(e)?;
+                if v < 0 || v as usize > size * size {
+                    return Err(opencv_yaml::field_error(e, format!("{v}, expected 0 to {}", size * size)));
+                }
+                v as u32
+            }
+            None => 0,
+        };
+        let mut codes = Vec::with_capacity(count as usize);
+        for id in 0..count {
+            let key = format!("marker_{id}");
+            let entry = required(&key)?;
+            let bits = opencv_yaml::scalar(entry)?;
+            if bits.len() != size * size {
+                return Err(opencv_yaml::field_error(
+                    entry,
+                    format!("{} bits, expected {} (markersize {size} squared)", bits.len(), size * size),
+                ));
+            }
+            let mut code = 0u64;
+            for c in bits.chars() {
+                let bit = match c {
+                    '0' => 0,
+                    '1' => 1,
+                    other => return Err(opencv_yaml::field_error(entry, format!("'{other}' is not a bit (0 or 1)"))),
+                };
+                code = (code << 1) | bit;
+            }
+            if let Some((other, turns)) = duplicate_of(&codes, code, size) {
+                return Err(opencv_yaml::field_error(entry, format!("is marker_{other} {}", turned(turns))));
+            }
+            codes.push(code);
+        }
+        for (i, e) in fields.iter().enumerate() {
+            let known = matches!(e.key.as_str(), "nmarkers" | "markersize" | "maxCorrectionBits");
+            let marker = e.key.strip_prefix("marker_").map(str::parse::<i64>);
+            if (known || matches!(marker, Some(Ok(_)))) && fields[..i].iter().any(|f| f.key == e.key) {
+                return Err(opencv_yaml::field_error(e, "given twice".into()));
+            }
+            match marker {
+                Some(Ok(id)) if id >= count => {
+                    return Err(opencv_yaml::field_error(e, format!("beyond nmarkers {count} (ids 0..{})", count - 1)));
+                }
+                Some(Ok(_)) => {}
+                // The detector's own fields in an `ArucoDetector::write` file.
+                _ if known || crate::opencv_params::is_opencv_key(&e.key) => {}
+                _ => return Err(opencv_yaml::field_error(e, "not a field of an OpenCV dictionary".into())),
+            }
+        }
+        Self::new(name, size, codes, max_correction_bits)
+    }
+
+    /// The dictionary as OpenCV's `writeDictionary` writes it (OpenCV 4's
+    /// `%YAML:1.0` header, which OpenCV 3, 4 and 5 all read).
+    pub fn to_opencv_yaml(&self) -> String {
+        let mut out = format!(
+            "%YAML:1.0\n---\nnmarkers: {}\nmarkersize: {}\nmaxCorrectionBits: {}\n",
+            self.codes.len(),
+            self.marker_size,
+            self.max_correction_bits
+        );
+        let bits = self.marker_size * self.marker_size;
+        for (id, code) in self.codes.iter().enumerate() {
+            let text: String = (0..bits).map(|k| if (code >> (bits - 1 - k)) & 1 == 1 { '1' } else { '0' }).collect();
+            out += &format!("marker_{id}: \"{text}\"\n");
+        }
+        out
+    }
+}
+
+/// The first of `earlier` that `code` equals in some rotation: (index, quarter turns).
+fn duplicate_of(earlier: &[u64], code: u64, n: usize) -> Option<(usize, u8)> {
+    let mut r = code;
+    for turns in 0..4u8 {
+        if let Some(other) = earlier.iter().position(|&c| c == r) {
+            return Some((other, turns));
+        }
+        r = rotate_code(r, n);
+    }
+    None
+}
+
+fn turned(turns: u8) -> String {
+    if turns == 0 { "again (the same code)".into() } else { format!("turned by {}°", 90 * u32::from(turns)) }
 }
 
 /// The code read with the grid's next corner (clockwise) taken as top-left:
@@ -238,7 +406,7 @@ fn parse_all() -> Vec<Dictionary> {
                 .find(|d| d.opencv_name() == fields[0])
                 .expect("dictionary data names a known dictionary");
             out.push(Dictionary {
-                name,
+                name: name.opencv_name().to_string(),
                 marker_size: fields[1].parse().expect("marker size"),
                 codes: Vec::with_capacity(fields[2].parse().expect("marker count")),
                 max_correction_bits: fields[3].parse().expect("correction bits"),
@@ -249,7 +417,7 @@ fn parse_all() -> Vec<Dictionary> {
         }
     }
     for (d, name) in out.iter().zip(DictionaryName::ALL) {
-        assert_eq!(d.name, name, "dictionary data is in enum order");
+        assert_eq!(d.name, name.opencv_name(), "dictionary data is in enum order");
     }
     out
 }

@@ -14,7 +14,7 @@ pub enum VisionError {
         /// The requested id.
         id: u32,
         /// The dictionary's name.
-        dictionary: &'static str,
+        dictionary: String,
         /// Number of markers in the dictionary.
         count: usize,
     },
@@ -32,6 +32,17 @@ pub enum VisionError {
         /// What was being parsed.
         what: &'static str,
         /// The parser's message (with line and column).
+        reason: String,
+    },
+    /// A field of an OpenCV file (dictionary, detector parameters) is missing,
+    /// malformed or impossible; `field` is empty for a syntax error.
+    #[error("{}{reason}", location(.line, .field))]
+    FileField {
+        /// The 1-based line (0 when the field is missing altogether).
+        line: usize,
+        /// The field's name as written in the file.
+        field: String,
+        /// What is wrong.
         reason: String,
     },
     /// An image buffer does not match its declared size.
@@ -57,6 +68,16 @@ pub enum VisionError {
         /// Number supplied.
         got: usize,
     },
+}
+
+/// "line 7: marker_3: ", "marker_3: " (missing field) or "line 7: " (syntax).
+fn location(line: &usize, field: &str) -> String {
+    match (*line, field.is_empty()) {
+        (0, true) => String::new(),
+        (0, false) => format!("{field}: "),
+        (l, true) => format!("line {l}: "),
+        (l, false) => format!("line {l}: {field}: "),
+    }
 }
 
 impl From<recell_core::GeometryError> for VisionError {

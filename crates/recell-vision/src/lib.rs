@@ -23,6 +23,8 @@ pub mod error;
 pub mod gray;
 pub mod homography;
 pub mod map;
+pub mod opencv_params;
+pub mod opencv_yaml;
 pub mod pose;
 pub mod render;
 pub mod threshold;

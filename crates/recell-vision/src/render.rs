@@ -71,7 +71,7 @@ pub fn marker_svg(
     let mut svg = format!(
         "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{size}\" height=\"{size}\" viewBox=\"0 0 {total} {total}\" shape-rendering=\"crispEdges\">\n\
          <title>{} id {id}</title>\n<rect width=\"{total}\" height=\"{total}\" fill=\"#fff\"/>\n<rect x=\"{margin_cells}\" y=\"{margin_cells}\" width=\"{side}\" height=\"{side}\" fill=\"#000\"/>\n",
-        dictionary.name.opencv_name()
+        dictionary.name
     );
     for (r, row) in cells.iter().enumerate() {
         for (c, &white) in row.iter().enumerate() {

@@ -1,0 +1,27 @@
+%YAML 1.2
+---
+adaptiveThreshWinSizeMin: 5
+adaptiveThreshWinSizeMax: 33
+adaptiveThreshWinSizeStep: 8
+adaptiveThreshConstant: 9.
+minMarkerPerimeterRate: 0.02
+maxMarkerPerimeterRate: 4.
+polygonalApproxAccuracyRate: 0.050000000000000003
+minCornerDistanceRate: 0.050000000000000003
+minDistanceToBorder: 3
+minMarkerDistanceRate: 0.125
+cornerRefinementMethod: 1
+cornerRefinementWinSize: 5
+relativeCornerRefinmentWinSize: 0.30000001192092896
+cornerRefinementMaxIterations: 30
+cornerRefinementMinAccuracy: 0.10000000000000001
+markerBorderBits: 1
+perspectiveRemovePixelPerCell: 4
+perspectiveRemoveIgnoredMarginPerCell: 0.20000000000000001
+maxErroneousBitsInBorderRate: 0.25
+minOtsuStdDev: 5.
+errorCorrectionRate: 0.29999999999999999
+minGroupDistance: 0.20999999344348907
+useAruco3Detection: true
+minSideLengthCanonicalImg: 32
+minMarkerLengthRatioOriginalImg: 0.
