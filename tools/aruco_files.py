@@ -19,7 +19,10 @@ Writes, with OpenCV's own writers:
   "---"; 3.x: "%YAML:1.0" alone; the 3.x contrib tutorial file without
   maxCorrectionBits), made from the 5.x file by changing only the header;
 - DetectorParameters written by writeDetectorParameters, with some values
-  changed from the defaults.
+  changed from the defaults;
+- ChArUco (new and legacy pattern) and grid boards drawn by
+  Board.generateImage, with the recell board file describing each and
+  OpenCV's ids in board order.
 """
 import os
 import sys
@@ -113,6 +116,28 @@ def main():
     fs = cv2.FileStorage(os.path.join(out, "detector_params_tuned.yml"), cv2.FILE_STORAGE_WRITE)
     p.writeDetectorParameters(fs)
     fs.release()
+    # Boards drawn by Board.generateImage, with the recell board files that describe them.
+    boards = [
+        ("charuco_5x7", aruco.CharucoBoard((5, 7), 0.04, 0.02, aruco.getPredefinedDictionary(aruco.DICT_6X6_250)),
+         False, (500, 700), 'type = "charuco"\ncolumns = 5\nrows = 7\nsquare_length = 0.04\nmarker_length = 0.02\n'
+         'dictionary = "6x6_250"\n'),
+        ("charuco_4x6_legacy", aruco.CharucoBoard((4, 6), 0.05, 0.035, aruco.getPredefinedDictionary(aruco.DICT_5X5_100)),
+         True, (400, 600), 'type = "charuco"\ncolumns = 4\nrows = 6\nsquare_length = 0.05\nmarker_length = 0.035\n'
+         'dictionary = "5x5_100"\nlegacy_pattern = true\n'),
+        ("grid_4x3", aruco.GridBoard((4, 3), 0.04, 0.01, aruco.getPredefinedDictionary(aruco.DICT_4X4_50),
+                                     ids=np.arange(10, 22)),
+         False, (400, 300), 'type = "grid"\ncolumns = 4\nrows = 3\nmarker_length = 0.04\nmarker_separation = 0.01\n'
+         'dictionary = "4x4_50"\nfirst_id = 10\n'),
+    ]
+    for name, board, legacy, size, toml in boards:
+        if legacy:
+            board.setLegacyPattern(True)
+        img = board.generateImage(size, marginSize=10, borderBits=1)
+        cv2.imwrite(os.path.join(out, name + ".png"), img)
+        with open(os.path.join(out, name + ".toml"), "w") as f:
+            f.write(f"# made with OpenCV {cv2.__version__} by tools/aruco_files.py\n" + toml)
+        with open(os.path.join(out, name + ".ids"), "w") as f:
+            f.write(" ".join(str(int(i)) for i in board.getIds().ravel()) + "\n")
     print(f"OpenCV {cv2.__version__}: wrote {out}")
 
 

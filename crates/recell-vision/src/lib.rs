@@ -14,9 +14,11 @@
 //! printed top, z out of the printed face (towards the viewer).
 #![warn(missing_docs)]
 
+pub mod board;
 pub mod calibration;
 pub mod camera;
 pub mod chain;
+pub mod charuco;
 pub mod detect;
 pub mod dictionary;
 pub mod error;

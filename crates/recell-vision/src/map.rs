@@ -223,8 +223,19 @@ pub fn estimate_map_pose(
     detections: &[Detection],
     params: &MapPoseParams,
 ) -> Result<MapPose, VisionError> {
+    estimate_markers_pose(&map.markers, camera, detections, params)
+}
+
+/// [`estimate_map_pose`] for any set of markers with known poses in one
+/// frame (a map's, a board's).
+pub fn estimate_markers_pose(
+    markers: &[MapMarker],
+    camera: &CameraModel,
+    detections: &[Detection],
+    params: &MapPoseParams,
+) -> Result<MapPose, VisionError> {
     let seen: Vec<(&MapMarker, &Detection)> =
-        detections.iter().filter_map(|d| map.marker(d.id).map(|m| (m, d))).collect();
+        detections.iter().filter_map(|d| markers.iter().find(|m| m.id == d.id).map(|m| (m, d))).collect();
     if seen.is_empty() {
         return Err(VisionError::TooFew { what: "map markers in view", needed: 1, got: 0 });
     }

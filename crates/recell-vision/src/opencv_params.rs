@@ -281,7 +281,7 @@ fn threshold_windows(
     Ok((0..scales)
         .map(|i| {
             let w = (min_v + i * step_v) as usize;
-            if w % 2 == 0 { w + 1 } else { w }
+            if w.is_multiple_of(2) { w + 1 } else { w }
         })
         .collect())
 }

@@ -289,12 +289,12 @@ pub fn render_scene_occluded(
 }
 
 /// The light's relative strength at column `x` of an image `w` wide.
-fn light(options: &RenderOptions, x: usize, w: usize) -> f64 {
+pub(crate) fn light(options: &RenderOptions, x: usize, w: usize) -> f64 {
     1.0 + options.light_gradient * (x as f64 / w as f64 - 0.5)
 }
 
 /// Sub-sample (`sx`, `sy`) of pixel (`x`, `y`), with `1/k` for `k` per side.
-fn sub_sample(x: usize, y: usize, sx: usize, sy: usize, inv_k: f64) -> [f64; 2] {
+pub(crate) fn sub_sample(x: usize, y: usize, sx: usize, sy: usize, inv_k: f64) -> [f64; 2] {
     [x as f64 - 0.5 + (sx as f64 + 0.5) * inv_k, y as f64 - 0.5 + (sy as f64 + 0.5) * inv_k]
 }
 

@@ -2,11 +2,14 @@
 //! `calibrate`): images, camera and map files, and pose output.
 
 use std::path::Path;
+use std::sync::Arc;
 
 use anyhow::Context;
 use nalgebra::Isometry3;
 use recell_core::frames::{to_rows, to_xyz_rpy};
-use recell_vision::{CameraModel, GrayImage, MarkerMap, VisionError};
+use recell_vision::board::{Board, BoardSpec};
+use recell_vision::opencv_params::{self, OpenCvParams};
+use recell_vision::{CameraModel, Dictionary, DictionaryName, GrayImage, MarkerMap, VisionError};
 use serde_json::{Value, json};
 
 use crate::output::bad_input;
@@ -39,6 +42,50 @@ pub fn load_camera(path: &Path) -> anyhow::Result<CameraModel> {
 /// Reads and validates a marker map.
 pub fn load_map(path: &Path) -> anyhow::Result<MarkerMap> {
     MarkerMap::from_toml_str(&read_text(path, "marker map")?).map_err(|e| vision_bad_input(path, e))
+}
+
+/// The dictionary `--dict` names: one of OpenCV's predefined ones
+/// (`6x6_100`, `DICT_4X4_50`, …) or an OpenCV dictionary file (`.yml` or
+/// `.yaml`, as `Dictionary::writeDictionary` writes it), named by its file stem.
+pub fn load_dictionary(spec: &str) -> anyhow::Result<Arc<Dictionary>> {
+    let path = Path::new(spec);
+    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    match ext.as_deref() {
+        Some("yml" | "yaml") => {
+            let text = read_text(path, "dictionary file")?;
+            let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or(spec);
+            let dict = Dictionary::from_opencv_yaml(&text, stem).map_err(|e| vision_bad_input(path, e))?;
+            Ok(Arc::new(dict))
+        }
+        Some("json" | "xml") => Err(bad_input(format!(
+            "--dict {spec}: OpenCV's JSON and XML files are not read; save the dictionary as .yml \
+             (cv2.FileStorage(\"dict.yml\", cv2.FILE_STORAGE_WRITE))"
+        ))),
+        _ => {
+            let name: DictionaryName = spec
+                .parse()
+                .map_err(|e| bad_input(format!("--dict: {e}, or an OpenCV dictionary file ending in .yml")))?;
+            Ok(Arc::new(name.dictionary().clone()))
+        }
+    }
+}
+
+/// A board file (TOML); a dictionary file it names is found relative to it.
+pub fn load_board(path: &Path) -> anyhow::Result<Board> {
+    let spec = BoardSpec::from_toml_str(&read_text(path, "board file")?).map_err(|e| vision_bad_input(path, e))?;
+    let dict_path = path.parent().unwrap_or(Path::new(".")).join(&spec.dictionary);
+    let is_file = matches!(
+        Path::new(&spec.dictionary).extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref(),
+        Some("yml" | "yaml" | "json" | "xml")
+    );
+    let dict = if is_file { load_dictionary(&dict_path.to_string_lossy()) } else { load_dictionary(&spec.dictionary) }
+        .map_err(|e| bad_input(format!("{}: dictionary: {e:#}", path.display())))?;
+    Board::new(spec, dict).map_err(|e| vision_bad_input(path, e))
+}
+
+/// OpenCV `DetectorParameters` from a YAML file, mapped onto recell's detector.
+pub fn load_opencv_params(path: &Path) -> anyhow::Result<OpenCvParams> {
+    opencv_params::from_opencv_yaml(&read_text(path, "detector parameters")?).map_err(|e| vision_bad_input(path, e))
 }
 
 /// A pose for JSON: translation, roll-pitch-yaw in degrees, quaternion, matrix.
