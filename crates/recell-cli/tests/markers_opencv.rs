@@ -115,3 +115,42 @@ fn malformed_files_exit_2_naming_file_line_and_field() {
     let out = recell(&["markers", "detect", "--dict", "9x9_50", img.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn a_generated_charuco_board_is_detected_with_its_corners_and_pose() {
+    let board = opencv_file("charuco_5x7.toml");
+    let png = scratch("charuco.png");
+    let out =
+        recell(&["markers", "generate", "--board", board.to_str().unwrap(), "--pixels", "500", png.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let img = image::open(&png).unwrap().to_luma8();
+    assert_eq!(img.dimensions(), (500, 692), "0.2 x 0.28 m in 480 px plus 10 px margins");
+    // A camera that sees the picture as the board straight ahead.
+    let camera = scratch("cam.toml");
+    std::fs::write(&camera, "width = 500\nheight = 692\nfx = 600.0\nfy = 600.0\ncx = 249.5\ncy = 345.5\n").unwrap();
+    let out = recell(&[
+        "markers",
+        "detect",
+        "--board",
+        board.to_str().unwrap(),
+        "--camera",
+        camera.to_str().unwrap(),
+        png.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let b = &doc["images"][0]["board"];
+    assert_eq!(b["markers_seen"].as_array().unwrap().len(), 17, "{b}");
+    let corners = b["charuco_corners"].as_array().unwrap();
+    assert_eq!(corners.len(), 24);
+    // Corner 0 is one square (480 px / 5 = 96 px) in from the board's top-left (10, 10) px.
+    let first = &corners[0]["pixel"];
+    assert!(
+        (first[0].as_f64().unwrap() - 105.5).abs() < 0.3 && (first[1].as_f64().unwrap() - 105.5).abs() < 0.3,
+        "{first}"
+    );
+    // At fx = 600 px, 0.04 m squares 96 px wide are 0.25 m away.
+    let z = b["camera_from_board"]["xyz"][2].as_f64().unwrap();
+    assert!((z - 0.25).abs() < 0.0025, "z = {z}");
+}

@@ -7,6 +7,8 @@ use std::time::Instant;
 
 use anyhow::Context;
 use clap::{Args, Subcommand};
+use recell_vision::board::BoardKind;
+use recell_vision::charuco::{CharucoParams, interpolate_corners};
 use recell_vision::map::MapPoseParams;
 use recell_vision::opencv_params::{NoteKind, OpenCvParams};
 use recell_vision::pose::{rvec, solve_square};
@@ -303,6 +305,13 @@ fn detect(args: DetectArgs, out: &Output) -> anyhow::Result<()> {
                 found.iter().map(|d| d.id).filter(|id| b.markers().iter().any(|m| m.id == *id)).collect();
             text += &format!("  board: {} of {} markers seen", on_board.len(), b.markers().len());
             let mut doc = json!({"markers_seen": on_board, "markers_total": b.markers().len()});
+            if matches!(b.spec.kind, BoardKind::Charuco { .. }) {
+                let corners = interpolate_corners(b, &gray, &found, &CharucoParams::default())
+                    .map_err(|e| bad_input(format!("--board: {e}")))?;
+                text += &format!("  ChArUco corners: {} of {}\n", corners.len(), b.chessboard_corners().len());
+                doc["charuco_corners"] =
+                    json!(corners.iter().map(|c| json!({"id": c.id, "pixel": c.pixel})).collect::<Vec<_>>());
+            }
             if let Some(cam) = &camera {
                 match b.estimate_pose(cam, &found, &MapPoseParams::default()) {
                     Ok(p) => {
