@@ -468,7 +468,8 @@ impl Board {
 /// Whether ChArUco square (x, y) is black: the top-left one is, except in the
 /// legacy pattern with an even number of rows.
 fn square_is_black(spec: &BoardSpec, x: usize, y: usize) -> bool {
-    let legacy_flip = matches!(spec.kind, BoardKind::Charuco { legacy_pattern: true, .. }) && spec.rows.is_multiple_of(2);
+    let legacy_flip =
+        matches!(spec.kind, BoardKind::Charuco { legacy_pattern: true, .. }) && spec.rows.is_multiple_of(2);
     (x + y).is_multiple_of(2) != legacy_flip
 }
 

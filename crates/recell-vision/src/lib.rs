@@ -24,6 +24,7 @@ pub mod dictionary;
 pub mod error;
 pub mod gray;
 pub mod homography;
+pub mod intrinsics;
 pub mod map;
 pub mod opencv_params;
 pub mod opencv_yaml;

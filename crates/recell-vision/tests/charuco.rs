@@ -117,3 +117,72 @@ fn jpeg_round_trip(img: &GrayImage, quality: u8) -> GrayImage {
     let back = image::load_from_memory(&bytes).unwrap().to_luma8();
     GrayImage::from_raw(img.width, img.height, back.into_raw()).unwrap()
 }
+
+#[test]
+fn calibration_from_rendered_charuco_views_recovers_the_intrinsics() {
+    use recell_vision::intrinsics::{View, calibrate_camera};
+    let b = board();
+    let truth = CameraModel {
+        width: 800,
+        height: 600,
+        fx: 760.0,
+        fy: 755.0,
+        cx: 402.0,
+        cy: 297.0,
+        distortion: Distortion { k1: -0.15, k2: 0.1, p1: 0.0008, p2: -0.0005, k3: 0.0 },
+    };
+    // Tilts of 20-40° about varied axes, the board pushed towards the image's edges and corners.
+    let poses = [
+        (0.5, 0.0, 0.0, 0.55, [0.0, 0.0]),
+        (-0.5, 0.2, 0.3, 0.6, [0.15, 0.0]),
+        (0.1, 0.6, -0.3, 0.6, [-0.15, 0.0]),
+        (0.3, -0.5, 1.2, 0.65, [0.0, 0.07]),
+        (-0.4, -0.4, -1.0, 0.6, [0.0, -0.07]),
+        (0.6, 0.3, 0.5, 0.7, [0.13, 0.06]),
+        (-0.2, 0.5, 1.57, 0.6, [-0.13, -0.06]),
+        (0.4, -0.2, -0.6, 0.7, [0.13, -0.06]),
+        (-0.6, -0.1, 0.2, 0.65, [-0.13, 0.06]),
+        (0.2, 0.45, -1.4, 0.6, [0.05, -0.03]),
+    ];
+    let mut views = Vec::new();
+    for (i, (tx, ty, spin, distance, shift)) in poses.into_iter().enumerate() {
+        let mut camera_from_board = pose(tx, ty, spin, distance, &b);
+        camera_from_board.translation.vector += nalgebra::Vector3::new(shift[0], shift[1], 0.0);
+        let options = RenderOptions {
+            blur_sigma_px: 0.7,
+            noise_sigma: 2.0,
+            supersampling: 6,
+            seed: 10 + i as u64,
+            ..RenderOptions::default()
+        };
+        let img = b.render_view(&truth, &camera_from_board, 0.02, &options).unwrap();
+        let mut detector = Detector::with_dictionary(b.dictionary.clone(), DetectorParams::default()).unwrap();
+        let corners = interpolate_corners(&b, &img, &detector.detect(&img), &CharucoParams::default()).unwrap();
+        assert!(corners.len() >= 6, "view {i}: {} corners", corners.len());
+        let all = b.chessboard_corners();
+        views.push(View {
+            object: corners.iter().map(|c| all[c.id as usize]).collect(),
+            image: corners.iter().map(|c| c.pixel).collect(),
+        });
+    }
+    let cal = calibrate_camera(800, 600, &views).unwrap();
+    let rel = |a: f64, b: f64| (a - b).abs() / b;
+    eprintln!(
+        "calibration: fx {:.3} ({:+.4} %), fy {:.3} ({:+.4} %), cx {:.3}, cy {:.3}, k1 {:.4}, RMS {:.4} px, std fx {:.3}",
+        cal.camera.fx,
+        100.0 * (cal.camera.fx / truth.fx - 1.0),
+        cal.camera.fy,
+        100.0 * (cal.camera.fy / truth.fy - 1.0),
+        cal.camera.cx,
+        cal.camera.cy,
+        cal.camera.distortion.k1,
+        cal.rms_px,
+        cal.std_dev[0]
+    );
+    assert!(rel(cal.camera.fx, truth.fx) < 1e-3, "fx {} vs {}", cal.camera.fx, truth.fx);
+    assert!(rel(cal.camera.fy, truth.fy) < 1e-3, "fy {} vs {}", cal.camera.fy, truth.fy);
+    assert!((cal.camera.cx - truth.cx).abs() < 1.0 && (cal.camera.cy - truth.cy).abs() < 1.0, "{:?}", cal.camera);
+    assert!(cal.rms_px < 0.1, "RMS {}", cal.rms_px);
+    assert!(cal.std_dev[0] > 0.0 && cal.std_dev[0] < 1.0, "std fx {}", cal.std_dev[0]);
+    assert!(cal.warnings.is_empty(), "{:?}", cal.warnings);
+}
