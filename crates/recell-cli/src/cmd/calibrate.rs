@@ -30,6 +30,9 @@ pub enum CalibrateCommand {
     /// tcp_x,tcp_y,tcp_z,tcp_rx,tcp_ry,tcp_rz (base_from_tcp, rotation vector in rad),
     /// cam_x,cam_y,cam_z,cam_rx,cam_ry,cam_rz (camera_from_marker, OpenCV rvec/tvec).
     HandEye(HandEyeArgs),
+    /// Camera intrinsics and distortion (k1 k2 p1 p2 k3) from photos of a
+    /// ChArUco or grid board; writes the camera TOML.
+    Camera(super::calibrate_camera::CameraArgs),
 }
 
 /// Arguments of `three-point` and `rigid`.
@@ -81,6 +84,7 @@ pub fn run(cmd: CalibrateCommand, out: &Output) -> anyhow::Result<()> {
         CalibrateCommand::Rigid(a) => points(a, out, false),
         CalibrateCommand::Cones(a) => cones(a, out),
         CalibrateCommand::HandEye(a) => hand_eye(a, out),
+        CalibrateCommand::Camera(a) => super::calibrate_camera::run(a, out),
     }
 }
 

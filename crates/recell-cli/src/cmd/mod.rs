@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod calibrate;
+pub mod calibrate_camera;
 pub mod cell;
 pub mod demo;
 pub mod dynamics;
