@@ -54,8 +54,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), spin);
         let centre = rotation * Vector3::new(0.5 * bw, 0.5 * bh, 0.0);
         let camera_from_board = Isometry3::from_parts(Translation3::from(Vector3::new(sx, sy, z) - centre), rotation);
-        let options =
-            RenderOptions { blur_sigma_px: 0.7, noise_sigma: 2.0, supersampling: 6, seed: 10 + i as u64, ..RenderOptions::default() };
+        let options = RenderOptions {
+            blur_sigma_px: 0.7,
+            noise_sigma: 2.0,
+            supersampling: 6,
+            seed: 10 + i as u64,
+            ..RenderOptions::default()
+        };
         let img = board.render_view(&truth, &camera_from_board, 0.02, &options)?;
         let path = out.join(format!("view_{i:02}.png"));
         image::GrayImage::from_raw(img.width as u32, img.height as u32, img.data).ok_or("image size")?.save(&path)?;
