@@ -19,7 +19,7 @@ Writes, with OpenCV's own writers:
   "---"; 3.x: "%YAML:1.0" alone; the 3.x contrib tutorial file without
   maxCorrectionBits), made from the 5.x file by changing only the header;
 - DetectorParameters written by writeDetectorParameters, with some values
-  changed from the defaults;
+  changed from the defaults, and a whole ArucoDetector.write file;
 - ChArUco (new and legacy pattern) and grid boards drawn by
   Board.generateImage, with the recell board file describing each and
   OpenCV's ids in board order.
@@ -116,6 +116,12 @@ def main():
     fs = cv2.FileStorage(os.path.join(out, "detector_params_tuned.yml"), cv2.FILE_STORAGE_WRITE)
     p.writeDetectorParameters(fs)
     fs.release()
+    # A whole detector (dictionary, detector and refine parameters in one file).
+    det = aruco.ArucoDetector(aruco.getPredefinedDictionary(aruco.DICT_4X4_50), p)
+    fs = cv2.FileStorage(os.path.join(out, "aruco_detector.yml"), cv2.FILE_STORAGE_WRITE)
+    det.write(fs, "detector")
+    fs.release()
+
     # Boards drawn by Board.generateImage, with the recell board files that describe them.
     boards = [
         ("charuco_5x7", aruco.CharucoBoard((5, 7), 0.04, 0.02, aruco.getPredefinedDictionary(aruco.DICT_6X6_250)),

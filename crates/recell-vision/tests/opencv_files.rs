@@ -217,3 +217,18 @@ fn tuned_detector_parameters_and_an_unknown_key_are_reported() {
     // The tuned parameters run.
     Detector::new(DictionaryName::Dict6x6_100, p.params).unwrap();
 }
+
+#[test]
+fn an_aruco_detector_file_gives_both_its_dictionary_and_its_parameters() {
+    let text = read("aruco_detector.yml");
+    let d = Dictionary::from_opencv_yaml(&text, "x").unwrap();
+    assert_eq!(d.name, "detector");
+    assert_eq!(d.codes, DictionaryName::Dict4x4_50.dictionary().codes);
+    let p = opencv_params::from_opencv_yaml(&text).unwrap();
+    assert_eq!(p.params.error_correction_rate, 0.3, "the detector's errorCorrectionRate, not the refiner's");
+    assert_eq!(p.params.threshold_windows, vec![5, 13, 21, 29]);
+    let repeated: Vec<_> = p.notes.iter().filter(|n| n.kind == NoteKind::Repeated).collect();
+    assert_eq!(repeated.len(), 1);
+    assert!(repeated[0].text.contains("RefineParameters"), "{}", repeated[0].text);
+    assert!(p.notes.iter().any(|n| n.key == "marker_49"), "dictionary fields are noted");
+}
