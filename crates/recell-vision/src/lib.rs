@@ -14,15 +14,20 @@
 //! printed top, z out of the printed face (towards the viewer).
 #![warn(missing_docs)]
 
+pub mod board;
 pub mod calibration;
 pub mod camera;
 pub mod chain;
+pub mod charuco;
 pub mod detect;
 pub mod dictionary;
 pub mod error;
 pub mod gray;
 pub mod homography;
+pub mod intrinsics;
 pub mod map;
+pub mod opencv_params;
+pub mod opencv_yaml;
 pub mod pose;
 pub mod render;
 pub mod threshold;
