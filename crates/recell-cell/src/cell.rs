@@ -613,6 +613,8 @@ pub struct Cell {
     pub task_specs: Vec<TaskSpec>,
     /// The planner's cell the instance was built from.
     pub plan_cell: CellSpec,
+    /// The text of `robot.spheres` (read when the cell is loaded), if given.
+    pub spheres_toml: Option<String>,
 }
 
 /// An isometry from a position and roll, pitch, yaw (radians).
@@ -739,7 +741,21 @@ impl Cell {
             CameraModel::from_toml_str(&text)
         }
         .map_err(|e| field("robot.camera.model", e.to_string()))?;
-        Ok(Cell { file, source: source.into(), instance, zones, markers, camera, task_specs: tasks, plan_cell })
+        let spheres_toml = match &file.robot.spheres {
+            Some(p) => Some(read("robot.spheres", &p.display().to_string())?.0),
+            None => None,
+        };
+        Ok(Cell {
+            file,
+            source: source.into(),
+            instance,
+            zones,
+            markers,
+            camera,
+            task_specs: tasks,
+            plan_cell,
+            spheres_toml,
+        })
     }
 
     /// The same cell with only the first `n` tasks of the table (their

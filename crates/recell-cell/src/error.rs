@@ -19,14 +19,6 @@ pub enum SetupError {
     /// The plan has no agent of a kind the cell needs.
     #[error("the plan has no {0} agent")]
     NoAgent(&'static str),
-    /// A file the cell names could not be read.
-    #[error("{path}: {message}")]
-    File {
-        /// The file.
-        path: String,
-        /// What went wrong.
-        message: String,
-    },
 }
 
 impl SetupError {

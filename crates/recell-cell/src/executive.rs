@@ -480,7 +480,8 @@ pub fn base_operator_distance(pose: &Pose2, radius_m: f64, op: &OperatorCapsules
 }
 
 /// The arm the robot controls: its chain with the cell's locked joint held,
-/// and its collision spheres (the bundled set, or the cell's file).
+/// and its collision spheres (the bundled set, or the cell's file as read
+/// when the cell was loaded).
 pub fn arm_model(cell: &Cell) -> Result<(Chain, SphereModel), SetupError> {
     let f = &cell.file;
     let robot: recell_kin::Robot = f.robot.arm.parse().map_err(|e| SetupError::field("robot.arm", e))?;
@@ -490,13 +491,9 @@ pub fn arm_model(cell: &Cell) -> Result<(Chain, SphereModel), SetupError> {
     } else {
         full.clone()
     };
-    let spheres = match &f.robot.spheres {
+    let spheres = match &cell.spheres_toml {
         None => SphereModel::bundled(robot, &full),
-        Some(p) => {
-            let text = std::fs::read_to_string(p)
-                .map_err(|e| SetupError::File { path: p.display().to_string(), message: e.to_string() })?;
-            SphereModel::from_toml(&text, &full)
-        }
+        Some(text) => SphereModel::from_toml(text, &full),
     }
     .map_err(|e| SetupError::field("robot.spheres", e))?;
     Ok((chain, spheres))
