@@ -28,6 +28,15 @@ pub enum Shape {
     Straight,
     /// Straight, a 90° curve of 1.25 m radius, straight (label C).
     Curve,
+    /// A designed excitation (label O): one and a half laps of a circle of
+    /// 1.25 m radius at 1.0 m/s, 12 s at speed inside a 2.5 m square, so
+    /// the slow states of the drives (the current loop's integral, time
+    /// constant (R + K_p)/K_i,i ≈ 4.6 s) settle while the base is measured.
+    Circle,
+    /// A designed excitation (label S): straight, the set speed stepping
+    /// 0.3 → 1.0 → 0.5 → 1.0 m/s with 0.1 s ramps, each step a transient of
+    /// the drives.
+    SpeedSteps,
 }
 
 /// One test of Tables 3.3–3.4.
@@ -56,6 +65,36 @@ pub const SCENARIOS: [Scenario; 8] = [
     Scenario { name: "IY2", shape: Shape::Straight, arm_moves: true, estimation: false, variant: 1 },
     Scenario { name: "CY1", shape: Shape::Curve, arm_moves: true, estimation: false, variant: 0 },
 ];
+
+/// Designed excitations beside the dissertation's tests (not among its
+/// runs): ON1, a circle, and SN1, speed steps (see [`Shape`]); with no arm motion.
+pub const EXCITATIONS: [Scenario; 2] = [
+    Scenario { name: "ON1", shape: Shape::Circle, arm_moves: false, estimation: false, variant: 0 },
+    Scenario { name: "SN1", shape: Shape::SpeedSteps, arm_moves: false, estimation: false, variant: 0 },
+];
+
+impl Scenario {
+    /// The test's type: shape letter and arm letter (IN, CN, IY, CY, ON, SN).
+    pub fn kind(&self) -> &'static str {
+        match (self.shape, self.arm_moves) {
+            (Shape::Straight, false) => "IN",
+            (Shape::Straight, true) => "IY",
+            (Shape::Curve, false) => "CN",
+            (Shape::Curve, true) => "CY",
+            (Shape::Circle, false) => "ON",
+            (Shape::Circle, true) => "OY",
+            (Shape::SpeedSteps, false) => "SN",
+            (Shape::SpeedSteps, true) => "SY",
+        }
+    }
+}
+
+/// Time at speed on the circle of [`Shape::Circle`], s.
+const CIRCLE_S: f64 = 1.5 * 2.0 * PI * CURVE_RADIUS / MAX_SPEED;
+/// Set speeds and hold times of [`Shape::SpeedSteps`] (m/s, s).
+const STEPS: [(f64, f64); 4] = [(0.3, 1.5), (1.0, 2.0), (0.5, 1.5), (1.0, 2.0)];
+/// Ramp between speed steps, s.
+const STEP_RAMP_S: f64 = 0.1;
 
 /// Maximum set speed of the tests (section 3.5.2), m/s.
 pub const MAX_SPEED: f64 = 1.0;
@@ -93,6 +132,20 @@ pub fn set_velocity(s: &Scenario, t: f64) -> (f64, f64) {
             let w = sign * v / CURVE_RADIUS * (ramp(t, t_turn - 0.1, 0.2) - ramp(t, t_turn + turn - 0.1, 0.2));
             (speed, w)
         }
+        Shape::Circle => {
+            let (up, down) = (1.0, 1.0);
+            let level = ramp(t, 0.0, up) - ramp(t, up + CIRCLE_S, down);
+            (MAX_SPEED * level, MAX_SPEED / CURVE_RADIUS * level)
+        }
+        Shape::SpeedSteps => {
+            let mut speed = 0.0;
+            let mut t0 = 0.0;
+            for (v, hold) in STEPS {
+                speed += (v - speed) * ramp(t, t0, STEP_RAMP_S);
+                t0 += STEP_RAMP_S + hold;
+            }
+            (speed * (1.0 - ramp(t, t0, 0.5)), 0.0)
+        }
     }
 }
 
@@ -102,6 +155,8 @@ pub fn duration(s: &Scenario) -> f64 {
         + match s.shape {
             Shape::Straight => [4.75, 4.05, 4.8][s.variant % 3],
             Shape::Curve => 0.3 + 1.0 + FRAC_PI_2 * CURVE_RADIUS / MAX_SPEED + 1.0 + 0.4,
+            Shape::Circle => 1.0 + CIRCLE_S + 1.0,
+            Shape::SpeedSteps => STEPS.iter().map(|(_, hold)| STEP_RAMP_S + hold).sum::<f64>() + 0.5,
         }
         + 1.0
 }

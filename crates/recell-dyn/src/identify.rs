@@ -1,16 +1,22 @@
 //! Parameter identification (section 3.5.3): bounded nonlinear least squares
-//! over chosen parameters on several runs at once, with confidence from the
-//! Jacobian of the residuals, and validation on held-back runs.
+//! over chosen parameters on several runs at once, from several starts, with
+//! block-robust intervals and an identifiability analysis
+//! ([`crate::uncertainty`]), and validation on held-back runs.
 //!
 //! Residuals: for every measured sample of every run, the model's pose
-//! (simulated from the run's set velocities and arm joints, starting at the
-//! run's measured initial pose) minus the measured one: x, y in m and the
-//! heading in rad times a weight (m/rad). The solver is Levenberg–Marquardt
+//! (simulated from the run's set velocities and arm joints) minus the
+//! measured one: x, y in m and the heading in rad times a weight (m/rad).
+//! Each run's start pose is fitted with the parameters (by default; see
+//! [`PreparedRun::aligned_residuals`]). The solver is Levenberg–Marquardt
 //! with Marquardt's diagonal scaling, parameters scaled by their initial
 //! values, steps projected onto the bounds, and a forward-difference
-//! Jacobian whose columns are simulated in parallel.
+//! Jacobian whose columns are simulated in parallel; it runs from the
+//! initial guess and from points drawn around it, keeps the lowest cost and
+//! says where the other starts ended.
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use recell_kin::Chain;
 use recell_kin::rnea::ArmInertials;
@@ -22,6 +28,7 @@ use crate::model::BaseModel;
 use crate::params::{BaseParams, ParamId};
 use crate::runs::Run;
 use crate::sim::{Inputs, aligned_step, pose_at, simulate_poses};
+use crate::uncertainty::{Identifiability, RobustCovariance, chi2_95, residual_blocks, student_t_975};
 
 /// A run ready for simulation: measured data in the MiR frame, its inputs
 /// and its initial pose.
@@ -75,12 +82,69 @@ impl PreparedRun {
         Ok(r)
     }
 
+    /// Residuals with the run's start pose fitted: the simulated poses are
+    /// moved rigidly in the plane (a turn about the start point and a shift)
+    /// to best match the measured ones before the residuals are taken.
+    ///
+    /// The base's dynamics do not depend on where on the flat floor it
+    /// starts or which way it faces (forces, loads and the arm's wrench are
+    /// all in the body frame), so the trajectory from another start pose is
+    /// this one moved rigidly: the start pose becomes three nuisance
+    /// parameters per run solved in closed form, without simulating again.
+    /// Without this, the error of the start pose taken from the samples at
+    /// rest stays in every residual of the run, correlated over the whole
+    /// run, and biases the other parameters.
+    pub fn aligned_residuals(&self, params: &BaseParams, dt: f64, heading_weight: f64) -> Result<Vec<f64>, DynError> {
+        let log = self.simulate(params, dt)?;
+        let mut poses: Vec<[f64; 3]> = self.run.t.iter().map(|&t| pose_at(&log, t)).collect();
+        align_rigidly(&mut poses, &self.run, [self.start[0], self.start[1]], heading_weight);
+        let mut r = Vec::with_capacity(3 * poses.len());
+        for (k, [x, y, psi]) in poses.into_iter().enumerate() {
+            r.push(x - self.run.x[k]);
+            r.push(y - self.run.y[k]);
+            r.push(heading_weight * wrap(psi - self.run.phi[k]));
+        }
+        Ok(r)
+    }
+
     /// Root-mean-square errors of x, y (m) and ψ (rad) under `params`.
     pub fn rmse(&self, params: &BaseParams, dt: f64) -> Result<RunRmse, DynError> {
         let r = self.residuals(params, dt, 1.0)?;
         let n = self.run.t.len() as f64;
         let rms = |k: usize| (r.iter().skip(k).step_by(3).map(|v| v * v).sum::<f64>() / n).sqrt();
         Ok(RunRmse { run: self.run.name.clone(), x_m: rms(0), y_m: rms(1), phi_rad: rms(2) })
+    }
+}
+
+/// Moves `poses` rigidly (a turn about `pivot`, then a shift) to minimise
+/// the squared x, y and weighted heading residuals against the run's
+/// measurements: Gauss–Newton on the three unknowns, exact after a few
+/// iterations since the residuals are linear in the shift and nearly so in
+/// the small turn.
+fn align_rigidly(poses: &mut [[f64; 3]], run: &Run, pivot: [f64; 2], heading_weight: f64) {
+    for _ in 0..3 {
+        let mut a = Matrix3::zeros();
+        let mut b = Vector3::zeros();
+        for (k, p) in poses.iter().enumerate() {
+            let (qx, qy) = (p[0] - pivot[0], p[1] - pivot[1]);
+            let res = [p[0] - run.x[k], p[1] - run.y[k], heading_weight * wrap(p[2] - run.phi[k])];
+            let rows = [Vector3::new(1.0, 0.0, -qy), Vector3::new(0.0, 1.0, qx), Vector3::new(0.0, 0.0, heading_weight)];
+            for (row, r) in rows.iter().zip(res) {
+                a += row * row.transpose();
+                b += row * r;
+            }
+        }
+        let Some(delta) = a.lu().solve(&(-b)) else { return };
+        let (s, c) = delta[2].sin_cos();
+        for p in poses.iter_mut() {
+            let (qx, qy) = (p[0] - pivot[0], p[1] - pivot[1]);
+            p[0] = pivot[0] + c * qx - s * qy + delta[0];
+            p[1] = pivot[1] + s * qx + c * qy + delta[1];
+            p[2] += delta[2];
+        }
+        if delta.norm() < 1e-15 {
+            return;
+        }
     }
 }
 
@@ -110,17 +174,76 @@ pub struct IdentifyOptions {
     pub dt: f64,
     /// Weight of heading residuals, m/rad.
     pub heading_weight_m: f64,
-    /// Iteration limit.
+    /// Iteration limit of each start.
     pub max_iterations: usize,
     /// Stop when a step changes no scaled parameter by more than this.
     pub step_tolerance: f64,
-    /// Relative forward-difference step of the scaled parameters.
+    /// Stop when an iteration lowers the cost by less than this fraction.
+    pub cost_tolerance: f64,
+    /// Relative forward-difference step of the parameters.
     pub fd_step: f64,
+    /// Fit each run's start pose (three nuisance parameters per run, see
+    /// [`PreparedRun::aligned_residuals`]) instead of taking it from the
+    /// samples at rest.
+    pub fit_start_pose: bool,
+    /// Number of Levenberg–Marquardt starts: the initial guess and
+    /// `starts − 1` points drawn around it.
+    pub starts: usize,
+    /// Half-width of the box the other starts are drawn from, relative to
+    /// the initial guess (0.4 = ±40 %), clipped to the bounds.
+    pub start_spread: f64,
+    /// Seed of the other starts.
+    pub seed: u64,
+    /// Length of the time windows the residuals are grouped into for the
+    /// block-robust covariance, s.
+    pub block_s: f64,
 }
 
 impl Default for IdentifyOptions {
     fn default() -> Self {
-        Self { dt: 1e-3, heading_weight_m: 1.0, max_iterations: 40, step_tolerance: 1e-9, fd_step: 1e-6 }
+        Self {
+            dt: 1e-3,
+            heading_weight_m: 1.0,
+            max_iterations: 40,
+            step_tolerance: 1e-9,
+            cost_tolerance: 1e-10,
+            fd_step: 1e-6,
+            fit_start_pose: true,
+            starts: 4,
+            start_spread: 0.4,
+            seed: 1,
+            block_s: 0.5,
+        }
+    }
+}
+
+/// How well the runs determine one parameter, from its 95 % interval.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Determination {
+    /// Half-width at most [`WELL_DETERMINED`] of the value.
+    Well,
+    /// Half-width up to [`NOT_DETERMINED`] of the value.
+    Poorly,
+    /// Wider, or the interval reaches a bound.
+    Not,
+}
+
+/// Largest relative 95 % half-width of a well-determined parameter.
+pub const WELL_DETERMINED: f64 = 0.1;
+/// Relative 95 % half-width above which a parameter counts as not determined.
+pub const NOT_DETERMINED: f64 = 0.5;
+
+impl Determination {
+    /// Classifies a relative half-width; `reaches_bound` forces [`Determination::Not`].
+    pub fn of(relative_half_width: f64, reaches_bound: bool) -> Self {
+        if reaches_bound || !(relative_half_width <= NOT_DETERMINED) {
+            Self::Not
+        } else if relative_half_width <= WELL_DETERMINED {
+            Self::Well
+        } else {
+            Self::Poorly
+        }
     }
 }
 
@@ -133,12 +256,35 @@ pub struct Estimated {
     pub initial: f64,
     /// Identified value.
     pub value: f64,
-    /// Standard error from s² (JᵀJ)⁻¹.
+    /// Block-robust standard error (see [`crate::uncertainty`]).
     pub std_error: f64,
-    /// 95 % confidence interval (±1.96 standard errors).
+    /// Standard error s² (JᵀJ)⁻¹ that assumes independent residuals, for comparison.
+    pub std_error_white: f64,
+    /// 95 % interval: value ± t(0.975, blocks − 1) robust standard errors.
     pub ci95: [f64; 2],
     /// Whether the value sits on a bound.
     pub at_bound: bool,
+    /// Whether the interval reaches past a bound.
+    pub interval_reaches_bound: bool,
+    /// How well the runs determine it.
+    pub determined: Determination,
+}
+
+/// Where one Levenberg–Marquardt start ended.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StartResult {
+    /// Starting values, in the order of the parameters.
+    pub initial: Vec<f64>,
+    /// Final values (empty if the start failed).
+    pub values: Vec<f64>,
+    /// Final ½‖r‖².
+    pub cost: f64,
+    /// Iterations done.
+    pub iterations: usize,
+    /// `best`, `same minimum` (every value inside the best's 95 % interval),
+    /// `local minimum` (a significantly higher cost), `same cost, other
+    /// values` (a flat direction), or `failed: …`.
+    pub verdict: String,
 }
 
 /// Result of an identification.
@@ -146,20 +292,39 @@ pub struct Estimated {
 pub struct Estimate {
     /// Parameters in the order asked for.
     pub params: Vec<Estimated>,
-    /// ½‖r‖² at the start.
+    /// How the intervals were made.
+    pub interval_method: String,
+    /// Number of residual blocks behind the intervals.
+    pub blocks: usize,
+    /// ½‖r‖² at the initial guess.
     pub cost_initial: f64,
     /// ½‖r‖² at the end.
     pub cost_final: f64,
-    /// Iterations done.
+    /// Iterations of the best start.
     pub iterations: usize,
     /// Number of residuals.
     pub residuals: usize,
-    /// Residual standard deviation s = sqrt(‖r‖²/(m − n)).
+    /// Number of nuisance parameters fitted besides (3 per run with the start pose fitted).
+    pub nuisance: usize,
+    /// Residual standard deviation s = sqrt(‖r‖²/(m − n − nuisance)).
     pub residual_std: f64,
-    /// Why it stopped.
+    /// Why the best start stopped.
     pub stop_reason: String,
+    /// Every start, the best first.
+    pub starts: Vec<StartResult>,
+    /// Whether every start that did not fail reached the best's minimum.
+    pub starts_agree: bool,
+    /// Correlations, Fisher information, weak directions and warnings.
+    pub identifiability: Identifiability,
     /// RMSE per estimation run at the identified values.
     pub fit: Vec<RunRmse>,
+}
+
+impl Estimate {
+    /// The identified values in the order of the parameters.
+    pub fn values(&self) -> Vec<f64> {
+        self.params.iter().map(|p| p.value).collect()
+    }
 }
 
 /// Parameters chosen for identification, with their bounds.
@@ -189,10 +354,11 @@ impl Problem<'_> {
     pub fn residuals(&self, values: &[f64]) -> Result<Vec<f64>, DynError> {
         let params = self.with_values(values);
         params.validate()?;
+        let (dt, w) = (self.options.dt, self.options.heading_weight_m);
         let parts: Vec<Result<Vec<f64>, DynError>> = self
             .runs
             .par_iter()
-            .map(|r| r.residuals(&params, self.options.dt, self.options.heading_weight_m))
+            .map(|r| if self.options.fit_start_pose { r.aligned_residuals(&params, dt, w) } else { r.residuals(&params, dt, w) })
             .collect();
         let mut out = Vec::new();
         for p in parts {
@@ -200,83 +366,80 @@ impl Problem<'_> {
         }
         Ok(out)
     }
+
+    /// Nuisance parameters fitted besides the chosen ones.
+    pub fn nuisance(&self) -> usize {
+        if self.options.fit_start_pose { 3 * self.runs.len() } else { 0 }
+    }
+
+    /// Jacobian of the residuals with respect to the parameters' values
+    /// (forward differences, columns in parallel) at `values`, whose
+    /// residuals are `r0`.
+    pub fn jacobian(&self, values: &[f64], r0: &[f64]) -> Result<DMatrix<f64>, DynError> {
+        let n = values.len();
+        let h = self.options.fd_step;
+        let cols: Vec<Result<Vec<f64>, DynError>> = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let (lo, hi) = self.ids[i].bounds();
+                let step = h * values[i].abs().max(1e-3);
+                let mut v = values.to_vec();
+                v[i] = if values[i] + step <= hi { values[i] + step } else { (values[i] - step).max(lo) };
+                let taken = v[i] - values[i];
+                let r = self.residuals(&v)?;
+                Ok(r.iter().zip(r0).map(|(a, b)| (a - b) / taken).collect())
+            })
+            .collect();
+        let mut j = DMatrix::zeros(r0.len(), n);
+        for (i, col) in cols.into_iter().enumerate() {
+            j.set_column(i, &DVector::from_vec(col?));
+        }
+        Ok(j)
+    }
 }
 
 fn half_norm2(r: &[f64]) -> f64 {
     0.5 * r.iter().map(|v| v * v).sum::<f64>()
 }
 
-/// Jacobian of the residuals with respect to the scaled parameters.
-fn jacobian(
-    problem: &Problem,
-    x: &[f64],
-    scale: &[f64],
-    lo: &[f64],
-    hi: &[f64],
-    r0: &[f64],
-) -> Result<DMatrix<f64>, DynError> {
-    let n = x.len();
-    let h = problem.options.fd_step;
-    let cols: Vec<Result<Vec<f64>, DynError>> = (0..n)
-        .into_par_iter()
-        .map(|i| {
-            let mut xp = x.to_vec();
-            let step = if x[i] + h <= hi[i] { h } else { -h };
-            xp[i] = (x[i] + step).clamp(lo[i], hi[i]);
-            let values: Vec<f64> = xp.iter().zip(scale).map(|(a, s)| a * s).collect();
-            let r = problem.residuals(&values)?;
-            Ok(r.iter().zip(r0).map(|(a, b)| (a - b) / (xp[i] - x[i])).collect())
-        })
-        .collect();
-    let m = r0.len();
-    let mut j = DMatrix::zeros(m, n);
-    for (i, col) in cols.into_iter().enumerate() {
-        let col = col?;
-        for (k, v) in col.into_iter().enumerate() {
-            j[(k, i)] = v;
-        }
-    }
-    Ok(j)
+/// Where one Levenberg–Marquardt run ended.
+struct LmFit {
+    values: Vec<f64>,
+    cost: f64,
+    iterations: usize,
+    stop_reason: String,
 }
 
-/// Bounded Levenberg–Marquardt from `initial` (one value per chosen id).
-/// `progress(iteration, cost)` is called after every iteration.
-pub fn identify(
+/// Bounded Levenberg–Marquardt from `initial`, parameters scaled by `scale`.
+fn levenberg_marquardt(
     problem: &Problem,
     initial: &[f64],
-    progress: &mut dyn FnMut(usize, f64),
-) -> Result<Estimate, DynError> {
-    let n = problem.ids.len();
-    if n == 0 || initial.len() != n {
-        return Err(DynError::Identify("choose at least one parameter and give one initial value each".into()));
-    }
-    if problem.runs.is_empty() {
-        return Err(DynError::Identify("no runs to fit".into()));
-    }
-    let scale: Vec<f64> = initial.iter().map(|v| if v.abs() > 0.0 { v.abs() } else { 1.0 }).collect();
-    let lo: Vec<f64> = problem.ids.iter().zip(&scale).map(|(id, s)| id.bounds().0 / s).collect();
-    let hi: Vec<f64> = problem.ids.iter().zip(&scale).map(|(id, s)| id.bounds().1 / s).collect();
-    let to_values = |x: &[f64]| -> Vec<f64> { x.iter().zip(&scale).map(|(a, s)| a * s).collect() };
+    scale: &[f64],
+    progress: &dyn Fn(usize, f64),
+) -> Result<LmFit, DynError> {
+    let n = initial.len();
+    let lo: Vec<f64> = problem.ids.iter().zip(scale).map(|(id, s)| id.bounds().0 / s).collect();
+    let hi: Vec<f64> = problem.ids.iter().zip(scale).map(|(id, s)| id.bounds().1 / s).collect();
+    let to_values = |x: &[f64]| -> Vec<f64> { x.iter().zip(scale).map(|(a, s)| a * s).collect() };
     let mut x: Vec<f64> =
-        initial.iter().zip(&scale).enumerate().map(|(i, (v, s))| (v / s).clamp(lo[i], hi[i])).collect();
+        initial.iter().zip(scale).enumerate().map(|(i, (v, s))| (v / s).clamp(lo[i], hi[i])).collect();
     let mut r = problem.residuals(&to_values(&x))?;
-    let m = r.len();
-    if m <= n {
-        return Err(DynError::Identify(format!("{m} residuals for {n} parameters")));
-    }
-    let cost_initial = half_norm2(&r);
-    let mut cost = cost_initial;
+    let mut cost = half_norm2(&r);
     let mut lambda = 1e-3;
     let mut iterations = 0;
     let mut stop_reason = String::from("iteration limit");
-    let mut j = jacobian(problem, &x, &scale, &lo, &hi, &r)?;
     while iterations < problem.options.max_iterations {
         iterations += 1;
-        let rv = DVector::from_column_slice(&r);
+        // Jacobian in the scaled parameters.
+        let mut j = problem.jacobian(&to_values(&x), &r)?;
+        for (i, s) in scale.iter().enumerate() {
+            j.column_mut(i).scale_mut(*s);
+        }
         let jtj = j.transpose() * &j;
-        let g = j.transpose() * rv;
+        let g = j.transpose() * DVector::from_column_slice(&r);
         let mut accepted = false;
         let mut step_size = 0.0;
+        let mut decrease = 0.0;
         while lambda < 1e12 {
             let mut a = jtj.clone();
             for i in 0..n {
@@ -298,6 +461,7 @@ pub fn identify(
             let cost_trial = half_norm2(&r_trial);
             if cost_trial < cost {
                 step_size = (0..n).map(|i| (trial[i] - x[i]).abs()).fold(0.0, f64::max);
+                decrease = (cost - cost_trial) / cost;
                 x = trial;
                 r = r_trial;
                 cost = cost_trial;
@@ -316,45 +480,189 @@ pub fn identify(
             stop_reason = "step below tolerance".into();
             break;
         }
+        if decrease <= problem.options.cost_tolerance {
+            stop_reason = "cost decrease below tolerance".into();
+            break;
+        }
         if cost <= 1e-24 {
             stop_reason = "residuals vanish".into();
             break;
         }
-        j = jacobian(problem, &x, &scale, &lo, &hi, &r)?;
     }
-    // Confidence from the Jacobian at the solution.
-    let j = jacobian(problem, &x, &scale, &lo, &hi, &r)?;
-    let s2 = 2.0 * cost / (m - n) as f64;
-    let cov = (j.transpose() * &j).try_inverse().unwrap_or_else(|| DMatrix::from_element(n, n, f64::INFINITY));
-    let values = to_values(&x);
-    let params = problem
+    Ok(LmFit { values: to_values(&x), cost, iterations, stop_reason })
+}
+
+/// The starting points: `initial` first, then points drawn uniformly in
+/// the box of ±`start_spread` around it (clipped to the bounds).
+pub fn start_points(ids: &[ParamId], initial: &[f64], options: &IdentifyOptions) -> Vec<Vec<f64>> {
+    let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
+    let mut out = vec![initial.to_vec()];
+    for _ in 1..options.starts.max(1) {
+        out.push(
+            ids.iter()
+                .zip(initial)
+                .map(|(id, v)| {
+                    let (lo, hi) = id.bounds();
+                    let half = options.start_spread * v.abs().max(1e-3);
+                    let (a, b) = ((v - half).max(lo), (v + half).min(hi));
+                    if b > a { rng.random_range(a..=b) } else { a }
+                })
+                .collect(),
+        );
+    }
+    out
+}
+
+/// Identification: bounded Levenberg–Marquardt from several starts (in
+/// parallel), the best kept, then block-robust 95 % intervals and the
+/// identifiability analysis at the best. `progress(start, iteration, cost)`
+/// is called after every iteration of every start.
+pub fn identify(
+    problem: &Problem,
+    initial: &[f64],
+    progress: &(dyn Fn(usize, usize, f64) + Sync),
+) -> Result<Estimate, DynError> {
+    let n = problem.ids.len();
+    if n == 0 || initial.len() != n {
+        return Err(DynError::Identify("choose at least one parameter and give one initial value each".into()));
+    }
+    if problem.runs.is_empty() {
+        return Err(DynError::Identify("no runs to fit".into()));
+    }
+    let scale: Vec<f64> = initial.iter().map(|v| if v.abs() > 0.0 { v.abs() } else { 1.0 }).collect();
+    let r_initial = problem.residuals(initial)?;
+    let m = r_initial.len();
+    let dof = m as i64 - n as i64 - problem.nuisance() as i64;
+    if dof < 1 {
+        return Err(DynError::Identify(format!(
+            "{m} residuals for {n} parameters and {} nuisance parameters",
+            problem.nuisance()
+        )));
+    }
+    let starts = start_points(&problem.ids, initial, &problem.options);
+    let fits: Vec<Result<LmFit, DynError>> = starts
+        .par_iter()
+        .enumerate()
+        .map(|(k, s)| levenberg_marquardt(problem, s, &scale, &|i, c| progress(k, i, c)))
+        .collect();
+    let best = fits
+        .iter()
+        .enumerate()
+        .filter_map(|(k, f)| f.as_ref().ok().map(|f| (k, f)))
+        .min_by(|a, b| a.1.cost.total_cmp(&b.1.cost))
+        .map(|(k, _)| k);
+    let Some(best) = best else {
+        return Err(fits.into_iter().find_map(Result::err).unwrap_or(DynError::Identify("no start converged".into())));
+    };
+    let fit = fits[best].as_ref().map_err(Clone::clone)?;
+    let values = fit.values.clone();
+
+    // Uncertainty and identifiability at the best.
+    let r = problem.residuals(&values)?;
+    let j = problem.jacobian(&values, &r)?;
+    let blocks = residual_blocks(problem.runs, problem.options.block_s);
+    let unc = RobustCovariance::new(&j, &r, &blocks, problem.nuisance())?;
+    let t = student_t_975(unc.blocks as f64 - 1.0);
+    let params: Vec<Estimated> = problem
         .ids
         .iter()
         .enumerate()
         .map(|(i, id)| {
-            let std = scale[i] * (s2 * cov[(i, i)]).abs().sqrt();
+            let std = unc.robust[(i, i)].max(0.0).sqrt();
             let (blo, bhi) = id.bounds();
+            let ci95 = [values[i] - t * std, values[i] + t * std];
+            let reaches = ci95[0] < blo || ci95[1] > bhi;
+            let rel = t * std / values[i].abs().max(1e-12);
             Estimated {
                 name: id.name().to_string(),
                 initial: initial[i],
                 value: values[i],
                 std_error: std,
-                ci95: [values[i] - 1.96 * std, values[i] + 1.96 * std],
+                std_error_white: unc.white[(i, i)].max(0.0).sqrt(),
+                ci95,
                 at_bound: values[i] <= blo || values[i] >= bhi,
+                interval_reaches_bound: reaches,
+                determined: Determination::of(rel, reaches),
             }
         })
         .collect();
+    let names: Vec<&str> = problem.ids.iter().map(|id| id.name()).collect();
+    let identifiability = Identifiability::new(&names, &values, &j, &unc, t);
+
+    // Where the other starts ended, judged by the best's intervals.
+    let threshold = 0.5 * unc.inflation * unc.s2 * chi2_95(n);
+    let mut start_results: Vec<StartResult> = fits
+        .iter()
+        .enumerate()
+        .map(|(k, f)| match f {
+            Ok(f) => {
+                let inside = f.values.iter().zip(&params).all(|(v, p)| *v >= p.ci95[0] && *v <= p.ci95[1]);
+                let verdict = if k == best {
+                    "best"
+                } else if inside {
+                    "same minimum"
+                } else if f.cost - fit.cost > threshold {
+                    "local minimum"
+                } else {
+                    "same cost, other values"
+                };
+                StartResult {
+                    initial: starts[k].clone(),
+                    values: f.values.clone(),
+                    cost: f.cost,
+                    iterations: f.iterations,
+                    verdict: verdict.into(),
+                }
+            }
+            Err(e) => StartResult {
+                initial: starts[k].clone(),
+                values: Vec::new(),
+                cost: f64::NAN,
+                iterations: 0,
+                verdict: format!("failed: {e}"),
+            },
+        })
+        .collect();
+    start_results.sort_by_key(|s| s.verdict != "best");
+    let starts_agree = start_results.iter().all(|s| s.verdict == "best" || s.verdict == "same minimum");
+    let mut identifiability = identifiability;
+    for s in &start_results {
+        if s.verdict == "local minimum" {
+            identifiability.warnings.push(format!(
+                "a start from {:?} ended in a local minimum (cost {:.4e} vs {:.4e}): the best of several starts is reported",
+                s.initial, s.cost, fit.cost
+            ));
+        } else if s.verdict == "same cost, other values" {
+            identifiability.warnings.push(format!(
+                "a start from {:?} ended at {:?} outside the 95 % intervals with the same cost: the runs leave a flat direction",
+                s.initial, s.values
+            ));
+        }
+    }
+
     let identified = problem.with_values(&values);
-    let fit = problem.runs.iter().map(|r| r.rmse(&identified, problem.options.dt)).collect::<Result<_, _>>()?;
+    let rmse = problem.runs.iter().map(|r| r.rmse(&identified, problem.options.dt)).collect::<Result<_, _>>()?;
     Ok(Estimate {
         params,
-        cost_initial,
-        cost_final: cost,
-        iterations,
+        interval_method: format!(
+            "block-robust (sandwich) covariance over {} blocks of {} s per run, t quantile with {} degrees of freedom{}",
+            unc.blocks,
+            problem.options.block_s,
+            unc.blocks - 1,
+            if problem.options.fit_start_pose { "; start pose of each run fitted" } else { "" }
+        ),
+        blocks: unc.blocks,
+        cost_initial: half_norm2(&r_initial),
+        cost_final: fit.cost,
+        iterations: fit.iterations,
         residuals: m,
-        residual_std: s2.sqrt(),
-        stop_reason,
-        fit,
+        nuisance: problem.nuisance(),
+        residual_std: unc.s2.sqrt(),
+        stop_reason: fit.stop_reason.clone(),
+        starts: start_results,
+        starts_agree,
+        identifiability,
+        fit: rmse,
     })
 }
 

@@ -8,12 +8,17 @@
 //! - [`runs`]: recorded runs and input files (CSV), with line-numbered errors.
 //! - [`calibration`]: odometry frame vs motion-capture frame (section 3.5.2).
 //! - [`sensitivity`], [`identify`]: parameter influence and bounded
-//!   Levenberg–Marquardt identification with confidence and validation.
+//!   Levenberg–Marquardt identification from several starts, with validation.
+//! - [`uncertainty`]: block-robust intervals and identifiability (Fisher
+//!   information, correlations, weak directions).
+//! - [`design`]: which run types (and designed excitations) would determine
+//!   the parameters the runs leave free.
 //! - [`generate`]: synthetic "measured" runs of Tables 3.3–3.4.
 //! - [`monitor`]: the digital-twin check of a run against the model.
 #![warn(missing_docs)]
 
 pub mod calibration;
+pub mod design;
 pub mod friction;
 pub mod generate;
 pub mod identify;
@@ -23,6 +28,7 @@ pub mod params;
 pub mod runs;
 pub mod sensitivity;
 pub mod sim;
+pub mod uncertainty;
 
 use thiserror::Error;
 

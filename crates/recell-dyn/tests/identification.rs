@@ -64,7 +64,7 @@ fn noise_free_identification_recovers_the_parameters() {
         options: IdentifyOptions::default(),
     };
     let initial: Vec<f64> = problem.ids.iter().map(|id| problem.base.get(*id)).collect();
-    let est = identify(&problem, &initial, &mut |i, c| println!("iteration {i}: cost {c:.3e}")).unwrap();
+    let est = identify(&problem, &initial, &|k, i, c| println!("start {k} iteration {i}: cost {c:.3e}")).unwrap();
     println!("{est:#?}");
     for (e, id) in est.params.iter().zip(&problem.ids) {
         let want = truth.get(*id);

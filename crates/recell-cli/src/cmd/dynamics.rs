@@ -9,12 +9,16 @@ use anyhow::Context;
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use recell_dyn::calibration::{CalibrationPoints, run_in_mir_frame};
-use recell_dyn::generate::{Fault, FaultKind, GeneratorOptions, SCENARIOS, calibration_points, generate_run};
-use recell_dyn::identify::{IdentifyOptions, PreparedRun, Problem, identify, validate};
+use recell_dyn::generate::{
+    EXCITATIONS, Fault, FaultKind, GeneratorOptions, SCENARIOS, calibration_points, generate_run,
+};
+use recell_dyn::design::suggest_runs;
+use recell_dyn::identify::{Determination, IdentifyOptions, PreparedRun, Problem, identify, validate};
 use recell_dyn::model::idx;
 use recell_dyn::monitor::{MonitorOptions, monitor};
 use recell_dyn::runs::{Run, parse_arm_trajectory, parse_velocity};
 use recell_dyn::sensitivity::{SensitivityOptions, sensitivity};
+use recell_dyn::uncertainty::combination;
 use recell_dyn::sim::{ArmSeries, Inputs, RunOptions, Sample, VelocitySeries, simulate, step_error};
 use recell_dyn::{BaseModel, BaseParams, DynError, ParamId};
 use recell_io::plot::{ChartSpec, Series, line_chart};
@@ -75,9 +79,9 @@ pub struct IdentifyArgs {
     /// Bundled robot (mir250, tiago) or a robot TOML file: the initial guess.
     #[arg(long, default_value = "mir250")]
     pub robot: String,
-    /// Folder of run CSVs fitted together.
-    #[arg(long)]
-    pub runs: PathBuf,
+    /// Folder of run CSVs fitted together; repeat to add folders (each with its own calibration.csv).
+    #[arg(long, required = true)]
+    pub runs: Vec<PathBuf>,
     /// Parameters to identify, comma separated.
     #[arg(long, default_value = "f,f_a,ki_current,rotor_mass")]
     pub params: String,
@@ -90,6 +94,18 @@ pub struct IdentifyArgs {
     /// Random samples of the sensitivity analysis (0 skips it).
     #[arg(long, default_value_t = 20)]
     pub sensitivity: usize,
+    /// Levenberg–Marquardt starts: the initial guess and points drawn within ±40 % of it.
+    #[arg(long, default_value_t = 4)]
+    pub starts: usize,
+    /// Length of the residual blocks of the block-robust intervals, s.
+    #[arg(long, default_value_t = 0.5)]
+    pub block_s: f64,
+    /// Take each run's start pose from its samples at rest instead of fitting it.
+    #[arg(long)]
+    pub fixed_start: bool,
+    /// Skip the prediction of which run types would determine the parameters.
+    #[arg(long)]
+    pub no_design: bool,
     /// Integration step, s.
     #[arg(long, default_value_t = 1e-3)]
     pub dt: f64,
@@ -488,9 +504,26 @@ fn run_identify(a: IdentifyArgs, out: &Output) -> anyhow::Result<()> {
         .split(',')
         .map(|s| s.parse::<ParamId>().map_err(|e| bad_input(format!("--params: {e}"))))
         .collect::<Result<_, _>>()?;
-    let mir_from_mocap = load_calibration(a.calibration.as_deref(), &a.runs, out)?;
-    let runs = prepare(&model, load_runs(&a.runs)?, &mir_from_mocap)?;
-    let options = IdentifyOptions { dt: a.dt, ..IdentifyOptions::default() };
+    if a.starts == 0 || !(a.block_s > 0.0) {
+        return Err(bad_input(format!("--starts must be ≥ 1 and --block-s > 0 (got {} and {})", a.starts, a.block_s)));
+    }
+    let mut runs = Vec::new();
+    let mut mir_from_mocap = nalgebra::Isometry3::identity();
+    for (k, dir) in a.runs.iter().enumerate() {
+        let explicit = if k == 0 { a.calibration.as_deref() } else { None };
+        let cal = load_calibration(explicit, dir, out)?;
+        if k == 0 {
+            mir_from_mocap = cal;
+        }
+        runs.extend(prepare(&model, load_runs(dir)?, &cal)?);
+    }
+    let options = IdentifyOptions {
+        dt: a.dt,
+        starts: a.starts,
+        block_s: a.block_s,
+        fit_start_pose: !a.fixed_start,
+        ..IdentifyOptions::default()
+    };
 
     let influence = if a.sensitivity > 0 {
         let bar = progress_bar(a.sensitivity as u64, "sensitivity");
@@ -508,14 +541,22 @@ fn run_identify(a: IdentifyArgs, out: &Output) -> anyhow::Result<()> {
     let initial: Vec<f64> = ids.iter().map(|id| base.get(*id)).collect();
     let bar = progress_bar(options.max_iterations as u64, "identification");
     let started = std::time::Instant::now();
-    let est = identify(&problem, &initial, &mut |i, cost| {
-        bar.set_position(i as u64);
-        bar.set_message(format!("identification, cost {cost:.3e}"));
+    let est = identify(&problem, &initial, &|start, i, cost| {
+        if start == 0 {
+            bar.set_position(i as u64);
+            bar.set_message(format!("identification ({} starts), cost {cost:.3e}", a.starts));
+        }
     })
     .map_err(|e| classify(e, "identification"))?;
     bar.finish_and_clear();
     let wall_s = started.elapsed().as_secs_f64();
-    let identified = problem.with_values(&est.params.iter().map(|p| p.value).collect::<Vec<_>>());
+    let identified = problem.with_values(&est.values());
+    let design = if a.no_design {
+        None
+    } else {
+        let (chain, inertials) = (ur5e(), ArmInertials::ur5e());
+        Some(suggest_runs(&problem, &est, Some((&chain, &inertials))).map_err(|e| classify(e, "run design"))?)
+    };
 
     let (validation, held_back) = match &a.validate {
         Some(dir) => {
@@ -536,7 +577,11 @@ fn run_identify(a: IdentifyArgs, out: &Output) -> anyhow::Result<()> {
         let mut text = toml::to_string(&identified).context("serialising the identified robot")?;
         text.insert_str(
             0,
-            &format!("# Identified by `recell dyn identify` from {} ({}).\n", a.runs.display(), a.params),
+            &format!(
+                "# Identified by `recell dyn identify` from {} ({}).\n",
+                a.runs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "),
+                a.params
+            ),
         );
         std::fs::write(&file, text).with_context(|| format!("writing {}", file.display()))?;
         files.push(file.display().to_string());
@@ -547,6 +592,7 @@ fn run_identify(a: IdentifyArgs, out: &Output) -> anyhow::Result<()> {
         "runs": runs.iter().map(|r| r.run.name.clone()).collect::<Vec<_>>(),
         "sensitivity": influence,
         "estimate": est,
+        "design": design,
         "wall_time_s": wall_s,
         "validation": validation,
         "files": files,
@@ -559,8 +605,21 @@ fn run_identify(a: IdentifyArgs, out: &Output) -> anyhow::Result<()> {
                 let _ = writeln!(s, "    {:<15} {:.2}  per run {:?}", i.name, i.mean_abs, i.per_run.iter().map(|v| (v * 100.0).round() / 100.0).collect::<Vec<_>>());
             }
         }
+        let _ = writeln!(s, "  95 % intervals: {}", est.interval_method);
         for p in &est.params {
-            let _ = writeln!(s, "  {:<12} {:.5} → {:.5}  ± {:.2e} (95 % [{:.5}, {:.5}]){}", p.name, p.initial, p.value, p.std_error, p.ci95[0], p.ci95[1], if p.at_bound { " at bound" } else { "" });
+            let _ = writeln!(s, "  {:<12} {:.5} → {:.5}  95 % [{:.5}, {:.5}] (robust s.e. {:.2e}, white {:.2e}), {} determined{}", p.name, p.initial, p.value, p.ci95[0], p.ci95[1], p.std_error, p.std_error_white, match p.determined { Determination::Well => "well", Determination::Poorly => "poorly", Determination::Not => "not" }, if p.at_bound { ", at bound" } else { "" });
+        }
+        let id = &est.identifiability;
+        let _ = writeln!(s, "  Fisher information (relative parameters): condition number {:.3e}, weakest direction {} (95 % ±{:.1} %)", id.fisher_condition, combination(&id.names.iter().map(String::as_str).collect::<Vec<_>>(), &id.weakest_direction), 100.0 * id.weakest_half_width);
+        let agree = est.starts.iter().filter(|st| st.verdict == "best" || st.verdict == "same minimum").count();
+        let _ = writeln!(s, "  starts: {agree} of {} reached the same minimum{}", est.starts.len(), if est.starts_agree { "" } else { " — they disagree, see the warnings" });
+        for w in &id.warnings {
+            let _ = writeln!(s, "  warning: {w}");
+        }
+        if let Some(d) = &design {
+            for t in &d.suggestions {
+                let _ = writeln!(s, "  suggestion: {t}");
+            }
         }
         for r in &est.fit {
             let _ = writeln!(s, "  fit {:<5} RMSE x {:.2e} m, y {:.2e} m, φ {:.2e} rad", r.run, r.x_m, r.y_m, r.phi_rad);
@@ -622,15 +681,22 @@ fn run_generate(a: GenerateArgs, out: &Output) -> anyhow::Result<()> {
     let (chain, inertials) = (ur5e(), ArmInertials::ur5e());
     let cal = calibration_points(&opts).to_csv();
     let mut written = Vec::new();
-    for sub in ["estimation", "validation"] {
+    for sub in ["estimation", "validation", "excitation"] {
         let dir = a.out.join(sub);
         std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
         std::fs::write(dir.join("calibration.csv"), &cal).context("writing calibration.csv")?;
     }
-    for (i, s) in SCENARIOS.iter().enumerate() {
+    for (i, s) in SCENARIOS.iter().chain(&EXCITATIONS).enumerate() {
         let run = generate_run(&truth, i, s, Some((&chain, &inertials)), &opts, fault.as_ref())
             .map_err(|e| classify(e, s.name))?;
-        let path = a.out.join(if s.estimation { "estimation" } else { "validation" }).join(format!("{}.csv", s.name));
+        let sub = if i >= SCENARIOS.len() {
+            "excitation"
+        } else if s.estimation {
+            "estimation"
+        } else {
+            "validation"
+        };
+        let path = a.out.join(sub).join(format!("{}.csv", s.name));
         std::fs::write(&path, run.to_csv()).with_context(|| format!("writing {}", path.display()))?;
         written.push(json!({"run": s.name, "file": path.display().to_string(), "samples": run.t.len(), "arm": run.q.is_some(), "estimation": s.estimation}));
     }
@@ -639,7 +705,7 @@ fn run_generate(a: GenerateArgs, out: &Output) -> anyhow::Result<()> {
         .context("writing truth.toml")?;
     let doc = json!({"robot": truth.name, "truth": a.truth, "seed": a.seed, "noise_m": a.noise_m, "runs": written, "truth_file": truth_file.display().to_string(), "fault": a.fault_caster});
     out.emit(&doc, || {
-        let mut s = format!("Wrote {} synthetic runs (truth {}) to {}/estimation and /validation, with calibration.csv and truth.toml\n", SCENARIOS.len(), a.truth, a.out.display());
+        let mut s = format!("Wrote {} synthetic runs (truth {}) to {}/estimation, /validation and /excitation (the designed runs {}), with calibration.csv and truth.toml\n", SCENARIOS.len() + EXCITATIONS.len(), a.truth, a.out.display(), EXCITATIONS.iter().map(|e| e.name).collect::<Vec<_>>().join(", "));
         if let Some(c) = a.fault_caster {
             let _ = writeln!(s, "  with caster {c} dragging (coefficient {}) during {} s", a.fault_coefficient, a.fault_window);
         }
