@@ -17,7 +17,7 @@ use recell_kin::rnea::ArmInertials;
 use serde::Serialize;
 
 use crate::DynError;
-use crate::generate::{EXCITATIONS, GeneratorOptions, SCENARIOS, Scenario, generate_run};
+use crate::generate::{GeneratorOptions, SCENARIOS, Scenario, excitation_scenarios, generate_run};
 use crate::identify::{Determination, Estimate, PreparedRun, Problem};
 use crate::model::BaseModel;
 
@@ -30,7 +30,7 @@ pub fn candidates() -> Vec<(usize, Scenario)> {
             out.push((i, *s));
         }
     }
-    out.extend(EXCITATIONS.iter().enumerate().map(|(k, s)| (SCENARIOS.len() + k, *s)));
+    out.extend(excitation_scenarios());
     out
 }
 

@@ -15,9 +15,10 @@ use recell_kin::Chain;
 use recell_kin::rnea::ArmInertials;
 
 use crate::DynError;
-use crate::calibration::CalibrationPoints;
+use crate::calibration::{CalibrationPoints, run_in_mir_frame};
+use crate::identify::PreparedRun;
 use crate::model::BaseModel;
-use crate::params::BaseParams;
+use crate::params::{BaseParams, ParamId};
 use crate::runs::Run;
 use crate::sim::{ArmSeries, Inputs, Simulator, VelocitySeries};
 
@@ -351,4 +352,48 @@ pub fn calibration_points(opts: &GeneratorOptions) -> CalibrationPoints {
         })
         .collect();
     CalibrationPoints { in_mir, in_mocap }
+}
+
+/// Table 3.6's identified values, the "true" robot of the synthetic runs.
+pub const TABLE_3_6: [(ParamId, f64); 4] =
+    [(ParamId::F, 0.48), (ParamId::FA, 0.50), (ParamId::CurrentKi, 5.5), (ParamId::RotorMass, 1.62)];
+
+/// `params` with Table 3.6's values set.
+pub fn with_table_3_6(params: &BaseParams) -> BaseParams {
+    let mut p = params.clone();
+    for (id, v) in TABLE_3_6 {
+        p.set(id, v);
+    }
+    p
+}
+
+/// Synthetic runs as the identification sees them: each scenario (with the
+/// index [`generate_run`] takes) simulated on `truth`, measured with
+/// `opts`, mapped into the MiR frame by the noisy calibration points of
+/// the same seed and prepared against `model` (the initial guess).
+pub fn synthetic_runs(
+    truth: &BaseParams,
+    scenarios: &[(usize, Scenario)],
+    arm: Option<(&Chain, &ArmInertials)>,
+    opts: &GeneratorOptions,
+    model: &BaseModel,
+) -> Result<Vec<PreparedRun>, DynError> {
+    let mir_from_mocap = calibration_points(opts).mir_from_mocap()?;
+    scenarios
+        .iter()
+        .map(|(i, s)| {
+            let run = generate_run(truth, *i, s, arm, opts, None)?;
+            PreparedRun::new(model, run_in_mir_frame(&run, &mir_from_mocap), arm)
+        })
+        .collect()
+}
+
+/// The estimation runs IN1–IN3 with their indices.
+pub fn estimation_scenarios() -> Vec<(usize, Scenario)> {
+    SCENARIOS.iter().copied().enumerate().filter(|(_, s)| s.estimation).collect()
+}
+
+/// The designed excitations with their indices (after the dissertation's runs).
+pub fn excitation_scenarios() -> Vec<(usize, Scenario)> {
+    EXCITATIONS.iter().copied().enumerate().map(|(k, s)| (SCENARIOS.len() + k, s)).collect()
 }

@@ -629,13 +629,16 @@ pub fn identify(
     for s in &start_results {
         if s.verdict == "local minimum" {
             identifiability.warnings.push(format!(
-                "a start from {:?} ended in a local minimum (cost {:.4e} vs {:.4e}): the best of several starts is reported",
-                s.initial, s.cost, fit.cost
+                "a start from {} ended in a local minimum (cost {:.4e} vs {:.4e}): the best of several starts is reported",
+                list(&s.initial),
+                s.cost,
+                fit.cost
             ));
         } else if s.verdict == "same cost, other values" {
             identifiability.warnings.push(format!(
-                "a start from {:?} ended at {:?} outside the 95 % intervals with the same cost: the runs leave a flat direction",
-                s.initial, s.values
+                "a start from {} ended at {} outside the 95 % intervals with the same cost: the runs leave a flat direction",
+                list(&s.initial),
+                list(&s.values)
             ));
         }
     }
@@ -664,6 +667,12 @@ pub fn identify(
         identifiability,
         fit: rmse,
     })
+}
+
+/// Values as text with four significant digits.
+fn list(values: &[f64]) -> String {
+    let parts: Vec<String> = values.iter().map(|v| format!("{v:.4}")).collect();
+    format!("({})", parts.join(", "))
 }
 
 /// RMSE of x, y, ψ of each held-back run under `params`, simulated in parallel.
