@@ -68,12 +68,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 Determination::Poorly => 1,
                 Determination::Not => 2,
             }] += 1;
-            cells.push(format!("{:.4} [{:.4}, {:.4}]{}", p.value, p.ci95[0], p.ci95[1], if inside { "" } else { " **miss**" }));
+            cells.push(format!(
+                "{:.4} [{:.4}, {:.4}]{}",
+                p.value,
+                p.ci95[0],
+                p.ci95[1],
+                if inside { "" } else { " **miss**" }
+            ));
         }
         agree += usize::from(est.starts_agree);
         println!("| {seed} | {} | {} | {:.1} |", cells.join(" | "), est.starts_agree, t0.elapsed().as_secs_f64());
     }
-    println!("\n| parameter | truth | coverage | worst relative error | median relative 95 % half-width | well / poorly / not determined |");
+    println!(
+        "\n| parameter | truth | coverage | worst relative error | median relative 95 % half-width | well / poorly / not determined |"
+    );
     println!("|---|---|---|---|---|---|");
     for (i, name) in names.iter().enumerate() {
         let mut h = half_widths[i].clone();

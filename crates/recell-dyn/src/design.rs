@@ -85,9 +85,9 @@ pub fn suggest_runs(
     };
     // Fisher information of the relative parameters from a set of runs.
     let fisher_of = |runs: &[PreparedRun]| -> Result<nalgebra::DMatrix<f64>, DynError> {
-        let p = Problem { base: problem.base.clone(), ids: problem.ids.clone(), runs, options: problem.options.clone() };
-        let r = p.residuals(&values)?;
-        let mut j = p.jacobian(&values, &r)?;
+        let p =
+            Problem { base: problem.base.clone(), ids: problem.ids.clone(), runs, options: problem.options.clone() };
+        let mut j = p.central_jacobian(&values, problem.options.interval_fd_step)?;
         for (i, v) in values.iter().enumerate() {
             j.column_mut(i).scale_mut(v.abs().max(1e-12));
         }
@@ -95,7 +95,8 @@ pub fn suggest_runs(
     };
     let now = fisher_of(problem.runs)?;
     let cov_now = now.clone().try_inverse().ok_or_else(|| DynError::Identify("singular Fisher information".into()))?;
-    let half_width_now: Vec<f64> = estimate.params.iter().map(|p| 0.5 * (p.ci95[1] - p.ci95[0]) / p.value.abs()).collect();
+    let half_width_now: Vec<f64> =
+        estimate.params.iter().map(|p| 0.5 * (p.ci95[1] - p.ci95[0]) / p.value.abs()).collect();
     let list = candidates();
     let added: Vec<Result<Candidate, DynError>> = list
         .par_iter()
@@ -139,12 +140,8 @@ pub fn suggest_runs(
             );
         }
         if let Some(c) = best(false) {
-            text += &format!(
-                "; the designed excitation {} ({}) to ±{:.1} %",
-                c.run,
-                c.kind,
-                100.0 * c.half_width_with[i]
-            );
+            text +=
+                &format!("; the designed excitation {} ({}) to ±{:.1} %", c.run, c.kind, 100.0 * c.half_width_with[i]);
         }
         suggestions.push(text);
     }

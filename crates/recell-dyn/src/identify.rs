@@ -128,7 +128,8 @@ fn align_rigidly(poses: &mut [[f64; 3]], run: &Run, pivot: [f64; 2], heading_wei
         for (k, p) in poses.iter().enumerate() {
             let (qx, qy) = (p[0] - pivot[0], p[1] - pivot[1]);
             let res = [p[0] - run.x[k], p[1] - run.y[k], heading_weight * wrap(p[2] - run.phi[k])];
-            let rows = [Vector3::new(1.0, 0.0, -qy), Vector3::new(0.0, 1.0, qx), Vector3::new(0.0, 0.0, heading_weight)];
+            let rows =
+                [Vector3::new(1.0, 0.0, -qy), Vector3::new(0.0, 1.0, qx), Vector3::new(0.0, 0.0, heading_weight)];
             for (row, r) in rows.iter().zip(res) {
                 a += row * row.transpose();
                 b += row * r;
@@ -180,8 +181,18 @@ pub struct IdentifyOptions {
     pub step_tolerance: f64,
     /// Stop when an iteration lowers the cost by less than this fraction.
     pub cost_tolerance: f64,
-    /// Relative forward-difference step of the parameters.
+    /// Relative forward-difference step of the parameters (the
+    /// Levenberg–Marquardt steps).
     pub fd_step: f64,
+    /// Relative central-difference step of the Jacobian behind the
+    /// intervals and the identifiability analysis. Larger than `fd_step` on
+    /// purpose: the simulation has discrete events (current and voltage
+    /// limits, anti-windup switches) whose timing moves with the
+    /// parameters, and a tiny step that moves one across a time step sees
+    /// its jump as a huge slope, which collapses an interval; at 0.1 % of
+    /// the value the slope is that of the cost at the scale of the
+    /// uncertainty.
+    pub interval_fd_step: f64,
     /// Fit each run's start pose (three nuisance parameters per run, see
     /// [`PreparedRun::aligned_residuals`]) instead of taking it from the
     /// samples at rest.
@@ -207,7 +218,8 @@ impl Default for IdentifyOptions {
             max_iterations: 40,
             step_tolerance: 1e-9,
             cost_tolerance: 1e-10,
-            fd_step: 1e-6,
+            fd_step: 1e-4,
+            interval_fd_step: 1e-3,
             fit_start_pose: true,
             starts: 4,
             start_spread: 0.4,
@@ -358,7 +370,13 @@ impl Problem<'_> {
         let parts: Vec<Result<Vec<f64>, DynError>> = self
             .runs
             .par_iter()
-            .map(|r| if self.options.fit_start_pose { r.aligned_residuals(&params, dt, w) } else { r.residuals(&params, dt, w) })
+            .map(|r| {
+                if self.options.fit_start_pose {
+                    r.aligned_residuals(&params, dt, w)
+                } else {
+                    r.residuals(&params, dt, w)
+                }
+            })
             .collect();
         let mut out = Vec::new();
         for p in parts {
@@ -393,6 +411,34 @@ impl Problem<'_> {
         let mut j = DMatrix::zeros(r0.len(), n);
         for (i, col) in cols.into_iter().enumerate() {
             j.set_column(i, &DVector::from_vec(col?));
+        }
+        Ok(j)
+    }
+
+    /// Jacobian of the residuals with respect to the parameters' values by
+    /// central differences of relative step `step` (kept inside the bounds).
+    pub fn central_jacobian(&self, values: &[f64], step: f64) -> Result<DMatrix<f64>, DynError> {
+        let n = values.len();
+        let cols: Vec<Result<Vec<f64>, DynError>> = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let (lo, hi) = self.ids[i].bounds();
+                let h = step * values[i].abs().max(1e-3);
+                let (mut up, mut down) = (values.to_vec(), values.to_vec());
+                up[i] = (values[i] + h).min(hi);
+                down[i] = (values[i] - h).max(lo);
+                let span = up[i] - down[i];
+                let (ru, rd) = (self.residuals(&up)?, self.residuals(&down)?);
+                Ok(ru.iter().zip(&rd).map(|(a, b)| (a - b) / span).collect())
+            })
+            .collect();
+        let mut j = DMatrix::zeros(0, n);
+        for (i, col) in cols.into_iter().enumerate() {
+            let col = col?;
+            if i == 0 {
+                j = DMatrix::zeros(col.len(), n);
+            }
+            j.set_column(i, &DVector::from_vec(col));
         }
         Ok(j)
     }
@@ -559,7 +605,7 @@ pub fn identify(
 
     // Uncertainty and identifiability at the best.
     let r = problem.residuals(&values)?;
-    let j = problem.jacobian(&values, &r)?;
+    let j = problem.central_jacobian(&values, problem.options.interval_fd_step)?;
     let blocks = residual_blocks(problem.runs, problem.options.block_s);
     let unc = RobustCovariance::new(&j, &r, &blocks, problem.nuisance())?;
     let t = student_t_975(unc.blocks as f64 - 1.0);

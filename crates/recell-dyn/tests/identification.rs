@@ -152,7 +152,10 @@ fn intervals_hold_the_truth_over_noise_seeds() {
         for p in &est.params {
             let want = truth.get(p.name.parse().unwrap());
             let inside = p.ci95[0] <= want && want <= p.ci95[1];
-            println!("seed {seed} {}: {:.5} [{:.5}, {:.5}] {inside} {:?}", p.name, p.value, p.ci95[0], p.ci95[1], p.determined);
+            println!(
+                "seed {seed} {}: {:.5} [{:.5}, {:.5}] {inside} {:?}",
+                p.name, p.value, p.ci95[0], p.ci95[1], p.determined
+            );
             covered += usize::from(inside);
             let rel_error = ((p.value - want) / want).abs();
             let rel_half = 0.5 * (p.ci95[1] - p.ci95[0]) / p.value;
