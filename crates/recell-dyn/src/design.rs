@@ -5,12 +5,15 @@
 //! information it would add to that of the runs given predicts how much
 //! each parameter's 95 % interval would shrink.
 //!
-//! The prediction assumes the candidate is measured with the residual
-//! level of the runs given; the shrink factor (the ratio of the predicted
-//! standard errors with and without the candidate, both from the Fisher
-//! information) is applied to the block-robust interval of the estimate.
+//! The prediction is a block-robust covariance as the identification would
+//! compute it: the candidate's information JᵀJ joins that of the runs
+//! given, and the middle of the sandwich gains the candidate's rows
+//! weighted by the fitted noise variance of their channel (x, y, heading),
+//! as if its residuals were independent at the level of the runs given.
+//! The shrink factor (predicted over present robust standard error) is
+//! applied to the estimate's interval.
 
-use nalgebra::{Isometry3, SymmetricEigen};
+use nalgebra::{DMatrix, DVector, Isometry3, SymmetricEigen};
 use rayon::prelude::*;
 use recell_kin::Chain;
 use recell_kin::rnea::ArmInertials;
@@ -18,8 +21,9 @@ use serde::Serialize;
 
 use crate::DynError;
 use crate::generate::{GeneratorOptions, SCENARIOS, Scenario, excitation_scenarios, generate_run};
-use crate::identify::{Determination, Estimate, PreparedRun, Problem};
+use crate::identify::{Determination, Estimate, IdentifyOptions, PreparedRun, Problem};
 use crate::model::BaseModel;
+use crate::uncertainty::{RobustCovariance, residual_blocks, sandwich};
 
 /// The candidate runs: the first run of each of the dissertation's types,
 /// then the designed excitations, with the index [`generate_run`] takes.
@@ -83,31 +87,45 @@ pub fn suggest_runs(
         dt: problem.options.dt,
         ..GeneratorOptions::default()
     };
-    // Fisher information of the relative parameters from a set of runs.
-    let fisher_of = |runs: &[PreparedRun]| -> Result<nalgebra::DMatrix<f64>, DynError> {
-        let p =
-            Problem { base: problem.base.clone(), ids: problem.ids.clone(), runs, options: problem.options.clone() };
-        let mut j = p.central_jacobian(&values, problem.options.interval_fd_step)?;
-        for (i, v) in values.iter().enumerate() {
-            j.column_mut(i).scale_mut(v.abs().max(1e-12));
-        }
-        Ok(j.transpose() * j / s2)
-    };
-    let now = fisher_of(problem.runs)?;
-    let cov_now = now.clone().try_inverse().ok_or_else(|| DynError::Identify("singular Fisher information".into()))?;
+    let step = problem.options.interval_fd_step;
+    // The robust covariance of the runs given, and their noise per channel (x, y, heading).
+    let r = problem.residuals(&values)?;
+    let j = problem.central_jacobian(&values, step)?;
+    let blocks = residual_blocks(problem.runs, problem.options.block_s);
+    let now = RobustCovariance::new(&j, &r, &blocks, problem.nuisance())?;
+    let channel: Vec<f64> = (0..3)
+        .map(|c| {
+            let v: Vec<f64> = r.iter().skip(c).step_by(3).map(|e| e * e).collect();
+            v.iter().sum::<f64>() / v.len().max(1) as f64
+        })
+        .collect();
     let half_width_now: Vec<f64> =
         estimate.params.iter().map(|p| 0.5 * (p.ci95[1] - p.ci95[0]) / p.value.abs()).collect();
+    let relative = DMatrix::from_diagonal(&DVector::from_iterator(n, values.iter().map(|v| v.abs().max(1e-12))));
     let list = candidates();
     let added: Vec<Result<Candidate, DynError>> = list
         .par_iter()
         .map(|(index, scenario)| {
             let run = generate_run(&truth, *index, scenario, arm, &exact, None)?;
-            let prepared = PreparedRun::new(&model, run, arm)?;
-            let with = &now + fisher_of(std::slice::from_ref(&prepared))?;
-            let eig = SymmetricEigen::new(with.clone()).eigenvalues;
+            let prepared = [PreparedRun::new(&model, run, arm)?];
+            // The weight of the runs given: the candidate is noise-free.
+            let options =
+                IdentifyOptions { heading_weight_m: Some(problem.heading_weight()), ..problem.options.clone() };
+            let p = Problem { runs: &prepared, options, ..problem.clone() };
+            let jc = p.central_jacobian(&values, step)?;
+            // Its information, and the middle of the sandwich it would add with
+            // independent noise of the fitted level in each channel.
+            let info = now.information.clone() + jc.transpose() * &jc;
+            let mut meat = now.meat.clone();
+            for (k, row) in jc.row_iter().enumerate() {
+                meat += row.transpose() * row * channel[k % 3];
+            }
+            let (robust, _) = sandwich(&info, &meat, now.factor, now.s2);
+            let shrink: Vec<f64> =
+                (0..n).map(|i| (robust[(i, i)] / now.robust[(i, i)]).max(0.0).sqrt().min(1.0)).collect();
+            let fisher = &relative * info * &relative / s2;
+            let eig = SymmetricEigen::new(fisher).eigenvalues;
             let (lo, hi) = eig.iter().fold((f64::INFINITY, 0.0_f64), |(a, b), v| (a.min(*v), b.max(*v)));
-            let cov = with.try_inverse().ok_or_else(|| DynError::Identify("singular Fisher information".into()))?;
-            let shrink: Vec<f64> = (0..n).map(|i| (cov[(i, i)] / cov_now[(i, i)]).max(0.0).sqrt().min(1.0)).collect();
             Ok(Candidate {
                 run: scenario.name.to_string(),
                 kind: scenario.kind().to_string(),

@@ -28,7 +28,7 @@ use crate::model::BaseModel;
 use crate::params::{BaseParams, ParamId};
 use crate::runs::Run;
 use crate::sim::{Inputs, aligned_step, pose_at, simulate_poses};
-use crate::uncertainty::{Identifiability, RobustCovariance, chi2_95, residual_blocks, student_t_975};
+use crate::uncertainty::{Identifiability, RobustCovariance, chi2_95, finite_sqrt, residual_blocks, student_t_975};
 
 /// A run ready for simulation: measured data in the MiR frame, its inputs
 /// and its initial pose.
@@ -149,6 +149,36 @@ fn align_rigidly(poses: &mut [[f64; 3]], run: &Run, pivot: [f64; 2], heading_wei
     }
 }
 
+/// The measurement noise of the runs, (x m, y m, heading rad), without a
+/// model: the median absolute second difference of consecutive samples
+/// over 0.6745 √6 (for white noise on a path smooth at the sampling rate,
+/// the second difference has the standard deviation √6 σ; the median
+/// ignores the few samples of abrupt accelerations).
+pub fn measurement_noise(runs: &[PreparedRun]) -> [f64; 3] {
+    let mut out = [0.0; 3];
+    for (c, slot) in out.iter_mut().enumerate() {
+        let mut d: Vec<f64> = runs
+            .iter()
+            .flat_map(|r| {
+                let v = match c {
+                    0 => &r.run.x,
+                    1 => &r.run.y,
+                    _ => &r.run.phi,
+                };
+                v.windows(3)
+                    .map(|w| if c == 2 { wrap(w[2] - 2.0 * w[1] + w[0]) } else { w[2] - 2.0 * w[1] + w[0] }.abs())
+            })
+            .collect();
+        if d.is_empty() {
+            continue;
+        }
+        let mid = d.len() / 2;
+        d.select_nth_unstable_by(mid, f64::total_cmp);
+        *slot = d[mid] / (0.674_489_75 * 6.0_f64.sqrt());
+    }
+    out
+}
+
 /// An angle wrapped to (−π, π].
 pub fn wrap(a: f64) -> f64 {
     let w = (a + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;
@@ -173,8 +203,11 @@ pub struct RunRmse {
 pub struct IdentifyOptions {
     /// Integration step, s.
     pub dt: f64,
-    /// Weight of heading residuals, m/rad.
-    pub heading_weight_m: f64,
+    /// Weight of heading residuals, m/rad; `None`: the ratio of the
+    /// measured position noise to the measured heading noise
+    /// ([`measurement_noise`]), so that every residual counts by its
+    /// precision.
+    pub heading_weight_m: Option<f64>,
     /// Iteration limit of each start.
     pub max_iterations: usize,
     /// Stop when a step changes no scaled parameter by more than this.
@@ -214,7 +247,7 @@ impl Default for IdentifyOptions {
     fn default() -> Self {
         Self {
             dt: 1e-3,
-            heading_weight_m: 1.0,
+            heading_weight_m: None,
             max_iterations: 40,
             step_tolerance: 1e-9,
             cost_tolerance: 1e-10,
@@ -293,6 +326,8 @@ pub struct StartResult {
     pub cost: f64,
     /// Iterations done.
     pub iterations: usize,
+    /// Why it stopped.
+    pub stop_reason: String,
     /// `best`, `same minimum` (every value inside the best's 95 % interval),
     /// `local minimum` (a significantly higher cost), `same cost, other
     /// values` (a flat direction), or `failed: …`.
@@ -320,6 +355,10 @@ pub struct Estimate {
     pub nuisance: usize,
     /// Residual standard deviation s = sqrt(‖r‖²/(m − n − nuisance)).
     pub residual_std: f64,
+    /// Measured noise of the runs (x m, y m, heading rad), see [`measurement_noise`].
+    pub measurement_noise: [f64; 3],
+    /// Weight of the heading residuals used, m/rad.
+    pub heading_weight_m: f64,
     /// Why the best start stopped.
     pub stop_reason: String,
     /// Every start, the best first.
@@ -366,7 +405,7 @@ impl Problem<'_> {
     pub fn residuals(&self, values: &[f64]) -> Result<Vec<f64>, DynError> {
         let params = self.with_values(values);
         params.validate()?;
-        let (dt, w) = (self.options.dt, self.options.heading_weight_m);
+        let (dt, w) = (self.options.dt, self.heading_weight());
         let parts: Vec<Result<Vec<f64>, DynError>> = self
             .runs
             .par_iter()
@@ -383,6 +422,15 @@ impl Problem<'_> {
             out.extend(p?);
         }
         Ok(out)
+    }
+
+    /// The heading weight in use, m/rad.
+    pub fn heading_weight(&self) -> f64 {
+        self.options.heading_weight_m.unwrap_or_else(|| {
+            let noise = measurement_noise(self.runs);
+            let position = (0.5 * (noise[0].powi(2) + noise[1].powi(2))).sqrt();
+            if position > 0.0 && noise[2] > 0.0 { (position / noise[2]).clamp(1e-3, 1e3) } else { 1.0 }
+        })
     }
 
     /// Nuisance parameters fitted besides the chosen ones.
@@ -614,7 +662,7 @@ pub fn identify(
         .iter()
         .enumerate()
         .map(|(i, id)| {
-            let std = unc.robust[(i, i)].max(0.0).sqrt();
+            let std = finite_sqrt(unc.robust[(i, i)]);
             let (blo, bhi) = id.bounds();
             let ci95 = [values[i] - t * std, values[i] + t * std];
             let reaches = ci95[0] < blo || ci95[1] > bhi;
@@ -624,7 +672,7 @@ pub fn identify(
                 initial: initial[i],
                 value: values[i],
                 std_error: std,
-                std_error_white: unc.white[(i, i)].max(0.0).sqrt(),
+                std_error_white: finite_sqrt(unc.white[(i, i)]),
                 ci95,
                 at_bound: values[i] <= blo || values[i] >= bhi,
                 interval_reaches_bound: reaches,
@@ -657,6 +705,7 @@ pub fn identify(
                     values: f.values.clone(),
                     cost: f.cost,
                     iterations: f.iterations,
+                    stop_reason: f.stop_reason.clone(),
                     verdict: verdict.into(),
                 }
             }
@@ -665,6 +714,7 @@ pub fn identify(
                 values: Vec::new(),
                 cost: f64::NAN,
                 iterations: 0,
+                stop_reason: e.to_string(),
                 verdict: format!("failed: {e}"),
             },
         })
@@ -675,10 +725,12 @@ pub fn identify(
     for s in &start_results {
         if s.verdict == "local minimum" {
             identifiability.warnings.push(format!(
-                "a start from {} ended in a local minimum (cost {:.4e} vs {:.4e}): the best of several starts is reported",
+                "a start from {} ended at {} with a higher cost ({:.4e} vs {:.4e}; {}): a local minimum or a slow valley, the best of the starts is reported",
                 list(&s.initial),
+                list(&s.values),
                 s.cost,
-                fit.cost
+                fit.cost,
+                s.stop_reason
             ));
         } else if s.verdict == "same cost, other values" {
             identifiability.warnings.push(format!(
@@ -707,6 +759,8 @@ pub fn identify(
         residuals: m,
         nuisance: problem.nuisance(),
         residual_std: unc.s2.sqrt(),
+        measurement_noise: measurement_noise(problem.runs),
+        heading_weight_m: problem.heading_weight(),
         stop_reason: fit.stop_reason.clone(),
         starts: start_results,
         starts_agree,

@@ -63,6 +63,12 @@ pub struct RobustCovariance {
     pub blocks: usize,
     /// Mean ratio of the robust to the white variances (at least 1).
     pub inflation: f64,
+    /// The information JᵀJ.
+    pub information: DMatrix<f64>,
+    /// The middle of the sandwich, Σ_b J_bᵀ r_b r_bᵀ J_b.
+    pub meat: DMatrix<f64>,
+    /// The small-sample factor c.
+    pub factor: f64,
 }
 
 impl RobustCovariance {
@@ -83,20 +89,53 @@ impl RobustCovariance {
             return Err(DynError::Identify("need at least two residual blocks".into()));
         }
         let s2 = r.iter().map(|v| v * v).sum::<f64>() / (m - p) as f64;
-        let h_inv = (j.transpose() * j).try_inverse().unwrap_or_else(|| DMatrix::from_element(n, n, f64::INFINITY));
+        let information = j.transpose() * j;
         let mut meat = DMatrix::zeros(n, n);
         for b in blocks.iter().filter(|b| !b.is_empty()) {
             let jb = j.rows(b.start, b.len());
             let score = jb.transpose() * DVector::from_column_slice(&r[b.clone()]);
             meat += &score * score.transpose();
         }
-        let c = g as f64 / (g - 1) as f64 * (m - 1) as f64 / (m - p) as f64;
-        let robust = (&h_inv * meat * &h_inv) * c;
-        let white = &h_inv * s2;
+        let factor = g as f64 / (g - 1) as f64 * (m - 1) as f64 / (m - p) as f64;
+        let (robust, white) = sandwich(&information, &meat, factor, s2);
         let inflation =
             ((0..n).map(|i| robust[(i, i)] / white[(i, i)]).filter(|v| v.is_finite()).sum::<f64>() / n as f64).max(1.0);
-        Ok(Self { robust, white, s2, blocks: g, inflation })
+        Ok(Self { robust, white, s2, blocks: g, inflation, information, meat, factor })
     }
+}
+
+/// `factor · H⁺ M H⁺` and `s2 · H⁺` with H⁺ the inverse of the
+/// information H on the directions it determines. A parameter with a
+/// component in a direction H does not determine (an eigenvalue below
+/// 1e-12 of the largest) gets an infinite variance and no covariances.
+pub fn sandwich(information: &DMatrix<f64>, meat: &DMatrix<f64>, factor: f64, s2: f64) -> (DMatrix<f64>, DMatrix<f64>) {
+    let n = information.nrows();
+    let eig = SymmetricEigen::new(information.clone());
+    let largest = eig.eigenvalues.iter().fold(0.0_f64, |a, v| a.max(*v));
+    let mut pinv = DMatrix::zeros(n, n);
+    let mut free = vec![false; n];
+    for k in 0..n {
+        let v = eig.eigenvectors.column(k);
+        let lambda = eig.eigenvalues[k];
+        if lambda > 1e-12 * largest && lambda > 0.0 {
+            pinv += v * v.transpose() / lambda;
+        } else {
+            for i in 0..n {
+                free[i] |= v[i].abs() > 1e-6;
+            }
+        }
+    }
+    let mut robust = (&pinv * meat * &pinv) * factor;
+    let mut white = &pinv * s2;
+    for i in (0..n).filter(|&i| free[i]) {
+        for k in 0..n {
+            for m in [&mut robust, &mut white] {
+                m[(i, k)] = if i == k { f64::INFINITY } else { f64::NAN };
+                m[(k, i)] = if i == k { f64::INFINITY } else { f64::NAN };
+            }
+        }
+    }
+    (robust, white)
 }
 
 /// The 0.975 quantile of Student's t with `nu` degrees of freedom
@@ -184,7 +223,7 @@ impl Identifiability {
         let d_inv = DMatrix::from_diagonal(&DVector::from_iterator(n, values.iter().map(|v| 1.0 / v.abs().max(1e-12))));
         let cov_rel = &d_inv * &cov.robust * &d_inv;
         let w = DVector::from_column_slice(&weakest);
-        let weakest_half_width = t * (w.transpose() * &cov_rel * &w)[(0, 0)].max(0.0).sqrt();
+        let weakest_half_width = t * finite_sqrt((w.transpose() * &cov_rel * &w)[(0, 0)]);
         let correlation: Vec<Vec<f64>> = (0..n)
             .map(|i| {
                 (0..n)
@@ -203,7 +242,7 @@ impl Identifiability {
         let mut warnings = Vec::new();
         let mut undetermined = Vec::new();
         for i in 0..n {
-            let rel = t * cov_rel[(i, i)].max(0.0).sqrt();
+            let rel = t * finite_sqrt(cov_rel[(i, i)]);
             match Determination::of(rel, false) {
                 Determination::Well => {}
                 level => {
@@ -251,6 +290,11 @@ impl Identifiability {
             warnings,
         }
     }
+}
+
+/// √v of a variance, infinite when it is not a finite number ≥ 0.
+pub fn finite_sqrt(v: f64) -> f64 {
+    if v.is_finite() { v.max(0.0).sqrt() } else { f64::INFINITY }
 }
 
 /// A direction as text, e.g. `0.71 Δf/f − 0.70 Δf_a/f_a`, small components left out.

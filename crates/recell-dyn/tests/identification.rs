@@ -224,7 +224,7 @@ fn starts_agree_on_a_determined_parameter() {
     assert_eq!(est.starts.len(), 3);
     assert!(est.starts_agree);
     assert!(est.starts.iter().all(|s| (s.values[0] - est.params[0].value).abs() < 1e-3));
-    assert!(est.starts.iter().skip(1).all(|s| s.initial[0] != 0.3));
+    assert_eq!(est.starts.iter().filter(|s| s.initial[0] == 0.3).count(), 1);
 }
 
 /// A parameter the runs do not excite (the casters' swivel damping on a
