@@ -282,7 +282,7 @@ pub const NOT_DETERMINED: f64 = 0.5;
 impl Determination {
     /// Classifies a relative half-width; `reaches_bound` forces [`Determination::Not`].
     pub fn of(relative_half_width: f64, reaches_bound: bool) -> Self {
-        if reaches_bound || !(relative_half_width <= NOT_DETERMINED) {
+        if reaches_bound || relative_half_width.is_nan() || relative_half_width > NOT_DETERMINED {
             Self::Not
         } else if relative_half_width <= WELL_DETERMINED {
             Self::Well

@@ -9,17 +9,17 @@ use anyhow::Context;
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use recell_dyn::calibration::{CalibrationPoints, run_in_mir_frame};
+use recell_dyn::design::suggest_runs;
 use recell_dyn::generate::{
     EXCITATIONS, Fault, FaultKind, GeneratorOptions, SCENARIOS, calibration_points, generate_run,
 };
-use recell_dyn::design::suggest_runs;
 use recell_dyn::identify::{Determination, IdentifyOptions, PreparedRun, Problem, identify, validate};
 use recell_dyn::model::idx;
 use recell_dyn::monitor::{MonitorOptions, monitor};
 use recell_dyn::runs::{Run, parse_arm_trajectory, parse_velocity};
 use recell_dyn::sensitivity::{SensitivityOptions, sensitivity};
-use recell_dyn::uncertainty::combination;
 use recell_dyn::sim::{ArmSeries, Inputs, RunOptions, Sample, VelocitySeries, simulate, step_error};
+use recell_dyn::uncertainty::combination;
 use recell_dyn::{BaseModel, BaseParams, DynError, ParamId};
 use recell_io::plot::{ChartSpec, Series, line_chart};
 use recell_kin::rnea::{ArmInertials, BaseMotion, RneaData, rnea};
