@@ -504,7 +504,7 @@ fn run_identify(a: IdentifyArgs, out: &Output) -> anyhow::Result<()> {
         .split(',')
         .map(|s| s.parse::<ParamId>().map_err(|e| bad_input(format!("--params: {e}"))))
         .collect::<Result<_, _>>()?;
-    if a.starts == 0 || !(a.block_s > 0.0) {
+    if a.starts == 0 || a.block_s.is_nan() || a.block_s <= 0.0 {
         return Err(bad_input(format!("--starts must be ≥ 1 and --block-s > 0 (got {} and {})", a.starts, a.block_s)));
     }
     let mut runs = Vec::new();
