@@ -151,7 +151,7 @@ pub fn suggest_runs(
         let mut text = format!("{} (now ±{:.1} %):", p.name, 100.0 * half_width_now[i]);
         if let Some(c) = best(true) {
             text += &format!(
-                " of the dissertation's run types, adding a {} run ({}) would bring it to ±{:.1} %",
+                " of the dissertation's run types, adding one {} run ({}) would bring it to ±{:.1} %",
                 c.kind,
                 c.run,
                 100.0 * c.half_width_with[i]
