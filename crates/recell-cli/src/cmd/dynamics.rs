@@ -409,7 +409,7 @@ fn run_simulate(a: SimulateArgs, out: &Output) -> anyhow::Result<()> {
 /// Run files (every .csv except calibration.csv) of a folder, sorted by name.
 fn load_runs(dir: &Path) -> anyhow::Result<Vec<Run>> {
     let mut paths: Vec<PathBuf> = std::fs::read_dir(dir)
-        .with_context(|| format!("reading folder {}", dir.display()))?
+        .map_err(|e| bad_input(format!("reading folder {}: {e}", dir.display())))?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|e| e == "csv") && p.file_name().is_some_and(|n| n != "calibration.csv"))
         .collect();
