@@ -722,6 +722,16 @@ pub fn identify(
     start_results.sort_by_key(|s| s.verdict != "best");
     let starts_agree = start_results.iter().all(|s| s.verdict == "best" || s.verdict == "same minimum");
     let mut identifiability = identifiability;
+    for (p, id) in params.iter().zip(&problem.ids) {
+        if p.interval_reaches_bound && !identifiability.undetermined.contains(&p.name) {
+            let (lo, hi) = id.bounds();
+            identifiability.undetermined.push(p.name.clone());
+            identifiability.warnings.push(format!(
+                "{} is not determined: its 95 % interval [{:.4}, {:.4}] reaches past its bounds [{lo}, {hi}]",
+                p.name, p.ci95[0], p.ci95[1]
+            ));
+        }
+    }
     for s in &start_results {
         if s.verdict == "local minimum" {
             identifiability.warnings.push(format!(
