@@ -15,9 +15,10 @@ use recell_kin::Chain;
 use recell_kin::rnea::ArmInertials;
 
 use crate::DynError;
-use crate::calibration::CalibrationPoints;
+use crate::calibration::{CalibrationPoints, run_in_mir_frame};
+use crate::identify::PreparedRun;
 use crate::model::BaseModel;
-use crate::params::BaseParams;
+use crate::params::{BaseParams, ParamId};
 use crate::runs::Run;
 use crate::sim::{ArmSeries, Inputs, Simulator, VelocitySeries};
 
@@ -28,6 +29,15 @@ pub enum Shape {
     Straight,
     /// Straight, a 90° curve of 1.25 m radius, straight (label C).
     Curve,
+    /// A designed excitation (label O): one and a half laps of a circle of
+    /// 1.25 m radius at 1.0 m/s, 12 s at speed inside a 2.5 m square, so
+    /// the slow states of the drives (the current loop's integral, time
+    /// constant (R + K_p)/K_i,i ≈ 4.6 s) settle while the base is measured.
+    Circle,
+    /// A designed excitation (label S): straight, the set speed stepping
+    /// 0.3 → 1.0 → 0.5 → 1.0 m/s with 0.1 s ramps, each step a transient of
+    /// the drives.
+    SpeedSteps,
 }
 
 /// One test of Tables 3.3–3.4.
@@ -56,6 +66,36 @@ pub const SCENARIOS: [Scenario; 8] = [
     Scenario { name: "IY2", shape: Shape::Straight, arm_moves: true, estimation: false, variant: 1 },
     Scenario { name: "CY1", shape: Shape::Curve, arm_moves: true, estimation: false, variant: 0 },
 ];
+
+/// Designed excitations beside the dissertation's tests (not among its
+/// runs): ON1, a circle, and SN1, speed steps (see [`Shape`]); with no arm motion.
+pub const EXCITATIONS: [Scenario; 2] = [
+    Scenario { name: "ON1", shape: Shape::Circle, arm_moves: false, estimation: false, variant: 0 },
+    Scenario { name: "SN1", shape: Shape::SpeedSteps, arm_moves: false, estimation: false, variant: 0 },
+];
+
+impl Scenario {
+    /// The test's type: shape letter and arm letter (IN, CN, IY, CY, ON, SN).
+    pub fn kind(&self) -> &'static str {
+        match (self.shape, self.arm_moves) {
+            (Shape::Straight, false) => "IN",
+            (Shape::Straight, true) => "IY",
+            (Shape::Curve, false) => "CN",
+            (Shape::Curve, true) => "CY",
+            (Shape::Circle, false) => "ON",
+            (Shape::Circle, true) => "OY",
+            (Shape::SpeedSteps, false) => "SN",
+            (Shape::SpeedSteps, true) => "SY",
+        }
+    }
+}
+
+/// Time at speed on the circle of [`Shape::Circle`], s.
+const CIRCLE_S: f64 = 1.5 * 2.0 * PI * CURVE_RADIUS / MAX_SPEED;
+/// Set speeds and hold times of [`Shape::SpeedSteps`] (m/s, s).
+const STEPS: [(f64, f64); 4] = [(0.3, 1.5), (1.0, 2.0), (0.5, 1.5), (1.0, 2.0)];
+/// Ramp between speed steps, s.
+const STEP_RAMP_S: f64 = 0.1;
 
 /// Maximum set speed of the tests (section 3.5.2), m/s.
 pub const MAX_SPEED: f64 = 1.0;
@@ -93,6 +133,20 @@ pub fn set_velocity(s: &Scenario, t: f64) -> (f64, f64) {
             let w = sign * v / CURVE_RADIUS * (ramp(t, t_turn - 0.1, 0.2) - ramp(t, t_turn + turn - 0.1, 0.2));
             (speed, w)
         }
+        Shape::Circle => {
+            let (up, down) = (1.0, 1.0);
+            let level = ramp(t, 0.0, up) - ramp(t, up + CIRCLE_S, down);
+            (MAX_SPEED * level, MAX_SPEED / CURVE_RADIUS * level)
+        }
+        Shape::SpeedSteps => {
+            let mut speed = 0.0;
+            let mut t0 = 0.0;
+            for (v, hold) in STEPS {
+                speed += (v - speed) * ramp(t, t0, STEP_RAMP_S);
+                t0 += STEP_RAMP_S + hold;
+            }
+            (speed * (1.0 - ramp(t, t0, 0.5)), 0.0)
+        }
     }
 }
 
@@ -102,6 +156,8 @@ pub fn duration(s: &Scenario) -> f64 {
         + match s.shape {
             Shape::Straight => [4.75, 4.05, 4.8][s.variant % 3],
             Shape::Curve => 0.3 + 1.0 + FRAC_PI_2 * CURVE_RADIUS / MAX_SPEED + 1.0 + 0.4,
+            Shape::Circle => 1.0 + CIRCLE_S + 1.0,
+            Shape::SpeedSteps => STEPS.iter().map(|(_, hold)| STEP_RAMP_S + hold).sum::<f64>() + 0.5,
         }
         + 1.0
 }
@@ -296,4 +352,48 @@ pub fn calibration_points(opts: &GeneratorOptions) -> CalibrationPoints {
         })
         .collect();
     CalibrationPoints { in_mir, in_mocap }
+}
+
+/// Table 3.6's identified values, the "true" robot of the synthetic runs.
+pub const TABLE_3_6: [(ParamId, f64); 4] =
+    [(ParamId::F, 0.48), (ParamId::FA, 0.50), (ParamId::CurrentKi, 5.5), (ParamId::RotorMass, 1.62)];
+
+/// `params` with Table 3.6's values set.
+pub fn with_table_3_6(params: &BaseParams) -> BaseParams {
+    let mut p = params.clone();
+    for (id, v) in TABLE_3_6 {
+        p.set(id, v);
+    }
+    p
+}
+
+/// Synthetic runs as the identification sees them: each scenario (with the
+/// index [`generate_run`] takes) simulated on `truth`, measured with
+/// `opts`, mapped into the MiR frame by the noisy calibration points of
+/// the same seed and prepared against `model` (the initial guess).
+pub fn synthetic_runs(
+    truth: &BaseParams,
+    scenarios: &[(usize, Scenario)],
+    arm: Option<(&Chain, &ArmInertials)>,
+    opts: &GeneratorOptions,
+    model: &BaseModel,
+) -> Result<Vec<PreparedRun>, DynError> {
+    let mir_from_mocap = calibration_points(opts).mir_from_mocap()?;
+    scenarios
+        .iter()
+        .map(|(i, s)| {
+            let run = generate_run(truth, *i, s, arm, opts, None)?;
+            PreparedRun::new(model, run_in_mir_frame(&run, &mir_from_mocap), arm)
+        })
+        .collect()
+}
+
+/// The estimation runs IN1–IN3 with their indices.
+pub fn estimation_scenarios() -> Vec<(usize, Scenario)> {
+    SCENARIOS.iter().copied().enumerate().filter(|(_, s)| s.estimation).collect()
+}
+
+/// The designed excitations with their indices (after the dissertation's runs).
+pub fn excitation_scenarios() -> Vec<(usize, Scenario)> {
+    EXCITATIONS.iter().copied().enumerate().map(|(k, s)| (SCENARIOS.len() + k, s)).collect()
 }
