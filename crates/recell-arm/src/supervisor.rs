@@ -14,6 +14,7 @@
 
 use nalgebra::Vector3;
 use recell_core::distance::sphere_capsule;
+use recell_core::planar::PlanarTwist;
 use recell_core::skeleton::{Limb, OperatorCapsules};
 use recell_kin::{Jacobian, point_jacobian};
 use serde::{Deserialize, Serialize};
@@ -103,15 +104,6 @@ pub struct Decision {
     /// The protective separation terms at the group's separation and the
     /// speed after the decision.
     pub terms: SeparationTerms,
-}
-
-/// A base velocity command.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct BaseCommand {
-    /// Forward speed, m/s.
-    pub v_m_s: f64,
-    /// Yaw rate, rad/s.
-    pub omega_rad_s: f64,
 }
 
 /// Frames of operator history used to measure the operator's speed.
@@ -402,12 +394,12 @@ impl SafetySupervisor {
         closing_speed_m_s: f64,
         measured_human_speed_m_s: f64,
         operator_is_arm: bool,
-        cmd: &mut BaseCommand,
+        cmd: &mut PlanarTwist,
     ) -> Decision {
         let age = now_s - operator_time_s;
         let mut ssm = self.params.ssm;
         ssm.stopping = self.params.base_stopping;
-        let stop = |cmd: &mut BaseCommand| *cmd = BaseCommand::default();
+        let stop = |cmd: &mut PlanarTwist| *cmd = PlanarTwist::default();
         let finite = [now_s, separation_m, closing_speed_m_s, cmd.v_m_s, cmd.omega_rad_s].iter().all(|v| !v.is_nan());
         let (verdict, reason, scale, allowed, v_h) = if !finite {
             (Verdict::ProtectiveStop, StopReason::NonFinite, 0.0, 0.0, 0.0)
@@ -570,19 +562,19 @@ mod tests {
     #[test]
     fn base_commands_are_supervised() {
         let mut sup = SafetySupervisor::new(SupervisorParams::default()).unwrap();
-        let mut cmd = BaseCommand { v_m_s: 0.3, omega_rad_s: 0.2 };
+        let mut cmd = PlanarTwist { v_m_s: 0.3, omega_rad_s: 0.2 };
         let d = sup.check_base(1.0, 0.95, 3.0, 0.3, 0.0, false, &mut cmd);
         assert_eq!(d.verdict, Verdict::Pass);
         assert_eq!(cmd.v_m_s, 0.3);
         let d = sup.check_base(1.0, 0.95, 0.3, 0.3, 0.5, false, &mut cmd);
         assert_ne!(d.verdict, Verdict::Pass);
         assert!(cmd.v_m_s < 0.3);
-        let mut cmd = BaseCommand { v_m_s: 0.3, omega_rad_s: 0.2 };
+        let mut cmd = PlanarTwist { v_m_s: 0.3, omega_rad_s: 0.2 };
         let d = sup.check_base(1.0, 0.5, 3.0, 0.3, 0.0, false, &mut cmd);
         assert_eq!(d.reason, StopReason::StaleOperator);
-        assert_eq!(cmd, BaseCommand::default());
+        assert_eq!(cmd, PlanarTwist::default());
         // Moving away is allowed even when close.
-        let mut cmd = BaseCommand { v_m_s: -0.2, omega_rad_s: 0.0 };
+        let mut cmd = PlanarTwist { v_m_s: -0.2, omega_rad_s: 0.0 };
         let d = sup.check_base(2.0, 1.99, 0.05, -0.2, 1.0, true, &mut cmd);
         assert_eq!(d.verdict, Verdict::Pass);
         assert_eq!(cmd.v_m_s, -0.2);

@@ -11,10 +11,10 @@
 //! and returns a [`RobotCommand`].
 
 use nalgebra::{Isometry3, Point2, Point3, Vector2};
-use recell_arm::supervisor::BaseCommand;
 use recell_arm::{
     ArmController, ArmInput, Decision, SafetySupervisor, SphereModel, TaskCycle, TaskCycleParams, Verdict,
 };
+use recell_core::planar::PlanarTwist;
 use recell_core::skeleton::OperatorCapsules;
 use recell_kin::{Chain, ChainData, MAX_DOF, forward_kinematics};
 use recell_nav::analysis::gamma_for_gradient_fraction;
@@ -327,7 +327,7 @@ pub struct Perception<'a> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RobotCommand {
     /// Base velocity.
-    pub base: BaseCommand,
+    pub base: PlanarTwist,
     /// Arm joint velocities (first `dof`), rad/s.
     pub arm_qdot: [f64; MAX_DOF],
     /// Free arm joints.
@@ -416,7 +416,7 @@ pub struct RobotAgent {
     localisation: Option<Localisation>,
     data: ChainData,
     last_pose: Option<(f64, Pose2)>,
-    last_base_cmd: BaseCommand,
+    last_base_cmd: PlanarTwist,
     jump_hold_until_s: f64,
     watch: Option<(f64, Pose2, f64, f64)>,
     unresponsive: bool,
@@ -573,7 +573,7 @@ impl RobotAgent {
             localisation: None,
             data,
             last_pose: None,
-            last_base_cmd: BaseCommand::default(),
+            last_base_cmd: PlanarTwist::default(),
             jump_hold_until_s: f64::NEG_INFINITY,
             watch: None,
             unresponsive: false,
@@ -889,7 +889,7 @@ impl RobotAgent {
         let now = p.now_s;
         let dof = self.chain.dof();
         let mut out = RobotCommand {
-            base: BaseCommand::default(),
+            base: PlanarTwist::default(),
             arm_qdot: [0.0; MAX_DOF],
             dof,
             verdict: Verdict::Pass,
@@ -942,7 +942,7 @@ impl RobotAgent {
         match self.phase {
             RobotPhase::Drive { task } => {
                 let Some(pose) = p.base_pose.filter(|_| may_move) else {
-                    self.last_base_cmd = BaseCommand::default();
+                    self.last_base_cmd = PlanarTwist::default();
                     return out;
                 };
                 if self.nav.is_none() && !self.start_drive(task, &pose) {
@@ -958,10 +958,10 @@ impl RobotAgent {
                     self.nav = None;
                     self.event(now, EventKind::DriveEnd { position_m: [pose.position.x, pose.position.y] }, Some(task));
                     self.phase = self.after_drive(task, now);
-                    self.last_base_cmd = BaseCommand::default();
+                    self.last_base_cmd = PlanarTwist::default();
                     return out;
                 }
-                let mut base = BaseCommand { v_m_s: cmd.v, omega_rad_s: cmd.omega };
+                let mut base = cmd;
                 // SSM on the base: separation from the footprint, closing speed along the heading.
                 let separation = base_operator_distance(&pose, self.cell_params.base_radius_m, p.operator);
                 let closing = match operator_center(p.operator) {
@@ -992,7 +992,7 @@ impl RobotAgent {
                 self.last_base_cmd = base;
             }
             RobotPhase::Arm { task } => {
-                self.last_base_cmd = BaseCommand::default();
+                self.last_base_cmd = PlanarTwist::default();
                 let Some(q) = p.q else { return out };
                 let Some((ctl, cycle)) = self.arm.as_mut() else { return out };
                 let rate = 1.0;
@@ -1027,7 +1027,7 @@ impl RobotAgent {
                 }
             }
             _ => {
-                self.last_base_cmd = BaseCommand::default();
+                self.last_base_cmd = PlanarTwist::default();
             }
         }
         out

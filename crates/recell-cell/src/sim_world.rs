@@ -16,7 +16,7 @@ use recell_core::skeleton::{
     FusedSkeleton, JOINT_COUNT, OperatorCapsules, SkeletonFrame, TrackingState, body_capsules,
 };
 use recell_kin::{Chain, ChainData, forward_kinematics};
-use recell_nav::{Command, Pose2};
+use recell_nav::{PlanarTwist, Pose2};
 use recell_plan::AgentKind;
 use recell_sim::Sensor;
 use recell_sim::base::{Base, BaseModel};
@@ -349,8 +349,12 @@ impl<'c> SimWorld<'c> {
         // The base: nobody may read its commands (a fault); a new drive
         // starts with a new localisation bias.
         let unread = inside(&self.options.faults.base_commands_unread, t);
-        let cmd = if unread { Command::STOP } else { Command { v: out.base_v_m_s, omega: out.base_omega_rad_s } };
-        let moving = cmd.v.abs() > 1e-9 || cmd.omega.abs() > 1e-9;
+        let cmd = if unread {
+            PlanarTwist::STOP
+        } else {
+            PlanarTwist { v_m_s: out.base_v_m_s, omega_rad_s: out.base_omega_rad_s }
+        };
+        let moving = cmd.v_m_s.abs() > 1e-9 || cmd.omega_rad_s.abs() > 1e-9;
         if moving && self.standing_s >= NEW_DRIVE_AFTER_S {
             let s = self.cell.file.sim.slam_bias_std_m;
             let a = self.cell.file.sim.slam_bias_std_rad;

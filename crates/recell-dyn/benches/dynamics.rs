@@ -4,9 +4,10 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use recell_core::planar::PlanarTwist;
 use recell_dyn::generate::arm_pose;
 use recell_dyn::sim::{ArmSeries, Inputs, RunOptions, VelocitySeries, simulate, simulate_poses};
-use recell_dyn::{ArmLoad, BaseModel, BaseParams, Diagnostics, SetVelocity};
+use recell_dyn::{ArmLoad, BaseModel, BaseParams, Diagnostics};
 use recell_kin::rnea::ArmInertials;
 use recell_kin::ur5e;
 
@@ -51,7 +52,7 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             black_box(model.derivative(
                 black_box(&state),
-                SetVelocity { v_mps: 1.0, omega_radps: 0.2 },
+                PlanarTwist { v_m_s: 1.0, omega_rad_s: 0.2 },
                 &arm,
                 &mut diag,
             ))

@@ -18,6 +18,7 @@ use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
+use recell_core::planar::wrap_angle;
 use recell_kin::Chain;
 use recell_kin::rnea::ArmInertials;
 use serde::Serialize;
@@ -77,7 +78,7 @@ impl PreparedRun {
             let [x, y, psi] = pose_at(&log, self.run.t[k]);
             r.push(x - self.run.x[k]);
             r.push(y - self.run.y[k]);
-            r.push(heading_weight * wrap(psi - self.run.phi[k]));
+            r.push(heading_weight * wrap_angle(psi - self.run.phi[k]));
         }
         Ok(r)
     }
@@ -102,7 +103,7 @@ impl PreparedRun {
         for (k, [x, y, psi]) in poses.into_iter().enumerate() {
             r.push(x - self.run.x[k]);
             r.push(y - self.run.y[k]);
-            r.push(heading_weight * wrap(psi - self.run.phi[k]));
+            r.push(heading_weight * wrap_angle(psi - self.run.phi[k]));
         }
         Ok(r)
     }
@@ -127,7 +128,7 @@ fn align_rigidly(poses: &mut [[f64; 3]], run: &Run, pivot: [f64; 2], heading_wei
         let mut b = Vector3::zeros();
         for (k, p) in poses.iter().enumerate() {
             let (qx, qy) = (p[0] - pivot[0], p[1] - pivot[1]);
-            let res = [p[0] - run.x[k], p[1] - run.y[k], heading_weight * wrap(p[2] - run.phi[k])];
+            let res = [p[0] - run.x[k], p[1] - run.y[k], heading_weight * wrap_angle(p[2] - run.phi[k])];
             let rows =
                 [Vector3::new(1.0, 0.0, -qy), Vector3::new(0.0, 1.0, qx), Vector3::new(0.0, 0.0, heading_weight)];
             for (row, r) in rows.iter().zip(res) {
@@ -166,7 +167,7 @@ pub fn measurement_noise(runs: &[PreparedRun]) -> [f64; 3] {
                     _ => &r.run.phi,
                 };
                 v.windows(3)
-                    .map(|w| if c == 2 { wrap(w[2] - 2.0 * w[1] + w[0]) } else { w[2] - 2.0 * w[1] + w[0] }.abs())
+                    .map(|w| if c == 2 { wrap_angle(w[2] - 2.0 * w[1] + w[0]) } else { w[2] - 2.0 * w[1] + w[0] }.abs())
             })
             .collect();
         if d.is_empty() {
@@ -177,12 +178,6 @@ pub fn measurement_noise(runs: &[PreparedRun]) -> [f64; 3] {
         *slot = d[mid] / (0.674_489_75 * 6.0_f64.sqrt());
     }
     out
-}
-
-/// An angle wrapped to (−π, π].
-pub fn wrap(a: f64) -> f64 {
-    let w = (a + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;
-    if w == -std::f64::consts::PI { std::f64::consts::PI } else { w }
 }
 
 /// RMSE of one run.

@@ -32,7 +32,7 @@ pub mod uncertainty;
 
 use thiserror::Error;
 
-pub use model::{ArmLoad, BaseModel, Diagnostics, SetVelocity, State};
+pub use model::{ArmLoad, BaseModel, Diagnostics, State};
 pub use params::{BaseParams, ParamId};
 
 /// What went wrong in the dynamics crate.

@@ -27,6 +27,7 @@
 //! rolling resistance (a dragging caster).
 
 use nalgebra::{Matrix3, SVector, Vector3};
+use recell_core::planar::PlanarTwist;
 
 use crate::DynError;
 use crate::friction::{aligning_torque, lateral_force, longitudinal_force, slip_angle, slip_ratio};
@@ -63,15 +64,6 @@ pub mod idx {
     pub const CUR_INT: [usize; 2] = [10, 11];
     /// Caster angles δ₁, δ₂, δ₅, δ₆ relative to the body x axis, rad.
     pub const CASTER: [usize; 4] = [12, 13, 14, 15];
-}
-
-/// Set linear and angular velocity of the base (the MiR's "set velocity").
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct SetVelocity {
-    /// Forward speed, m/s.
-    pub v_mps: f64,
-    /// Yaw rate, rad/s.
-    pub omega_radps: f64,
 }
 
 /// What an arm does to the base, in body axes: its wrench at the mount
@@ -375,7 +367,7 @@ impl BaseModel {
     /// accelerations they help produce; two passes (loads from the
     /// kinematic guess a = (0, u ψ̇, 0), then from the first pass's result)
     /// resolve that loop. Allocates nothing.
-    pub fn derivative(&self, state: &State, set: SetVelocity, arm: &ArmLoad, diag: &mut Diagnostics) -> State {
+    pub fn derivative(&self, state: &State, set: PlanarTwist, arm: &ArmLoad, diag: &mut Diagnostics) -> State {
         let p = &self.params;
         let (u, v, r, psi) = (state[idx::U], state[idx::V], state[idx::R], state[idx::PSI]);
         let mut d = State::zeros();
@@ -385,7 +377,7 @@ impl BaseModel {
         d[idx::PSI] = r;
 
         // Motors and their loops do not depend on the loads.
-        let set_speeds = self.wheel_speeds(set.v_mps, set.omega_radps);
+        let set_speeds = self.wheel_speeds(set.v_m_s, set.omega_rad_s);
         let mut torque = [0.0; 2];
         for k in 0..2 {
             let [current, voltage, vel_rate, cur_rate] =

@@ -7,10 +7,11 @@
 //! or a payload the model does not know all show up this way, while the
 //! drift of a long open-loop replay does not accumulate.
 
+use recell_core::planar::wrap_angle;
 use serde::Serialize;
 
 use crate::DynError;
-use crate::identify::{PreparedRun, wrap};
+use crate::identify::PreparedRun;
 use crate::model::{BaseModel, idx};
 use crate::sim::Simulator;
 
@@ -103,7 +104,7 @@ pub fn monitor(model: &BaseModel, run: &PreparedRun, opts: &MonitorOptions) -> R
         }
         let p = predicted.last().expect("pushed");
         let position_error_m = (r.x[last] - p[1]).hypot(r.y[last] - p[2]);
-        let heading_error_rad = wrap(r.phi[last] - p[3]);
+        let heading_error_rad = wrap_angle(r.phi[last] - p[3]);
         windows.push(Window {
             start_s: window_start,
             end_s: r.t[last],

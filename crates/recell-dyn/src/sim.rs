@@ -13,7 +13,9 @@ use recell_kin::rnea::{ArmInertials, BaseMotion, RneaData, rnea};
 use recell_kin::{Chain, MAX_DOF};
 
 use crate::DynError;
-use crate::model::{ArmLoad, BaseModel, Diagnostics, STATE_LEN, SetVelocity, State, idx};
+use recell_core::planar::PlanarTwist;
+
+use crate::model::{ArmLoad, BaseModel, Diagnostics, STATE_LEN, State, idx};
 
 /// Index of the sample interval holding `t` and the interpolation weight.
 fn locate(times: &[f64], t: f64) -> (usize, f64) {
@@ -53,14 +55,14 @@ impl VelocitySeries {
     }
 
     /// The set velocity at time `t`.
-    pub fn at(&self, t: f64) -> SetVelocity {
+    pub fn at(&self, t: f64) -> PlanarTwist {
         if self.t.len() == 1 {
-            return SetVelocity { v_mps: self.v[0], omega_radps: self.omega[0] };
+            return PlanarTwist { v_m_s: self.v[0], omega_rad_s: self.omega[0] };
         }
         let (i, s) = locate(&self.t, t);
-        SetVelocity {
-            v_mps: self.v[i] + (self.v[i + 1] - self.v[i]) * s,
-            omega_radps: self.omega[i] + (self.omega[i + 1] - self.omega[i]) * s,
+        PlanarTwist {
+            v_m_s: self.v[i] + (self.v[i + 1] - self.v[i]) * s,
+            omega_rad_s: self.omega[i] + (self.omega[i + 1] - self.omega[i]) * s,
         }
     }
 
@@ -183,7 +185,7 @@ pub struct Inputs {
 impl Inputs {
     /// Set velocity and arm load at `t`.
     #[inline]
-    pub fn sample(&self, t: f64) -> (SetVelocity, ArmLoad) {
+    pub fn sample(&self, t: f64) -> (PlanarTwist, ArmLoad) {
         (self.velocity.at(t), self.arm.as_ref().map_or(ArmLoad::NONE, |a| a.at(t)))
     }
 }
@@ -251,7 +253,7 @@ pub struct Sample {
     /// Diagnostics at `t`.
     pub diag: Diagnostics,
     /// Set velocity at `t`.
-    pub set: SetVelocity,
+    pub set: PlanarTwist,
     /// First arm joint at `t`, rad (0 without an arm).
     pub arm_q1: f64,
 }
@@ -316,7 +318,7 @@ impl Sample {
         r.extend(d.slip_angle);
         r.extend(d.normal_n);
         r.extend(idx::CASTER.map(|i| s[i]));
-        r.extend([self.set.v_mps, self.set.omega_radps, self.arm_q1]);
+        r.extend([self.set.v_m_s, self.set.omega_rad_s, self.arm_q1]);
         r.extend(d.accel);
         r.extend(idx::VEL_INT.map(|i| s[i]));
         r.extend(idx::CUR_INT.map(|i| s[i]));

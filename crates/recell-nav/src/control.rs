@@ -20,59 +20,10 @@ use std::f64::consts::PI;
 use nalgebra::{Point2, Vector2};
 use serde::{Deserialize, Serialize};
 
+pub use recell_core::planar::{PlanarTwist, Pose2, wrap_angle};
+
 use crate::analysis::{critical_strength_near, gamma_for_gradient_fraction};
 use crate::field::{Field, LocalAttractor, Repulsor};
-
-/// Position and heading of a base in the plane.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Pose2 {
-    /// Position of the base centre, m.
-    pub position: Point2<f64>,
-    /// Heading from the world x axis, rad.
-    pub heading_rad: f64,
-}
-
-impl Pose2 {
-    /// A pose from coordinates.
-    pub fn new(x: f64, y: f64, heading_rad: f64) -> Self {
-        Self { position: Point2::new(x, y), heading_rad }
-    }
-
-    /// Unit vector of the heading.
-    pub fn direction(&self) -> Vector2<f64> {
-        Vector2::new(self.heading_rad.cos(), self.heading_rad.sin())
-    }
-}
-
-/// A velocity command of a unicycle.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
-pub struct Command {
-    /// Linear velocity, m/s.
-    pub v: f64,
-    /// Angular velocity, rad/s (positive counter-clockwise).
-    pub omega: f64,
-}
-
-impl Command {
-    /// The stop command.
-    pub const STOP: Command = Command { v: 0.0, omega: 0.0 };
-}
-
-/// Wraps an angle to (−π, π].
-#[inline]
-pub fn wrap_angle(a: f64) -> f64 {
-    // Fast path, the same result: for |a| < 2π the remainder is `a` itself.
-    if a > -PI && a <= PI {
-        return a;
-    }
-    let mut a = a % (2.0 * PI);
-    if a > PI {
-        a -= 2.0 * PI;
-    } else if a <= -PI {
-        a += 2.0 * PI;
-    }
-    a
-}
 
 /// Parameters of gradient tracking (eq. 4.17–4.19).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -130,7 +81,7 @@ impl GradientTracker {
 
     /// The command along the direction `desired` (not necessarily unit),
     /// with the speed profile of eq. 4.19 capped at `v_cap`.
-    fn track(&mut self, pose: &Pose2, desired: &Vector2<f64>, v_cap: f64, dt: f64) -> Command {
+    fn track(&mut self, pose: &Pose2, desired: &Vector2<f64>, v_cap: f64, dt: f64) -> PlanarTwist {
         self.track_toward(pose, desired, || desired.y.atan2(desired.x), v_cap, dt)
     }
 
@@ -144,16 +95,16 @@ impl GradientTracker {
         desired_angle: impl FnOnce() -> f64,
         v_cap: f64,
         dt: f64,
-    ) -> Command {
+    ) -> PlanarTwist {
         let p = &self.params;
         // Squared distances: the square roots are taken only where needed.
         let d2 = (self.field.goal.position - pose.position).norm_squared();
         if d2 <= p.goal_tolerance_m * p.goal_tolerance_m {
             self.reached = true;
-            return Command::STOP;
+            return PlanarTwist::STOP;
         }
         if !desired.x.is_finite() || !desired.y.is_finite() || desired.norm_squared() <= 1e-24 {
-            return Command::STOP;
+            return PlanarTwist::STOP;
         }
         self.elapsed_s += dt;
         let phi = wrap_angle(desired_angle() - pose.heading_rad);
@@ -162,14 +113,14 @@ impl GradientTracker {
         // The braking limit √(2 a₀ d) binds where v⁴ > (2 a₀)² d².
         let two_a = 2.0 * p.accel_m_s2;
         let v = if v * v * (v * v) > two_a * two_a * d2 { (two_a * d2.sqrt()).sqrt() } else { v };
-        Command { v, omega }
+        PlanarTwist { v_m_s: v, omega_rad_s: omega }
     }
 
     /// One control tick: `pose` is the newest estimate (None when stale).
-    pub fn step(&mut self, pose: Option<&Pose2>, dt: f64) -> Command {
+    pub fn step(&mut self, pose: Option<&Pose2>, dt: f64) -> PlanarTwist {
         let Some(pose) = pose else {
             self.elapsed_s = 0.0;
-            return Command::STOP;
+            return PlanarTwist::STOP;
         };
         let desired = -self.field.gradient(&pose.position);
         self.track(pose, &desired, f64::INFINITY, dt)
@@ -515,19 +466,25 @@ impl PersonAvoidance {
     /// One control tick. `people[i]` is the newest estimate of person i:
     /// `None` before the person was ever seen is ignored, `None` after it was
     /// seen (stale data) stops the base, as does a missing pose.
-    pub fn step(&mut self, pose: Option<&Pose2>, people: &[Option<PersonEstimate>], dt: f64) -> Command {
+    pub fn step(&mut self, pose: Option<&Pose2>, people: &[Option<PersonEstimate>], dt: f64) -> PlanarTwist {
         self.now_s = None;
         self.step_inner(pose, people, dt)
     }
 
     /// [`Self::step`] at time `now_s` (the clock of the readings' sampling
     /// times), which [`PersonPrediction::latency_compensation`] needs.
-    pub fn step_at(&mut self, now_s: f64, pose: Option<&Pose2>, people: &[Option<PersonEstimate>], dt: f64) -> Command {
+    pub fn step_at(
+        &mut self,
+        now_s: f64,
+        pose: Option<&Pose2>,
+        people: &[Option<PersonEstimate>],
+        dt: f64,
+    ) -> PlanarTwist {
         self.now_s = Some(now_s);
         self.step_inner(pose, people, dt)
     }
 
-    fn step_inner(&mut self, pose: Option<&Pose2>, people: &[Option<PersonEstimate>], dt: f64) -> Command {
+    fn step_inner(&mut self, pose: Option<&Pose2>, people: &[Option<PersonEstimate>], dt: f64) -> PlanarTwist {
         let mut stale = false;
         for i in 0..self.tracks.len() {
             match people.get(i).copied().flatten() {
@@ -543,7 +500,7 @@ impl PersonAvoidance {
         let Some(pose) = pose.filter(|_| !stale) else {
             self.tracker.elapsed_s = 0.0;
             self.last_v = 0.0;
-            return Command::STOP;
+            return PlanarTwist::STOP;
         };
         let field = &self.tracker.field;
         let cache = &mut *self.cache;
@@ -593,7 +550,7 @@ impl PersonAvoidance {
             v_cap,
             dt,
         );
-        self.last_v = cmd.v;
+        self.last_v = cmd.v_m_s;
         cmd
     }
 }
@@ -689,13 +646,13 @@ impl Workbench {
     }
 
     /// One control tick (None pose: stop).
-    pub fn step(&mut self, pose: Option<&Pose2>, dt: f64) -> Command {
+    pub fn step(&mut self, pose: Option<&Pose2>, dt: f64) -> PlanarTwist {
         let Some(pose) = pose else {
             self.tracker.elapsed_s = 0.0;
-            return Command::STOP;
+            return PlanarTwist::STOP;
         };
         if self.done {
-            return Command::STOP;
+            return PlanarTwist::STOP;
         }
         let field = &self.tracker.field;
         let sense = *self.sense.get_or_insert_with(|| Self::shorter_arc(field, &pose.position));
@@ -730,7 +687,7 @@ impl Workbench {
             if self.params.align_speed {
                 let n = desired.norm();
                 let cos_phi = if n > 1e-12 { pose.direction().dot(&desired) / n } else { 1.0 };
-                cmd.v *= cos_phi.max(0.0);
+                cmd.v_m_s *= cos_phi.max(0.0);
             }
             return cmd;
         }
@@ -740,14 +697,14 @@ impl Workbench {
                 let err = wrap_angle(h - pose.heading_rad);
                 if err.abs() <= self.params.heading_tolerance_rad {
                     self.done = true;
-                    return Command::STOP;
+                    return PlanarTwist::STOP;
                 }
                 let p = &self.tracker.params;
-                Command { v: 0.0, omega: (p.gain * err).clamp(-p.omega_max_rad_s, p.omega_max_rad_s) }
+                PlanarTwist { v_m_s: 0.0, omega_rad_s: (p.gain * err).clamp(-p.omega_max_rad_s, p.omega_max_rad_s) }
             }
             None => {
                 self.done = true;
-                Command::STOP
+                PlanarTwist::STOP
             }
         }
     }
@@ -773,18 +730,18 @@ mod tests {
         let mut t = GradientTracker::new(TrackerParams::turtlebot(), Field::new(goal));
         let pose = Pose2::new(0.0, 0.0, 0.0);
         let c = t.step(Some(&pose), 0.1);
-        assert!((c.v - 0.015).abs() < 1e-12 && c.omega.abs() < 1e-12);
+        assert!((c.v_m_s - 0.015).abs() < 1e-12 && c.omega_rad_s.abs() < 1e-12);
         for _ in 0..20 {
             t.step(Some(&pose), 0.1);
         }
-        assert!((t.step(Some(&pose), 0.1).v - 0.1).abs() < 1e-12);
+        assert!((t.step(Some(&pose), 0.1).v_m_s - 0.1).abs() < 1e-12);
         let near = Pose2::new(2.0 - 0.01, 0.0, 0.0);
         let c = t.step(Some(&near), 0.1);
-        assert!((c.v - (2.0f64 * 0.15 * 0.01).sqrt()).abs() < 1e-12 || t.reached());
+        assert!((c.v_m_s - (2.0f64 * 0.15 * 0.01).sqrt()).abs() < 1e-12 || t.reached());
         // Heading error saturates ω; stale pose stops.
         let back = Pose2::new(0.0, 0.0, PI - 0.1);
-        assert!((t.step(Some(&back), 0.1).omega.abs() - 2.84).abs() < 1e-12);
-        assert_eq!(t.step(None, 0.1), Command::STOP);
+        assert!((t.step(Some(&back), 0.1).omega_rad_s.abs() - 2.84).abs() < 1e-12);
+        assert_eq!(t.step(None, 0.1), PlanarTwist::STOP);
     }
 
     #[test]
@@ -841,8 +798,8 @@ mod tests {
             let mut plain = Workbench::new(tracker, Field::new(goal), WorkbenchParams::default());
             let mut scaled = Workbench::new(tracker, Field::new(goal), aligned);
             let (p, a) = (plain.step(Some(&pose), 0.5), scaled.step(Some(&pose), 0.5));
-            assert!(p.v > 0.0 && (a.v - p.v * cos_phi).abs() < 1e-12, "heading {heading}: {p:?} {a:?}");
-            assert_eq!(a.omega, p.omega);
+            assert!(p.v_m_s > 0.0 && (a.v_m_s - p.v_m_s * cos_phi).abs() < 1e-12, "heading {heading}: {p:?} {a:?}");
+            assert_eq!(a.omega_rad_s, p.omega_rad_s);
         }
     }
 

@@ -22,7 +22,7 @@ pub mod lambert;
 
 pub use analysis::{ActiveRadius, ConstraintCheck, CriticalStrength, FieldReport, analyse};
 pub use control::{
-    Command, GradientTracker, PersonAttractor, PersonAvoidance, PersonEstimate, PersonPrediction, Pose2,
+    GradientTracker, PersonAttractor, PersonAvoidance, PersonEstimate, PersonPrediction, PlanarTwist, Pose2,
     PredictiveLimit, Sense, TrackerParams, Workbench, WorkbenchParams,
 };
 pub use field::{Eval, Field, Goal, LocalAttractor, Repulsor, TableField};

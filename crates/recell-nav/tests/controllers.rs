@@ -12,10 +12,10 @@ use recell_nav::{
     Workbench,
 };
 
-fn check(c: recell_nav::Command, p: &TrackerParams) {
-    assert!(c.v.is_finite() && c.omega.is_finite(), "{c:?}");
-    assert!(c.v >= 0.0 && c.v <= p.v_max_m_s + 1e-12, "{c:?}");
-    assert!(c.omega.abs() <= p.omega_max_rad_s + 1e-12, "{c:?}");
+fn check(c: recell_nav::PlanarTwist, p: &TrackerParams) {
+    assert!(c.v_m_s.is_finite() && c.omega_rad_s.is_finite(), "{c:?}");
+    assert!(c.v_m_s >= 0.0 && c.v_m_s <= p.v_max_m_s + 1e-12, "{c:?}");
+    assert!(c.omega_rad_s.abs() <= p.omega_max_rad_s + 1e-12, "{c:?}");
 }
 
 proptest! {
@@ -42,9 +42,9 @@ proptest! {
             check(a.step(Some(&pose), &person, 1.0 / 60.0), &p);
         }
         // Missing data stops every controller.
-        prop_assert_eq!(g.step(None, 0.01), recell_nav::Command::STOP);
-        prop_assert_eq!(w.step(None, 0.01), recell_nav::Command::STOP);
-        prop_assert_eq!(a.step(Some(&pose), &[None], 0.01), recell_nav::Command::STOP);
+        prop_assert_eq!(g.step(None, 0.01), recell_nav::PlanarTwist::STOP);
+        prop_assert_eq!(w.step(None, 0.01), recell_nav::PlanarTwist::STOP);
+        prop_assert_eq!(a.step(Some(&pose), &[None], 0.01), recell_nav::PlanarTwist::STOP);
     }
 }
 
@@ -68,8 +68,8 @@ fn person_controller_sees_field_edits_at_an_unchanged_pose() {
     assert_eq!(c.step(Some(&pose), &person, 1.0 / 60.0), twin.step(Some(&pose), &person, 1.0 / 60.0));
     // Move the goal behind the base: the base must turn the other way.
     let before = c.step(Some(&pose), &person, 1.0 / 60.0);
-    assert!(before.omega < 0.0, "the person at +y pushes the base right: {before:?}");
+    assert!(before.omega_rad_s < 0.0, "the person at +y pushes the base right: {before:?}");
     c.field_mut().goal.position = Point2::new(-4.0, 3.0);
     let after = c.step(Some(&pose), &person, 1.0 / 60.0);
-    assert!(after.omega > 0.5, "the goal behind on the left turns the base left: {after:?}");
+    assert!(after.omega_rad_s > 0.5, "the goal behind on the left turns the base left: {after:?}");
 }

@@ -1,7 +1,7 @@
 //! Differential-drive bases as kinematic unicycles with speed and
 //! acceleration limits.
 
-use recell_nav::{Command, Pose2};
+use recell_nav::{PlanarTwist, Pose2};
 use serde::Serialize;
 
 /// The limits and footprint of a base.
@@ -74,7 +74,7 @@ impl Base {
     /// within the acceleration limits, then are clamped to the speed limits
     /// (a non-finite command counts as stop); the pose advances along the
     /// exact arc of constant (v, ω).
-    pub fn step(&mut self, cmd: &Command, dt: f64) {
+    pub fn step(&mut self, cmd: &PlanarTwist, dt: f64) {
         self.step_with(cmd, dt, &mut HeadingTrig::default());
     }
 
@@ -83,10 +83,14 @@ impl Base {
     /// a loop that passes the same `trig` every tick evaluates one
     /// sine-cosine pair per tick instead of two, with the same results.
     #[inline]
-    pub fn step_with(&mut self, cmd: &Command, dt: f64, trig: &mut HeadingTrig) {
+    pub fn step_with(&mut self, cmd: &PlanarTwist, dt: f64, trig: &mut HeadingTrig) {
         let m = &self.model;
-        let target_v = if cmd.v.is_finite() { cmd.v.clamp(-m.v_max_m_s, m.v_max_m_s) } else { 0.0 };
-        let target_w = if cmd.omega.is_finite() { cmd.omega.clamp(-m.omega_max_rad_s, m.omega_max_rad_s) } else { 0.0 };
+        let target_v = if cmd.v_m_s.is_finite() { cmd.v_m_s.clamp(-m.v_max_m_s, m.v_max_m_s) } else { 0.0 };
+        let target_w = if cmd.omega_rad_s.is_finite() {
+            cmd.omega_rad_s.clamp(-m.omega_max_rad_s, m.omega_max_rad_s)
+        } else {
+            0.0
+        };
         let dv = m.accel_max_m_s2 * dt;
         let dw = m.angular_accel_max_rad_s2 * dt;
         self.v += (target_v - self.v).clamp(-dv, dv);
@@ -147,10 +151,10 @@ mod tests {
     #[test]
     fn limits_hold_and_arcs_close() {
         let mut b = Base::new(BaseModel::TURTLEBOT3, Pose2::new(0.0, 0.0, 0.0));
-        b.step(&Command { v: 5.0, omega: 50.0 }, 0.01);
+        b.step(&PlanarTwist { v_m_s: 5.0, omega_rad_s: 50.0 }, 0.01);
         assert!((b.v - 0.01).abs() < 1e-12 && (b.omega - 0.1).abs() < 1e-12);
         for _ in 0..1000 {
-            b.step(&Command { v: 5.0, omega: 50.0 }, 0.01);
+            b.step(&PlanarTwist { v_m_s: 5.0, omega_rad_s: 50.0 }, 0.01);
         }
         assert_eq!((b.v, b.omega), (0.22, 2.84));
         // A full circle at constant (v, ω) returns to its start.
@@ -158,17 +162,17 @@ mod tests {
         let n = 1000;
         let dt = 2.0 * std::f64::consts::PI / n as f64;
         for _ in 0..n {
-            c.step(&Command { v: 0.2, omega: 1.0 }, dt);
+            c.step(&PlanarTwist { v_m_s: 0.2, omega_rad_s: 1.0 }, dt);
         }
         assert!((c.pose.position - nalgebra::Point2::new(1.0, 2.0)).norm() < 1e-9);
-        c.step(&Command { v: f64::NAN, omega: f64::INFINITY }, 10.0);
+        c.step(&PlanarTwist { v_m_s: f64::NAN, omega_rad_s: f64::INFINITY }, 10.0);
         assert_eq!((c.v, c.omega), (0.0, 0.0));
         // Keeping the heading's sine and cosine between steps changes nothing,
         // also across the ±π wrap and when the base goes straight.
         let start = Base { v: 0.2, omega: 1.0, ..Base::new(BaseModel::TIAGO, Pose2::new(0.0, 0.0, 3.0)) };
         let (mut plain, mut kept, mut trig) = (start, start, HeadingTrig::default());
         for k in 0..3000 {
-            let cmd = Command { v: 0.5, omega: if k % 700 < 350 { 1.3 } else { -1.0e-10 } };
+            let cmd = PlanarTwist { v_m_s: 0.5, omega_rad_s: if k % 700 < 350 { 1.3 } else { -1.0e-10 } };
             plain.step(&cmd, 0.01);
             kept.step_with(&cmd, 0.01, &mut trig);
             assert_eq!(plain, kept, "step {k}");

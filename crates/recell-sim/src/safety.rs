@@ -31,9 +31,8 @@
 
 use nalgebra::{Point2, Vector2};
 use recell_arm::ssm::protective_separation;
-use recell_arm::supervisor::BaseCommand;
 use recell_arm::{HumanSpeedModel, SafetySupervisor, SsmParams, StopReason, StoppingModel, SupervisorParams, Verdict};
-use recell_nav::{Command, PersonEstimate, Pose2};
+use recell_nav::{PersonEstimate, PlanarTwist, Pose2};
 use serde::{Deserialize, Serialize};
 
 use crate::base::BaseModel;
@@ -263,8 +262,8 @@ impl BaseGuard {
         now_s: f64,
         pose: Option<&Pose2>,
         people: &[Option<PersonEstimate>],
-        cmd: Command,
-    ) -> (Command, Option<(Verdict, StopReason)>) {
+        cmd: PlanarTwist,
+    ) -> (PlanarTwist, Option<(Verdict, StopReason)>) {
         self.guard_with_direction(now_s, pose, None, people, cmd)
     }
 
@@ -278,8 +277,8 @@ impl BaseGuard {
         pose: Option<&Pose2>,
         direction: Option<Vector2<f64>>,
         people: &[Option<PersonEstimate>],
-        cmd: Command,
-    ) -> (Command, Option<(Verdict, StopReason)>) {
+        cmd: PlanarTwist,
+    ) -> (PlanarTwist, Option<(Verdict, StopReason)>) {
         let Some(pose) = pose else { return (cmd, None) };
         for ((h, g), e) in self.history.iter_mut().zip(&mut self.geometry).zip(people) {
             if let Some(e) = e {
@@ -295,7 +294,7 @@ impl BaseGuard {
         }
         if self.seen < self.history.len() {
             self.holding_ticks += 1;
-            return (Command::STOP, None);
+            return (PlanarTwist::STOP, None);
         }
         if pose.heading_rad.to_bits() != self.heading_rad.to_bits() {
             self.heading_rad = pose.heading_rad;
@@ -327,7 +326,7 @@ impl BaseGuard {
             }
             let separation = g.separation_m;
             let closing = match g.toward {
-                Some(u) => cmd.v * heading.dot(&u),
+                Some(u) => cmd.v_m_s * heading.dot(&u),
                 None => 0.0,
             };
             let v_h = g.approach_m_s;
@@ -353,7 +352,7 @@ impl BaseGuard {
         if !self.consult_every_tick && !self.supervisor.in_protective_stop() {
             let age = now_s - sampled;
             let fresh = age >= 0.0 && age <= self.max_operator_age_s;
-            let finite = [now_s, separation, closing, v_h, cmd.v, cmd.omega].iter().all(|v| v.is_finite());
+            let finite = [now_s, separation, closing, v_h, cmd.v_m_s, cmd.omega_rad_s].iter().all(|v| v.is_finite());
             if fresh && finite {
                 let ssm = &self.base_ssm;
                 let clear = closing <= self.approach_tolerance_m_s
@@ -365,15 +364,17 @@ impl BaseGuard {
                 }
             }
         }
-        let mut base_cmd = BaseCommand { v_m_s: cmd.v, omega_rad_s: cmd.omega };
+        let mut base_cmd = PlanarTwist { v_m_s: cmd.v_m_s, omega_rad_s: cmd.omega_rad_s };
         let d = self.supervisor.check_base(now_s, sampled, separation, closing, v_h, false, &mut base_cmd);
         let out = match (d.verdict, d.reason) {
             (Verdict::Pass, _) => cmd,
             // Slowed down along the same path (v and ω scaled alike).
-            (Verdict::Limited, _) => Command { v: base_cmd.v_m_s, omega: base_cmd.omega_rad_s },
+            (Verdict::Limited, _) => PlanarTwist { v_m_s: base_cmd.v_m_s, omega_rad_s: base_cmd.omega_rad_s },
             // Stopped for separation: no translation, the turn is kept.
-            (Verdict::ProtectiveStop, StopReason::Separation) => Command { v: 0.0, omega: cmd.omega },
-            _ => Command::STOP,
+            (Verdict::ProtectiveStop, StopReason::Separation) => {
+                PlanarTwist { v_m_s: 0.0, omega_rad_s: cmd.omega_rad_s }
+            }
+            _ => PlanarTwist::STOP,
         };
         (out, Some((d.verdict, d.reason)))
     }

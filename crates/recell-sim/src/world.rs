@@ -16,7 +16,7 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use recell_nav::analysis::{critical_strength, gamma_for_gradient_fraction};
 use recell_nav::control::{PersonAttractor, Sense, WorkbenchParams, wrap_angle};
 use recell_nav::{
-    Command, Field, Goal, GradientTracker, LocalAttractor, PersonAvoidance, PersonEstimate, Pose2, Repulsor,
+    Field, Goal, GradientTracker, LocalAttractor, PersonAvoidance, PersonEstimate, PlanarTwist, Pose2, Repulsor,
     TableField, Workbench,
 };
 use serde::Serialize;
@@ -614,7 +614,7 @@ impl World {
                     match other {
                         Controller::Gradient(c) => c.step(pose, self.dt),
                         Controller::Workbench(c) => c.step(pose, self.dt),
-                        Controller::Person(_) => Command::STOP,
+                        Controller::Person(_) => PlanarTwist::STOP,
                     }
                 }
             };
@@ -646,7 +646,7 @@ impl World {
                 }
                 last_sign = sign;
             }
-            if cmd.v == 0.0 && cmd.omega.abs() < 1e-3 && !self.controller.reached() {
+            if cmd.v_m_s == 0.0 && cmd.omega_rad_s.abs() < 1e-3 && !self.controller.reached() {
                 stopped_ticks += 1;
                 if stopped_ticks as f64 * self.dt >= 0.5 && (stopped_ticks - 1) as f64 * self.dt < 0.5 {
                     stalls += 1;

@@ -6,7 +6,7 @@ use nalgebra::Point2;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use recell_arm::SupervisorParams;
-use recell_nav::{Command, PersonEstimate, Pose2};
+use recell_nav::{PersonEstimate, PlanarTwist, Pose2};
 use recell_sim::safety::BaseGuard;
 use recell_sim::sensor::{Sensor, SensorSpec};
 
@@ -27,7 +27,7 @@ fn guard_ticks_allocate_nothing() {
         let stander = PersonEstimate { position: Point2::new(1.0, -2.0), sampled_at_s: sample };
         let people = if k % 200 == 199 { [None, Some(stander)] } else { [Some(walker), Some(stander)] };
         let pose = Pose2::new(0.001 * k as f64, 0.0, 0.01 * (k % 50) as f64);
-        let cmd = Command { v: 0.3, omega: 0.2 };
+        let cmd = PlanarTwist { v_m_s: 0.3, omega_rad_s: 0.2 };
         std::hint::black_box(fast.guard(t + 0.06, Some(&pose), &people, cmd));
         std::hint::black_box(full.guard(t + 0.06, Some(&pose), &people, cmd));
     }

@@ -4,7 +4,7 @@
 
 use nalgebra::Point2;
 use recell_arm::{StopReason, SupervisorParams, Verdict};
-use recell_nav::{Command, PersonEstimate, Pose2};
+use recell_nav::{PersonEstimate, PlanarTwist, Pose2};
 use recell_sim::safety::BaseGuard;
 use recell_sim::sweep::{Vary, sweep};
 use recell_sim::{RunMetrics, RunOptions, Source, World};
@@ -76,11 +76,11 @@ fn reading(x: f64, t: f64) -> [Option<PersonEstimate>; 1] {
 /// before the person is seen the base is held without a protective stop.
 #[test]
 fn the_stop_acts_on_the_base_command() {
-    let cmd = Command { v: 0.3, omega: 0.5 };
+    let cmd = PlanarTwist { v_m_s: 0.3, omega_rad_s: 0.5 };
     let toward = Pose2::new(0.0, 0.0, 0.0);
     let mut g = guard();
     let (out, d) = g.guard(0.0, Some(&toward), &[None], cmd);
-    assert_eq!((out, d), (Command::STOP, None));
+    assert_eq!((out, d), (PlanarTwist::STOP, None));
     assert_eq!((g.holding_ticks(), g.supervisor().protective_stops()), (1, 0));
     // The person walks in at 0.6 m/s from 3 m; readings every 1/30 s.
     let mut stopped_at = None;
@@ -88,18 +88,21 @@ fn the_stop_acts_on_the_base_command() {
         let t = k as f64 / 30.0;
         let (out, d) = g.guard(t + 0.01, Some(&toward), &reading(3.0 - 0.6 * t, t), cmd);
         let (verdict, reason) = d.unwrap();
-        assert!(out.v <= cmd.v && out.v >= 0.0);
+        assert!(out.v_m_s <= cmd.v_m_s && out.v_m_s >= 0.0);
         match verdict {
             Verdict::Pass => assert_eq!(out, cmd),
             // Slower along the same path: the curvature ω/v is kept.
             Verdict::Limited => {
-                assert!(out.v < cmd.v && (out.omega / out.v - cmd.omega / cmd.v).abs() < 1e-9, "{out:?}")
+                assert!(
+                    out.v_m_s < cmd.v_m_s && (out.omega_rad_s / out.v_m_s - cmd.omega_rad_s / cmd.v_m_s).abs() < 1e-9,
+                    "{out:?}"
+                )
             }
             // Stopped: no translation, the turn is kept.
-            Verdict::ProtectiveStop => assert_eq!(out, Command { v: 0.0, omega: 0.5 }),
+            Verdict::ProtectiveStop => assert_eq!(out, PlanarTwist { v_m_s: 0.0, omega_rad_s: 0.5 }),
         }
         if verdict == Verdict::ProtectiveStop {
-            assert_eq!((out.v, reason), (0.0, StopReason::Separation));
+            assert_eq!((out.v_m_s, reason), (0.0, StopReason::Separation));
             stopped_at.get_or_insert(3.0 - 0.6 * t);
         }
     }
@@ -113,7 +116,7 @@ fn the_stop_acts_on_the_base_command() {
     assert_eq!((out, d.unwrap().0), (cmd, Verdict::Pass));
     // Stale data (the sensor lost the person): everything stops.
     let (out, d) = g.guard(2.5, Some(&away), &[None], cmd);
-    assert_eq!((out, d.unwrap().1), (Command::STOP, StopReason::StaleOperator));
+    assert_eq!((out, d.unwrap().1), (PlanarTwist::STOP, StopReason::StaleOperator));
 }
 
 /// Issue 3's robustness sweep (person speed 0.4–1.0 m/s, lateral start
@@ -157,7 +160,7 @@ fn fast_pass_agrees_with_consulting_every_tick() {
         let sample = (t * 30.0).floor() / 30.0;
         let person = reading(4.0 - 0.8 * sample + 0.01 * jitter, sample);
         let pose = Pose2::new(0.2 * t, 0.05 * t, 0.3 * (t * 0.7).sin());
-        let cmd = Command { v: 0.3 * (1.0 + jitter).min(1.0), omega: jitter };
+        let cmd = PlanarTwist { v_m_s: 0.3 * (1.0 + jitter).min(1.0), omega_rad_s: jitter };
         let people = if k % 97 == 96 { [None] } else { person };
         let a = fast.guard(t + 0.06, Some(&pose), &people, cmd);
         let b = full.guard(t + 0.06, Some(&pose), &people, cmd);

@@ -329,9 +329,9 @@ fn run_simulate(a: SimulateArgs, out: &Output) -> anyhow::Result<()> {
             "t [s]",
             "m/s, rad/s",
             &[
-                series_of(&log, "v set", |s| s.set.v_mps),
+                series_of(&log, "v set", |s| s.set.v_m_s),
                 series_of(&log, "u", |s| s.state[idx::U]),
-                series_of(&log, "ω set", |s| s.set.omega_radps),
+                series_of(&log, "ω set", |s| s.set.omega_rad_s),
                 series_of(&log, "ψ̇", |s| s.state[idx::R]),
             ],
         )?;
