@@ -2,9 +2,10 @@
 //!
 //! ```text
 //! q̇ = J⁺(q) (χ̇_d + K e)  +  Σ_i J_{L_i}⁺ [v_rep,L_i; 0]          (5.5, 5.13–5.15)
-//! v_rep,L_i = v_rep,max / (1 + exp((2‖d_{L_i}‖/ρ − 1) α)) · d̂_{L_i}   (5.11–5.12, NOTES.md)
+//! v_rep,L_i = v_rep,max / (1 + exp((2‖d_{L_i}‖/ρ − 1) α)) · d̂_{L_i}   (5.11–5.12)
 //! ```
 //!
+//! Eq. 5.12 is used as docs/errata.md ("Repulsive speed of the arm") reads it.
 //! `J` is the TCP Jacobian of the reduced (6-dof) chain, `e` the pose error
 //! with the orientation on SO(3), `J_{L_i}` the partial Jacobian at group
 //! i's witness point (columns of the joints after the group's link are zero),

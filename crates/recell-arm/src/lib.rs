@@ -6,7 +6,7 @@
 //!   TOML).
 //! - [`distances`]: every robot sphere against every operator capsule and
 //!   the table box; per link group the minimum with its witness points.
-//! - [`repulsion`]: the repulsive speed of eq. 5.12 in the form NOTES.md
+//! - [`repulsion`]: the repulsive speed of eq. 5.12 in the form docs/errata.md ("Repulsive speed of the arm")
 //!   gives (the printed eq. 5.8 is wrong).
 //! - [`controller`]: the control law, eq. 5.5 + 5.11–5.15: resolved-rate
 //!   tracking plus per-group repulsion through partial Jacobians and a damped

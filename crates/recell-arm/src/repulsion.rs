@@ -1,6 +1,7 @@
 //! The repulsive speed of a link group (eq. 5.11–5.12).
 //!
-//! As NOTES.md explains, eq. 5.8 and eq. 5.12 disagree and 5.12 is meant:
+//! As docs/errata.md explains ("Repulsive speed of the arm"), eq. 5.8 and
+//! eq. 5.12 disagree and 5.12 is meant:
 //! `v_rep = v_rep,max / (1 + exp((2‖d‖/ρ − 1) α))`. It is half of `v_rep,max`
 //! at `‖d‖ = ρ/2` and `1/(1 + e^α)` of it (0.25 % for `α = 6`) at `‖d‖ = ρ`,
 //! so ρ is the distance from which the repulsion acts. The printed eq. 5.8,

@@ -59,7 +59,8 @@ pub enum Mode {
     Stopped,
 }
 
-/// Parameters of the controller (section 4.3.3 and NOTES.md).
+/// Parameters of the controller (section 4.3.3; eq. 4.16 as in docs/errata.md,
+/// "Gaze-following inverse kinematics").
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct FollowerConfig {
     /// Workspace sphere radius about the shoulder, m (1.0: 850 mm reach plus the RG2).

@@ -6,8 +6,9 @@
 //! squaring, `β²γ² r² e^{−γ r²} = s²`; with `u = −γ r²` this is
 //! `u eᵘ = −s²/(β²γ)`, so `γ R*² = −W₋₁(−s²/(β²γ))`. The outer solution is
 //! the lower branch. The printed argument `−s²/(2β²γ)` has a spurious factor
-//! 2 (NOTES.md). A solution exists while `s ≤ β √γ e^{−1/2}`, the maximum of
-//! the gradient (at `r = 1/√γ`).
+//! 2 (docs/errata.md, "Active radius of a Gaussian field"). A solution
+//! exists while `s ≤ β √γ e^{−1/2}`, the maximum of the gradient (at
+//! `r = 1/√γ`).
 //!
 //! **Critical strength (eq. 4.10–4.13).** On the axis from the goal through
 //! the attractor (`x'`, origin at the goal), `∂U_ga/∂x' = σx' + αγ(x' − x'_a)
@@ -353,7 +354,8 @@ mod tests {
         Goal { position: Point2::new(2.5, 0.0), sigma: 0.5 }
     }
 
-    /// NOTES.md erratum of eq. 4.3/4.6: the corrected radius has |∇U| = s.
+    /// Erratum of eq. 4.3/4.6 (docs/errata.md, "Active radius of a Gaussian
+    /// field"): the corrected radius has |∇U| = s.
     #[test]
     fn active_radius_has_the_threshold_gradient() {
         for (beta, gamma, s) in [(1.0, 80.35, 0.01), (0.266, 17.02, 0.01), (2.0, 1.7, 0.05), (1.0, 80.35, 1.0)] {
@@ -374,7 +376,8 @@ mod tests {
         assert!(active_radius(-1.0, 80.35, 0.01).is_err());
     }
 
-    /// NOTES.md check of eq. 4.2: γ_o = 80.35 puts 30 % of the peak gradient at 0.25 m.
+    /// Check of eq. 4.2 (docs/errata.md, "Steepness of the obstacle field"):
+    /// γ_o = 80.35 puts 30 % of the peak gradient at 0.25 m.
     #[test]
     fn gamma_of_the_turtlebot_obstacle() {
         let g = gamma_for_gradient_fraction(0.25, 0.3).unwrap();

@@ -5,7 +5,8 @@
 //! - [`PersonAvoidance`] (section 5.4.1): the same with a repulsor and a local
 //!   attractor travelling with each person, `R_a = min(R_a, d_local-global)`
 //!   (eq. 5.26), α = ratio · α̃ recomputed every tick, and the predictive
-//!   speed limit of eq. 5.27–5.28 (as corrected in NOTES.md).
+//!   speed limit of eq. 5.27–5.28 (as corrected in docs/errata.md,
+//!   "Predictive speed limit of the base").
 //! - [`Workbench`] (section 5.3.1): direction `λ_d = −∇U/‖∇U‖` (eq. 5.22),
 //!   circumnavigation sense by the shorter arc around the table, escape from
 //!   local minima along the tangent versor (eq. 5.23–5.25), and a final turn

@@ -6,7 +6,7 @@
 //!   their sum, each with value, gradient and Hessian.
 //! - [`lambert`]: the Lambert W function, both real branches.
 //! - [`analysis`]: active radii, the critical attractor strength α̃ and the
-//!   placement constraints (eq. 4.3, 4.6, 4.8–4.15, corrected as in NOTES.md).
+//!   placement constraints (eq. 4.3, 4.6, 4.8–4.15, corrected as in docs/errata.md).
 //! - [`control`]: gradient tracking of a unicycle (eq. 4.17–4.19), its
 //!   moving-person variant (eq. 5.26–5.28) and its workbench variant
 //!   (eq. 5.22–5.25).
