@@ -6,6 +6,7 @@
 //! ```
 //!
 //! Eq. 5.12 is used as docs/errata.md ("Repulsive speed of the arm") reads it.
+//!
 //! `J` is the TCP Jacobian of the reduced (6-dof) chain, `e` the pose error
 //! with the orientation on SO(3), `J_{L_i}` the partial Jacobian at group
 //! i's witness point (columns of the joints after the group's link are zero),
