@@ -54,6 +54,32 @@ pub struct ControllerParams {
     pub joint_limit_margin_rad: f64,
 }
 
+impl ControllerParams {
+    /// Checks every gain, limit and damping factor against its range.
+    pub fn validate(&self) -> Result<(), ArmError> {
+        use recell_core::limits::{self, Range};
+        self.repulsion.validate()?;
+        let check = |what: &str, r: Range, v: f64| {
+            r.check(what, v).map(|_| ()).map_err(|e| ArmError::Config(format!("controller {e}")))
+        };
+        check("gain_position_1_s", limits::GAIN_OR_ZERO, self.gain_position_1_s)?;
+        check("gain_orientation_1_s", limits::GAIN_OR_ZERO, self.gain_orientation_1_s)?;
+        check("max_correction_m_s", limits::SPEED_OR_ZERO_M_S, self.max_correction_m_s)?;
+        check("max_correction_rad_s", Range::closed(0.0, 100.0, "rad/s"), self.max_correction_rad_s)?;
+        check("joint_limit_margin_rad", Range::closed(0.0, std::f64::consts::PI, "rad"), self.joint_limit_margin_rad)?;
+        for (name, d) in [("task_damping", self.task_damping), ("repulsion_damping", self.repulsion_damping)] {
+            match d {
+                DampingSchedule::Constant { lambda } => check(&format!("{name}.lambda"), limits::GAIN_OR_ZERO, lambda)?,
+                DampingSchedule::Manipulability { threshold, lambda_max } => {
+                    check(&format!("{name}.threshold"), limits::GAIN_OR_ZERO, threshold)?;
+                    check(&format!("{name}.lambda_max"), limits::GAIN_OR_ZERO, lambda_max)?;
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 impl Default for ControllerParams {
     fn default() -> Self {
         Self {
@@ -151,20 +177,9 @@ impl ArmController {
         world_from_base: Isometry3<f64>,
         table: Option<OrientedBox>,
     ) -> Result<Self, ArmError> {
-        params.repulsion.validate()?;
+        params.validate()?;
         if spheres.robot != chain.name {
             return Err(ArmError::Config(format!("spheres for '{}' on chain '{}'", spheres.robot, chain.name)));
-        }
-        for (v, what) in [
-            (params.gain_position_1_s, "gain_position_1_s"),
-            (params.gain_orientation_1_s, "gain_orientation_1_s"),
-            (params.max_correction_m_s, "max_correction_m_s"),
-            (params.max_correction_rad_s, "max_correction_rad_s"),
-            (params.joint_limit_margin_rad, "joint_limit_margin_rad"),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(ArmError::Config(format!("{what} must be a non-negative number, got {v}")));
-            }
         }
         let data = ChainData::new(&chain);
         let placed = vec![Sphere::new(Point3::origin(), 0.0); spheres.spheres().len()];

@@ -48,11 +48,11 @@ impl RepulsionParams {
 
     /// Checks the parameters are finite and positive.
     pub fn validate(&self) -> Result<(), crate::ArmError> {
-        for (v, what) in [(self.v_max_m_s, "v_max_m_s"), (self.rho_m, "rho_m"), (self.alpha, "alpha")] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(crate::ArmError::Config(format!("repulsion {what} must be a positive number, got {v}")));
-            }
-        }
+        use recell_core::limits;
+        let err = |e: limits::OutOfRange| crate::ArmError::Config(format!("repulsion {e}"));
+        limits::SPEED_M_S.check("v_max_m_s", self.v_max_m_s).map_err(err)?;
+        limits::LENGTH_M.check("rho_m", self.rho_m).map_err(err)?;
+        limits::GAIN.check("alpha", self.alpha).map_err(err)?;
         Ok(())
     }
 }

@@ -119,23 +119,18 @@ impl SsmParams {
             HumanSpeedModel::Measured { min_m_s } => [min_m_s, 0.0],
             HumanSpeedModel::Iso13855 { body_m_s, arm_m_s } => [body_m_s, arm_m_s],
         };
-        for (v, what) in [
-            (speeds[0], "human speed"),
-            (speeds[1], "human arm speed"),
-            (self.reaction_time_s, "reaction_time_s"),
-            (self.stopping.latency_s, "stopping latency_s"),
-            (self.intrusion_m, "intrusion_m"),
-            (self.sensing_uncertainty_m, "sensing_uncertainty_m"),
-            (self.robot_uncertainty_m, "robot_uncertainty_m"),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(ArmError::Config(format!("SSM {what} must be a non-negative number, got {v}")));
-            }
-        }
-        let a = self.stopping.deceleration_m_s2;
-        if !(a.is_finite() && a > 0.0) {
-            return Err(ArmError::Config(format!("SSM deceleration must be positive, got {a}")));
-        }
+        use recell_core::limits::{self, Range};
+        let check = |what: &str, r: Range, v: f64| {
+            r.check(what, v).map(|_| ()).map_err(|e| ArmError::Config(format!("SSM {e}")))
+        };
+        check("human speed", limits::SPEED_OR_ZERO_M_S, speeds[0])?;
+        check("human arm speed", limits::SPEED_OR_ZERO_M_S, speeds[1])?;
+        check("reaction_time_s", Range::closed(0.0, 60.0, "s"), self.reaction_time_s)?;
+        check("stopping latency_s", Range::closed(0.0, 60.0, "s"), self.stopping.latency_s)?;
+        check("intrusion_m", limits::LENGTH_OR_ZERO_M, self.intrusion_m)?;
+        check("sensing_uncertainty_m", limits::LENGTH_OR_ZERO_M, self.sensing_uncertainty_m)?;
+        check("robot_uncertainty_m", limits::LENGTH_OR_ZERO_M, self.robot_uncertainty_m)?;
+        check("deceleration_m_s2", limits::ACCEL_M_S2, self.stopping.deceleration_m_s2)?;
         Ok(())
     }
 

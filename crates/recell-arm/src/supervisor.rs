@@ -158,22 +158,28 @@ impl Clone for SafetySupervisor {
     }
 }
 
+impl SupervisorParams {
+    /// Checks every term against its range, and the log's size.
+    pub fn validate(&self) -> Result<(), ArmError> {
+        use recell_core::limits::{self, Range};
+        self.ssm.validate()?;
+        let check = |what: &str, r: Range, v: f64| {
+            r.check(what, v).map(|_| ()).map_err(|e| ArmError::Config(format!("supervisor {e}")))
+        };
+        check("max_operator_age_s", Range::closed(0.0, 60.0, "s"), self.max_operator_age_s)?;
+        check("approach_tolerance_m_s", limits::SPEED_OR_ZERO_M_S, self.approach_tolerance_m_s)?;
+        check("base stopping latency_s", Range::closed(0.0, 60.0, "s"), self.base_stopping.latency_s)?;
+        check("base stopping deceleration_m_s2", limits::ACCEL_M_S2, self.base_stopping.deceleration_m_s2)?;
+        limits::check_count("log_capacity", self.log_capacity as u64, 1, 1_000_000, None)
+            .map_err(|e| ArmError::Config(format!("supervisor {e}")))?;
+        Ok(())
+    }
+}
+
 impl SafetySupervisor {
     /// A supervisor with its log allocated.
     pub fn new(params: SupervisorParams) -> Result<Self, ArmError> {
-        params.ssm.validate()?;
-        for (v, what) in [
-            (params.max_operator_age_s, "max_operator_age_s"),
-            (params.approach_tolerance_m_s, "approach_tolerance_m_s"),
-            (params.base_stopping.latency_s, "base stopping latency_s"),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(ArmError::Config(format!("supervisor {what} must be a non-negative number, got {v}")));
-            }
-        }
-        if !(params.base_stopping.deceleration_m_s2 > 0.0 && params.base_stopping.deceleration_m_s2.is_finite()) {
-            return Err(ArmError::Config("supervisor base deceleration must be positive".into()));
-        }
+        params.validate()?;
         Ok(Self {
             params,
             jacobian: Jacobian::zeros(),

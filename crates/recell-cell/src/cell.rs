@@ -563,9 +563,10 @@ impl Cell {
 
     /// Loads a cell file; relative paths in it are relative to its folder.
     pub fn load(path: &Path) -> Result<Cell, CellError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|source| CellError::Io { path: path.display().to_string(), source })?;
-        Cell::from_toml_str(&text, &path.display().to_string(), path.parent())
+        let bytes = std::fs::read(path).map_err(|source| CellError::Io { path: path.display().to_string(), source })?;
+        let text = recell_core::limits::utf8(&bytes)
+            .map_err(|e| CellError::Parse { file: path.display().to_string(), message: e.to_string() })?;
+        Cell::from_toml_str(text, &path.display().to_string(), path.parent())
     }
 
     /// Parses and checks a cell file.
@@ -581,26 +582,33 @@ impl Cell {
             |field: &str, message: String| CellError::Field { file: source.into(), field: field.into(), message };
         let read = |what: &str, name: &str| -> Result<(String, String), CellError> {
             let path = dir.map(|d| d.join(name)).unwrap_or_else(|| PathBuf::from(name));
-            let text = std::fs::read_to_string(&path)
-                .map_err(|e| field(what, format!("cannot read {}: {e}", path.display())))?;
-            Ok((text, path.display().to_string()))
+            let bytes =
+                std::fs::read(&path).map_err(|e| field(what, format!("cannot read {}: {e}", path.display())))?;
+            let text =
+                recell_core::limits::utf8(&bytes).map_err(|e| field(what, format!("{}: {e}", path.display())))?;
+            Ok((text.to_string(), path.display().to_string()))
         };
         check_file(&file, &field)?;
 
+        let mut origins = recell_plan::Origins::default();
         let tasks: Vec<TaskSpec> = if file.plan.tasks == "bundled" {
             recell_plan::bundled::bolt_tasks()
         } else {
             let path = dir.map(|d| d.join(&file.plan.tasks)).unwrap_or_else(|| PathBuf::from(&file.plan.tasks));
-            recell_plan::io::load_tasks(&path).map_err(|e| field("plan.tasks", e.to_string()))?
+            let table = recell_plan::io::load_task_table(&path).map_err(|e| field("plan.tasks", e.to_string()))?;
+            origins.tasks_file = table.source;
+            origins.task_rows = table.rows;
+            table.tasks
         };
         let plan_cell: CellSpec = if file.plan.cell == "bundled" {
             recell_plan::io::cell_from_toml_str("bundled", BUNDLED_PLAN_CELL)
                 .map_err(|e| field("plan.cell", e.to_string()))?
         } else {
             let (text, name) = read("plan.cell", &file.plan.cell)?;
+            recell_plan::io::cell_origins(&mut origins, &name, &text);
             recell_plan::io::cell_from_toml_str(&name, &text).map_err(|e| field("plan.cell", e.to_string()))?
         };
-        let instance = Instance::new(&tasks, &plan_cell).map_err(|e| field("plan", e.to_string()))?;
+        let instance = Instance::new_located(&tasks, &plan_cell, &origins).map_err(|e| field("plan", e.to_string()))?;
         if instance.agents.iter().filter(|a| a.kind == recell_plan::AgentKind::Robot).count() != 1
             || instance.agents.iter().filter(|a| a.kind == recell_plan::AgentKind::Human).count() != 1
         {
@@ -767,28 +775,45 @@ pub fn world_from_base(pose: &Pose2) -> Isometry3<f64> {
 
 type FieldErr<'a> = dyn Fn(&str, String) -> CellError + 'a;
 
+/// The most annealing chains a cell may ask the planner for.
+pub const MAX_CHAINS: u64 = 256;
+/// The most annealing iterations per chain.
+pub const MAX_ITERATIONS: u64 = 100_000_000;
+/// The most control ticks of a simulated run (`sim.max_time_s × robot.task.rate_hz`).
+pub const MAX_TICKS: u64 = 100_000_000;
+/// The most recorded samples of a simulated run (`sim.max_time_s / sim.record_every_s`):
+/// about 1 GB of recording.
+pub const MAX_RECORDED_SAMPLES: u64 = 200_000;
+
 fn check_file(f: &CellFile, field: &FieldErr) -> Result<(), CellError> {
-    let positive = |name: &str, v: f64| -> Result<(), CellError> {
-        if v.is_finite() && v > 0.0 { Ok(()) } else { Err(field(name, format!("must be a positive number, got {v}"))) }
+    use recell_core::limits::{self, Range};
+    let range = |name: &str, r: Range, v: f64| -> Result<(), CellError> {
+        r.check(name, v).map(|_| ()).map_err(|e| field(&e.field, format!("{}: expected {}", e.value, e.range)))
     };
-    let non_negative = |name: &str, v: f64| -> Result<(), CellError> {
-        if v.is_finite() && v >= 0.0 {
-            Ok(())
-        } else {
-            Err(field(name, format!("must be a non-negative number, got {v}")))
+    let positions = |name: &str, v: &[f64]| -> Result<(), CellError> {
+        for (i, x) in v.iter().enumerate() {
+            range(&format!("{name}[{i}]"), limits::POSITION_M, *x)?;
         }
+        Ok(())
     };
-    let finite = |name: &str, v: &[f64]| -> Result<(), CellError> {
-        if v.iter().all(|x| x.is_finite()) { Ok(()) } else { Err(field(name, format!("must be finite, got {v:?}"))) }
+    // A pose `[x, y, heading_deg]`.
+    let pose = |name: &str, v: &[f64; 3]| -> Result<(), CellError> {
+        positions(name, &v[..2])?;
+        range(&format!("{name}[2]"), limits::ANGLE_DEG, v[2])
     };
+    let count = |name: &str, v: u64, min: u64, max: u64| -> Result<(), CellError> {
+        limits::check_count(name, v, min, max, None).map(|_| ()).map_err(|e| field(name, e.to_string()))
+    };
+    count("plan.chains", f.plan.chains as u64, 1, MAX_CHAINS)?;
+    count("plan.iterations", f.plan.iterations, 1, MAX_ITERATIONS)?;
     let w = &f.workbench;
-    finite("workbench.center_m", &w.center_m)?;
-    finite("workbench.world_from_pack_m", &w.world_from_pack_m)?;
+    positions("workbench.center_m", &w.center_m)?;
+    positions("workbench.world_from_pack_m", &w.world_from_pack_m)?;
     for (i, v) in w.size_m.iter().enumerate() {
-        positive(&format!("workbench.size_m[{i}]"), *v)?;
+        range(&format!("workbench.size_m[{i}]"), limits::LENGTH_M, *v)?;
     }
     for (i, v) in w.field_size_m.iter().enumerate() {
-        positive(&format!("workbench.field_size_m[{i}]"), *v)?;
+        range(&format!("workbench.field_size_m[{i}]"), limits::LENGTH_M, *v)?;
         if *v < w.size_m[i] {
             return Err(field(
                 &format!("workbench.field_size_m[{i}]"),
@@ -796,18 +821,20 @@ fn check_file(f: &CellFile, field: &FieldErr) -> Result<(), CellError> {
             ));
         }
     }
-    positive("workbench.height_m", w.height_m)?;
-    positive("workbench.field_gamma", w.field_gamma)?;
-    positive("workbench.field_k", w.field_k)?;
+    range("workbench.height_m", limits::LENGTH_M, w.height_m)?;
+    range("workbench.field_gamma", limits::GAIN, w.field_gamma)?;
+    range("workbench.field_k", limits::GAIN, w.field_k)?;
     for (i, z) in f.zones.iter().enumerate() {
+        if let Some(s) = &z.robot_station {
+            pose(&format!("zone[{i}].robot_station"), s)?;
+        }
         for (name, v) in [
-            ("robot_station", z.robot_station.map(|v| v.to_vec())),
             ("robot_target_m", z.robot_target_m.map(|v| v.to_vec())),
             ("operator_spot", z.operator_spot.map(|v| v.to_vec())),
             ("operator_target_m", z.operator_target_m.map(|v| v.to_vec())),
         ] {
             if let Some(v) = v {
-                finite(&format!("zone[{i}].{name}"), &v)?;
+                positions(&format!("zone[{i}].{name}"), &v)?;
             }
         }
         if let Some(s) = z.robot_station {
@@ -827,73 +854,112 @@ fn check_file(f: &CellFile, field: &FieldErr) -> Result<(), CellError> {
     if r.arm.parse::<recell_kin::Robot>().is_err() {
         return Err(field("robot.arm", format!("unknown arm '{}'", r.arm)));
     }
-    finite("robot.arm_mount_m", &r.arm_mount_m)?;
-    finite("robot.start", &r.start)?;
-    finite("robot.camera.position_m", &r.camera.position_m)?;
-    if !(r.camera.pitch_down_deg.is_finite() && r.camera.pitch_down_deg.abs() <= 90.0) {
+    let dof = r.arm.parse::<recell_kin::Robot>().map(|a| a.home().len()).unwrap_or(0);
+    if r.lock_joint > dof {
         return Err(field(
-            "robot.camera.pitch_down_deg",
-            format!("must be within ±90, got {}", r.camera.pitch_down_deg),
+            "robot.lock_joint",
+            format!("{}: expected 0 (none) or a joint number 1..={dof} of the {}", r.lock_joint, r.arm),
         ));
     }
-    non_negative("robot.camera.blur_px", r.camera.blur_px)?;
-    non_negative("robot.camera.noise", r.camera.noise)?;
+    range("robot.lock_value_rad", limits::ANGLE_RAD, r.lock_value_rad)?;
+    positions("robot.arm_mount_m", &r.arm_mount_m)?;
+    pose("robot.start", &r.start)?;
+    positions("robot.camera.position_m", &r.camera.position_m)?;
+    range("robot.camera.pitch_down_deg", Range::closed(-90.0, 90.0, "°"), r.camera.pitch_down_deg)?;
+    range("robot.camera.blur_px", Range::closed(0.0, 100.0, "px"), r.camera.blur_px)?;
+    range("robot.camera.noise", Range::closed(0.0, 255.0, "grey levels"), r.camera.noise)?;
     let n = &r.nav;
-    for (name, v) in [
-        ("robot.nav.gain", n.gain),
-        ("robot.nav.accel_m_s2", n.accel_m_s2),
-        ("robot.nav.v_max_m_s", n.v_max_m_s),
-        ("robot.nav.omega_max_rad_s", n.omega_max_rad_s),
-        ("robot.nav.goal_tolerance_m", n.goal_tolerance_m),
-        ("robot.nav.goal_sigma", n.goal_sigma),
-        ("robot.nav.operator_field_radius_m", n.operator_field_radius_m),
-        ("robot.nav.pose_jump_m", n.pose_jump_m),
-    ] {
-        positive(name, v)?;
-    }
-    non_negative("robot.nav.operator_beta", n.operator_beta)?;
-    non_negative("robot.nav.pose_jump_hold_s", n.pose_jump_hold_s)?;
+    range("robot.nav.gain", limits::GAIN, n.gain)?;
+    range("robot.nav.accel_m_s2", limits::ACCEL_M_S2, n.accel_m_s2)?;
+    range("robot.nav.v_max_m_s", limits::SPEED_M_S, n.v_max_m_s)?;
+    range("robot.nav.omega_max_rad_s", limits::ANGULAR_SPEED_RAD_S, n.omega_max_rad_s)?;
+    range("robot.nav.goal_tolerance_m", limits::LENGTH_M, n.goal_tolerance_m)?;
+    range("robot.nav.goal_sigma", limits::GAIN, n.goal_sigma)?;
+    range("robot.nav.operator_field_radius_m", limits::LENGTH_M, n.operator_field_radius_m)?;
+    range("robot.nav.pose_jump_m", limits::LENGTH_M, n.pose_jump_m)?;
+    range("robot.nav.operator_beta", limits::GAIN_OR_ZERO, n.operator_beta)?;
+    range("robot.nav.pose_jump_hold_s", limits::DURATION_OR_ZERO_S, n.pose_jump_hold_s)?;
     n.pose_sensor.validate().map_err(|e| field("robot.nav.pose_sensor", e.to_string()))?;
     let t = &r.task;
-    for (name, v) in [
-        ("robot.task.approach_s", t.approach_s),
-        ("robot.task.lift_s", t.lift_s),
-        ("robot.task.return_s", t.return_s),
-        ("robot.task.rate_hz", t.rate_hz),
-    ] {
-        positive(name, v)?;
-    }
-    non_negative("robot.task.lift_m", t.lift_m)?;
-    non_negative("robot.task.hover_m", t.hover_m)?;
+    range("robot.task.approach_s", limits::DURATION_S, t.approach_s)?;
+    range("robot.task.lift_s", limits::DURATION_S, t.lift_s)?;
+    range("robot.task.return_s", limits::DURATION_S, t.return_s)?;
+    range("robot.task.rate_hz", Range::closed(1.0, 10_000.0, "Hz"), t.rate_hz)?;
+    range("robot.task.lift_m", Range::closed(0.0, 10.0, "m"), t.lift_m)?;
+    range("robot.task.hover_m", Range::closed(0.0, 10.0, "m"), t.hover_m)?;
+    r.control.validate().map_err(|e| field("robot.control", e.to_string()))?;
     let o = &f.operator;
-    finite("operator.start", &o.start)?;
-    positive("operator.walk_speed_m_s", o.walk_speed_m_s)?;
-    positive("operator.reach_period_s", o.reach_period_s)?;
+    positions("operator.start", &o.start)?;
+    range("operator.walk_speed_m_s", limits::SPEED_M_S, o.walk_speed_m_s)?;
+    if let Some(b) = &o.tool_board {
+        positions("operator.tool_board", b)?;
+    }
+    for (i, c) in o.corners.iter().enumerate() {
+        positions(&format!("operator.corners[{i}]"), c)?;
+    }
+    range("operator.reach_period_s", limits::DURATION_S, o.reach_period_s)?;
+    let b = &o.body;
+    for (name, v) in [
+        ("head_radius_m", b.head_radius_m),
+        ("torso_radius_m", b.torso_radius_m),
+        ("upper_arm_radius_m", b.upper_arm_radius_m),
+        ("forearm_radius_m", b.forearm_radius_m),
+        ("hand_radius_m", b.hand_radius_m),
+        ("thigh_radius_m", b.thigh_radius_m),
+        ("shin_radius_m", b.shin_radius_m),
+    ] {
+        range(&format!("operator.body.{name}"), Range::closed(0.0, 2.0, "m"), v)?;
+    }
     if f.kinects.is_empty() {
         return Err(field("kinect", "at least one skeleton camera is needed".into()));
     }
+    count("kinect (cameras)", f.kinects.len() as u64, 1, 64)?;
     for (i, k) in f.kinects.iter().enumerate() {
-        finite(&format!("kinect[{i}].position_m"), &k.position_m)?;
+        positions(&format!("kinect[{i}].position_m"), &k.position_m)?;
+        for (j, a) in k.rpy_deg.iter().enumerate() {
+            range(&format!("kinect[{i}].rpy_deg[{j}]"), limits::ANGLE_DEG, *a)?;
+        }
         k.sensor.validate().map_err(|e| field(&format!("kinect[{i}].sensor"), e.to_string()))?;
     }
-    f.safety.supervisor.ssm.validate().map_err(|e| field("safety.supervisor.ssm", e.to_string()))?;
+    f.safety.supervisor.validate().map_err(|e| field("safety.supervisor", e.to_string()))?;
+    let fu = &f.safety.fusion;
+    range("safety.fusion.max_age_s", limits::DURATION_S, fu.max_age_s)?;
+    range("safety.fusion.tracked_weight", limits::GAIN_OR_ZERO, fu.tracked_weight)?;
+    range("safety.fusion.inferred_weight", limits::GAIN_OR_ZERO, fu.inferred_weight)?;
     if let Some(g) = &f.gaze {
-        non_negative("gaze.lead_s", g.lead_s)?;
-        if !(0.0..=1.0).contains(&g.accuracy) {
-            return Err(field("gaze.accuracy", format!("must be in [0, 1], got {}", g.accuracy)));
-        }
-        if g.lookahead == 0 {
-            return Err(field("gaze.lookahead", "must be at least 1".into()));
-        }
-        non_negative("gaze.avoid_radius_m", g.avoid_radius_m)?;
+        range("gaze.lead_s", limits::DURATION_OR_ZERO_S, g.lead_s)?;
+        range("gaze.accuracy", limits::PROBABILITY, g.accuracy)?;
+        count("gaze.lookahead", g.lookahead as u64, 1, 10_000)?;
+        range("gaze.avoid_radius_m", limits::LENGTH_OR_ZERO_M, g.avoid_radius_m)?;
     }
-    positive("sim.max_time_s", f.sim.max_time_s)?;
-    positive("sim.record_every_s", f.sim.record_every_s)?;
-    non_negative("sim.slam_bias_std_m", f.sim.slam_bias_std_m)?;
-    non_negative("sim.slam_bias_std_rad", f.sim.slam_bias_std_rad)?;
-    positive("ros.rate_hz", f.ros.rate_hz)?;
-    positive("ros.max_input_age_s", f.ros.max_input_age_s)?;
-    positive("ros.max_image_age_s", f.ros.max_image_age_s)?;
+    range("sim.max_time_s", limits::DURATION_S, f.sim.max_time_s)?;
+    range("sim.record_every_s", Range::closed(1.0 / t.rate_hz, 3600.0, "s"), f.sim.record_every_s).map_err(
+        |e| match e {
+            CellError::Field { file, field, message } => CellError::Field {
+                file,
+                field,
+                message: format!("{message} (from one control step, 1 / robot.task.rate_hz)"),
+            },
+            other => other,
+        },
+    )?;
+    count(
+        "sim.max_time_s × robot.task.rate_hz (control ticks)",
+        (f.sim.max_time_s * t.rate_hz).ceil() as u64,
+        1,
+        MAX_TICKS,
+    )?;
+    count(
+        "sim.max_time_s / sim.record_every_s (recorded samples)",
+        (f.sim.max_time_s / f.sim.record_every_s).ceil() as u64,
+        1,
+        MAX_RECORDED_SAMPLES,
+    )?;
+    range("sim.slam_bias_std_m", limits::LENGTH_OR_ZERO_M, f.sim.slam_bias_std_m)?;
+    range("sim.slam_bias_std_rad", Range::closed(0.0, std::f64::consts::TAU, "rad"), f.sim.slam_bias_std_rad)?;
+    range("ros.rate_hz", Range::closed(1.0, 10_000.0, "Hz"), f.ros.rate_hz)?;
+    range("ros.max_input_age_s", limits::DURATION_S, f.ros.max_input_age_s)?;
+    range("ros.max_image_age_s", limits::DURATION_S, f.ros.max_image_age_s)?;
     for (name, topic) in [
         ("ros.camera_topic", &f.ros.camera_topic),
         ("ros.operator_task_topic", &f.ros.operator_task_topic),
@@ -910,4 +976,58 @@ fn check_file(f: &CellFile, field: &FieldErr) -> Result<(), CellError> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The bundled cell with one replacement, loaded: the error's text.
+    fn refused(from: &str, to: &str) -> String {
+        let text = BUNDLED_CELL.replacen(from, to, 1);
+        assert_ne!(text, BUNDLED_CELL, "{from}");
+        Cell::from_toml_str(&text, "cell.toml", None).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn counts_that_set_memory_and_work_are_bounded() {
+        // Regression: 2³² chains tried to allocate 343 GB.
+        let e = refused("chains = 2", "chains = 4294967296");
+        assert!(e.contains("cell.toml") && e.contains("plan.chains = 4294967296") && e.contains("[1, 256]"), "{e}");
+        let e = refused("iterations = 60000", "iterations = 18446744073709551615");
+        assert!(e.contains("plan.iterations"), "{e}");
+        // Regression: record_every_s = 1e-320 wrote 163 MB for 200 s.
+        let e = refused("record_every_s = 0.5", "record_every_s = 1e-320");
+        assert!(e.contains("sim.record_every_s: 1e-320") && e.contains("one control step"), "{e}");
+        let e = refused("record_every_s = 0.5", "record_every_s = 0.01");
+        assert!(e.contains("recorded samples") && e.contains("200000"), "{e}");
+    }
+
+    #[test]
+    fn fields_that_would_fail_mid_run_are_refused_at_load() {
+        // Regression: rate_hz = 1e-320 failed mid-run with "joint 1 is not a finite number".
+        let task = BUNDLED_CELL.find("[robot.task]").unwrap();
+        let rate = task + BUNDLED_CELL[task..].find("rate_hz = 100.0").unwrap();
+        let text = format!("{}rate_hz = 1e-320{}", &BUNDLED_CELL[..rate], &BUNDLED_CELL[rate + 15..]);
+        let e = Cell::from_toml_str(&text, "cell.toml", None).unwrap_err().to_string();
+        assert!(e.contains("robot.task.rate_hz: 1e-320") && e.contains("[1, 10000] Hz"), "{e}");
+        let e = refused("v_max_m_s = 0.3", "v_max_m_s = 1e308");
+        assert!(e.contains("robot.nav.v_max_m_s: 1e308") && e.contains("m/s"), "{e}");
+        let e = refused("rpy_deg = [0.0, 20.0, 40.0]", "rpy_deg = [1e308, 20.0, 40.0]");
+        assert!(e.contains("kinect[0].rpy_deg[0]") && e.contains("°"), "{e}");
+        let e = refused("max_time_s = 7200.0", "max_time_s = 1e308");
+        assert!(e.contains("sim.max_time_s"), "{e}");
+        let e = refused("robot_station = [0.0, 1.25, -90.0]", "robot_station = [0.0, -1e308, -90.0]");
+        assert!(e.contains("zone[0].robot_station[1]") && e.contains("[-10000, 10000] m"), "{e}");
+    }
+
+    #[test]
+    fn a_cell_file_that_is_not_utf8_is_a_parse_error_naming_the_line() {
+        let p = std::env::temp_dir().join(format!("recell-cell-latin1-{}.toml", std::process::id()));
+        std::fs::write(&p, b"name = \"Bolt\"\ndescription = \"caf\xe9\"\n").unwrap();
+        let e = Cell::load(&p).unwrap_err();
+        assert!(matches!(e, CellError::Parse { .. }), "{e}");
+        assert!(e.to_string().contains("line 2") && e.to_string().contains("UTF-8"), "{e}");
+        std::fs::remove_file(&p).ok();
+    }
 }

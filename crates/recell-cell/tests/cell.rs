@@ -354,7 +354,7 @@ fn bad_cell_files_are_rejected_with_the_field_named() {
     let e = bad("walk_speed_m_s = 1.0\n", "").to_string();
     assert!(e.contains("walk_speed_m_s"), "{e}");
     let e = bad("walk_speed_m_s = 1.0", "walk_speed_m_s = -1.0").to_string();
-    assert!(e.contains("operator.walk_speed_m_s") && e.contains("positive"), "{e}");
+    assert!(e.contains("operator.walk_speed_m_s") && e.contains("(0, 20] m/s"), "{e}");
     let e = bad("robot_station = [0.0, 1.25, -90.0]", "robot_station = [0.0, 0.1, -90.0]").to_string();
     assert!(e.contains("zone[0].robot_station") && e.contains("on the table"), "{e}");
     let e = bad("id = \"cover\"", "id = \"lid\"").to_string();

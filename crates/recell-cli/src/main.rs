@@ -95,7 +95,41 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
-            if e.downcast_ref::<BadInput>().is_some() { ExitCode::from(2) } else { ExitCode::from(1) }
+            ExitCode::from(exit_code(&e))
         }
+    }
+}
+
+/// The exit code of an error: 2 when anything in its chain marks bad input
+/// (a [`BadInput`], or a file that is not UTF-8 text), else 1.
+fn exit_code(e: &anyhow::Error) -> u8 {
+    let bad = e.chain().any(|c| {
+        c.downcast_ref::<BadInput>().is_some()
+            || c.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::InvalidData)
+            || c.downcast_ref::<recell_core::limits::NotUtf8>().is_some()
+    });
+    if bad { 2 } else { 1 }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bad_input_anywhere_in_the_chain_is_exit_2() {
+        use anyhow::Context;
+        assert_eq!(exit_code(&output::bad_input("x.toml: line 3: bad")), 2);
+        let wrapped = Err::<(), _>(output::bad_input("inner")).context("outer").unwrap_err();
+        assert_eq!(exit_code(&wrapped), 2);
+        let not_utf8 = std::fs::read_to_string(write_temp(b"a\xff")).unwrap_err();
+        assert_eq!(exit_code(&anyhow::Error::new(not_utf8).context("reading robot file")), 2);
+        let missing_dir = std::io::Error::new(std::io::ErrorKind::PermissionDenied, "cannot create out/");
+        assert_eq!(exit_code(&anyhow::Error::new(missing_dir)), 1);
+    }
+
+    fn write_temp(bytes: &[u8]) -> std::path::PathBuf {
+        let p = std::env::temp_dir().join(format!("recell-exit-{}.csv", std::process::id()));
+        std::fs::write(&p, bytes).unwrap();
+        p
     }
 }

@@ -119,18 +119,19 @@ pub fn hand_eye_least_squares(
 ) -> Result<HandEyeFit, GeometryError> {
     check_inputs(base_from_tcp, camera_from_marker, 3)?;
     let n = base_from_tcp.len();
-    let mut motions = Vec::with_capacity(n * (n - 1) / 2);
-    for i in 0..n {
-        for j in i + 1..n {
-            let a = base_from_tcp[j].inverse() * base_from_tcp[i];
-            let b = camera_from_marker[j].inverse() * camera_from_marker[i];
-            motions.push((a, b));
-        }
-    }
+    // The motion pairs (Â, B̂) for i < j, made on the fly: storing them would
+    // take memory that grows with the square of the presentations.
+    let motions = || {
+        (0..n).flat_map(move |i| {
+            (i + 1..n).map(move |j| {
+                (base_from_tcp[j].inverse() * base_from_tcp[i], camera_from_marker[j].inverse() * camera_from_marker[i])
+            })
+        })
+    };
     // Rotation: α_k = R_Y β_k for the rotation vectors of each motion pair.
     let mut cross = Matrix3::zeros();
     let mut spread = Matrix3::zeros();
-    for (a, b) in &motions {
+    for (a, b) in motions() {
         let alpha = a.rotation.scaled_axis();
         let beta = b.rotation.scaled_axis();
         cross += alpha * beta.transpose();
@@ -157,7 +158,7 @@ pub fn hand_eye_least_squares(
     // Translation: (R_Â − I) t_Y = R_Y t_B̂ − t_Â, normal equations.
     let mut ata = Matrix3::zeros();
     let mut atb = Vector3::zeros();
-    for (a, b) in &motions {
+    for (a, b) in motions() {
         let m = a.rotation.to_rotation_matrix().into_inner() - Matrix3::identity();
         let rhs = r_y * b.translation.vector - a.translation.vector;
         ata += m.transpose() * m;
@@ -184,6 +185,9 @@ pub fn hand_eye_least_squares(
         Translation3::from(t_sum / n as f64),
         UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r_x)),
     );
+    if !(crate::registration::is_finite(&x) && crate::registration::is_finite(&y)) {
+        return Err(GeometryError::NonFinite("hand-eye result (poses too large)"));
+    }
     let (translation_residuals, rotation_residuals) = residuals(base_from_tcp, camera_from_marker, &x, &y);
     Ok(HandEyeFit { base_from_camera: x, tcp_from_marker: y, translation_residuals, rotation_residuals, conditioning })
 }

@@ -12,6 +12,7 @@ pub mod distance_box;
 pub mod error;
 pub mod frames;
 pub mod handeye;
+pub mod limits;
 pub mod registration;
 pub mod shapes;
 pub mod skeleton;

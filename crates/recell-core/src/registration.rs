@@ -33,7 +33,16 @@ pub fn three_point_frame(a: &Point3<f64>, b: &Point3<f64>, c: &Point3<f64>) -> R
     let z = normal.normalize();
     let y = z.cross(&x);
     let rot = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
-    Ok(Isometry3::from_parts(Translation3::from(a.coords), UnitQuaternion::from_rotation_matrix(&rot)))
+    let frame = Isometry3::from_parts(Translation3::from(a.coords), UnitQuaternion::from_rotation_matrix(&rot));
+    if !is_finite(&frame) {
+        return Err(GeometryError::NonFinite("three-point frame (coordinates too large)"));
+    }
+    Ok(frame)
+}
+
+/// Whether every number of a transform is finite.
+pub fn is_finite(t: &Isometry3<f64>) -> bool {
+    t.translation.vector.iter().chain(t.rotation.coords.iter()).all(|v| v.is_finite())
 }
 
 /// The transform between two frames from the same three physical points
@@ -120,8 +129,14 @@ pub fn rigid_fit(source: &[Point3<f64>], target: &[Point3<f64>]) -> Result<Rigid
     let rot = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
     let t = ct - rot * cs;
     let target_from_source = Isometry3::from_parts(Translation3::from(t), rot);
+    if !is_finite(&target_from_source) {
+        return Err(GeometryError::NonFinite("rigid fit result (coordinates too large)"));
+    }
     let residuals: Vec<f64> = source.iter().zip(target).map(|(s, t)| (t - target_from_source * s).norm()).collect();
     let rms = (residuals.iter().map(|r| r * r).sum::<f64>() * inv_n).sqrt();
+    if !rms.is_finite() {
+        return Err(GeometryError::NonFinite("rigid fit residuals (coordinates too large)"));
+    }
     Ok(RigidFit { target_from_source, residuals, rms, reflection_corrected, conditioning })
 }
 

@@ -10,7 +10,7 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
-use crate::plot::{ChartSpec, PALETTE, PlotError, Series};
+use crate::plot::{ChartSpec, PALETTE, PlotError, Series, padded, plottable, plottable_point, title_with_dropped};
 
 /// Samples of a scalar field on a regular grid.
 #[derive(Debug, Clone, PartialEq)]
@@ -118,7 +118,22 @@ pub fn contour_chart(
     series: &[Series],
 ) -> Result<(), PlotError> {
     let err = |e: &dyn std::fmt::Display| PlotError { path: path.display().to_string(), message: e.to_string() };
-    let (mut x0, mut x1, mut y0, mut y1) = (grid.x.0, grid.x.1, grid.y.0, grid.y.1);
+    // A grid plotters cannot lay out is not drawn; the title says so.
+    let grid_ok = [grid.x.0, grid.x.1, grid.y.0, grid.y.1].into_iter().all(plottable)
+        && grid.x.1 > grid.x.0
+        && grid.y.1 > grid.y.0;
+    let dropped = series.iter().flat_map(|s| &s.points).filter(|p| !plottable_point(p)).count();
+    let mut title = title_with_dropped(spec.title, dropped);
+    let (mut x0, mut x1, mut y0, mut y1) = if grid_ok {
+        (grid.x.0, grid.x.1, grid.y.0, grid.y.1)
+    } else {
+        title += " (field grid out of range: isolines left out)";
+        let pts = || series.iter().flat_map(|s| &s.points).filter(|p| plottable_point(p));
+        let (xa, xb) = pts().fold((f64::INFINITY, f64::NEG_INFINITY), |r, p| (r.0.min(p.0), r.1.max(p.0)));
+        let (ya, yb) = pts().fold((f64::INFINITY, f64::NEG_INFINITY), |r, p| (r.0.min(p.1), r.1.max(p.1)));
+        let ((xa, xb), (ya, yb)) = (padded(xa, xb), padded(ya, yb));
+        (xa, xb, ya, yb)
+    };
     // Equal scales: widen the narrower range.
     let (w, h) = (spec.size.0 as f64 - 120.0, spec.size.1 as f64 - 110.0);
     let scale = ((x1 - x0) / w).max((y1 - y0) / h);
@@ -128,7 +143,7 @@ pub fn contour_chart(
     let root = SVGBackend::new(path, spec.size).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
     let mut chart = ChartBuilder::on(&root)
-        .caption(spec.title, ("sans-serif", 22))
+        .caption(&title, ("sans-serif", 22))
         .margin(15)
         .x_label_area_size(45)
         .y_label_area_size(65)
@@ -142,18 +157,22 @@ pub fn contour_chart(
         .draw()
         .map_err(|e| err(&e))?;
     let n = levels.len().max(1) as f64;
+    let levels = if grid_ok { levels } else { &[] };
     for (k, level) in levels.iter().enumerate() {
         let shade = 230 - (150.0 * k as f64 / n) as u8;
         let color = RGBColor(shade, shade, 255);
         chart
             .draw_series(
-                grid.isolines(*level).into_iter().map(|s| PathElement::new(vec![s[0], s[1]], color.stroke_width(1))),
+                grid.isolines(*level)
+                    .into_iter()
+                    .filter(|s| plottable_point(&s[0]) && plottable_point(&s[1]))
+                    .map(|s| PathElement::new(vec![s[0], s[1]], color.stroke_width(1))),
             )
             .map_err(|e| err(&e))?;
     }
     for (i, s) in series.iter().enumerate() {
         let color = PALETTE[i % PALETTE.len()];
-        let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(|(x, y)| x.is_finite() && y.is_finite()).collect();
+        let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(plottable_point).collect();
         let anno = if s.markers {
             chart.draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled()))).map_err(|e| err(&e))?
         } else {
@@ -195,6 +214,25 @@ mod tests {
         let levels = g.levels(5);
         assert_eq!(levels.len(), 5);
         assert!(levels.windows(2).all(|w| w[0] < w[1]));
+    }
+
+    #[test]
+    fn extreme_values_are_left_out_and_the_title_says_so() {
+        // Regression: a scenario start of [-1e308, 0.05] reached a plotters assertion.
+        let dir = std::env::temp_dir().join(format!("recell-contour-x-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("c.svg");
+        let g = Grid::sample((-1e308, 2.0), (-1.0, 1.0), 10, 10, |x, y| x * x + y * y);
+        let s = vec![Series::line("path", vec![(-1e308, 0.05), (0.0, 0.0), (2.0, f64::NAN), (1.0, 0.5)])];
+        contour_chart(&path, &ChartSpec::new("Field", "x [m]", "y [m]"), &g, &g.levels(8), &s).unwrap();
+        let svg = std::fs::read_to_string(&path).unwrap();
+        assert!(svg.contains("2 values not finite or beyond ±1e12 left out"), "{svg}");
+        assert!(svg.contains("isolines left out"));
+        let g = Grid::sample((0.0, 2.0), (-1.0, 1.0), 10, 10, |x, y| x * x + y * y);
+        contour_chart(&path, &ChartSpec::new("Field", "x [m]", "y [m]"), &g, &g.levels(8), &s).unwrap();
+        let svg = std::fs::read_to_string(&path).unwrap();
+        assert!(svg.contains("2 values") && !svg.contains("isolines left out"));
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]

@@ -5,7 +5,12 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
-use crate::plot::{ChartSpec, PALETTE, PlotError};
+use crate::plot::{ChartSpec, PALETTE, PlotError, padded, plottable, plottable_point, title_with_dropped};
+
+/// A range as given when plotters can lay it out, else a padded unit range.
+fn padded_if_bad(r: (f64, f64)) -> (f64, f64) {
+    if plottable(r.0) && plottable(r.1) && r.1 > r.0 { r } else { padded(r.0, r.1) }
+}
 
 fn err(path: &Path, e: impl std::fmt::Display) -> PlotError {
     PlotError { path: path.display().to_string(), message: e.to_string() }
@@ -49,14 +54,17 @@ pub fn gantt_chart(
     categories: &[GanttCategory],
     rows: &[GanttRow],
 ) -> Result<(), PlotError> {
-    let x_max = rows.iter().flat_map(|r| r.bars.iter().map(|b| b.end)).filter(|x| x.is_finite()).fold(0.0, f64::max);
+    let drawable = |b: &GanttBar| plottable(b.start) && plottable(b.end) && b.end > b.start;
+    let x_max = rows.iter().flat_map(|r| &r.bars).filter(|b| drawable(b)).map(|b| b.end).fold(0.0, f64::max);
+    let dropped = rows.iter().flat_map(|r| &r.bars).filter(|b| !drawable(b) && b.end != b.start).count();
+    let title = title_with_dropped(spec.title, dropped);
     let x_max = if x_max > 0.0 { x_max * 1.02 } else { 1.0 };
     let n = rows.len().max(1) as f64;
     let root = SVGBackend::new(path, spec.size).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(path, e))?;
     let names: Vec<String> = rows.iter().map(|r| r.name.clone()).collect();
     let mut chart = ChartBuilder::on(&root)
-        .caption(spec.title, ("sans-serif", 22))
+        .caption(&title, ("sans-serif", 22))
         .margin(15)
         .x_label_area_size(45)
         .y_label_area_size(90)
@@ -84,7 +92,7 @@ pub fn gantt_chart(
     for (k, row) in rows.iter().enumerate() {
         let (y0, y1) = (n - k as f64 - 0.85, n - k as f64 - 0.15);
         for b in &row.bars {
-            if !(b.start.is_finite() && b.end.is_finite()) || b.end <= b.start {
+            if !drawable(b) {
                 continue;
             }
             let color =
@@ -166,10 +174,14 @@ pub fn region_scatter(
     region: &Region,
     points: &[LabelledPoint],
 ) -> Result<(), PlotError> {
+    let x_range = padded_if_bad(x_range);
+    let y_range = padded_if_bad(y_range);
+    let dropped = points.iter().filter(|p| !plottable_point(&(p.x, p.y))).count();
+    let title = title_with_dropped(spec.title, dropped);
     let root = SVGBackend::new(path, spec.size).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(path, e))?;
     let mut chart = ChartBuilder::on(&root)
-        .caption(spec.title, ("sans-serif", 22))
+        .caption(&title, ("sans-serif", 22))
         .margin(15)
         .x_label_area_size(45)
         .y_label_area_size(65)
@@ -194,10 +206,7 @@ pub fn region_scatter(
     let blue = PALETTE[0];
     chart
         .draw_series(
-            points
-                .iter()
-                .filter(|p| p.x.is_finite() && p.y.is_finite())
-                .map(|p| Circle::new((p.x, p.y), 4, blue.filled())),
+            points.iter().filter(|p| plottable_point(&(p.x, p.y))).map(|p| Circle::new((p.x, p.y), 4, blue.filled())),
         )
         .map_err(|e| err(path, e))?
         .label("task")
@@ -206,7 +215,7 @@ pub fn region_scatter(
         .draw_series(
             points
                 .iter()
-                .filter(|p| p.x.is_finite() && p.y.is_finite())
+                .filter(|p| plottable_point(&(p.x, p.y)))
                 .map(|p| Text::new(p.label.clone(), (p.x, p.y), ("sans-serif", 10).into_font().color(&BLACK))),
         )
         .map_err(|e| err(path, e))?;

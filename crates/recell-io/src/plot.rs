@@ -84,28 +84,54 @@ impl<'a> ChartSpec<'a> {
 }
 
 /// Bounds of all finite points, padded by 5 %; a unit box when empty.
+/// The largest magnitude a plotted value may have. Values beyond it, or not
+/// finite, are left out of a chart (plotters cannot lay out such ranges), and
+/// the chart's title says how many were left out.
+pub const PLOT_LIMIT: f64 = 1e12;
+
+/// Whether a value can be plotted.
+pub fn plottable(v: f64) -> bool {
+    v.is_finite() && v.abs() <= PLOT_LIMIT
+}
+
+/// Whether a point can be plotted.
+pub fn plottable_point(p: &(f64, f64)) -> bool {
+    plottable(p.0) && plottable(p.1)
+}
+
+/// The title, with a note when values were left out.
+pub fn title_with_dropped(title: &str, dropped: usize) -> String {
+    match dropped {
+        0 => title.to_string(),
+        1 => format!("{title} (1 value not finite or beyond ±1e12 left out)"),
+        n => format!("{title} ({n} values not finite or beyond ±1e12 left out)"),
+    }
+}
+
+/// A range with 5 % padding, never empty even around large values.
+pub fn padded(lo: f64, hi: f64) -> (f64, f64) {
+    if !(plottable(lo) && plottable(hi)) || lo > hi {
+        return (0.0, 1.0);
+    }
+    let span = (hi - lo).max(1e-9 * lo.abs().max(hi.abs()).max(1.0));
+    (lo - 0.05 * span, hi + 0.05 * span)
+}
+
 fn bounds(series: &[Series]) -> ((f64, f64), (f64, f64)) {
     let mut xr = (f64::INFINITY, f64::NEG_INFINITY);
     let mut yr = (f64::INFINITY, f64::NEG_INFINITY);
-    for (x, y) in series.iter().flat_map(|s| s.points.iter()) {
-        if x.is_finite() && y.is_finite() {
-            xr = (xr.0.min(*x), xr.1.max(*x));
-            yr = (yr.0.min(*y), yr.1.max(*y));
-        }
+    for p in series.iter().flat_map(|s| s.points.iter()).filter(|p| plottable_point(p)) {
+        xr = (xr.0.min(p.0), xr.1.max(p.0));
+        yr = (yr.0.min(p.1), yr.1.max(p.1));
     }
-    let pad = |r: (f64, f64)| {
-        if !r.0.is_finite() {
-            return (0.0, 1.0);
-        }
-        let span = (r.1 - r.0).max(1e-9);
-        (r.0 - 0.05 * span, r.1 + 0.05 * span)
-    };
-    (pad(xr), pad(yr))
+    (padded(xr.0, xr.1), padded(yr.0, yr.1))
 }
 
 /// Draws the series into an SVG file.
 pub fn line_chart(path: &Path, spec: &ChartSpec, series: &[Series]) -> Result<(), PlotError> {
     let ((mut x0, mut x1), (mut y0, mut y1)) = bounds(series);
+    let dropped = series.iter().flat_map(|s| &s.points).filter(|p| !plottable_point(p)).count();
+    let title = title_with_dropped(spec.title, dropped);
     if spec.equal_axes {
         // Widen the narrower range so one metre is the same length on both axes.
         let (w, h) = (spec.size.0 as f64 - 120.0, spec.size.1 as f64 - 110.0);
@@ -117,7 +143,7 @@ pub fn line_chart(path: &Path, spec: &ChartSpec, series: &[Series]) -> Result<()
     let root = SVGBackend::new(path, spec.size).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(path, e))?;
     let mut chart = ChartBuilder::on(&root)
-        .caption(spec.title, ("sans-serif", 22))
+        .caption(&title, ("sans-serif", 22))
         .margin(15)
         .x_label_area_size(45)
         .y_label_area_size(65)
@@ -132,7 +158,7 @@ pub fn line_chart(path: &Path, spec: &ChartSpec, series: &[Series]) -> Result<()
         .map_err(|e| err(path, e))?;
     for (i, s) in series.iter().enumerate() {
         let color = PALETTE[i % PALETTE.len()];
-        let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(|(x, y)| x.is_finite() && y.is_finite()).collect();
+        let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(plottable_point).collect();
         let anno = if s.markers {
             chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled()))).map_err(|e| err(path, e))?
         } else {
@@ -158,10 +184,12 @@ pub fn line_chart(path: &Path, spec: &ChartSpec, series: &[Series]) -> Result<()
 /// A histogram of `values` in `bins` equal bins between their minimum and
 /// maximum, drawn as bars.
 pub fn histogram(path: &Path, spec: &ChartSpec, values: &[f64], bins: usize) -> Result<(), PlotError> {
-    let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
+    let finite: Vec<f64> = values.iter().copied().filter(|v| plottable(*v)).collect();
+    let title = title_with_dropped(spec.title, values.len() - finite.len());
     let bins = bins.max(1);
     let (lo, hi) = finite.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
-    let (lo, hi) = if lo.is_finite() { (lo, if hi > lo { hi } else { lo + 1.0 }) } else { (0.0, 1.0) };
+    let (lo, hi) =
+        if lo.is_finite() { (lo, if hi > lo { hi } else { lo + 1.0_f64.max(1e-9 * lo.abs()) }) } else { (0.0, 1.0) };
     let width = (hi - lo) / bins as f64;
     let mut counts = vec![0usize; bins];
     for v in &finite {
@@ -172,7 +200,7 @@ pub fn histogram(path: &Path, spec: &ChartSpec, values: &[f64], bins: usize) -> 
     let root = SVGBackend::new(path, spec.size).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(path, e))?;
     let mut chart = ChartBuilder::on(&root)
-        .caption(spec.title, ("sans-serif", 22))
+        .caption(&title, ("sans-serif", 22))
         .margin(15)
         .x_label_area_size(45)
         .y_label_area_size(65)
@@ -192,6 +220,28 @@ pub fn histogram(path: &Path, spec: &ChartSpec, values: &[f64], bins: usize) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn extreme_values_never_reach_plotters_and_are_counted_in_the_title() {
+        let dir = std::env::temp_dir().join(format!("recell-plot-x-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("x.svg");
+        for pts in [
+            vec![(-1e308, 0.05), (0.0, 1.0), (1.0, 2.0)],
+            vec![(1e12, 1e12), (1e12, 1e12), (f64::INFINITY, 0.0), (1.0, -1e300)],
+            vec![(f64::NAN, f64::NAN)],
+            vec![(5e11, 1.0), (5e11 + 1e-4, 1.0)],
+        ] {
+            let dropped = pts.iter().filter(|p| !plottable_point(p)).count();
+            line_chart(&path, &ChartSpec::new("T", "x", "y").equal(), &[Series::line("s", pts.clone())]).unwrap();
+            let svg = std::fs::read_to_string(&path).unwrap();
+            assert_eq!(svg.contains("left out"), dropped > 0, "{pts:?}");
+            histogram(&path, &ChartSpec::new("H", "x", "n"), &pts.iter().map(|p| p.0).collect::<Vec<_>>(), 5).unwrap();
+        }
+        let svg = std::fs::read_to_string(&path).unwrap();
+        assert!(svg.contains("H"));
+        std::fs::remove_dir_all(&dir).ok();
+    }
 
     #[test]
     fn writes_svg_with_labels() {

@@ -14,6 +14,93 @@ use nalgebra::{IsometryMatrix3, Rotation3, Translation3, Unit, Vector3};
 use crate::chain::{Joint, JointGeometry, JointKind, JointLimits};
 use crate::{Chain, KinError};
 
+/// The deepest element nesting a URDF may have (real files nest about 5
+/// deep); checked in one pass before the XML parser sees the text.
+pub const MAX_URDF_DEPTH: usize = 64;
+
+/// Refuses text whose elements nest deeper than [`MAX_URDF_DEPTH`], naming
+/// the line, in time linear in its length.
+fn check_nesting(text: &str) -> Result<(), KinError> {
+    let b = text.as_bytes();
+    let find = |from: usize, pat: &[u8]| -> usize {
+        b[from.min(b.len())..].windows(pat.len()).position(|w| w == pat).map_or(b.len(), |p| from + p + pat.len())
+    };
+    let (mut i, mut depth) = (0, 0usize);
+    while i < b.len() {
+        if b[i] != b'<' {
+            i += 1;
+            continue;
+        }
+        let rest = &b[i + 1..];
+        if rest.starts_with(b"!--") {
+            i = find(i + 4, b"-->");
+        } else if rest.starts_with(b"![CDATA[") {
+            i = find(i + 9, b"]]>");
+        } else if rest.starts_with(b"?") || rest.starts_with(b"!") {
+            i = find(i + 1, b">");
+        } else if rest.starts_with(b"/") {
+            depth = depth.saturating_sub(1);
+            i = find(i + 1, b">");
+        } else {
+            // An opening tag: skip quoted attribute values, then see whether it closes itself.
+            let mut k = i + 1;
+            let mut quote = None;
+            while k < b.len() {
+                match (quote, b[k]) {
+                    (None, q @ (b'"' | b'\'')) => quote = Some(q),
+                    (Some(q), c) if c == q => quote = None,
+                    (None, b'>') => break,
+                    _ => {}
+                }
+                k += 1;
+            }
+            if !(k > i + 1 && b.get(k - 1) == Some(&b'/')) {
+                depth += 1;
+                if depth > MAX_URDF_DEPTH {
+                    let line = b[..i].iter().filter(|&&c| c == b'\n').count() + 1;
+                    return Err(KinError::Urdf(format!("line {line}: elements nest more than {MAX_URDF_DEPTH} deep")));
+                }
+            }
+            i = k + 1;
+        }
+    }
+    Ok(())
+}
+
+/// Checks a joint's origin, axis and limits against their ranges; the
+/// message names the joint, its line and the field.
+fn check_joint_numbers(j: &urdf_rs::Joint, text: &str) -> Result<(), KinError> {
+    use recell_core::limits::{self, Range};
+    let line = || {
+        let needle = format!("name=\"{}\"", j.name);
+        let alt = format!("name='{}'", j.name);
+        text.lines()
+            .position(|l| l.contains("<joint") && (l.contains(&needle) || l.contains(&alt)))
+            .map_or(String::new(), |n| format!("line {}: ", n + 1))
+    };
+    let err = |e: limits::OutOfRange| KinError::Urdf(format!("{}joint '{}': {e}", line(), j.name));
+    limits::POSITION_M.check_all("origin xyz", &j.origin.xyz[..]).map_err(err)?;
+    limits::ANGLE_RAD.check_all("origin rpy", &j.origin.rpy[..]).map_err(err)?;
+    Range::closed(-1e6, 1e6, "").check_all("axis xyz", &j.axis.xyz[..]).map_err(err)?;
+    if !matches!(j.joint_type, urdf_rs::JointType::Continuous | urdf_rs::JointType::Fixed) {
+        let r =
+            if matches!(j.joint_type, urdf_rs::JointType::Prismatic) { limits::POSITION_M } else { limits::ANGLE_RAD };
+        r.check("limit lower", j.limit.lower).map_err(err)?;
+        r.check("limit upper", j.limit.upper).map_err(err)?;
+        if j.limit.lower > j.limit.upper {
+            return Err(KinError::Urdf(format!(
+                "{}joint '{}': limit lower {} is above upper {}",
+                line(),
+                j.name,
+                j.limit.lower,
+                j.limit.upper
+            )));
+        }
+    }
+    Range::closed(0.0, 1e6, "").check("limit velocity", j.limit.velocity).map_err(err)?;
+    Ok(())
+}
+
 fn origin(pose: &urdf_rs::Pose) -> IsometryMatrix3<f64> {
     IsometryMatrix3::from_parts(
         Translation3::new(pose.xyz[0], pose.xyz[1], pose.xyz[2]),
@@ -25,8 +112,9 @@ fn origin(pose: &urdf_rs::Pose) -> IsometryMatrix3<f64> {
 /// With `None`, the root is the link that is no joint's child and the tip the
 /// end of the single path from it (the URDF must then be a serial chain).
 pub fn chain_from_urdf_file(path: &Path, root: Option<&str>, tip: Option<&str>) -> Result<Chain, KinError> {
-    let text = std::fs::read_to_string(path).map_err(|e| KinError::Urdf(format!("{}: {e}", path.display())))?;
-    chain_from_urdf_str(&text, root, tip).map_err(|e| match e {
+    let bytes = std::fs::read(path).map_err(|e| KinError::Urdf(format!("{}: {e}", path.display())))?;
+    let text = recell_core::limits::utf8(&bytes).map_err(|e| KinError::Urdf(format!("{}: {e}", path.display())))?;
+    chain_from_urdf_str(text, root, tip).map_err(|e| match e {
         KinError::Urdf(m) => KinError::Urdf(format!("{}: {m}", path.display())),
         other => other,
     })
@@ -34,8 +122,16 @@ pub fn chain_from_urdf_file(path: &Path, root: Option<&str>, tip: Option<&str>) 
 
 /// Builds a chain from URDF text; see [`chain_from_urdf_file`].
 pub fn chain_from_urdf_str(text: &str, root: Option<&str>, tip: Option<&str>) -> Result<Chain, KinError> {
+    check_nesting(text)?;
     let robot = urdf_rs::read_from_string(text).map_err(|e| KinError::Urdf(e.to_string()))?;
+    for j in &robot.joints {
+        check_joint_numbers(j, text)?;
+    }
     let by_child: HashMap<&str, &urdf_rs::Joint> = robot.joints.iter().map(|j| (j.child.link.as_str(), j)).collect();
+    let mut by_parent: HashMap<&str, Vec<&urdf_rs::Joint>> = HashMap::new();
+    for j in &robot.joints {
+        by_parent.entry(j.parent.link.as_str()).or_default().push(j);
+    }
     let root_name = match root {
         Some(r) => r.to_string(),
         None => robot
@@ -50,11 +146,16 @@ pub fn chain_from_urdf_str(text: &str, root: Option<&str>, tip: Option<&str>) ->
         None => {
             // Follow the unique child joint from the root.
             let mut link = root_name.clone();
+            let mut hops = 0;
             loop {
-                let children: Vec<_> = robot.joints.iter().filter(|j| j.parent.link == link).collect();
+                let children = by_parent.get(link.as_str()).map_or(&[][..], Vec::as_slice);
                 match children.len() {
                     0 => break link,
-                    1 => link = children[0].child.link.clone(),
+                    1 if hops > robot.joints.len() => return Err(KinError::Urdf("the joints form a cycle".into())),
+                    1 => {
+                        hops += 1;
+                        link = children[0].child.link.clone();
+                    }
                     _ => {
                         return Err(KinError::Urdf(format!(
                             "link '{link}' has {} child joints; name the tip link",

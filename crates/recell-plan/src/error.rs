@@ -65,15 +65,27 @@ pub enum PlanError {
         /// Zone id.
         zone: String,
     },
-    /// A number is negative, NaN or infinite where a finite non-negative value is needed.
-    #[error("{what}: {value} is not a finite number >= 0{extra}")]
+    /// A number is NaN, infinite or outside its range.
+    #[error("{what}: {}: expected {expected}", recell_core::limits::show(*value))]
     BadNumber {
         /// Which field ("task D3 human_s").
         what: String,
         /// The value as given.
         value: f64,
-        /// Further constraint, e.g. " and > 0".
-        extra: &'static str,
+        /// The range, e.g. "a finite number in [0, 1000000] s".
+        expected: String,
+    },
+    /// An error about one item of a file, with where the item is.
+    #[error("{file}{}: {source}", location(*row, field.as_deref()))]
+    At {
+        /// The file.
+        file: String,
+        /// Row (CSV, spreadsheet) or line (TOML) of the item.
+        row: Option<usize>,
+        /// Column or field.
+        field: Option<String>,
+        /// What is wrong.
+        source: Box<PlanError>,
     },
     /// The instance is empty or otherwise unusable.
     #[error("{0}")]

@@ -59,6 +59,26 @@ pub fn tasks_from_rows(
     rows: &[Vec<Cell>],
     first_data_row: usize,
 ) -> Result<Vec<TaskSpec>, PlanError> {
+    located_rows(source, header, rows, first_data_row).map(|t| t.tasks)
+}
+
+/// A task table with where each task was read.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TaskTable {
+    /// The file, for messages.
+    pub source: String,
+    /// The tasks in file order.
+    pub tasks: Vec<TaskSpec>,
+    /// Row (CSV, spreadsheet) or line (TOML) of each task.
+    pub rows: Vec<usize>,
+}
+
+fn located_rows(
+    source: &str,
+    header: &[String],
+    rows: &[Vec<Cell>],
+    first_data_row: usize,
+) -> Result<TaskTable, PlanError> {
     let col = |name: &str| header.iter().position(|h| h.trim().eq_ignore_ascii_case(name));
     let required = |name: &str| {
         col(name).ok_or_else(|| PlanError::Parse {
@@ -77,6 +97,7 @@ pub fn tasks_from_rows(
     let c_rt = required("robot_tool")?;
     let (c_desc, c_na, c_taa) = (col("description"), col("na"), col("taa"));
     let mut out = Vec::with_capacity(rows.len());
+    let mut out_rows = Vec::with_capacity(rows.len());
     for (k, row) in rows.iter().enumerate() {
         let row_no = first_data_row + k;
         let get = |c: usize| row.get(c).cloned().unwrap_or(Cell::Empty);
@@ -132,6 +153,7 @@ pub fn tasks_from_rows(
         };
         let human = mode(c_hs, c_ht, "human_s", "human_tool")?;
         let robot = mode(c_rs, c_rt, "robot_s", "robot_tool")?;
+        out_rows.push(row_no);
         out.push(TaskSpec {
             description: c_desc.map(|c| get(c).text()).unwrap_or_default(),
             zone,
@@ -143,11 +165,16 @@ pub fn tasks_from_rows(
             id,
         });
     }
-    Ok(out)
+    Ok(TaskTable { source: source.to_string(), tasks: out, rows: out_rows })
 }
 
 /// Parses a CSV task table from text.
 pub fn tasks_from_csv_str(source: &str, text: &str) -> Result<Vec<TaskSpec>, PlanError> {
+    table_from_csv_str(source, text).map(|t| t.tasks)
+}
+
+/// [`tasks_from_csv_str`] with the row of every task.
+pub fn table_from_csv_str(source: &str, text: &str) -> Result<TaskTable, PlanError> {
     let mut reader = csv::ReaderBuilder::new().flexible(true).from_reader(text.as_bytes());
     let header: Vec<String> = reader
         .headers()
@@ -162,7 +189,7 @@ pub fn tasks_from_csv_str(source: &str, text: &str) -> Result<Vec<TaskSpec>, Pla
         .collect();
     // Check the header even when there are no rows.
     tasks_from_rows(source, &header, &[], 2)?;
-    let mut rows = Vec::new();
+    let mut table = TaskTable { source: source.to_string(), tasks: Vec::new(), rows: Vec::new() };
     for record in reader.records() {
         let record = record.map_err(|e| PlanError::Parse {
             source_name: source.into(),
@@ -170,24 +197,36 @@ pub fn tasks_from_csv_str(source: &str, text: &str) -> Result<Vec<TaskSpec>, Pla
             field: None,
             message: e.to_string(),
         })?;
-        let line = record.position().map(|p| p.line() as usize).unwrap_or(rows.len() + 2);
+        let line = record.position().map(|p| p.line() as usize).unwrap_or(table.rows.len() + 2);
         // Keep row numbers exact even with multi-line quoted cells: one call per row.
         let cells: Vec<Cell> = record.iter().map(|s| Cell::Text(s.to_string())).collect();
-        let mut one = tasks_from_rows(source, &header, &[cells], line)?;
-        rows.append(&mut one);
+        let one = located_rows(source, &header, &[cells], line)?;
+        table.tasks.extend(one.tasks);
+        table.rows.extend(one.rows);
     }
-    Ok(rows)
+    Ok(table)
 }
 
 /// Parses a TOML task file (`[[task]]` tables) from text.
 pub fn tasks_from_toml_str(source: &str, text: &str) -> Result<Vec<TaskSpec>, PlanError> {
+    table_from_toml_str(source, text).map(|t| t.tasks)
+}
+
+/// Lines of the `[[name]]` headers of a TOML text, in order.
+pub fn toml_table_lines(text: &str, name: &str) -> Vec<usize> {
+    let header = format!("[[{name}]]");
+    text.lines().enumerate().filter(|(_, l)| l.trim_start().starts_with(&header)).map(|(i, _)| i + 1).collect()
+}
+
+/// [`tasks_from_toml_str`] with the line of every `[[task]]`.
+pub fn table_from_toml_str(source: &str, text: &str) -> Result<TaskTable, PlanError> {
     #[derive(Deserialize)]
     #[serde(deny_unknown_fields)]
     struct TaskFile {
         task: Vec<TaskSpec>,
     }
     let file: TaskFile = toml::from_str(text).map_err(|e| toml_error(source, text, e))?;
-    Ok(file.task)
+    Ok(TaskTable { source: source.to_string(), tasks: file.task, rows: toml_table_lines(text, "task") })
 }
 
 /// Parses a cell file from TOML text.
@@ -202,9 +241,25 @@ fn toml_error(source: &str, text: &str, e: toml::de::Error) -> PlanError {
 
 /// Reads the first worksheet of a spreadsheet (XLSX, XLSM, XLS, ODS).
 pub fn tasks_from_spreadsheet(path: &Path) -> Result<Vec<TaskSpec>, PlanError> {
-    use calamine::{Data, Reader, open_workbook_auto};
+    table_from_spreadsheet(path).map(|t| t.tasks)
+}
+
+/// [`tasks_from_spreadsheet`] with the row of every task.
+pub fn table_from_spreadsheet(path: &Path) -> Result<TaskTable, PlanError> {
     let source = path.display().to_string();
-    let mut wb = open_workbook_auto(path)
+    let bytes = std::fs::read(path).map_err(|e| PlanError::Io { path: source.clone(), message: e.to_string() })?;
+    table_from_spreadsheet_bytes(&source, bytes)
+}
+
+/// A spreadsheet's first worksheet from its bytes (XLSX, XLSM, XLS, ODS);
+/// `source` names it in messages.
+pub fn table_from_spreadsheet_bytes(source: &str, bytes: Vec<u8>) -> Result<TaskTable, PlanError> {
+    use calamine::{Data, Reader, open_workbook_auto_from_rs};
+    if bytes.starts_with(b"PK") {
+        return table_from_xlsx_bytes(source, bytes);
+    }
+    let source = source.to_string();
+    let mut wb = open_workbook_auto_from_rs(std::io::Cursor::new(bytes))
         .map_err(|e| PlanError::Io { path: source.clone(), message: format!("cannot open spreadsheet: {e}") })?;
     let range = wb
         .worksheet_range_at(0)
@@ -232,23 +287,98 @@ pub fn tasks_from_spreadsheet(path: &Path) -> Result<Vec<TaskSpec>, PlanError> {
     let mut rows = range.rows();
     let header: Vec<String> = rows.next().map(|r| r.iter().map(|d| cell(d).text()).collect()).unwrap_or_default();
     let data: Vec<Vec<Cell>> = rows.map(|r| r.iter().map(cell).collect()).collect();
-    tasks_from_rows(&source, &header, &data, first_row + 1)
+    located_rows(&source, &header, &data, first_row + 1)
 }
 
-fn read(path: &Path) -> Result<String, PlanError> {
-    std::fs::read_to_string(path)
-        .map_err(|e| PlanError::Io { path: path.display().to_string(), message: e.to_string() })
+/// The most columns a spreadsheet task table may use.
+pub const MAX_SHEET_COLUMNS: u32 = 64;
+
+/// An XLSX workbook's first worksheet, read cell by cell so that a cell
+/// placed far away (`XFD1048576`) cannot make the table huge: cells beyond
+/// [`MAX_SHEET_COLUMNS`] columns or [`crate::model::MAX_ITEMS`] rows are an
+/// error naming the cell.
+fn table_from_xlsx_bytes(source: &str, bytes: Vec<u8>) -> Result<TaskTable, PlanError> {
+    use calamine::{DataRef, Reader, Xlsx};
+    let source = source.to_string();
+    let parse = |message: String, row: Option<usize>| PlanError::Parse {
+        source_name: source.clone(),
+        row,
+        field: None,
+        message,
+    };
+    let mut wb: Xlsx<_> = Xlsx::new(std::io::Cursor::new(bytes))
+        .map_err(|e| PlanError::Io { path: source.clone(), message: format!("cannot open spreadsheet: {e}") })?;
+    let name = wb.sheet_names().first().cloned().ok_or_else(|| parse("no worksheet".into(), None))?;
+    let mut reader = wb.worksheet_cells_reader(&name).map_err(|e| parse(e.to_string(), None))?;
+    let mut cells: Vec<((u32, u32), Cell)> = Vec::new();
+    while let Some(c) = reader.next_cell().map_err(|e| parse(e.to_string(), None))? {
+        let (r, col) = c.get_position();
+        if col >= MAX_SHEET_COLUMNS || r as usize > crate::model::MAX_ITEMS {
+            return Err(parse(
+                format!(
+                    "a cell at row {}, column {} is outside the {MAX_SHEET_COLUMNS} columns and {} rows a task table may use",
+                    r as u64 + 1,
+                    col as u64 + 1,
+                    crate::model::MAX_ITEMS + 1
+                ),
+                Some(r as usize + 1),
+            ));
+        }
+        let v = match c.get_value() {
+            DataRef::Empty => Cell::Empty,
+            DataRef::String(s) => Cell::Text(s.clone()),
+            DataRef::SharedString(s) => Cell::Text((*s).to_string()),
+            DataRef::Float(x) => Cell::Number(*x),
+            DataRef::Int(i) => Cell::Number(*i as f64),
+            DataRef::Bool(b) => Cell::Text(b.to_string()),
+            other => Cell::Text(format!("{other:?}")),
+        };
+        cells.push(((r, col), v));
+    }
+    let Some(first_row) = cells.iter().map(|((r, _), _)| *r).min() else {
+        return located_rows(&source, &[], &[], 2);
+    };
+    let first_col = cells.iter().map(|((_, c), _)| *c).min().unwrap_or(0);
+    let last_row = cells.iter().map(|((r, _), _)| *r).max().unwrap_or(first_row);
+    let last_col = cells.iter().map(|((_, c), _)| *c).max().unwrap_or(first_col);
+    let width = (last_col - first_col + 1) as usize;
+    let mut grid = vec![vec![Cell::Empty; width]; (last_row - first_row + 1) as usize];
+    for ((r, c), v) in cells {
+        grid[(r - first_row) as usize][(c - first_col) as usize] = v;
+    }
+    let mut rows = grid.into_iter();
+    let header: Vec<String> = rows.next().map(|r| r.iter().map(Cell::text).collect()).unwrap_or_default();
+    let data: Vec<Vec<Cell>> = rows.collect();
+    located_rows(&source, &header, &data, first_row as usize + 2)
+}
+
+/// A text file's contents; bytes that are not UTF-8 are a parse error
+/// naming the line.
+pub fn read_text(path: &Path) -> Result<String, PlanError> {
+    let source = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| PlanError::Io { path: source.clone(), message: e.to_string() })?;
+    recell_core::limits::utf8(&bytes).map(str::to_string).map_err(|e| PlanError::Parse {
+        source_name: source,
+        row: Some(e.line),
+        field: None,
+        message: e.to_string(),
+    })
 }
 
 /// Loads a task table, choosing the format by extension (`.csv`, `.toml`,
 /// `.xlsx`/`.xlsm`/`.xls`/`.ods`).
 pub fn load_tasks(path: &Path) -> Result<Vec<TaskSpec>, PlanError> {
+    load_task_table(path).map(|t| t.tasks)
+}
+
+/// [`load_tasks`] with the row of every task, for messages.
+pub fn load_task_table(path: &Path) -> Result<TaskTable, PlanError> {
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
     let source = path.display().to_string();
     match ext.as_str() {
-        "csv" => tasks_from_csv_str(&source, &read(path)?),
-        "toml" => tasks_from_toml_str(&source, &read(path)?),
-        "xlsx" | "xlsm" | "xls" | "xlsb" | "ods" => tasks_from_spreadsheet(path),
+        "csv" => table_from_csv_str(&source, &read_text(path)?),
+        "toml" => table_from_toml_str(&source, &read_text(path)?),
+        "xlsx" | "xlsm" | "xls" | "xlsb" | "ods" => table_from_spreadsheet(path),
         _ => Err(PlanError::Parse {
             source_name: source,
             row: None,
@@ -260,5 +390,13 @@ pub fn load_tasks(path: &Path) -> Result<Vec<TaskSpec>, PlanError> {
 
 /// Loads a cell file (TOML).
 pub fn load_cell(path: &Path) -> Result<CellSpec, PlanError> {
-    cell_from_toml_str(&path.display().to_string(), &read(path)?)
+    cell_from_toml_str(&path.display().to_string(), &read_text(path)?)
+}
+
+/// The lines of a cell file's `[[zone]]` and `[[agent]]` tables, for
+/// [`Origins`](crate::model::Origins).
+pub fn cell_origins(origins: &mut crate::model::Origins, source: &str, text: &str) {
+    origins.cell_file = source.to_string();
+    origins.zone_rows = toml_table_lines(text, "zone");
+    origins.agent_rows = toml_table_lines(text, "agent");
 }

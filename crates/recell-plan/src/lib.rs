@@ -69,7 +69,8 @@ pub mod validate;
 pub use bound::{LowerBound, lower_bound};
 pub use error::PlanError;
 pub use model::{
-    Agent, AgentKind, AgentSpec, CellSpec, Instance, Mode, ModeSpec, Task, TaskSpec, TravelSpec, Zone, ZoneSpec,
+    Agent, AgentKind, AgentSpec, CellSpec, Instance, Mode, ModeSpec, Origins, Task, TaskSpec, TravelSpec, Zone,
+    ZoneSpec,
 };
 pub use optimize::{OptimizeOptions, OptimizeResult, optimize};
 pub use random::{RandomResult, random_search};

@@ -223,55 +223,128 @@ pub struct Instance {
     topological_order: Vec<usize>,
 }
 
-fn check_non_negative(what: impl FnOnce() -> String, value: f64) -> Result<(), PlanError> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(())
-    } else {
-        Err(PlanError::BadNumber { what: what(), value, extra: "" })
-    }
-}
-
-fn index_ids<'a>(what: &'static str, ids: impl Iterator<Item = &'a str>) -> Result<HashMap<&'a str, usize>, PlanError> {
+/// Ids to indices; on an empty or repeated id, the error and the index of the item.
+fn index_ids<'a>(
+    what: &'static str,
+    ids: impl Iterator<Item = &'a str>,
+) -> Result<HashMap<&'a str, usize>, (PlanError, usize)> {
     let mut map = HashMap::new();
     for (i, id) in ids.enumerate() {
         if id.trim().is_empty() {
-            return Err(PlanError::Invalid(format!("{what} number {} has an empty id", i + 1)));
+            return Err((PlanError::Invalid(format!("{what} number {} has an empty id", i + 1)), i));
         }
         if map.insert(id, i).is_some() {
-            return Err(PlanError::DuplicateId { what, id: id.to_string() });
+            return Err((PlanError::DuplicateId { what, id: id.to_string() }, i));
         }
     }
     Ok(map)
 }
 
+/// Where the items of an instance were read, so that an error names the
+/// file and the row (or line) and field: one row per task, zone and agent,
+/// in file order. Missing rows are left out of messages.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Origins {
+    /// The task table's file.
+    pub tasks_file: String,
+    /// Row (CSV, spreadsheet) or line (TOML) of each task.
+    pub task_rows: Vec<usize>,
+    /// The cell file.
+    pub cell_file: String,
+    /// Line of each `[[zone]]`.
+    pub zone_rows: Vec<usize>,
+    /// Line of each `[[agent]]`.
+    pub agent_rows: Vec<usize>,
+}
+
+/// Which item an error is about.
+#[derive(Debug, Clone, Copy)]
+enum Item {
+    Task(usize),
+    Zone(usize),
+    Agent(usize),
+    Cell,
+    Tasks,
+}
+
+/// The most zones, agents and tasks an instance may have: the travel table
+/// holds agents × zones² times, bounded by [`MAX_TRAVEL_ENTRIES`].
+pub const MAX_ITEMS: usize = 100_000;
+/// The most entries of the travel-time table (agents × zones²): 200 MB.
+pub const MAX_TRAVEL_ENTRIES: usize = 25_000_000;
+
 impl Instance {
     /// Resolves and validates tasks and a cell into an instance.
     pub fn new(task_specs: &[TaskSpec], cell: &CellSpec) -> Result<Instance, PlanError> {
+        Self::build(task_specs, cell).map_err(|(e, _, _)| e)
+    }
+
+    /// [`Instance::new`], with errors that name the file, row and field the
+    /// problem is in.
+    pub fn new_located(task_specs: &[TaskSpec], cell: &CellSpec, origins: &Origins) -> Result<Instance, PlanError> {
+        Self::build(task_specs, cell).map_err(|(e, item, field)| {
+            let (file, row) = match item {
+                Item::Task(i) => (&origins.tasks_file, origins.task_rows.get(i).copied()),
+                Item::Zone(i) => (&origins.cell_file, origins.zone_rows.get(i).copied()),
+                Item::Agent(i) => (&origins.cell_file, origins.agent_rows.get(i).copied()),
+                Item::Cell => (&origins.cell_file, None),
+                Item::Tasks => (&origins.tasks_file, None),
+            };
+            if file.is_empty() {
+                return e;
+            }
+            PlanError::At { file: file.clone(), row, field: field.map(str::to_string), source: Box::new(e) }
+        })
+    }
+
+    fn build(task_specs: &[TaskSpec], cell: &CellSpec) -> Result<Instance, (PlanError, Item, Option<&'static str>)> {
+        use recell_core::limits::{self, Range};
+        let number = |what: String, r: Range, v: f64| {
+            r.check(&what, v).map_err(|e| PlanError::BadNumber { what, value: v, expected: e.range })
+        };
         if task_specs.is_empty() {
-            return Err(PlanError::Invalid("the task table has no tasks".into()));
+            return Err((PlanError::Invalid("the task table has no tasks".into()), Item::Tasks, None));
         }
         if cell.agents.is_empty() {
-            return Err(PlanError::Invalid("the cell has no agents".into()));
+            return Err((PlanError::Invalid("the cell has no agents".into()), Item::Cell, None));
         }
-        let task_index = index_ids("task", task_specs.iter().map(|t| t.id.as_str()))?;
-        let zone_index = index_ids("zone", cell.zones.iter().map(|z| z.id.as_str()))?;
-        index_ids("agent", cell.agents.iter().map(|a| a.id.as_str()))?;
+        for (what, n, item) in [
+            ("tasks", task_specs.len(), Item::Tasks),
+            ("zones", cell.zones.len(), Item::Cell),
+            ("agents", cell.agents.len(), Item::Cell),
+        ] {
+            if n > MAX_ITEMS {
+                return Err((PlanError::Invalid(format!("{n} {what}: at most {MAX_ITEMS}")), item, None));
+            }
+        }
+        let entries = cell.agents.len().saturating_mul(cell.zones.len()).saturating_mul(cell.zones.len());
+        if entries > MAX_TRAVEL_ENTRIES {
+            return Err((
+                PlanError::Invalid(format!(
+                    "{} agents × {} zones² = {entries} travel times: at most {MAX_TRAVEL_ENTRIES}",
+                    cell.agents.len(),
+                    cell.zones.len()
+                )),
+                Item::Cell,
+                None,
+            ));
+        }
+        let task_index = index_ids("task", task_specs.iter().map(|t| t.id.as_str()))
+            .map_err(|(e, i)| (e, Item::Task(i), Some("id")))?;
+        let zone_index = index_ids("zone", cell.zones.iter().map(|z| z.id.as_str()))
+            .map_err(|(e, i)| (e, Item::Zone(i), Some("id")))?;
+        index_ids("agent", cell.agents.iter().map(|a| a.id.as_str()))
+            .map_err(|(e, i)| (e, Item::Agent(i), Some("id")))?;
 
         // Zones and their coordinates.
         let mut zones = Vec::with_capacity(cell.zones.len());
-        for z in &cell.zones {
+        for (k, z) in cell.zones.iter().enumerate() {
             let position_m = match (z.x_m, z.y_m) {
                 (Some(x), Some(y)) => {
                     let zz = z.z_m.unwrap_or(0.0);
                     for (name, v) in [("x_m", x), ("y_m", y), ("z_m", zz)] {
-                        if !v.is_finite() {
-                            return Err(PlanError::Parse {
-                                source_name: format!("zone {}", z.id),
-                                row: None,
-                                field: Some(name.into()),
-                                message: format!("{v} is not a finite coordinate"),
-                            });
-                        }
+                        number(format!("zone {} {name}", z.id), limits::POSITION_M, v)
+                            .map_err(|e| (e, Item::Zone(k), Some(name)))?;
                     }
                     Some([x, y, zz])
                 }
@@ -282,20 +355,19 @@ impl Instance {
 
         // Agents.
         let mut agents = Vec::with_capacity(cell.agents.len());
-        for a in &cell.agents {
-            let start_zone = *zone_index.get(a.start_zone.as_str()).ok_or_else(|| PlanError::UnknownId {
-                what: "start zone",
-                id: a.start_zone.clone(),
-                referrer: format!("agent {}", a.id),
+        for (k, a) in cell.agents.iter().enumerate() {
+            let start_zone = *zone_index.get(a.start_zone.as_str()).ok_or_else(|| {
+                let e = PlanError::UnknownId {
+                    what: "start zone",
+                    id: a.start_zone.clone(),
+                    referrer: format!("agent {}", a.id),
+                };
+                (e, Item::Agent(k), Some("start_zone"))
             })?;
-            if !(a.speed_m_per_s.is_finite() && a.speed_m_per_s > 0.0) {
-                return Err(PlanError::BadNumber {
-                    what: format!("agent {} speed_m_per_s", a.id),
-                    value: a.speed_m_per_s,
-                    extra: " and > 0",
-                });
-            }
-            check_non_negative(|| format!("agent {} tool_change_s", a.id), a.tool_change_s)?;
+            number(format!("agent {} speed_m_per_s", a.id), limits::SPEED_M_S, a.speed_m_per_s)
+                .map_err(|e| (e, Item::Agent(k), Some("speed_m_per_s")))?;
+            number(format!("agent {} tool_change_s", a.id), limits::DURATION_OR_ZERO_S, a.tool_change_s)
+                .map_err(|e| (e, Item::Agent(k), Some("tool_change_s")))?;
             agents.push(Agent {
                 id: a.id.clone(),
                 kind: a.kind,
@@ -310,29 +382,49 @@ impl Instance {
         // Tasks.
         let mut tools: Vec<String> = Vec::new();
         let mut tasks = Vec::with_capacity(task_specs.len());
-        for t in task_specs {
-            let zone = *zone_index.get(t.zone.as_str()).ok_or_else(|| PlanError::UnknownId {
-                what: "zone",
-                id: t.zone.clone(),
-                referrer: format!("task {}", t.id),
-            })?;
+        for (k, t) in task_specs.iter().enumerate() {
+            let at = |field: &'static str| move |e: PlanError| (e, Item::Task(k), Some(field));
+            let zone = *zone_index
+                .get(t.zone.as_str())
+                .ok_or_else(|| PlanError::UnknownId {
+                    what: "zone",
+                    id: t.zone.clone(),
+                    referrer: format!("task {}", t.id),
+                })
+                .map_err(at("zone"))?;
             let mut predecessors = Vec::with_capacity(t.predecessors.len());
             for p in &t.predecessors {
-                let pi = *task_index.get(p.as_str()).ok_or_else(|| PlanError::UnknownId {
-                    what: "predecessor",
-                    id: p.clone(),
-                    referrer: format!("task {}", t.id),
-                })?;
+                let pi = *task_index
+                    .get(p.as_str())
+                    .ok_or_else(|| PlanError::UnknownId {
+                        what: "predecessor",
+                        id: p.clone(),
+                        referrer: format!("task {}", t.id),
+                    })
+                    .map_err(at("predecessors"))?;
                 if !predecessors.contains(&pi) {
                     predecessors.push(pi);
+                }
+            }
+            for (name, v) in [("na", t.na), ("taa", t.taa)] {
+                if let Some(v) = v {
+                    // Five criteria scored −2…+2 with weight 10 (section 2.3, Table 2.1).
+                    number(format!("task {} {name}", t.id), Range::closed(-100.0, 100.0, ""), v)
+                        .map_err(at(if name == "na" { "na" } else { "taa" }))?;
                 }
             }
             let mut modes = [None, None];
             for (kind, spec) in [(AgentKind::Human, &t.human), (AgentKind::Robot, &t.robot)] {
                 if let Some(m) = spec {
-                    check_non_negative(|| format!("task {} {}_s", t.id, kind), m.duration_s)?;
+                    let field = if kind == AgentKind::Human { "human_s" } else { "robot_s" };
+                    number(format!("task {} {}_s", t.id, kind), limits::DURATION_OR_ZERO_S, m.duration_s)
+                        .map_err(at(field))?;
                     if m.tool.trim().is_empty() {
-                        return Err(PlanError::Invalid(format!("task {}: {} mode has an empty tool name", t.id, kind)));
+                        let tool_field = if kind == AgentKind::Human { "human_tool" } else { "robot_tool" };
+                        return Err(at(tool_field)(PlanError::Invalid(format!(
+                            "task {}: {} mode has an empty tool name",
+                            t.id, kind
+                        ))));
                     }
                     let tool = match tools.iter().position(|x| *x == m.tool) {
                         Some(i) => i,
@@ -349,11 +441,11 @@ impl Instance {
                     let v: Vec<&str> = ks.map(|k| k.name()).collect();
                     if v.is_empty() { "none".to_string() } else { v.join(", ") }
                 };
-                return Err(PlanError::NoCapableAgent {
+                return Err(at("id")(PlanError::NoCapableAgent {
                     task: t.id.clone(),
                     kinds: names(&mut AgentKind::ALL.into_iter().filter(|k| modes[k.index()].is_some())),
                     agents: names(&mut kinds_present.iter().copied()),
-                });
+                }));
             }
             tasks.push(Task {
                 id: t.id.clone(),
@@ -372,8 +464,11 @@ impl Instance {
                 successors[p].push(i);
             }
         }
-        let topological_order = topological_order(&tasks, &successors)?;
-        let travel_s = travel_matrices(&zones, &agents, &zone_index, cell.travel_time_s.as_ref(), &tasks)?;
+        let topological_order =
+            topological_order(&tasks, &successors).map_err(|(e, i)| (e, Item::Task(i), Some("predecessors")))?;
+        let travel_s = travel_matrices(&zones, &agents, &zone_index, cell.travel_time_s.as_ref(), &tasks).map_err(
+            |(e, zone)| (e, zone.map_or(Item::Cell, Item::Zone), zone.map_or(Some("travel_time_s"), |_| None)),
+        )?;
         Ok(Instance { tasks, zones, agents, tools, travel_s, successors, topological_order })
     }
 
@@ -418,7 +513,8 @@ impl Instance {
 
 /// Kahn's algorithm; on a cycle, walks predecessors among the unsorted tasks
 /// until one repeats and returns that cycle in precedence order.
-fn topological_order(tasks: &[Task], successors: &[Vec<usize>]) -> Result<Vec<usize>, PlanError> {
+/// On a cycle, the error and the index of a task on it.
+fn topological_order(tasks: &[Task], successors: &[Vec<usize>]) -> Result<Vec<usize>, (PlanError, usize)> {
     let n = tasks.len();
     let mut indegree: Vec<usize> = tasks.iter().map(|t| t.predecessors.len()).collect();
     let mut ready: Vec<usize> = (0..n).rev().filter(|&i| indegree[i] == 0).collect();
@@ -453,7 +549,7 @@ fn topological_order(tasks: &[Task], successors: &[Vec<usize>]) -> Result<Vec<us
     let mut cycle = vec![id(cur)];
     cycle.extend(path[seen_at[cur] + 1..].iter().rev().map(|&i| id(i)));
     cycle.push(id(cur));
-    Err(PlanError::Cycle { cycle })
+    Err((PlanError::Cycle { cycle }, cur))
 }
 
 fn travel_matrices(
@@ -462,37 +558,40 @@ fn travel_matrices(
     zone_index: &HashMap<&str, usize>,
     explicit: Option<&TravelSpec>,
     tasks: &[Task],
-) -> Result<Vec<f64>, PlanError> {
+) -> Result<Vec<f64>, (PlanError, Option<usize>)> {
     let n = zones.len();
     // Explicit matrix: rows/columns by zone id.
     let mut given = vec![None; n * n];
     if let Some(m) = explicit {
         let mut idx = Vec::with_capacity(m.zones.len());
         for z in &m.zones {
-            idx.push(*zone_index.get(z.as_str()).ok_or_else(|| PlanError::UnknownId {
-                what: "zone",
-                id: z.clone(),
-                referrer: "travel_time_s.zones".into(),
+            idx.push(*zone_index.get(z.as_str()).ok_or_else(|| {
+                (PlanError::UnknownId { what: "zone", id: z.clone(), referrer: "travel_time_s.zones".into() }, None)
             })?);
         }
         if m.time_s.len() != idx.len() {
-            return Err(PlanError::Invalid(format!(
-                "travel_time_s.time_s has {} rows for {} zones",
-                m.time_s.len(),
-                idx.len()
-            )));
+            return Err((
+                PlanError::Invalid(format!("travel_time_s.time_s has {} rows for {} zones", m.time_s.len(), idx.len())),
+                None,
+            ));
         }
         for (r, row) in m.time_s.iter().enumerate() {
             if row.len() != idx.len() {
-                return Err(PlanError::Invalid(format!(
-                    "travel_time_s.time_s row {} has {} entries for {} zones",
-                    r + 1,
-                    row.len(),
-                    idx.len()
-                )));
+                return Err((
+                    PlanError::Invalid(format!(
+                        "travel_time_s.time_s row {} has {} entries for {} zones",
+                        r + 1,
+                        row.len(),
+                        idx.len()
+                    )),
+                    None,
+                ));
             }
             for (c, &v) in row.iter().enumerate() {
-                check_non_negative(|| format!("travel_time_s.time_s[{}][{}]", r + 1, c + 1), v)?;
+                let what = format!("travel_time_s.time_s[{}][{}]", r + 1, c + 1);
+                recell_core::limits::DURATION_OR_ZERO_S
+                    .check(&what, v)
+                    .map_err(|e| (PlanError::BadNumber { what, value: v, expected: e.range }, None))?;
                 given[idx[r] * n + idx[c]] = Some(v);
             }
         }
@@ -505,7 +604,7 @@ fn travel_matrices(
         let covered =
             (0..n).filter(|&j| used[j] && j != i).all(|j| given[i * n + j].is_some() && given[j * n + i].is_some());
         if used[i] && z.position_m.is_none() && !covered {
-            return Err(PlanError::NoCoordinates { zone: z.id.clone() });
+            return Err((PlanError::NoCoordinates { zone: z.id.clone() }, Some(i)));
         }
     }
     let mut out = vec![0.0; agents.len() * n * n];

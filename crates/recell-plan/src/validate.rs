@@ -8,6 +8,9 @@ use crate::schedule::Schedule;
 
 /// Absolute tolerance on times, s.
 pub const TIME_TOLERANCE_S: f64 = 1e-6;
+/// Tolerance relative to the latest time of the schedule: sums of long
+/// durations lose digits, so the tolerance grows with the times.
+pub const RELATIVE_TIME_TOLERANCE: f64 = 1e-9;
 
 /// One way a schedule breaks the model.
 #[derive(Debug, Clone, PartialEq)]
@@ -133,7 +136,8 @@ impl fmt::Display for Violation {
 
 /// Checks every rule of the model; returns all violations found.
 pub fn validate(inst: &Instance, schedule: &Schedule) -> Result<(), Vec<Violation>> {
-    let tol = TIME_TOLERANCE_S;
+    let scale = schedule.agents.iter().flat_map(|a| &a.tasks).map(|t| t.end_s.abs()).fold(0.0, f64::max);
+    let tol = TIME_TOLERANCE_S.max(RELATIVE_TIME_TOLERANCE * scale);
     let mut v = Vec::new();
     if schedule.agents.len() != inst.agents.len() {
         return Err(vec![Violation::AgentCount { found: schedule.agents.len(), expected: inst.agents.len() }]);

@@ -89,19 +89,63 @@ fn negative_or_nan_durations() {
         &csv_with(|s| s.replace(",nutrunner,34,nutrunner_ee,60,", ",nutrunner,-34,nutrunner_ee,60,")),
         BOLT_CELL_TOML,
     );
-    assert_eq!(e, "task D3: -34 is not a finite number >= 0".replace("task D3:", "task D3 human_s:"));
+    assert_eq!(e, "task D3 human_s: -34: expected a finite number in [0, 1000000] s");
     let e = instance_error(
         &csv_with(|s| s.replace(",nutrunner,34,nutrunner_ee,60,", ",nutrunner,34,nutrunner_ee,NaN,")),
         BOLT_CELL_TOML,
     );
-    assert_eq!(e, "task D3 robot_s: NaN is not a finite number >= 0");
+    assert_eq!(e, "task D3 robot_s: NaN: expected a finite number in [0, 1000000] s");
     let cell = BOLT_CELL_TOML.replace("tool_change_s = 15.0", "tool_change_s = -1.0");
-    assert_eq!(instance_error(BOLT_TASKS_CSV, &cell), "agent robot tool_change_s: -1 is not a finite number >= 0");
+    assert_eq!(
+        instance_error(BOLT_TASKS_CSV, &cell),
+        "agent robot tool_change_s: -1: expected a finite number in [0, 1000000] s"
+    );
     let cell = BOLT_CELL_TOML.replace("speed_m_per_s = 0.5", "speed_m_per_s = 0.0");
     assert_eq!(
         instance_error(BOLT_TASKS_CSV, &cell),
-        "agent robot speed_m_per_s: 0 is not a finite number >= 0 and > 0"
+        "agent robot speed_m_per_s: 0: expected a finite number in (0, 20] m/s"
     );
+}
+
+#[test]
+fn extreme_numbers_are_refused_naming_file_row_and_field() {
+    // Regression (issue 20): NaN and infinite NA/TAA were accepted, a zone
+    // at x = 1e308 gave an infinite makespan, huge durations broke the
+    // schedule's own check.
+    let origins_for = |csv: &str, cell: &str| {
+        let table = recell_plan::io::table_from_csv_str("tasks.csv", csv).unwrap();
+        let mut o = recell_plan::Origins {
+            tasks_file: "tasks.csv".into(),
+            task_rows: table.rows.clone(),
+            ..Default::default()
+        };
+        recell_plan::io::cell_origins(&mut o, "cell.toml", cell);
+        let spec = cell_from_toml_str("cell.toml", cell).unwrap();
+        Instance::new_located(&table.tasks, &spec, &o).unwrap_err().to_string()
+    };
+    // D3 is row 4 of the table; its na is 30, its taa 70.
+    let csv =
+        csv_with(|s| s.replace("Bolts for Electrical Connector,30,70,", "Bolts for Electrical Connector,NaN,70,"));
+    assert_eq!(
+        origins_for(&csv, BOLT_CELL_TOML),
+        "tasks.csv row 4, column na: task D3 na: NaN: expected a finite number in [-100, 100]"
+    );
+    let csv =
+        csv_with(|s| s.replace("Bolts for Electrical Connector,30,70,", "Bolts for Electrical Connector,30,inf,"));
+    assert!(origins_for(&csv, BOLT_CELL_TOML).starts_with("tasks.csv row 4, column taa: task D3 taa: inf"));
+    let csv = csv_with(|s| s.replace(",nutrunner,34,nutrunner_ee,60,", ",nutrunner,1e308,nutrunner_ee,60,"));
+    assert!(origins_for(&csv, BOLT_CELL_TOML).starts_with("tasks.csv row 4, column human_s: task D3 human_s: 1e308"));
+    let cell = BOLT_CELL_TOML.replacen("x_m = 1.35", "x_m = 1e308", 1);
+    let e = origins_for(BOLT_TASKS_CSV, &cell);
+    assert!(e.starts_with("cell.toml row ") && e.contains("column x_m") && e.contains("1e308"), "{e}");
+    // Meaning errors name the row too.
+    let csv = csv_with(|s| s.replace(",front_connector,bolt,D2,", ",front_connector,bolt,D99,"));
+    assert_eq!(
+        origins_for(&csv, BOLT_CELL_TOML),
+        "tasks.csv row 4, column predecessors: task D3: unknown predecessor `D99`"
+    );
+    let csv = csv_with(|s| s.replace(",front_connector,bolt,D2,", ",nowhere,bolt,D2,"));
+    assert_eq!(origins_for(&csv, BOLT_CELL_TOML), "tasks.csv row 4, column zone: task D3: unknown zone `nowhere`");
 }
 
 #[test]

@@ -53,8 +53,7 @@ impl Walker {
             },
             WalkSpec::Replay { file } => {
                 let path = dir.map_or(file.clone(), |d| d.join(file));
-                let text = std::fs::read_to_string(&path)
-                    .map_err(|e| ScenarioError::Io { path: path.display().to_string(), message: e.to_string() })?;
+                let text = crate::scenario::read_text(&path)?;
                 Walker::Replay(parse_track(&text, &path.display().to_string(), field)?)
             }
         })
@@ -111,11 +110,16 @@ pub fn parse_track(text: &str, file: &str, field: &str) -> Result<Vec<(f64, Poin
             return Err(bad(n + 1, format!("expected t_s,x_m,y_m, got `{line}`")));
         }
         let mut v = [0.0f64; 3];
-        for k in 0..3 {
-            v[k] = cols[k].parse().map_err(|_| bad(n + 1, format!("`{}` is not a number", cols[k])))?;
-            if !v[k].is_finite() {
-                return Err(bad(n + 1, format!("`{}` is not finite", cols[k])));
-            }
+        for (k, (name, range)) in [
+            ("t_s", recell_core::limits::Range::closed(-1e6, 1e6, "s")),
+            ("x_m", recell_core::limits::POSITION_M),
+            ("y_m", recell_core::limits::POSITION_M),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            v[k] = cols[k].parse().map_err(|_| bad(n + 1, format!("{name}: `{}` is not a number", cols[k])))?;
+            range.check(name, v[k]).map_err(|e| bad(n + 1, e.to_string()))?;
         }
         if track.last().is_some_and(|(t, _)| v[0] <= *t) {
             return Err(bad(n + 1, "times must increase".into()));

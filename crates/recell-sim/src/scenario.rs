@@ -11,6 +11,7 @@
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Point2, Vector2};
+use recell_core::limits::{self, Range};
 use recell_nav::{PersonPrediction, PredictiveLimit, TrackerParams};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -56,6 +57,10 @@ pub enum ScenarioError {
         message: String,
     },
 }
+
+/// The most control steps (`duration_s × rate_hz`) a scenario may ask for
+/// unless the caller raises the bound: about 1 GB of trajectory in memory.
+pub const MAX_STEPS: u64 = 10_000_000;
 
 /// A 2D point written `[x, y]`.
 pub type Xy = [f64; 2];
@@ -409,8 +414,7 @@ impl Source {
         if !path.exists() {
             return Err(ScenarioError::Unknown(name_or_path.into()));
         }
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| ScenarioError::Io { path: path.display().to_string(), message: e.to_string() })?;
+        let text = read_text(path)?;
         Ok(Self { name: path.display().to_string(), text, dir: path.parent().map(Path::to_path_buf) })
     }
 
@@ -441,6 +445,16 @@ impl Source {
         let tree = self.tree(overrides)?;
         Scenario::from_tree(tree, &self.name)
     }
+}
+
+/// A text file's contents: unreadable is [`ScenarioError::Io`], not UTF-8
+/// is [`ScenarioError::Parse`] naming the line.
+pub fn read_text(path: &Path) -> Result<String, ScenarioError> {
+    let name = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| ScenarioError::Io { path: name.clone(), message: e.to_string() })?;
+    limits::utf8(&bytes)
+        .map(str::to_string)
+        .map_err(|e| ScenarioError::Parse { source_name: name, message: e.to_string() })
 }
 
 /// Sets `key=value` in a TOML tree: `key` is a dotted path, array elements by
@@ -521,48 +535,52 @@ impl Scenario {
         Ok(s)
     }
 
-    /// Checks every value's range; the error names the field.
+    /// Checks every value against its range (finite, physically meaningful,
+    /// see [`recell_core::limits`]); the error names the field, the value and
+    /// the range. The run may take at most [`MAX_STEPS`] control steps.
     pub fn validate(&self, source_name: &str) -> Result<(), ScenarioError> {
+        self.validate_with_max_steps(source_name, MAX_STEPS)
+    }
+
+    /// [`Scenario::validate`] with another bound on the number of control
+    /// steps (`duration_s × rate_hz`), which sets the run's time and memory.
+    pub fn validate_with_max_steps(&self, source_name: &str, max_steps: u64) -> Result<(), ScenarioError> {
         let bad = |field: String, message: &str| ScenarioError::Invalid {
             source_name: source_name.into(),
             field,
             message: message.into(),
         };
-        let positive = |field: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(bad(field.into(), &format!("{v}: expected a positive number")))
-            }
+        let range = |field: &str, r: Range, v: f64| {
+            r.check(field, v).map(|_| ()).map_err(|e| bad(e.field, &format!("{}: expected {}", e.value, e.range)))
         };
-        let finite_xy = |field: String, p: &Xy| {
-            if p.iter().all(|v| v.is_finite()) {
-                Ok(())
-            } else {
-                Err(bad(field, "expected two finite coordinates [x, y]"))
+        let xy = |field: &str, p: &Xy| {
+            for (k, v) in p.iter().enumerate() {
+                range(&format!("{field}[{k}]"), limits::POSITION_M, *v)?;
             }
+            Ok(())
         };
         if self.kind != "base" {
             return Err(bad("kind".into(), &format!("`{}`: this runner takes `base` scenarios", self.kind)));
         }
-        positive("rate_hz", self.rate_hz)?;
-        positive("duration_s", self.duration_s)?;
-        if self.duration_s * self.rate_hz > 1e8 {
-            return Err(bad("duration_s".into(), "more than 10⁸ steps"));
-        }
-        positive("zero_threshold", self.zero_threshold)?;
+        range("rate_hz", limits::CONTROL_RATE_HZ, self.rate_hz)?;
+        range("duration_s", limits::DURATION_S, self.duration_s)?;
+        let steps = (self.duration_s * self.rate_hz).ceil() as u64;
+        limits::check_count("duration_s × rate_hz (control steps)", steps, 1, max_steps, Some("--max-steps"))
+            .map_err(|e| bad("duration_s".into(), &e.to_string()))?;
+        range("zero_threshold", limits::GAIN, self.zero_threshold)?;
         if BaseModel::by_name(&self.robot.model).is_none() {
             return Err(bad(
                 "robot.model".into(),
                 &format!("`{}`: expected `turtlebot3` or `tiago`", self.robot.model),
             ));
         }
-        finite_xy("robot.start".into(), &self.robot.start)?;
-        if !self.robot.heading_deg.is_finite() {
-            return Err(bad("robot.heading_deg".into(), "expected a finite angle"));
+        xy("robot.start", &self.robot.start)?;
+        range("robot.heading_deg", limits::ANGLE_DEG, self.robot.heading_deg)?;
+        xy("goal.position", &self.goal.position)?;
+        range("goal.sigma", limits::GAIN, self.goal.sigma)?;
+        if let Some(h) = self.goal.heading_deg {
+            range("goal.heading_deg", limits::ANGLE_DEG, h)?;
         }
-        finite_xy("goal.position".into(), &self.goal.position)?;
-        positive("goal.sigma", self.goal.sigma)?;
         let c = &self.controller;
         if !["gradient", "person", "workbench"].contains(&c.kind.as_str()) {
             return Err(bad(
@@ -570,39 +588,38 @@ impl Scenario {
                 &format!("`{}`: expected gradient, person or workbench", c.kind),
             ));
         }
-        positive("controller.gain", c.gain)?;
-        positive("controller.accel_m_s2", c.accel_m_s2)?;
-        positive("controller.v_max_m_s", c.v_max_m_s)?;
-        positive("controller.omega_max_rad_s", c.omega_max_rad_s)?;
-        positive("controller.goal_tolerance_m", c.goal_tolerance_m)?;
+        range("controller.gain", limits::GAIN, c.gain)?;
+        range("controller.accel_m_s2", limits::ACCEL_M_S2, c.accel_m_s2)?;
+        range("controller.v_max_m_s", limits::SPEED_M_S, c.v_max_m_s)?;
+        range("controller.omega_max_rad_s", limits::ANGULAR_SPEED_RAD_S, c.omega_max_rad_s)?;
+        range("controller.goal_tolerance_m", limits::LENGTH_M, c.goal_tolerance_m)?;
         if let Some(p) = &c.predictive {
-            if p.horizon_samples == 0 {
-                return Err(bad("controller.predictive.horizon_samples".into(), "expected at least 1"));
-            }
-            positive("controller.predictive.rate_hz", p.rate_hz)?;
-            positive("controller.predictive.alpha_t", p.alpha_t)?;
-            positive("controller.predictive.rho_t_rad", p.rho_t_rad)?;
+            limits::check_count("horizon_samples", p.horizon_samples.into(), 1, 100_000, None)
+                .map_err(|e| bad("controller.predictive.horizon_samples".into(), &e.to_string()))?;
+            range("controller.predictive.rate_hz", limits::RATE_HZ, p.rate_hz)?;
+            range("controller.predictive.alpha_t", limits::GAIN, p.alpha_t)?;
+            range("controller.predictive.rho_t_rad", Range::above(0.0, std::f64::consts::TAU, "rad"), p.rho_t_rad)?;
         }
         let decay_ok = |field: &str, gamma: Option<f64>, radius: Option<f64>| match (gamma, radius) {
-            (Some(g), None) => positive(&format!("{field}.gamma"), g),
-            (None, Some(r)) => positive(&format!("{field}.field_radius_m"), r),
+            (Some(g), None) => range(&format!("{field}.gamma"), limits::GAIN, g),
+            (None, Some(r)) => range(&format!("{field}.field_radius_m"), limits::LENGTH_M, r),
             _ => Err(bad(field.into(), "give exactly one of `gamma` and `field_radius_m`")),
         };
         for (i, o) in self.obstacles.iter().enumerate() {
             let f = format!("obstacles[{i}]");
-            finite_xy(format!("{f}.center"), &o.center)?;
-            positive(&format!("{f}.radius_m"), o.radius_m)?;
-            positive(&format!("{f}.beta"), o.beta)?;
+            xy(&format!("{f}.center"), &o.center)?;
+            range(&format!("{f}.radius_m"), limits::LENGTH_M, o.radius_m)?;
+            range(&format!("{f}.beta"), limits::GAIN, o.beta)?;
             decay_ok(&f, o.gamma, o.field_radius_m)?;
         }
         for (i, a) in self.attractors.iter().enumerate() {
             let f = format!("attractors[{i}]");
-            finite_xy(format!("{f}.position"), &a.position)?;
-            positive(&format!("{f}.gamma"), a.gamma)?;
+            xy(&format!("{f}.position"), &a.position)?;
+            range(&format!("{f}.gamma"), limits::GAIN, a.gamma)?;
             match (a.strength_ratio, a.alpha) {
-                (Some(r), None) if r.is_finite() && r >= 0.0 => {}
-                (None, Some(al)) if al.is_finite() && al >= 0.0 => {}
-                _ => return Err(bad(f, "give exactly one of `strength_ratio` and `alpha`, non-negative")),
+                (Some(r), None) => range(&format!("{f}.strength_ratio"), limits::GAIN_OR_ZERO, r)?,
+                (None, Some(al)) => range(&format!("{f}.alpha"), limits::GAIN_OR_ZERO, al)?,
+                _ => return Err(bad(f, "give exactly one of `strength_ratio` and `alpha`")),
             }
             if let Some(rel) = &a.relative_to
                 && !self.obstacles.iter().any(|o| &o.name == rel)
@@ -615,80 +632,62 @@ impl Scenario {
         }
         for (i, t) in self.tables.iter().enumerate() {
             let f = format!("tables[{i}]");
-            finite_xy(format!("{f}.center"), &t.center)?;
-            for (k, v) in t.size_m.iter().chain(&t.field_size_m).enumerate() {
-                positive(&format!("{f}.{}", if k < 2 { "size_m" } else { "field_size_m" }), *v)?;
+            xy(&format!("{f}.center"), &t.center)?;
+            range(&format!("{f}.heading_deg"), limits::ANGLE_DEG, t.heading_deg)?;
+            for (k, v) in t.size_m.iter().enumerate() {
+                range(&format!("{f}.size_m[{k}]"), limits::LENGTH_M, *v)?;
             }
-            positive(&format!("{f}.k"), t.k)?;
-            positive(&format!("{f}.gamma"), t.gamma)?;
+            for (k, v) in t.field_size_m.iter().enumerate() {
+                range(&format!("{f}.field_size_m[{k}]"), limits::LENGTH_M, *v)?;
+            }
+            range(&format!("{f}.k"), limits::GAIN, t.k)?;
+            range(&format!("{f}.gamma"), limits::GAIN, t.gamma)?;
         }
         for (i, p) in self.people.iter().enumerate() {
             let f = format!("people[{i}]");
-            positive(&format!("{f}.radius_m"), p.radius_m)?;
-            positive(&format!("{f}.beta"), p.beta)?;
+            range(&format!("{f}.radius_m"), limits::LENGTH_M, p.radius_m)?;
+            range(&format!("{f}.beta"), limits::GAIN, p.beta)?;
             decay_ok(&f, p.gamma, p.field_radius_m)?;
             match &p.walk {
-                WalkSpec::Still { position } => finite_xy(format!("{f}.walk.position"), position)?,
+                WalkSpec::Still { position } => xy(&format!("{f}.walk.position"), position)?,
                 WalkSpec::Straight { start, heading_deg, speed_m_s, start_time_s } => {
-                    finite_xy(format!("{f}.walk.start"), start)?;
-                    if !(heading_deg.is_finite()
-                        && speed_m_s.is_finite()
-                        && *speed_m_s >= 0.0
-                        && start_time_s.is_finite())
-                    {
-                        return Err(bad(
-                            format!("{f}.walk"),
-                            "heading, a non-negative speed and start time must be finite",
-                        ));
-                    }
+                    xy(&format!("{f}.walk.start"), start)?;
+                    range(&format!("{f}.walk.heading_deg"), limits::ANGLE_DEG, *heading_deg)?;
+                    range(&format!("{f}.walk.speed_m_s"), limits::SPEED_OR_ZERO_M_S, *speed_m_s)?;
+                    range(&format!("{f}.walk.start_time_s"), limits::DURATION_OR_ZERO_S, *start_time_s)?;
                 }
                 WalkSpec::Waypoints { points, speed_m_s, start_time_s } => {
                     if points.is_empty() {
                         return Err(bad(format!("{f}.walk.points"), "expected at least one point"));
                     }
                     for (k, q) in points.iter().enumerate() {
-                        finite_xy(format!("{f}.walk.points[{k}]"), q)?;
+                        xy(&format!("{f}.walk.points[{k}]"), q)?;
                     }
-                    positive(&format!("{f}.walk.speed_m_s"), *speed_m_s)?;
-                    if !start_time_s.is_finite() {
-                        return Err(bad(format!("{f}.walk.start_time_s"), "expected a finite time"));
-                    }
+                    range(&format!("{f}.walk.speed_m_s"), limits::SPEED_M_S, *speed_m_s)?;
+                    range(&format!("{f}.walk.start_time_s"), limits::DURATION_OR_ZERO_S, *start_time_s)?;
                 }
                 WalkSpec::Replay { .. } => {}
             }
             if let Some(a) = &p.attractor {
-                positive(&format!("{f}.attractor.distance_m"), a.distance_m)?;
-                positive(&format!("{f}.attractor.radius_m"), a.radius_m)?;
-                if !(a.angle_deg.is_finite() && a.strength_ratio.is_finite() && a.strength_ratio >= 0.0) {
-                    return Err(bad(
-                        format!("{f}.attractor"),
-                        "angle and a non-negative strength_ratio must be finite",
-                    ));
-                }
+                range(&format!("{f}.attractor.angle_deg"), limits::ANGLE_DEG, a.angle_deg)?;
+                range(&format!("{f}.attractor.distance_m"), limits::LENGTH_M, a.distance_m)?;
+                range(&format!("{f}.attractor.radius_m"), limits::LENGTH_M, a.radius_m)?;
+                range(&format!("{f}.attractor.strength_ratio"), limits::GAIN_OR_ZERO, a.strength_ratio)?;
             }
         }
         let sup = &self.supervisor;
-        for (field, v) in [
-            ("supervisor.max_operator_age_s", sup.max_operator_age_s),
-            ("supervisor.reaction_time_s", sup.reaction_time_s),
-            ("supervisor.sensing_uncertainty_m", sup.sensing_uncertainty_m),
+        for (field, v, r) in [
+            ("supervisor.max_operator_age_s", sup.max_operator_age_s, limits::DURATION_OR_ZERO_S),
+            ("supervisor.reaction_time_s", sup.reaction_time_s, limits::DURATION_OR_ZERO_S),
+            ("supervisor.sensing_uncertainty_m", sup.sensing_uncertainty_m, limits::LENGTH_OR_ZERO_M),
         ] {
-            if let Some(v) = v
-                && !(v.is_finite() && v >= 0.0)
-            {
-                return Err(bad(field.into(), &format!("{v}: expected a non-negative number")));
+            if let Some(v) = v {
+                range(field, r, v)?;
             }
         }
-        if let Some(b) = &sup.base_stopping
-            && !(b.latency_s.is_finite()
-                && b.latency_s >= 0.0
-                && b.deceleration_m_s2.is_finite()
-                && b.deceleration_m_s2 > 0.0)
-        {
-            return Err(bad(
-                "supervisor.base_stopping".into(),
-                "expected a non-negative latency_s and a positive deceleration_m_s2",
-            ));
+        if let Some(b) = &sup.base_stopping {
+            range("supervisor.base_stopping.latency_s", limits::DURATION_OR_ZERO_S, b.latency_s)?;
+            range("supervisor.base_stopping.deceleration_m_s2", limits::ACCEL_M_S2, b.deceleration_m_s2)?;
         }
         for (name, spec) in [("sensors.pose", &self.sensors.pose), ("sensors.people", &self.sensors.people)] {
             if let Some(s) = spec {

@@ -26,16 +26,10 @@ use thiserror::Error;
 /// A sensor specification that cannot be used.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum SensorError {
-    /// A field has a value outside its range.
-    #[error("sensor field `{field}` = {value}: {expected}")]
-    Invalid {
-        /// Name of the field.
-        field: &'static str,
-        /// The rejected value.
-        value: f64,
-        /// What was expected.
-        expected: &'static str,
-    },
+    /// A field has a value outside its range (the message names the field,
+    /// the value and the range).
+    #[error("sensor field {0}")]
+    Invalid(#[from] recell_core::limits::OutOfRange),
 }
 
 /// Rate, latency, noise and dropout of one sensor.
@@ -115,26 +109,15 @@ impl SensorSpec {
 
     /// Checks every field's range.
     pub fn validate(&self) -> Result<(), SensorError> {
-        let bad = |field, value, expected| Err(SensorError::Invalid { field, value, expected });
-        if !(self.rate_hz.is_finite() && self.rate_hz > 0.0) {
-            return bad("rate_hz", self.rate_hz, "a positive number of samples per second");
-        }
-        if !(self.latency_s.is_finite() && self.latency_s >= 0.0) {
-            return bad("latency_s", self.latency_s, "a non-negative delay in seconds");
-        }
-        if !(self.noise_std.is_finite() && self.noise_std >= 0.0) {
-            return bad("noise_std", self.noise_std, "a non-negative standard deviation");
-        }
-        if !(self.angle_noise_std_rad.is_finite() && self.angle_noise_std_rad >= 0.0) {
-            return bad("angle_noise_std_rad", self.angle_noise_std_rad, "a non-negative standard deviation");
-        }
-        if !(self.dropout.is_finite() && (0.0..1.0).contains(&self.dropout)) {
-            return bad("dropout", self.dropout, "a probability in [0, 1)");
-        }
-        if let Some(s) = self.stale_after_s
-            && !(s.is_finite() && s > 0.0)
-        {
-            return bad("stale_after_s", s, "a positive age in seconds");
+        use recell_core::limits::{self, Range};
+        limits::RATE_HZ.check("rate_hz", self.rate_hz)?;
+        // Latency × rate sets the queue of samples in flight.
+        Range::closed(0.0, 10.0, "s").check("latency_s", self.latency_s)?;
+        limits::LENGTH_OR_ZERO_M.check("noise_std", self.noise_std)?;
+        Range::closed(0.0, std::f64::consts::TAU, "rad").check("angle_noise_std_rad", self.angle_noise_std_rad)?;
+        Range::closed(0.0, 0.999_999, "").check("dropout", self.dropout)?;
+        if let Some(s) = self.stale_after_s {
+            limits::DURATION_S.check("stale_after_s", s)?;
         }
         Ok(())
     }

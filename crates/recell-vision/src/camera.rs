@@ -101,6 +101,25 @@ impl CameraModel {
     pub fn from_toml_str(text: &str) -> Result<Self, VisionError> {
         let model: CameraModel =
             toml::from_str(text).map_err(|e| VisionError::Parse { what: "camera file", reason: e.to_string() })?;
+        // Ranges of every number (recell_core::limits): a focal length of
+        // 10⁶ px or a 16384-pixel side are beyond any real camera, and the
+        // image size sets what rendering and detection allocate.
+        use recell_core::limits::{Range, check_count};
+        let bad = |e: recell_core::limits::OutOfRange| VisionError::InvalidField {
+            field: e.field.clone(),
+            reason: e.to_string(),
+        };
+        check_count("width", model.width.into(), 1, 16_384, None).map_err(bad)?;
+        check_count("height", model.height.into(), 1, 16_384, None).map_err(bad)?;
+        check_count("width × height", u64::from(model.width) * u64::from(model.height), 1, 100_000_000, None)
+            .map_err(bad)?;
+        let focal = Range::above(0.0, 1e6, "px");
+        focal.check("fx", model.fx).map_err(bad)?;
+        focal.check("fy", model.fy).map_err(bad)?;
+        let d = model.distortion;
+        Range::closed(-1e3, 1e3, "")
+            .check_all("distortion [k1, k2, p1, p2, k3]", &[d.k1, d.k2, d.p1, d.p2, d.k3])
+            .map_err(bad)?;
         model.validate()?;
         Ok(model)
     }

@@ -40,6 +40,10 @@ pub struct PointsArgs {
     /// Write `[target_from_source]` as TOML here.
     #[arg(long)]
     pub write: Option<PathBuf>,
+    /// Most rows read (the rigid fit's outlier check refits without each
+    /// point, so its work grows with the square of the rows).
+    #[arg(long, default_value_t = 10_000)]
+    pub max_rows: u64,
 }
 
 /// Arguments of `cones`.
@@ -72,6 +76,10 @@ pub struct HandEyeArgs {
     /// Write `[base_from_camera]` as TOML here (the file `recell locate --hand-eye` reads).
     #[arg(long)]
     pub write: Option<PathBuf>,
+    /// Most presentations read (least squares uses every pair, so its work
+    /// grows with the square of the rows).
+    #[arg(long, default_value_t = 2_000)]
+    pub max_rows: u64,
 }
 
 /// Runs a calibration subcommand.
@@ -84,51 +92,24 @@ pub fn run(cmd: CalibrateCommand, out: &Output) -> anyhow::Result<()> {
     }
 }
 
-/// Reads a CSV with a header into rows of the named columns. Optional
-/// columns come back as None when the header lacks them.
-fn read_columns(path: &Path, required: &[&str], optional: &[&str]) -> anyhow::Result<(Vec<Vec<f64>>, bool)> {
-    let mut reader = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .comment(Some(b'#'))
-        .from_path(path)
-        .map_err(|e| bad_input(format!("{}: {e}", path.display())))?;
-    let headers = reader.headers().map_err(|e| bad_input(format!("{}: {e}", path.display())))?.clone();
-    let find = |name: &str| headers.iter().position(|h| h == name);
-    let mut index = Vec::new();
-    for name in required {
-        index.push(find(name).ok_or_else(|| {
-            bad_input(format!(
-                "{}: missing column '{name}' (header: {})",
-                path.display(),
-                headers.iter().collect::<Vec<_>>().join(",")
-            ))
-        })?);
-    }
-    let has_optional = !optional.is_empty() && optional.iter().all(|n| find(n).is_some());
-    if has_optional {
-        index.extend(optional.iter().filter_map(|n| find(n)));
-    }
-    let mut rows = Vec::new();
-    for (i, record) in reader.records().enumerate() {
-        let line = i + 2;
-        let record = record.map_err(|e| bad_input(format!("{}: line {line}: {e}", path.display())))?;
-        let mut row = Vec::with_capacity(index.len());
-        for (&col, name) in index.iter().zip(required.iter().chain(optional)) {
-            let cell = record.get(col).unwrap_or("");
-            let v: f64 = cell.parse().map_err(|_| {
-                bad_input(format!("{}: line {line}, column '{name}': '{cell}' is not a number", path.display()))
-            })?;
-            if !v.is_finite() {
-                return Err(bad_input(format!(
-                    "{}: line {line}, column '{name}': value must be finite",
-                    path.display()
-                )));
-            }
-            row.push(v);
-        }
-        rows.push(row);
-    }
-    Ok((rows, has_optional))
+/// Reads the named columns of a calibration CSV ([`recell_io::table`]).
+fn read_columns(
+    path: &Path,
+    required: &[&str],
+    optional: &[&str],
+    max_rows: u64,
+) -> anyhow::Result<(Vec<Vec<f64>>, bool)> {
+    let bytes = std::fs::read(path).map_err(|e| bad_input(format!("{}: {e}", path.display())))?;
+    let t = recell_io::table::read_columns(
+        &path.display().to_string(),
+        &bytes,
+        required,
+        optional,
+        max_rows,
+        Some("--max-rows"),
+    )
+    .map_err(|e| bad_input(e.to_string()))?;
+    Ok((t.rows, t.has_optional))
 }
 
 fn report_json(r: &CalibrationReport) -> Value {
@@ -158,8 +139,12 @@ fn write_toml(path: &Option<PathBuf>, table: &str, comment: &str, pose: &Isometr
 }
 
 fn points(args: PointsArgs, out: &Output, three: bool) -> anyhow::Result<()> {
-    let (rows, _) =
-        read_columns(&args.csv, &["source_x", "source_y", "source_z", "target_x", "target_y", "target_z"], &[])?;
+    let (rows, _) = read_columns(
+        &args.csv,
+        &["source_x", "source_y", "source_z", "target_x", "target_y", "target_z"],
+        &[],
+        args.max_rows,
+    )?;
     let source: Vec<Point3<f64>> = rows.iter().map(|r| Point3::new(r[0], r[1], r[2])).collect();
     let target: Vec<Point3<f64>> = rows.iter().map(|r| Point3::new(r[3], r[4], r[5])).collect();
     if rows.len() < 3 {
@@ -185,7 +170,7 @@ fn points(args: PointsArgs, out: &Output, three: bool) -> anyhow::Result<()> {
 
 fn cones(args: ConesArgs, out: &Output) -> anyhow::Result<()> {
     let (rows, with_world) =
-        read_columns(&args.csv, &["kinect_x", "kinect_y", "kinect_z"], &["world_x", "world_y", "world_z"])?;
+        read_columns(&args.csv, &["kinect_x", "kinect_y", "kinect_z"], &["world_x", "world_y", "world_z"], 3)?;
     if rows.len() != 3 {
         return Err(bad_input(format!("{}: need exactly 3 cones, got {}", args.csv.display(), rows.len())));
     }
@@ -246,7 +231,7 @@ fn hand_eye(args: HandEyeArgs, out: &Output) -> anyhow::Result<()> {
         "tcp_x", "tcp_y", "tcp_z", "tcp_rx", "tcp_ry", "tcp_rz", "cam_x", "cam_y", "cam_z", "cam_rx", "cam_ry",
         "cam_rz",
     ];
-    let (rows, _) = read_columns(&args.csv, &cols, &[])?;
+    let (rows, _) = read_columns(&args.csv, &cols, &[], args.max_rows)?;
     if rows.len() < 3 {
         return Err(bad_input(format!("{}: need at least 3 presentations, got {}", args.csv.display(), rows.len())));
     }

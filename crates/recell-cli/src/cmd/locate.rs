@@ -7,9 +7,8 @@ use std::path::PathBuf;
 
 use clap::Args;
 use recell_vision::chain::locate;
-use recell_vision::map::{MapPoseParams, PoseSpec, estimate_map_pose};
+use recell_vision::map::{MapPoseParams, estimate_map_pose};
 use recell_vision::{Detector, DetectorParams};
-use serde::Deserialize;
 use serde_json::json;
 
 use super::vision_io::{load_camera, load_gray, load_map, pose_json, pose_text, read_text};
@@ -38,23 +37,13 @@ pub struct LocateArgs {
     pub inlier_px: f64,
 }
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct HandEyeFile {
-    base_from_camera: PoseSpec,
-}
-
 /// Runs `recell locate`.
 pub fn run(args: LocateArgs, out: &Output) -> anyhow::Result<()> {
     let map = load_map(&args.map)?;
     let camera = load_camera(&args.camera)?;
     let he_text = read_text(&args.hand_eye, "hand-eye file")?;
-    let he: HandEyeFile =
-        toml::from_str(&he_text).map_err(|e| bad_input(format!("{}: {e}", args.hand_eye.display())))?;
-    let base_from_camera = he
-        .base_from_camera
-        .to_isometry("base_from_camera")
-        .map_err(|e| bad_input(format!("{}: {e}", args.hand_eye.display())))?;
+    let base_from_camera = recell_io::table::hand_eye_from_toml_str(&args.hand_eye.display().to_string(), &he_text)
+        .map_err(|e| bad_input(e.to_string()))?;
     if let Some(name) = &args.object
         && map.object(name).is_none()
     {

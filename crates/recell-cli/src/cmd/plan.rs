@@ -104,20 +104,35 @@ fn set_team(cell: &mut CellSpec, kind: AgentKind, count: usize) -> anyhow::Resul
     Ok(())
 }
 
-/// Loads the instance the arguments describe.
+/// Loads the instance the arguments describe; errors name the file, row and field.
 pub fn load_instance(args: &PlanArgs) -> anyhow::Result<Instance> {
-    let (tasks, mut cell): (Vec<TaskSpec>, CellSpec) = if let Some(n) = args.synthetic {
-        if n == 0 {
-            return Err(bad_input("--synthetic: the pack needs at least one task"));
+    for (flag, n) in [("--humans", args.humans), ("--robots", args.robots)] {
+        if let Some(n) = n {
+            recell_core::limits::check_count(flag, n as u64, 0, 1000, None).map_err(|e| bad_input(e.to_string()))?;
         }
+    }
+    let mut origins = recell_plan::Origins::default();
+    let (tasks, mut cell): (Vec<TaskSpec>, CellSpec) = if let Some(n) = args.synthetic {
+        recell_core::limits::check_count("--synthetic", n as u64, 1, recell_plan::model::MAX_ITEMS as u64, None)
+            .map_err(|e| bad_input(e.to_string()))?;
         synthetic(&SyntheticSpec::new(n, args.humans.unwrap_or(2), args.robots.unwrap_or(2), args.seed))
     } else {
         let tasks = match &args.tasks {
-            Some(p) => io::load_tasks(p).map_err(plan_error)?,
+            Some(p) => {
+                let table = io::load_task_table(p).map_err(plan_error)?;
+                origins.tasks_file = table.source;
+                origins.task_rows = table.rows;
+                table.tasks
+            }
             None => bundled::bolt_tasks(),
         };
         let cell = match &args.cell {
-            Some(p) => io::load_cell(p).map_err(plan_error)?,
+            Some(p) => {
+                let text = io::read_text(p).map_err(plan_error)?;
+                let source = p.display().to_string();
+                io::cell_origins(&mut origins, &source, &text);
+                io::cell_from_toml_str(&source, &text).map_err(plan_error)?
+            }
             None => bundled::bolt_cell(),
         };
         (tasks, cell)
@@ -129,8 +144,12 @@ pub fn load_instance(args: &PlanArgs) -> anyhow::Result<Instance> {
         if let Some(r) = args.robots {
             set_team(&mut cell, AgentKind::Robot, r)?;
         }
+        // Copied agents have no line of their own.
+        if args.humans.is_some() || args.robots.is_some() {
+            origins.agent_rows.clear();
+        }
     }
-    Instance::new(&tasks, &cell).map_err(plan_error)
+    Instance::new_located(&tasks, &cell, &origins).map_err(plan_error)
 }
 
 fn progress_bar(len: u64, out_is_json: bool, what: &str) -> ProgressBar {
@@ -147,10 +166,10 @@ fn progress_bar(len: u64, out_is_json: bool, what: &str) -> ProgressBar {
 
 /// Plans `inst`: random runs, then the chosen method; validates the result.
 pub fn plan(inst: Instance, args: &PlanArgs, json_mode: bool) -> anyhow::Result<PlanOutcome> {
-    if !(args.time_limit.is_finite() && args.time_limit > 0.0) {
-        return Err(bad_input(format!("--time-limit: {} is not a positive number of seconds", args.time_limit)));
-    }
-    let runs = args.runs.max(1);
+    recell_core::limits::DURATION_S.check("--time-limit", args.time_limit).map_err(|e| bad_input(e.to_string()))?;
+    // Every run's makespan is kept for the histogram: 10⁷ runs are 80 MB.
+    let runs = recell_core::limits::check_count("--runs", args.runs.max(1), 1, 10_000_000, None)
+        .map_err(|e| bad_input(e.to_string()))?;
     let bar = progress_bar(runs, json_mode, "random list scheduling");
     let rnd = random_search(&inst, runs, args.seed, &|d| bar.set_position(d));
     bar.finish_and_clear();

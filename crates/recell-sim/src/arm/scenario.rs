@@ -10,6 +10,7 @@ use std::path::PathBuf;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
 use recell_arm::{ControllerParams, SupervisorParams, TaskCycleParams};
 use recell_core::distance_box::OrientedBox;
+use recell_core::limits;
 use recell_core::skeleton::{BodyProfile, FusionParams, JointId};
 use serde::{Deserialize, Serialize};
 
@@ -225,6 +226,12 @@ impl ArmScenario {
         if self.kind != "arm" {
             return Err(bad("kind", format!("`{}`: this runner takes `arm` scenarios", self.kind)));
         }
+        let range = |field: &str, r: limits::Range, v: f64| {
+            r.check(field, v).map(|_| ()).map_err(|e| bad(&e.field, format!("{}: expected {}", e.value, e.range)))
+        };
+        let range_all = |field: &str, r: limits::Range, v: &[f64]| {
+            v.iter().enumerate().try_for_each(|(k, x)| range(&format!("{field}[{k}]"), r, *x))
+        };
         if !(self.rate_hz.is_finite() && self.rate_hz >= 10.0 && self.rate_hz <= 10_000.0) {
             return Err(bad("rate_hz", format!("{} must be between 10 and 10000", self.rate_hz)));
         }
@@ -236,9 +243,8 @@ impl ArmScenario {
         }
         for (i, c) in self.camera.iter().enumerate() {
             c.sensor.validate().map_err(|e| bad(&format!("camera.{i}.sensor"), e.to_string()))?;
-            if !c.position_m.iter().chain(c.rpy_deg.iter()).all(|v| v.is_finite()) {
-                return Err(bad(&format!("camera.{i}.position_m"), "must be finite".into()));
-            }
+            range_all(&format!("camera.{i}.position_m"), limits::POSITION_M, &c.position_m)?;
+            range_all(&format!("camera.{i}.rpy_deg"), limits::ANGLE_DEG, &c.rpy_deg)?;
             for (k, o) in c.occlusions.iter().enumerate() {
                 for j in &o.joints {
                     if joint_by_name(j).is_none() {
@@ -251,22 +257,31 @@ impl ArmScenario {
             }
         }
         for (i, w) in self.dropouts.iter().enumerate() {
-            if !(w[0].is_finite() && w[1].is_finite() && w[0] <= w[1]) {
+            range_all(&format!("dropouts.{i}"), limits::DURATION_OR_ZERO_S, w)?;
+            if w[0] > w[1] {
                 return Err(bad(&format!("dropouts.{i}"), format!("{w:?} must be [from_s, to_s] with from ≤ to")));
             }
         }
         if let OperatorSpec::Reach(r) = &self.operator {
             for (v, f) in [(r.extend_s, "extend_s"), (r.hold_s, "hold_s"), (r.retract_s, "retract_s")] {
-                if !(v.is_finite() && v >= 0.0) {
-                    return Err(bad(&format!("operator.{f}"), format!("{v} must be ≥ 0")));
-                }
+                range(&format!("operator.{f}"), limits::DURATION_OR_ZERO_S, v)?;
             }
         }
-        self.control.repulsion.validate().map_err(|e| bad("control.repulsion", e.to_string()))?;
-        self.supervisor.ssm.validate().map_err(|e| bad("supervisor.ssm", e.to_string()))?;
+        self.control.validate().map_err(|e| bad("control", e.to_string()))?;
+        self.supervisor.validate().map_err(|e| bad("supervisor", e.to_string()))?;
         let f = &self.fusion;
-        if !(f.max_age_s > 0.0 && f.tracked_weight > 0.0 && f.inferred_weight >= 0.0) {
-            return Err(bad("fusion", "max_age_s and tracked_weight must be positive, inferred_weight ≥ 0".into()));
+        range("fusion.max_age_s", limits::DURATION_S, f.max_age_s)?;
+        range("fusion.tracked_weight", limits::GAIN, f.tracked_weight)?;
+        range("fusion.inferred_weight", limits::GAIN_OR_ZERO, f.inferred_weight)?;
+        range_all("robot.base_m", limits::POSITION_M, &self.robot.base_m)?;
+        range("robot.base_yaw_deg", limits::ANGLE_DEG, self.robot.base_yaw_deg)?;
+        range("robot.lock_value_rad", limits::ANGLE_RAD, self.robot.lock_value_rad)?;
+        if let Some(q) = &self.robot.home_q {
+            range_all("robot.home_q", limits::ANGLE_RAD, q)?;
+        }
+        if let Some(t) = &self.table {
+            range_all("table.min_m", limits::POSITION_M, &t.min_m)?;
+            range_all("table.max_m", limits::POSITION_M, &t.max_m)?;
         }
         let flat_table = self.table.as_ref().is_some_and(|t| !(0..3).all(|k| t.min_m[k] < t.max_m[k]));
         if flat_table {
