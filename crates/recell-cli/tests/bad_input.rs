@@ -62,6 +62,12 @@ fn obstacle_at_minus_1e308_is_refused_by_sim_and_field_without_hanging() {
 }
 
 #[test]
+fn scenario_step_count_is_bounded_and_the_option_sets_the_bound() {
+    refused(&["sim", "tiago-person-1", "--set", "duration_s=1e6"], &["control steps", "[1, 10000000]", "--max-steps"]);
+    refused(&["sim", "tiago-person-1", "--max-steps", "10"], &["control steps", "[1, 10]"]);
+}
+
+#[test]
 fn planner_zone_at_1e308_is_refused_naming_file_line_and_field() {
     let p = case("plan-cell-toml-issue20-zone-x-1e308.toml");
     refused(

@@ -438,12 +438,21 @@ impl Source {
 
     /// Parses, applies the overrides, validates.
     pub fn load(&self, overrides: &[String]) -> Result<Scenario, ScenarioError> {
-        if overrides.is_empty() {
+        self.load_with_max_steps(overrides, MAX_STEPS)
+    }
+
+    /// [`Source::load`] with another bound on the control steps (see
+    /// [`Scenario::validate_with_max_steps`]).
+    pub fn load_with_max_steps(&self, overrides: &[String], max_steps: u64) -> Result<Scenario, ScenarioError> {
+        let parse = |message: String| ScenarioError::Parse { source_name: self.name.clone(), message };
+        let s: Scenario = if overrides.is_empty() {
             // Straight from the text, so that errors carry line and column.
-            return Scenario::from_toml(&self.text, &self.name);
-        }
-        let tree = self.tree(overrides)?;
-        Scenario::from_tree(tree, &self.name)
+            toml::from_str(&self.text).map_err(|e| parse(e.to_string()))?
+        } else {
+            toml::Value::Table(self.tree(overrides)?).try_into().map_err(|e: toml::de::Error| parse(e.to_string()))?
+        };
+        s.validate_with_max_steps(&self.name, max_steps)?;
+        Ok(s)
     }
 }
 

@@ -36,6 +36,10 @@ pub struct SimArgs {
     /// Folder for the trajectory CSV and SVG plots.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Most control steps (`duration_s × rate_hz`) a base scenario may take;
+    /// the run keeps its trajectory in memory (about 100 bytes a step).
+    #[arg(long, default_value_t = recell_sim::scenario::MAX_STEPS)]
+    pub max_steps: u64,
 }
 
 /// Whether a scenario name or file is an arm scenario.
@@ -73,7 +77,8 @@ pub fn run(args: SimArgs, out: &Output) -> anyhow::Result<()> {
     if is_arm(&name) {
         return crate::cmd::sim_arm::run(&args, out);
     }
-    let (source, scenario) = load(&name, &args.set)?;
+    let source = Source::find(&name).map_err(scenario_error)?;
+    let scenario = source.load_with_max_steps(&args.set, args.max_steps).map_err(scenario_error)?;
     let world = World::new(scenario.clone(), source.dir.as_deref()).map_err(scenario_error)?;
     let result = world.run(RunOptions { seed: args.seed, record: args.out.is_some() });
     let mut doc = serde_json::to_value(&result.metrics)?;

@@ -267,6 +267,7 @@ impl ArmScenario {
                 range(&format!("operator.{f}"), limits::DURATION_OR_ZERO_S, v)?;
             }
         }
+        self.control.repulsion.validate().map_err(|e| bad("control.repulsion", e.to_string()))?;
         self.control.validate().map_err(|e| bad("control", e.to_string()))?;
         self.supervisor.validate().map_err(|e| bad("supervisor", e.to_string()))?;
         let f = &self.fusion;
