@@ -105,7 +105,7 @@ pub fn fuzz(target: &Target, budget: &Budget) -> Report {
     let start = Instant::now();
     let mut k = 0u64;
     while k < budget.cases {
-        if k % 64 == 0 && budget.time.is_some_and(|t| start.elapsed() >= t) {
+        if k.is_multiple_of(64) && budget.time.is_some_and(|t| start.elapsed() >= t) {
             break;
         }
         let input = match target.seeds.get(k as usize) {

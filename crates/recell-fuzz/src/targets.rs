@@ -371,10 +371,16 @@ fn marker_jpeg() -> Vec<u8> {
     encode(image::ImageFormat::Jpeg)
 }
 
-/// What `recell markers detect` does with an image file: decode (with the
-/// image crate's default memory limits), convert to grey, detect markers.
+/// What `recell markers detect` does with an image file: decode (within the
+/// CLI's limits), convert to grey, detect markers.
 fn image_case(b: &[u8]) -> bool {
-    let Ok(reader) = image::ImageReader::new(Cursor::new(b)).with_guessed_format() else { return false };
+    let Ok(mut reader) = image::ImageReader::new(Cursor::new(b)).with_guessed_format() else { return false };
+    // The CLI's limits (`recell markers detect`): 8192 px a side, 512 MB.
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(8192);
+    limits.max_image_height = Some(8192);
+    limits.max_alloc = Some(512 << 20);
+    reader.limits(limits);
     let Ok(decoded) = reader.decode() else { return false };
     let (w, h) = (decoded.width() as usize, decoded.height() as usize);
     let gray = match decoded {

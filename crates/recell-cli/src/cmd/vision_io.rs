@@ -11,9 +11,26 @@ use serde_json::{Value, json};
 
 use crate::output::bad_input;
 
+/// The largest image side decoded, pixels (8K): a small file can declare
+/// a huge image, and decoding and detection grow with its pixels.
+pub const MAX_IMAGE_SIDE: u32 = 8192;
+
+/// The image decoder's limits: [`MAX_IMAGE_SIDE`] a side, 512 MB at most.
+pub fn image_limits() -> image::Limits {
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(MAX_IMAGE_SIDE);
+    limits.max_image_height = Some(MAX_IMAGE_SIDE);
+    limits.max_alloc = Some(512 << 20);
+    limits
+}
+
 /// Decodes a PNG or JPEG into grayscale (OpenCV's RGB weights).
 pub fn load_gray(path: &Path) -> anyhow::Result<GrayImage> {
-    let decoded = image::open(path).with_context(|| format!("{}: cannot read image", path.display()))?;
+    let mut reader = image::ImageReader::open(path)
+        .and_then(|r| r.with_guessed_format())
+        .with_context(|| format!("{}: cannot read image", path.display()))?;
+    reader.limits(image_limits());
+    let decoded = reader.decode().map_err(|e| bad_input(format!("{}: cannot decode image: {e}", path.display())))?;
     let (w, h) = (decoded.width() as usize, decoded.height() as usize);
     let gray = match decoded {
         image::DynamicImage::ImageLuma8(g) => GrayImage::from_raw(w, h, g.into_raw())?,
