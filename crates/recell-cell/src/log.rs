@@ -11,7 +11,7 @@ use recell_io::foxglove::{
     Color, CylinderPrimitive, FrameTransform, FrameTransforms, Pose, PoseInFrame, Quaternion, SceneEntity, SceneUpdate,
     SpherePrimitive, Timestamp, Vector3,
 };
-use recell_io::recording::{Recorder, RecordingError, read_recording};
+use recell_io::recording::{Recorder, RecordingError, read_recording_checked};
 use recell_io::report::{Frame, GanttBar, Polyline, RunReport, TimePlot};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
@@ -55,6 +55,10 @@ pub struct CellLog {
     pub detections: Vec<DetectionRecord>,
     /// Key figures (null until the run ends).
     pub metrics: Option<CellMetrics>,
+    /// When the log was read from a recording that ends mid-record: what
+    /// was lost (the log holds every whole record before it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub truncated: Option<String>,
 }
 
 /// A 3-D snapshot of the robot and operator for the Foxglove scene.
@@ -262,8 +266,9 @@ pub enum ReplayError {
 impl CellLog {
     /// Reads a cell log back from a recording. Messages on other topics are ignored.
     pub fn from_recording(path: &Path) -> Result<CellLog, ReplayError> {
-        let messages = read_recording(path)?;
-        let mut log = CellLog::default();
+        let recording = read_recording_checked(path)?;
+        let messages = recording.messages;
+        let mut log = CellLog { truncated: recording.truncated, ..CellLog::default() };
         let mut have_settings = false;
         for (index, m) in messages.into_iter().enumerate() {
             let bad = |reason: String| ReplayError::Message {
@@ -337,6 +342,9 @@ impl CellLog {
                 ]);
             }
             None => summary.push(("status".into(), "the run did not finish".into())),
+        }
+        if let Some(cut) = &self.truncated {
+            summary.push(("recording".into(), format!("cut short, read up to the last whole record: {cut}")));
         }
         let category = |t: &TaskRecord| {
             let shared = self.planned.iter().any(|p| p.zone == t.zone && p.agent != t.agent);

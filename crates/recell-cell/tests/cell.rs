@@ -576,3 +576,27 @@ fn an_operator_30_percent_slower_is_replanned_and_the_cycle_is_shorter() {
     assert_precedence_and_zones(&cell, &with.log);
     assert_precedence_and_zones(&cell, &without.log);
 }
+
+#[test]
+fn a_recording_cut_short_is_read_up_to_its_last_whole_record_and_the_report_says_so() {
+    let (cell, schedule) = short_cell(4);
+    let dir = std::env::temp_dir().join(format!("recell-cell-cut-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("run.mcap");
+    let run = simulate(&cell, &schedule, &SimOptions::default(), Some(&path)).unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    let cut = dir.join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();
+    let back = CellLog::from_recording(&cut).unwrap();
+    let why = back.truncated.clone().expect("the cut is reported");
+    assert!(!why.is_empty());
+    // What was read is a prefix of the run: the events it has are the run's first ones.
+    assert!(!back.events.is_empty() && back.events.len() < run.log.events.len());
+    assert_eq!(back.events[..], run.log.events[..back.events.len()]);
+    assert!(back.metrics.is_none(), "the metrics come last and were cut off");
+    let report = back.report();
+    assert!(report.summary.iter().any(|(k, v)| k == "recording" && v.contains("cut short")), "{:?}", report.summary);
+    // A whole recording reports no cut.
+    assert!(CellLog::from_recording(&path).unwrap().truncated.is_none());
+    std::fs::remove_dir_all(&dir).ok();
+}

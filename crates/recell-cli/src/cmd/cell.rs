@@ -201,16 +201,18 @@ pub fn replay(args: ReplayArgs, out: &Output) -> anyhow::Result<()> {
         "events": log.events.len(),
         "tasks": log.executed.len(),
         "complete": log.metrics.is_some(),
+        "truncated": log.truncated,
         "metrics": log.metrics,
     });
     out.emit(&doc, || {
         format!(
-            "Replayed {}: {} samples, {} events, {} tasks{}\n  report {}\n",
+            "Replayed {}: {} samples, {} events, {} tasks{}{}\n  report {}\n",
             args.recording.display(),
             log.samples.len(),
             log.events.len(),
             log.executed.len(),
             if log.metrics.is_some() { "" } else { " (the run did not finish: no metrics)" },
+            log.truncated.as_ref().map_or(String::new(), |c| format!("; the file is cut short ({c})")),
             report.display()
         )
     })
