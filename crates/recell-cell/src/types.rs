@@ -123,7 +123,8 @@ pub enum EventKind {
         part: RobotPart,
         /// The supervisor's reason.
         reason: String,
-        /// Separation at the decision, m.
+        /// Separation at the decision, m (null: no operator in view).
+        #[serde(with = "maybe")]
         separation_m: f64,
     },
     /// The gaze cue moved a robot task ahead of the one planned.
@@ -148,6 +149,7 @@ pub enum EventKind {
     /// The robot touched the operator (true separation reached zero).
     Contact {
         /// Separation, m.
+        #[serde(with = "maybe")]
         separation_m: f64,
     },
     /// An operator report that does not fit the plan's state.
@@ -506,5 +508,31 @@ impl CellMetrics {
             refused_reports: 0,
             sim_time_s: 0.0,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn events_with_unbounded_numbers_round_trip_through_json() {
+        let stop = Event {
+            t_s: 1.5,
+            task: Some("D3".into()),
+            kind: EventKind::ProtectiveStop {
+                part: RobotPart::Base,
+                reason: "StaleOperator".into(),
+                separation_m: f64::INFINITY,
+            },
+        };
+        let text = serde_json::to_string(&stop).unwrap();
+        assert!(text.contains("\"kind\":\"protective_stop\"") && text.contains("\"separation_m\":null"), "{text}");
+        let back: Event = serde_json::from_str(&text).unwrap();
+        assert_eq!(back.name(), "protective_stop");
+        assert!(matches!(back.kind, EventKind::ProtectiveStop { separation_m, .. } if separation_m.is_nan()));
+        let start = Event { t_s: 0.0, task: None, kind: EventKind::TaskStart { agent: AgentKind::Human } };
+        let back: Event = serde_json::from_str(&serde_json::to_string(&start).unwrap()).unwrap();
+        assert_eq!(back, start);
     }
 }
