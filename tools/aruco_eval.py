@@ -22,7 +22,12 @@ Metrics: recall on unoccluded and on occluded markers (a detection matches a
 ground-truth marker of the same id whose corners are all within 5 px, any
 other detection is a false positive), false positives on clutter images,
 median and 90th-percentile corner error of matched unoccluded markers, and
-median translation error of unoccluded markers at 0.8-1.2 m.
+median translation error of unoccluded markers at 0.8-1.2 m. Markers of a
+hard set whose border a bar crosses ("crossed") count as unoccluded; their
+recall is also given alone. Each detector's missed unoccluded markers are
+classified by cause, the first that applies: "crossed border", "motion blur"
+(4 px or more), "small" (side under 20 px), "steep tilt" (50 deg or more),
+"other".
 """
 import argparse
 import json
@@ -52,11 +57,28 @@ def match(gt_markers, detections):
     return matched, len(detections) - len(used)
 
 
+def cause(record, marker):
+    """Why a marker is hard, the first that applies."""
+    c = np.array(marker["corners"])
+    side = float(np.mean(np.linalg.norm(c - np.roll(c, 1, axis=0), axis=1)))
+    if marker.get("crossed"):
+        return "crossed border"
+    if record.get("motion_blur_px", 0.0) >= 4.0:
+        return "motion blur"
+    if side < 20.0:
+        return "small"
+    if marker["tilt_deg"] >= 50.0:
+        return "steep tilt"
+    return "other"
+
+
 def summarise(name, records, per_image, poses, times):
     """times: fastest detection per image (ms)."""
     unocc = [m for r in records for m in r["markers"] if not m["occluded"]]
     occ = [m for r in records for m in r["markers"] if m["occluded"]]
-    found_u = found_o = fp = fp_clutter = 0
+    crossed = [m for m in unocc if m.get("crossed")]
+    found_u = found_o = found_c = fp = fp_clutter = 0
+    misses = {}
     corner_err = []
     trans_err = []
     for r in records:
@@ -65,11 +87,17 @@ def summarise(name, records, per_image, poses, times):
         fp += f
         if r["clutter"]:
             fp_clutter += f
+        hit = {id(g) for g, _, _ in matched}
+        for g in r["markers"]:
+            if not g["occluded"] and id(g) not in hit:
+                key = cause(r, g)
+                misses[key] = misses.get(key, 0) + 1
         for g, dc, i in matched:
             if g["occluded"]:
                 found_o += 1
                 continue
             found_u += 1
+            found_c += int(bool(g.get("crossed")))
             corner_err.extend(np.linalg.norm(dc - np.array(g["corners"]), axis=1).tolist())
             if 0.8 <= g["distance_m"] <= 1.2 and poses.get((r["image"], i)) is not None:
                 trans_err.append(float(np.linalg.norm(np.array(poses[(r["image"], i)]) - np.array(g["tvec"]))))
@@ -77,10 +105,13 @@ def summarise(name, records, per_image, poses, times):
         "detector": name,
         "recall_unoccluded": found_u / max(1, len(unocc)),
         "recall_occluded": found_o / max(1, len(occ)),
+        "recall_crossed": found_c / max(1, len(crossed)),
+        "missed_unoccluded_by_cause": dict(sorted(misses.items())),
         "false_positives": fp,
         "false_positives_on_clutter": fp_clutter,
         "corner_error_median_px": float(np.median(corner_err)) if corner_err else None,
         "corner_error_p90_px": float(np.percentile(corner_err, 90)) if corner_err else None,
+        "corner_error_p95_px": float(np.percentile(corner_err, 95)) if corner_err else None,
         "translation_error_median_mm_at_1m": float(np.median(trans_err)) * 1e3 if trans_err else None,
         "markers_at_1m": len(trans_err),
     }
@@ -89,6 +120,7 @@ def summarise(name, records, per_image, poses, times):
         by_size.setdefault(f"{r['width']}x{r['height']}", []).append(times[r["image"]])
     for size, ms in sorted(by_size.items()):
         out[f"median_ms_{size}"] = float(np.median(ms))
+    out["median_ms_all"] = float(np.median([times[r["image"]] for r in records]))
     return out
 
 
@@ -170,14 +202,16 @@ def main():
     for name, (per_image, poses, times) in runs.items():
         label = name if name == "recell" else f"{name} ({cv2.__version__})"
         results.append(summarise(label, records, per_image, poses, times))
-    for size in [f"{w}x{h}" for (w, h) in sizes]:
+    for size in [f"{w}x{h}" for (w, h) in sizes] + ["all"]:
         key = f"median_ms_{size}"
         for r in results[:2]:
             r[f"opencv_over_recell_{size}"] = r[key] / results[2][key]
     print(f"load average before {load_before[0]:.2f}, after {load_after[0]:.2f} ({os.cpu_count()} cores); {rounds} rounds")
     unocc = sum(1 for r in records for m in r["markers"] if not m["occluded"])
     occ = sum(1 for r in records for m in r["markers"] if m["occluded"])
-    print(f"{len(records)} images ({sum(r['clutter'] for r in records)} clutter), {unocc} unoccluded + {occ} occluded markers")
+    crossed = sum(1 for r in records for m in r["markers"] if m.get("crossed"))
+    print(f"{len(records)} images ({sum(r['clutter'] for r in records)} clutter), {unocc} unoccluded"
+          f" ({crossed} with a crossed border) + {occ} occluded markers")
     print(json.dumps(results, indent=1))
 
 

@@ -15,6 +15,14 @@ background with clutter (rectangles, checkerboards, text, blobs); lighting
 gain and gradient; Gaussian blur (sigma 0-1.5 px); Gaussian noise (sigma
 0-6 grey levels); one marker in four partly occluded by a blob.
 
+Hard frames (both off by default, so older sets regenerate unchanged):
+--motion-blur L adds a straight motion blur of 0-L px at a random angle to
+every image; --crossed R lets a thin bar (0.3-0.8 cell wide, a
+cable or a finger's edge) cross one side of the black border of a fraction R
+of the markers that have no blob, reaching at most 1.5 cells inside
+(flagged "crossed", counted as unoccluded: the bits stay readable within the
+dictionary's error correction).
+
 Markers are drawn by cv2.aruco.generateImageMarker and warped at 4x
 resolution with cv2.warpPerspective, then area-averaged down (INTER_AREA), so
 that the ground truth (cv2.projectPoints of the corners, OpenCV's pixel
@@ -150,6 +158,46 @@ def occlude(rng, img, corners):
     cv2.ellipse(img, (int(centre[0]), int(centre[1])), axes, rng.uniform(0, 180), 0, 360, float(rng.uniform(0, 255)), -1)
 
 
+def cross_border(rng, img, corners):
+    """A thin bar across one side of the border, from the paper margin to at
+    most 1.5 cells inside the marker."""
+    k = int(rng.integers(0, 4))
+    a, b = corners[k], corners[(k + 1) % 4]
+    c = corners.mean(axis=0)
+    cell = np.linalg.norm(b - a) / 8.0
+    along = a + (b - a) * rng.uniform(0.2, 0.8)
+    inward = (c - along) / np.linalg.norm(c - along)
+    start = along - inward * cell * rng.uniform(1.0, 1.5)
+    end = along + inward * cell * rng.uniform(0.7, 1.5)
+    tilt = rng.uniform(-0.4, 0.4) * cell
+    end = end + np.array([-inward[1], inward[0]]) * tilt
+    width = max(1, int(round(cell * rng.uniform(0.3, 0.8))))
+    shade = float(rng.choice([rng.uniform(0, 60), rng.uniform(170, 255)]))
+    sh = 4
+    p0 = tuple(int(v) for v in np.round(start * (1 << sh)))
+    p1 = tuple(int(v) for v in np.round(end * (1 << sh)))
+    cv2.line(img, p0, p1, shade, width, cv2.LINE_AA, sh)
+
+
+def motion_blur(rng, img, max_px):
+    """A straight motion blur of 0-max_px px at a random angle (an
+    anti-aliased line kernel)."""
+    length = rng.uniform(0, max_px)
+    angle = rng.uniform(0, math.pi)
+    if length < 1.0:
+        return img, length
+    n = 2 * int(math.ceil(length / 2)) + 3
+    kernel = np.zeros((n, n), np.uint8)
+    half = np.array([math.cos(angle), math.sin(angle)]) * length / 2
+    mid = np.array([n // 2, n // 2], np.float64)
+    p0 = tuple(int(v) for v in np.round((mid - half) * 16))
+    p1 = tuple(int(v) for v in np.round((mid + half) * 16))
+    cv2.line(kernel, p0, p1, 255, 1, cv2.LINE_AA, 4)
+    kernel = kernel.astype(np.float32)
+    kernel /= kernel.sum()
+    return cv2.filter2D(img, -1, kernel, borderType=cv2.BORDER_REFLECT), length
+
+
 def finish(rng, img, w):
     gain = rng.uniform(0.55, 1.15)
     gradient = rng.uniform(-0.35, 0.35)
@@ -168,6 +216,8 @@ def main():
     ap.add_argument("--per-size", type=int, default=60)
     ap.add_argument("--clutter", type=int, default=20)
     ap.add_argument("--seed", type=int, default=2024)
+    ap.add_argument("--motion-blur", type=float, default=0.0, help="largest motion blur length (px)")
+    ap.add_argument("--crossed", type=float, default=0.0, help="fraction of markers with a bar across the border")
     args = ap.parse_args()
     rng = np.random.default_rng(args.seed)
     dictionary = aruco.getPredefinedDictionary(aruco.DICT_6X6_100)
@@ -198,13 +248,19 @@ def main():
                     occluded = bool(rng.uniform() < 0.25)
                     if occluded:
                         occlude(rng, img, gt)
+                    crossed = bool(args.crossed > 0 and not occluded and rng.uniform() < args.crossed)
+                    if crossed:
+                        cross_border(rng, img, gt)
                     markers.append({"id": int(marker_id), "corners": gt.tolist(), "distance_m": float(z),
-                                    "tilt_deg": float(tilt), "occluded": occluded, "rvec": rvec.tolist(),
-                                    "tvec": tvec.tolist()})
+                                    "tilt_deg": float(tilt), "occluded": occluded, "crossed": crossed,
+                                    "rvec": rvec.tolist(), "tvec": tvec.tolist()})
+            motion = 0.0
+            if args.motion_blur > 0:
+                img, motion = motion_blur(rng, img, args.motion_blur)
             img, blur = finish(rng, img, w)
             name = f"{w}x{h}/{k:04d}.png"
             cv2.imwrite(os.path.join(args.out, name), img)
-            records.append({"image": name, "width": w, "height": h, "blur_sigma_px": blur, "clutter": clutter_only,
+            records.append({"image": name, "width": w, "height": h, "blur_sigma_px": blur, "motion_blur_px": motion, "clutter": clutter_only,
                             "markers": markers})
     with open(os.path.join(args.out, "ground_truth.json"), "w") as f:
         json.dump({"dictionary": "DICT_6X6_100", "marker_size_m": SIDE_M, "images": records}, f, indent=1)

@@ -310,6 +310,97 @@ pub(crate) fn approx_polygon(
     }
 }
 
+/// Convex hull of `points` (Andrew's monotone chain), clockwise on screen
+/// (y down), without collinear points. `sorted` is a reusable buffer.
+pub(crate) fn convex_hull(points: &[(i32, i32)], sorted: &mut Vec<(i32, i32)>, hull: &mut Vec<[f64; 2]>) {
+    sorted.clear();
+    sorted.extend_from_slice(points);
+    sorted.sort_unstable();
+    sorted.dedup();
+    hull.clear();
+    if sorted.len() < 3 {
+        return;
+    }
+    // Cross product of (b − a) × (c − b): positive for a clockwise turn on screen.
+    let turn = |a: [f64; 2], b: [f64; 2], c: [f64; 2]| (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0]);
+    let to_f = |p: &(i32, i32)| [f64::from(p.0), f64::from(p.1)];
+    // Upper chain left to right, then lower chain right to left: clockwise on screen.
+    for pass in 0..2 {
+        let floor = hull.len();
+        let push = |p: [f64; 2], hull: &mut Vec<[f64; 2]>| {
+            while hull.len() >= floor + 2 && turn(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0 {
+                hull.pop();
+            }
+            hull.push(p);
+        };
+        if pass == 0 {
+            sorted.iter().for_each(|p| push(to_f(p), hull));
+        } else {
+            sorted.iter().rev().for_each(|p| push(to_f(p), hull));
+        }
+        hull.pop();
+    }
+}
+
+/// Twice the area of the triangle `a b c`, signed (positive clockwise on screen).
+fn area2(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
+    (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0])
+}
+
+/// Where the line through `a`, `b` meets the line through `c`, `d`, when the
+/// meeting point lies beyond `b` (seen from `a`) and beyond `c` (seen from `d`).
+fn extend_to_meet(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> Option<[f64; 2]> {
+    let (u, v) = ([b[0] - a[0], b[1] - a[1]], [c[0] - d[0], c[1] - d[1]]);
+    let det = u[0] * v[1] - u[1] * v[0];
+    if det.abs() < 1e-12 {
+        return None;
+    }
+    // b + s·u = c + t·v
+    let (wx, wy) = (c[0] - b[0], c[1] - b[1]);
+    let s = (wx * v[1] - wy * v[0]) / det;
+    let t = (wx * u[1] - wy * u[0]) / det;
+    (s >= 0.0 && t >= 0.0).then(|| [b[0] + s * u[0], b[1] + s * u[1]])
+}
+
+/// Reduces a convex polygon, clockwise on screen, to a quadrilateral by
+/// repeatedly taking the cheaper of two steps, by area: dropping a vertex
+/// (cuts off a spike, as a dark occluder joined to the border makes) or
+/// dropping a side by extending its neighbours until they meet (restores a
+/// corner that blur rounded). None when no step is possible.
+pub(crate) fn reduce_to_quad(poly: &mut Vec<[f64; 2]>) -> Option<[[f64; 2]; 4]> {
+    while poly.len() > 4 {
+        let n = poly.len();
+        // (area change, index, Some(meeting point) for a dropped side)
+        let mut best: Option<(f64, usize, Option<[f64; 2]>)> = None;
+        for i in 0..n {
+            let (prev, here, next, after) = (poly[(i + n - 1) % n], poly[i], poly[(i + 1) % n], poly[(i + 2) % n]);
+            let cut = area2(prev, here, next).abs();
+            if best.is_none_or(|b| cut < b.0) {
+                best = Some((cut, i, None));
+            }
+            if let Some(q) = extend_to_meet(prev, here, next, after) {
+                let added = area2(here, q, next).abs();
+                if best.is_none_or(|b| added < b.0) {
+                    best = Some((added, i, Some(q)));
+                }
+            }
+        }
+        let (_, i, meet) = best?;
+        match meet {
+            None => {
+                poly.remove(i);
+            }
+            Some(q) => {
+                // Side i → i + 1 replaced by the vertex q.
+                let j = (i + 1) % n;
+                poly[i] = q;
+                poly.remove(j);
+            }
+        }
+    }
+    (poly.len() == 4).then(|| [poly[0], poly[1], poly[2], poly[3]])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -3,7 +3,9 @@
 //! 1. Adaptive mean threshold (dark = below the local mean by a constant).
 //! 2. 8-connected dark components, filtered by size; outer border traced.
 //! 3. Douglas–Peucker polygon; keep convex quadrilaterals with long enough
-//!    sides, away from the image border.
+//!    sides, away from the image border. A contour whose polygon is not one
+//!    (an occluder crossing the border, corners smeared by motion blur) is
+//!    tried again as its convex hull reduced to four corners.
 //! 4. Sub-pixel corners by edge-line fitting (see `refine`).
 //! 5. Perspective removal: a homography from the marker grid to the image;
 //!    each cell's centre region (a margin ignored) is averaged.
@@ -66,6 +68,11 @@ pub struct DetectorParams {
     /// edge bends the side), instead of keeping corners
     /// that are then off by up to a cell.
     pub require_refinement: bool,
+    /// When a contour's polygon is not a convex quadrilateral, try its
+    /// convex hull reduced to four corners (a spike cut off, a rounded
+    /// corner extended); the candidate must then pass the same refinement
+    /// and dictionary checks.
+    pub hull_fallback: bool,
 }
 
 impl Default for DetectorParams {
@@ -85,6 +92,7 @@ impl Default for DetectorParams {
             cell_margin: 0.13,
             refine_corners: true,
             require_refinement: true,
+            hull_fallback: true,
         }
     }
 }
@@ -162,6 +170,8 @@ pub struct Detector {
     contour: Vec<(i32, i32)>,
     stack: Vec<(usize, usize)>,
     keep: Vec<usize>,
+    sorted_points: Vec<(i32, i32)>,
+    hull: Vec<[f64; 2]>,
     refine: RefineBuffers,
     cells: Vec<f64>,
     sorted_cells: Vec<f64>,
@@ -188,6 +198,8 @@ impl Detector {
             contour: Vec::new(),
             stack: Vec::new(),
             keep: Vec::new(),
+            sorted_points: Vec::new(),
+            hull: Vec::new(),
             refine: RefineBuffers::default(),
             cells: Vec::new(),
             sorted_cells: Vec::new(),
@@ -267,35 +279,44 @@ impl Detector {
         if (5..=6).contains(&self.keep.len()) && retry > epsilon {
             contour::approx_polygon(&self.contour, retry, &mut self.stack, &mut self.keep);
         }
-        if self.keep.len() != 4 {
+        let mut quad = [[0.0; 2]; 4];
+        if self.keep.len() == 4 {
+            for (q, &i) in quad.iter_mut().zip(&self.keep) {
+                let p = self.contour[i];
+                *q = [f64::from(p.0), f64::from(p.1)];
+            }
+            if self.quad_passes(image, &quad, length) {
+                return Some(quad);
+            }
+        }
+        if !self.params.hull_fallback {
             return None;
         }
-        let mut quad = [[0.0; 2]; 4];
-        for (q, &i) in quad.iter_mut().zip(&self.keep) {
-            let p = self.contour[i];
-            *q = [f64::from(p.0), f64::from(p.1)];
-        }
+        contour::convex_hull(&self.contour, &mut self.sorted_points, &mut self.hull);
+        let quad = contour::reduce_to_quad(&mut self.hull)?;
+        self.quad_passes(image, &quad, length).then_some(quad)
+    }
+
+    /// Convex, clockwise, long enough sides, away from the image border.
+    fn quad_passes(&self, image: &GrayImage, quad: &[[f64; 2]; 4], length: f64) -> bool {
         // Convex and clockwise on screen (y down): every turn has a positive cross product.
         for k in 0..4 {
             let (a, b, c) = (quad[k], quad[(k + 1) % 4], quad[(k + 2) % 4]);
             let cross = (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0]);
             if cross <= 0.0 {
-                return None;
+                return false;
             }
         }
         let min_side = self.params.min_corner_distance_rate * length;
         for k in 0..4 {
             let (a, b) = (quad[k], quad[(k + 1) % 4]);
             if ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt() < min_side {
-                return None;
+                return false;
             }
         }
         let border = self.params.min_distance_to_border;
         let (w, h) = ((image.width - 1) as f64, (image.height - 1) as f64);
-        if quad.iter().any(|p| p[0] < border || p[1] < border || p[0] > w - border || p[1] > h - border) {
-            return None;
-        }
-        Some(quad)
+        !quad.iter().any(|p| p[0] < border || p[1] < border || p[0] > w - border || p[1] > h - border)
     }
 
     /// Refinement, bit sampling and lookup. Returns the perimeter and the detection.
