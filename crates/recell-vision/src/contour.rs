@@ -310,25 +310,21 @@ pub(crate) fn approx_polygon(
     }
 }
 
-/// Convex hull of `points` (Andrew's monotone chain), clockwise on screen
-/// (y down), without collinear points. `sorted` is a reusable buffer.
-pub(crate) fn convex_hull(points: &[(i32, i32)], sorted: &mut Vec<(i32, i32)>, hull: &mut Vec<[f64; 2]>) {
-    sorted.clear();
-    sorted.extend_from_slice(points);
+/// Convex hull of `points` (Andrew's monotone chain; sorts them), clockwise
+/// on screen (y down), without collinear points.
+pub(crate) fn convex_hull(sorted: &mut Vec<(i32, i32)>, hull: &mut Vec<[f64; 2]>) {
     sorted.sort_unstable();
     sorted.dedup();
     hull.clear();
     if sorted.len() < 3 {
         return;
     }
-    // Cross product of (b − a) × (c − b): positive for a clockwise turn on screen.
-    let turn = |a: [f64; 2], b: [f64; 2], c: [f64; 2]| (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0]);
     let to_f = |p: &(i32, i32)| [f64::from(p.0), f64::from(p.1)];
     // Upper chain left to right, then lower chain right to left: clockwise on screen.
     for pass in 0..2 {
         let floor = hull.len();
         let push = |p: [f64; 2], hull: &mut Vec<[f64; 2]>| {
-            while hull.len() >= floor + 2 && turn(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0 {
+            while hull.len() >= floor + 2 && area2(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0 {
                 hull.pop();
             }
             hull.push(p);
@@ -342,7 +338,7 @@ pub(crate) fn convex_hull(points: &[(i32, i32)], sorted: &mut Vec<(i32, i32)>, h
     }
 }
 
-/// Twice the area of the triangle `a b c`, signed (positive clockwise on screen).
+/// Twice the signed area of the triangle `a b c` (positive clockwise on screen).
 fn area2(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
     (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0])
 }
@@ -362,15 +358,16 @@ fn extend_to_meet(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> Option<
     (s >= 0.0 && t >= 0.0).then(|| [b[0] + s * u[0], b[1] + s * u[1]])
 }
 
-/// Reduces a convex polygon, clockwise on screen, to a quadrilateral by
-/// repeatedly taking the cheaper of two steps, by area: dropping a vertex
-/// (cuts off a spike, as a dark occluder joined to the border makes) or
-/// dropping a side by extending its neighbours until they meet (restores a
-/// corner that blur rounded). None when no step is possible.
-pub(crate) fn reduce_to_quad(poly: &mut Vec<[f64; 2]>) -> Option<[[f64; 2]; 4]> {
+/// Reduces a convex polygon, clockwise on screen, to a quadrilateral, one
+/// vertex at a time, taking the step that changes the area least. A step
+/// drops a vertex (cuts off a spike, as a dark occluder joined to the border
+/// makes) or, with `extend_sides`, drops a side by extending its two
+/// neighbours until they meet (restores a corner that an occluder or blur
+/// cut off). None when no step is possible.
+pub(crate) fn reduce_to_quad(poly: &mut Vec<[f64; 2]>, extend_sides: bool) -> Option<[[f64; 2]; 4]> {
     while poly.len() > 4 {
         let n = poly.len();
-        // (area change, index, Some(meeting point) for a dropped side)
+        // (area change, index, the meeting point when side i → i + 1 is dropped)
         let mut best: Option<(f64, usize, Option<[f64; 2]>)> = None;
         for i in 0..n {
             let (prev, here, next, after) = (poly[(i + n - 1) % n], poly[i], poly[(i + 1) % n], poly[(i + 2) % n]);
@@ -378,7 +375,7 @@ pub(crate) fn reduce_to_quad(poly: &mut Vec<[f64; 2]>) -> Option<[[f64; 2]; 4]> 
             if best.is_none_or(|b| cut < b.0) {
                 best = Some((cut, i, None));
             }
-            if let Some(q) = extend_to_meet(prev, here, next, after) {
+            if let Some(q) = extend_to_meet(prev, here, next, after).filter(|_| extend_sides) {
                 let added = area2(here, q, next).abs();
                 if best.is_none_or(|b| added < b.0) {
                     best = Some((added, i, Some(q)));
@@ -386,16 +383,11 @@ pub(crate) fn reduce_to_quad(poly: &mut Vec<[f64; 2]>) -> Option<[[f64; 2]; 4]> 
             }
         }
         let (_, i, meet) = best?;
-        match meet {
-            None => {
-                poly.remove(i);
-            }
-            Some(q) => {
-                // Side i → i + 1 replaced by the vertex q.
-                let j = (i + 1) % n;
-                poly[i] = q;
-                poly.remove(j);
-            }
+        if let Some(q) = meet {
+            poly[i] = q;
+            poly.remove((i + 1) % n);
+        } else {
+            poly.remove(i);
         }
     }
     (poly.len() == 4).then(|| [poly[0], poly[1], poly[2], poly[3]])
@@ -495,5 +487,29 @@ mod tests {
         assert!(trace_outer(&dark, w, h, (1, 1), 100, &mut contour));
         assert_eq!(contour, vec![(1, 1), (2, 2), (3, 3), (2, 2)]);
         assert!(!trace_outer(&dark, w, h, (1, 1), 2, &mut contour));
+    }
+
+    #[test]
+    fn a_hull_with_a_spike_reduces_to_its_square_and_a_cut_corner_is_restored() {
+        // A 20 × 20 square with a thin spike out of its top side, and points inside.
+        let mut points = vec![(0, 0), (20, 0), (20, 20), (0, 20), (9, -8), (11, -8), (5, 5), (15, 12)];
+        let mut hull = Vec::new();
+        convex_hull(&mut points, &mut hull);
+        assert_eq!(hull.len(), 6, "{hull:?}");
+        // Clockwise on screen: every turn positive.
+        assert!((0..6).all(|i| area2(hull[i], hull[(i + 1) % 6], hull[(i + 2) % 6]) > 0.0));
+        let quad = reduce_to_quad(&mut hull, false).expect("four corners");
+        let mut corners: Vec<_> = quad.iter().map(|p| (p[0] as i32, p[1] as i32)).collect();
+        corners.sort_unstable();
+        assert_eq!(corners, [(0, 0), (0, 20), (20, 0), (20, 20)]);
+        // The square with its top-right corner cut off by a 4-pixel chamfer.
+        let mut points = vec![(0, 0), (16, 0), (20, 4), (20, 20), (0, 20)];
+        convex_hull(&mut points, &mut hull);
+        let quad = reduce_to_quad(&mut hull, true).expect("four corners");
+        assert!(quad.iter().any(|p| (p[0] - 20.0).abs() < 1e-9 && p[1].abs() < 1e-9), "{quad:?}");
+        // Too few points for a hull.
+        let mut points = vec![(0, 0), (3, 3)];
+        convex_hull(&mut points, &mut hull);
+        assert!(hull.is_empty() && reduce_to_quad(&mut hull, true).is_none());
     }
 }

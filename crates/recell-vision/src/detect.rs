@@ -69,9 +69,10 @@ pub struct DetectorParams {
     /// that are then off by up to a cell.
     pub require_refinement: bool,
     /// When a contour's polygon is not a convex quadrilateral, try its
-    /// convex hull reduced to four corners (a spike cut off, a rounded
-    /// corner extended); the candidate must then pass the same refinement
-    /// and dictionary checks.
+    /// convex hull reduced to four corners: first by cutting off the
+    /// smallest triangles (a spike), and if that does not decode, also by
+    /// extending sides over cut-off corners. The candidate must pass the same
+    /// refinement and dictionary checks.
     pub hull_fallback: bool,
 }
 
@@ -260,9 +261,14 @@ impl Detector {
                 if length < min_perimeter || length > max_perimeter {
                     continue;
                 }
-                let Some(quad) = self.quad_from_contour(image, length) else { continue };
+                let Some((quad, from_hull)) = self.quad_from_contour(image, length) else { continue };
                 self.stats.quads += 1;
-                if let Some((perimeter, det)) = self.decode(image, &quad) {
+                let mut decoded = self.decode(image, &quad);
+                if decoded.is_none() && from_hull {
+                    // The hull again, now with cut-off corners restored.
+                    decoded = self.hull_quad(image, length, true).and_then(|q| self.decode(image, &q));
+                }
+                if let Some((perimeter, det)) = decoded {
                     self.stats.decoded += 1;
                     found.push((perimeter, det));
                 }
@@ -271,8 +277,9 @@ impl Detector {
         resolve_overlaps(found)
     }
 
-    /// Polygon approximation and the geometric filters.
-    fn quad_from_contour(&mut self, image: &GrayImage, length: f64) -> Option<[[f64; 2]; 4]> {
+    /// Polygon approximation and the geometric filters; true when the
+    /// quadrilateral comes from the hull fallback.
+    fn quad_from_contour(&mut self, image: &GrayImage, length: f64) -> Option<([[f64; 2]; 4], bool)> {
         let epsilon = self.params.polygon_accuracy_rate * length;
         contour::approx_polygon(&self.contour, epsilon, &mut self.stack, &mut self.keep);
         let retry = self.params.polygon_retry_accuracy_rate * length;
@@ -286,14 +293,23 @@ impl Detector {
                 *q = [f64::from(p.0), f64::from(p.1)];
             }
             if self.quad_passes(image, &quad, length) {
-                return Some(quad);
+                return Some((quad, false));
             }
         }
         if !self.params.hull_fallback {
             return None;
         }
-        contour::convex_hull(&self.contour, &mut self.sorted_points, &mut self.hull);
-        let quad = contour::reduce_to_quad(&mut self.hull)?;
+        self.hull_quad(image, length, false).map(|q| (q, true))
+    }
+
+    /// The convex hull of the polygon's vertices (within the tolerance of the
+    /// contour's hull, and a few points instead of the whole contour),
+    /// reduced to a quadrilateral that passes the geometric filters.
+    fn hull_quad(&mut self, image: &GrayImage, length: f64, extend_sides: bool) -> Option<[[f64; 2]; 4]> {
+        self.sorted_points.clear();
+        self.sorted_points.extend(self.keep.iter().map(|&i| self.contour[i]));
+        contour::convex_hull(&mut self.sorted_points, &mut self.hull);
+        let quad = contour::reduce_to_quad(&mut self.hull, extend_sides)?;
         self.quad_passes(image, &quad, length).then_some(quad)
     }
 
@@ -489,7 +505,8 @@ mod tests {
         (GrayImage::filled(w, h, 128), dark)
     }
 
-    fn quad_of(detector: &mut Detector, image: &GrayImage, dark: &[u8]) -> Option<[[f64; 2]; 4]> {
+    /// The quadrilateral of the first component and whether it came from the hull.
+    fn quad_of(detector: &mut Detector, image: &GrayImage, dark: &[u8]) -> Option<([[f64; 2]; 4], bool)> {
         let start =
             (0..dark.len()).find(|&i| dark[i] != 0).map(|i| ((i % image.width) as i32, (i / image.width) as i32));
         assert!(contour::trace_outer(dark, image.width, image.height, start?, 1000, &mut detector.contour));
@@ -502,20 +519,27 @@ mod tests {
         let (image, dark) = chamfered_square(4);
         let mut without = Detector::new(
             DictionaryName::Dict6x6_100,
-            DetectorParams { polygon_retry_accuracy_rate: 0.0, ..DetectorParams::default() },
+            DetectorParams { polygon_retry_accuracy_rate: 0.0, hull_fallback: false, ..DetectorParams::default() },
         )
         .unwrap();
         assert!(quad_of(&mut without, &image, &dark).is_none(), "the fine tolerance keeps the chamfer as a side");
         assert_eq!(without.keep.len(), 5);
-        let mut with = Detector::new(DictionaryName::Dict6x6_100, DetectorParams::default()).unwrap();
-        let quad = quad_of(&mut with, &image, &dark).expect("a quadrilateral");
+        let no_hull = DetectorParams { hull_fallback: false, ..DetectorParams::default() };
+        let mut with = Detector::new(DictionaryName::Dict6x6_100, no_hull).unwrap();
+        let (quad, from_hull) = quad_of(&mut with, &image, &dark).expect("a quadrilateral");
+        assert!(!from_hull);
         // Three corners exact, the cut one at an end of the chamfer.
         for (corner, want) in quad.iter().zip([[15.0, 15.0], [40.0, 15.0], [40.0, 40.0], [15.0, 40.0]]) {
             let err = ((corner[0] - want[0]).powi(2) + (corner[1] - want[1]).powi(2)).sqrt();
             assert!(err <= 4.0 + 1e-9, "{quad:?}");
         }
-        // A large cut is a real fifth side: no quadrilateral either way.
+        // A large cut is a real fifth side: no quadrilateral from the polygon.
         let (image, dark) = chamfered_square(12);
         assert!(quad_of(&mut with, &image, &dark).is_none());
+        // The hull fallback cuts the smaller corner triangle off instead;
+        // refinement and the dictionary then decide.
+        let mut fallback = Detector::new(DictionaryName::Dict6x6_100, DetectorParams::default()).unwrap();
+        let (_, from_hull) = quad_of(&mut fallback, &image, &dark).expect("a quadrilateral from the hull");
+        assert!(from_hull);
     }
 }
