@@ -393,6 +393,43 @@ pub(crate) fn reduce_to_quad(poly: &mut Vec<[f64; 2]>, extend_sides: bool) -> Op
     (poly.len() == 4).then(|| [poly[0], poly[1], poly[2], poly[3]])
 }
 
+/// The share of the quadrilateral's perimeter that the closed contour runs
+/// along: the length of the contour steps with both ends within the
+/// tolerance of a side (`tolerance_rate` of the perimeter, at least
+/// `min_tolerance_px`), over the perimeter.
+pub(crate) fn side_coverage(
+    contour: &[(i32, i32)],
+    quad: &[[f64; 2]; 4],
+    tolerance_rate: f64,
+    min_tolerance_px: f64,
+) -> f64 {
+    let perimeter: f64 = (0..4)
+        .map(|k| ((quad[k][0] - quad[(k + 1) % 4][0]).powi(2) + (quad[k][1] - quad[(k + 1) % 4][1]).powi(2)).sqrt())
+        .sum();
+    let tolerance = (tolerance_rate * perimeter).max(min_tolerance_px);
+    let near = |p: (i32, i32)| {
+        let (x, y) = (f64::from(p.0), f64::from(p.1));
+        (0..4).any(|k| {
+            let (a, b) = (quad[k], quad[(k + 1) % 4]);
+            let (ux, uy) = (b[0] - a[0], b[1] - a[1]);
+            let len2 = (ux * ux + uy * uy).max(1e-12);
+            let t = (((x - a[0]) * ux + (y - a[1]) * uy) / len2).clamp(0.0, 1.0);
+            (a[0] + t * ux - x).powi(2) + (a[1] + t * uy - y).powi(2) <= tolerance * tolerance
+        })
+    };
+    let Some(&last) = contour.last() else { return 0.0 };
+    let mut covered = 0.0;
+    let (mut prev, mut prev_near) = (last, near(last));
+    for &p in contour {
+        let here = near(p);
+        if here && prev_near {
+            covered += if p.0 != prev.0 && p.1 != prev.1 { std::f64::consts::SQRT_2 } else { 1.0 };
+        }
+        (prev, prev_near) = (p, here);
+    }
+    covered / perimeter.max(1e-12)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -511,5 +548,25 @@ mod tests {
         let mut points = vec![(0, 0), (3, 3)];
         convex_hull(&mut points, &mut hull);
         assert!(hull.is_empty() && reduce_to_quad(&mut hull, true).is_none());
+    }
+
+    #[test]
+    fn a_square_outline_covers_its_quadrilateral_and_a_circle_does_not() {
+        let quad = [[0.0, 0.0], [20.0, 0.0], [20.0, 20.0], [0.0, 20.0]];
+        let mut square = Vec::new();
+        square.extend((0..20).map(|x| (x, 0)));
+        square.extend((0..20).map(|y| (20, y)));
+        square.extend((0..20).map(|x| (20 - x, 20)));
+        square.extend((0..20).map(|y| (0, 20 - y)));
+        assert!(side_coverage(&square, &quad, 0.01, 1.5) > 0.99);
+        // A circle through the four corners runs along the sides only near them.
+        let circle: Vec<(i32, i32)> = (0..120)
+            .map(|k| {
+                let a = k as f64 * std::f64::consts::TAU / 120.0;
+                ((10.0 + 14.142 * a.cos()).round() as i32, (10.0 + 14.142 * a.sin()).round() as i32)
+            })
+            .collect();
+        assert!(side_coverage(&circle, &quad, 0.01, 1.5) < 0.5);
+        assert_eq!(side_coverage(&[], &quad, 0.01, 1.5), 0.0);
     }
 }

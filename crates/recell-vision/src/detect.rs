@@ -27,6 +27,13 @@ use crate::{GrayImage, VisionError};
 /// along each side that must lie on its fitted straight line.
 const MIN_ON_EDGE: f64 = 0.6;
 
+/// For the hull fallback: the least share of the quadrilateral's perimeter
+/// the contour must run along (within 1.5 px or 1 % of the perimeter). A
+/// marker's outline with a spike or a cut keeps most of it; the hull of a
+/// rounded blob, a letter or an L-shaped bit cluster does not, and is
+/// dropped before refinement.
+const MIN_HULL_SIDE_COVERAGE: f64 = 0.75;
+
 /// Detector thresholds. The defaults follow OpenCV's `DetectorParameters`
 /// where the meaning is the same, and are stricter where a false positive
 /// would cost more than a missed far marker.
@@ -310,7 +317,9 @@ impl Detector {
         self.sorted_points.extend(self.keep.iter().map(|&i| self.contour[i]));
         contour::convex_hull(&mut self.sorted_points, &mut self.hull);
         let quad = contour::reduce_to_quad(&mut self.hull, extend_sides)?;
-        self.quad_passes(image, &quad, length).then_some(quad)
+        (self.quad_passes(image, &quad, length)
+            && contour::side_coverage(&self.contour, &quad, 0.01, 1.5) >= MIN_HULL_SIDE_COVERAGE)
+            .then_some(quad)
     }
 
     /// Convex, clockwise, long enough sides, away from the image border.
