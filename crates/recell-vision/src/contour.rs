@@ -363,8 +363,10 @@ fn extend_to_meet(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> Option<
 /// drops a vertex (cuts off a spike, as a dark occluder joined to the border
 /// makes) or, with `extend_sides`, drops a side by extending its two
 /// neighbours until they meet (restores a corner that an occluder or blur
-/// cut off). None when no step is possible.
-pub(crate) fn reduce_to_quad(poly: &mut Vec<[f64; 2]>, extend_sides: bool) -> Option<[[f64; 2]; 4]> {
+/// cut off). Returns the corners and the area the steps cut off or added,
+/// in all; None when no step is possible.
+pub(crate) fn reduce_to_quad(poly: &mut Vec<[f64; 2]>, extend_sides: bool) -> Option<([[f64; 2]; 4], f64)> {
+    let mut changed = 0.0;
     while poly.len() > 4 {
         let n = poly.len();
         // (area change, index, the meeting point when side i → i + 1 is dropped)
@@ -382,7 +384,8 @@ pub(crate) fn reduce_to_quad(poly: &mut Vec<[f64; 2]>, extend_sides: bool) -> Op
                 }
             }
         }
-        let (_, i, meet) = best?;
+        let (change, i, meet) = best?;
+        changed += 0.5 * change;
         if let Some(q) = meet {
             poly[i] = q;
             poly.remove((i + 1) % n);
@@ -390,7 +393,7 @@ pub(crate) fn reduce_to_quad(poly: &mut Vec<[f64; 2]>, extend_sides: bool) -> Op
             poly.remove(i);
         }
     }
-    (poly.len() == 4).then(|| [poly[0], poly[1], poly[2], poly[3]])
+    (poly.len() == 4).then(|| ([poly[0], poly[1], poly[2], poly[3]], changed))
 }
 
 /// The share of the quadrilateral's perimeter that the closed contour runs
@@ -535,14 +538,17 @@ mod tests {
         assert_eq!(hull.len(), 6, "{hull:?}");
         // Clockwise on screen: every turn positive.
         assert!((0..6).all(|i| area2(hull[i], hull[(i + 1) % 6], hull[(i + 2) % 6]) > 0.0));
-        let quad = reduce_to_quad(&mut hull, false).expect("four corners");
+        let (quad, changed) = reduce_to_quad(&mut hull, false).expect("four corners");
+        // The spike's two triangles: (0,0)-(9,-8)-(11,-8) and (0,0)-(11,-8)-(20,0).
+        assert!((changed - (8.0 + 80.0)).abs() < 1e-9, "{changed}");
         let mut corners: Vec<_> = quad.iter().map(|p| (p[0] as i32, p[1] as i32)).collect();
         corners.sort_unstable();
         assert_eq!(corners, [(0, 0), (0, 20), (20, 0), (20, 20)]);
         // The square with its top-right corner cut off by a 4-pixel chamfer.
         let mut points = vec![(0, 0), (16, 0), (20, 4), (20, 20), (0, 20)];
         convex_hull(&mut points, &mut hull);
-        let quad = reduce_to_quad(&mut hull, true).expect("four corners");
+        let (quad, changed) = reduce_to_quad(&mut hull, true).expect("four corners");
+        assert!((changed - 8.0).abs() < 1e-9, "{changed}");
         assert!(quad.iter().any(|p| (p[0] - 20.0).abs() < 1e-9 && p[1].abs() < 1e-9), "{quad:?}");
         // Too few points for a hull.
         let mut points = vec![(0, 0), (3, 3)];

@@ -34,6 +34,18 @@ const MIN_ON_EDGE: f64 = 0.6;
 /// dropped before refinement.
 const MIN_HULL_SIDE_COVERAGE: f64 = 0.75;
 
+/// For the hull fallback: the most area, as a share of the quadrilateral's,
+/// that reducing the hull may cut off or add. A bar's spike a cell and a
+/// half long cuts off up to 9 % (its tip's triangle with the two corners),
+/// a rounded corner less; overlapping rectangles of clutter more.
+const MAX_HULL_AREA_CHANGE: f64 = 0.12;
+
+/// The hull fallback multiplies the candidates; it is used only with a
+/// dictionary where a random code lands within the correction radius of a
+/// marker (any rotation) with at most this chance (DICT_6X6_100: 4.5e-5;
+/// DICT_4X4_50: 3e-3, so no fallback there).
+const MAX_HULL_FALSE_MATCH: f64 = 1e-4;
+
 /// Detector thresholds. The defaults follow OpenCV's `DetectorParameters`
 /// where the meaning is the same, and are stricter where a false positive
 /// would cost more than a missed far marker.
@@ -79,7 +91,8 @@ pub struct DetectorParams {
     /// convex hull reduced to four corners: first by cutting off the
     /// smallest triangles (a spike), and if that does not decode, also by
     /// extending sides over cut-off corners. The candidate must pass the same
-    /// refinement and dictionary checks.
+    /// refinement and dictionary checks. Used only with dictionaries whose
+    /// codes a random pattern matches rarely (see [`Detector::uses_hull_fallback`]).
     pub hull_fallback: bool,
 }
 
@@ -183,6 +196,8 @@ pub struct Detector {
     refine: RefineBuffers,
     cells: Vec<f64>,
     sorted_cells: Vec<f64>,
+    /// `hull_fallback`, and the dictionary strong enough for it.
+    hull_enabled: bool,
     /// What the last call found at each stage.
     pub stats: DetectStats,
 }
@@ -196,6 +211,8 @@ impl Detector {
     /// A detector for any dictionary (one read from a file, say) with checked parameters.
     pub fn with_dictionary(dictionary: Arc<Dictionary>, params: DetectorParams) -> Result<Self, VisionError> {
         params.validate()?;
+        let max_errors = (f64::from(dictionary.max_correction_bits) * params.error_correction_rate).floor() as u32;
+        let hull_enabled = params.hull_fallback && false_match_chance(&dictionary, max_errors) <= MAX_HULL_FALSE_MATCH;
         Ok(Self {
             dictionary,
             params,
@@ -211,6 +228,7 @@ impl Detector {
             refine: RefineBuffers::default(),
             cells: Vec::new(),
             sorted_cells: Vec::new(),
+            hull_enabled,
             stats: DetectStats::default(),
         })
     }
@@ -223,6 +241,13 @@ impl Detector {
     /// The detector's thresholds.
     pub fn params(&self) -> &DetectorParams {
         &self.params
+    }
+
+    /// Whether the hull fallback runs: asked for, and the dictionary's codes
+    /// are far enough apart that a random pattern matches one with a chance
+    /// of at most 1e-4.
+    pub fn uses_hull_fallback(&self) -> bool {
+        self.hull_enabled
     }
 
     /// Detects markers, sorted by id.
@@ -303,7 +328,7 @@ impl Detector {
                 return Some((quad, false));
             }
         }
-        if !self.params.hull_fallback {
+        if !self.hull_enabled {
             return None;
         }
         self.hull_quad(image, length, false).map(|q| (q, true))
@@ -316,8 +341,10 @@ impl Detector {
         self.sorted_points.clear();
         self.sorted_points.extend(self.keep.iter().map(|&i| self.contour[i]));
         contour::convex_hull(&mut self.sorted_points, &mut self.hull);
-        let quad = contour::reduce_to_quad(&mut self.hull, extend_sides)?;
-        (self.quad_passes(image, &quad, length)
+        let (quad, changed) = contour::reduce_to_quad(&mut self.hull, extend_sides)?;
+        let area = 0.5 * (0..4).map(|k| contour_cross(quad[k], quad[(k + 1) % 4])).sum::<f64>();
+        (changed <= MAX_HULL_AREA_CHANGE * area
+            && self.quad_passes(image, &quad, length)
             && contour::side_coverage(&self.contour, &quad, 0.01, 1.5) >= MIN_HULL_SIDE_COVERAGE)
             .then_some(quad)
     }
@@ -423,6 +450,24 @@ impl Detector {
         let ordered = [corners[r % 4], corners[(r + 1) % 4], corners[(r + 2) % 4], corners[(r + 3) % 4]];
         Some((perimeter, Detection { id: found.id, corners: ordered, bit_errors: found.bit_errors }))
     }
+}
+
+/// The chance that a uniformly random code of the dictionary's size lies
+/// within `max_errors` bits of one of its markers in one of four rotations.
+fn false_match_chance(dictionary: &Dictionary, max_errors: u32) -> f64 {
+    let bits = (dictionary.marker_size * dictionary.marker_size) as u32;
+    // Σ_{k ≤ max_errors} C(bits, k)
+    let (mut ball, mut term) = (0.0, 1.0);
+    for k in 0..=max_errors.min(bits) {
+        ball += term;
+        term *= f64::from(bits - k) / f64::from(k + 1);
+    }
+    (4 * dictionary.len()) as f64 * ball / 2f64.powi(bits as i32)
+}
+
+/// The cross product `a × b`, a term of the shoelace area.
+fn contour_cross(a: [f64; 2], b: [f64; 2]) -> f64 {
+    a[0] * b[1] - a[1] * b[0]
 }
 
 /// Otsu's threshold over a small set of values (the cell means); `sorted`
@@ -545,10 +590,25 @@ mod tests {
         // A large cut is a real fifth side: no quadrilateral from the polygon.
         let (image, dark) = chamfered_square(12);
         assert!(quad_of(&mut with, &image, &dark).is_none());
-        // The hull fallback cuts the smaller corner triangle off instead;
-        // refinement and the dictionary then decide.
+        // Nor from the hull: reducing it would change too much of the area.
         let mut fallback = Detector::new(DictionaryName::Dict6x6_100, DetectorParams::default()).unwrap();
-        let (_, from_hull) = quad_of(&mut fallback, &image, &dark).expect("a quadrilateral from the hull");
-        assert!(from_hull);
+        assert!(quad_of(&mut fallback, &image, &dark).is_none());
+        // A small cut the hull fallback does restore.
+        let (image, dark) = chamfered_square(3);
+        let (_, from_hull) = quad_of(&mut fallback, &image, &dark).expect("a quadrilateral");
+        assert!(!from_hull, "the polygon retry handles a small cut first");
+    }
+
+    #[test]
+    fn the_hull_fallback_runs_only_with_a_dictionary_random_codes_rarely_match() {
+        let strong = Detector::new(DictionaryName::Dict6x6_100, DetectorParams::default()).unwrap();
+        assert!(strong.uses_hull_fallback());
+        let weak = Detector::new(DictionaryName::Dict4x4_50, DetectorParams::default()).unwrap();
+        assert!(!weak.uses_hull_fallback());
+        let off = DetectorParams { hull_fallback: false, ..DetectorParams::default() };
+        assert!(!Detector::new(DictionaryName::Dict6x6_100, off).unwrap().uses_hull_fallback());
+        // 400 codes, balls of 1 + 36 + 630 + 7140 codes, in 2^36.
+        let chance = false_match_chance(DictionaryName::Dict6x6_100.dictionary(), 3);
+        assert!((chance - 400.0 * 7807.0 / 2f64.powi(36)).abs() < 1e-12, "{chance}");
     }
 }
