@@ -310,6 +310,129 @@ pub(crate) fn approx_polygon(
     }
 }
 
+/// Convex hull of `points` (Andrew's monotone chain; sorts them), clockwise
+/// on screen (y down), without collinear points.
+pub(crate) fn convex_hull(sorted: &mut Vec<(i32, i32)>, hull: &mut Vec<[f64; 2]>) {
+    sorted.sort_unstable();
+    sorted.dedup();
+    hull.clear();
+    if sorted.len() < 3 {
+        return;
+    }
+    let to_f = |p: &(i32, i32)| [f64::from(p.0), f64::from(p.1)];
+    // Upper chain left to right, then lower chain right to left: clockwise on screen.
+    for pass in 0..2 {
+        let floor = hull.len();
+        let push = |p: [f64; 2], hull: &mut Vec<[f64; 2]>| {
+            while hull.len() >= floor + 2 && area2(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0 {
+                hull.pop();
+            }
+            hull.push(p);
+        };
+        if pass == 0 {
+            sorted.iter().for_each(|p| push(to_f(p), hull));
+        } else {
+            sorted.iter().rev().for_each(|p| push(to_f(p), hull));
+        }
+        hull.pop();
+    }
+}
+
+/// Twice the signed area of the triangle `a b c` (positive clockwise on screen).
+fn area2(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
+    (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0])
+}
+
+/// Where the line through `a`, `b` meets the line through `c`, `d`, when the
+/// meeting point lies beyond `b` (seen from `a`) and beyond `c` (seen from `d`).
+fn extend_to_meet(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> Option<[f64; 2]> {
+    let (u, v) = ([b[0] - a[0], b[1] - a[1]], [c[0] - d[0], c[1] - d[1]]);
+    let det = u[0] * v[1] - u[1] * v[0];
+    if det.abs() < 1e-12 {
+        return None;
+    }
+    // b + s·u = c + t·v
+    let (wx, wy) = (c[0] - b[0], c[1] - b[1]);
+    let s = (wx * v[1] - wy * v[0]) / det;
+    let t = (wx * u[1] - wy * u[0]) / det;
+    (s >= 0.0 && t >= 0.0).then(|| [b[0] + s * u[0], b[1] + s * u[1]])
+}
+
+/// Reduces a convex polygon, clockwise on screen, to a quadrilateral, one
+/// vertex at a time, taking the step that changes the area least. A step
+/// drops a vertex (cuts off a spike, as a dark occluder joined to the border
+/// makes) or, with `extend_sides`, drops a side by extending its two
+/// neighbours until they meet (restores a corner that an occluder or blur
+/// cut off). Returns the corners and the area the steps cut off or added,
+/// in all; None when no step is possible.
+pub(crate) fn reduce_to_quad(poly: &mut Vec<[f64; 2]>, extend_sides: bool) -> Option<([[f64; 2]; 4], f64)> {
+    let mut changed = 0.0;
+    while poly.len() > 4 {
+        let n = poly.len();
+        // (area change, index, the meeting point when side i → i + 1 is dropped)
+        let mut best: Option<(f64, usize, Option<[f64; 2]>)> = None;
+        for i in 0..n {
+            let (prev, here, next, after) = (poly[(i + n - 1) % n], poly[i], poly[(i + 1) % n], poly[(i + 2) % n]);
+            let cut = area2(prev, here, next).abs();
+            if best.is_none_or(|b| cut < b.0) {
+                best = Some((cut, i, None));
+            }
+            if let Some(q) = extend_to_meet(prev, here, next, after).filter(|_| extend_sides) {
+                let added = area2(here, q, next).abs();
+                if best.is_none_or(|b| added < b.0) {
+                    best = Some((added, i, Some(q)));
+                }
+            }
+        }
+        let (change, i, meet) = best?;
+        changed += 0.5 * change;
+        if let Some(q) = meet {
+            poly[i] = q;
+            poly.remove((i + 1) % n);
+        } else {
+            poly.remove(i);
+        }
+    }
+    (poly.len() == 4).then(|| ([poly[0], poly[1], poly[2], poly[3]], changed))
+}
+
+/// The share of the quadrilateral's perimeter that the closed contour runs
+/// along: the length of the contour steps with both ends within the
+/// tolerance of a side (`tolerance_rate` of the perimeter, at least
+/// `min_tolerance_px`), over the perimeter.
+pub(crate) fn side_coverage(
+    contour: &[(i32, i32)],
+    quad: &[[f64; 2]; 4],
+    tolerance_rate: f64,
+    min_tolerance_px: f64,
+) -> f64 {
+    let perimeter: f64 = (0..4)
+        .map(|k| ((quad[k][0] - quad[(k + 1) % 4][0]).powi(2) + (quad[k][1] - quad[(k + 1) % 4][1]).powi(2)).sqrt())
+        .sum();
+    let tolerance = (tolerance_rate * perimeter).max(min_tolerance_px);
+    let near = |p: (i32, i32)| {
+        let (x, y) = (f64::from(p.0), f64::from(p.1));
+        (0..4).any(|k| {
+            let (a, b) = (quad[k], quad[(k + 1) % 4]);
+            let (ux, uy) = (b[0] - a[0], b[1] - a[1]);
+            let len2 = (ux * ux + uy * uy).max(1e-12);
+            let t = (((x - a[0]) * ux + (y - a[1]) * uy) / len2).clamp(0.0, 1.0);
+            (a[0] + t * ux - x).powi(2) + (a[1] + t * uy - y).powi(2) <= tolerance * tolerance
+        })
+    };
+    let Some(&last) = contour.last() else { return 0.0 };
+    let mut covered = 0.0;
+    let (mut prev, mut prev_near) = (last, near(last));
+    for &p in contour {
+        let here = near(p);
+        if here && prev_near {
+            covered += if p.0 != prev.0 && p.1 != prev.1 { std::f64::consts::SQRT_2 } else { 1.0 };
+        }
+        (prev, prev_near) = (p, here);
+    }
+    covered / perimeter.max(1e-12)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -404,5 +527,52 @@ mod tests {
         assert!(trace_outer(&dark, w, h, (1, 1), 100, &mut contour));
         assert_eq!(contour, vec![(1, 1), (2, 2), (3, 3), (2, 2)]);
         assert!(!trace_outer(&dark, w, h, (1, 1), 2, &mut contour));
+    }
+
+    #[test]
+    fn a_hull_with_a_spike_reduces_to_its_square_and_a_cut_corner_is_restored() {
+        // A 20 × 20 square with a thin spike out of its top side, and points inside.
+        let mut points = vec![(0, 0), (20, 0), (20, 20), (0, 20), (9, -8), (11, -8), (5, 5), (15, 12)];
+        let mut hull = Vec::new();
+        convex_hull(&mut points, &mut hull);
+        assert_eq!(hull.len(), 6, "{hull:?}");
+        // Clockwise on screen: every turn positive.
+        assert!((0..6).all(|i| area2(hull[i], hull[(i + 1) % 6], hull[(i + 2) % 6]) > 0.0));
+        let (quad, changed) = reduce_to_quad(&mut hull, false).expect("four corners");
+        // The spike's two triangles: (0,0)-(9,-8)-(11,-8) and (0,0)-(11,-8)-(20,0).
+        assert!((changed - (8.0 + 80.0)).abs() < 1e-9, "{changed}");
+        let mut corners: Vec<_> = quad.iter().map(|p| (p[0] as i32, p[1] as i32)).collect();
+        corners.sort_unstable();
+        assert_eq!(corners, [(0, 0), (0, 20), (20, 0), (20, 20)]);
+        // The square with its top-right corner cut off by a 4-pixel chamfer.
+        let mut points = vec![(0, 0), (16, 0), (20, 4), (20, 20), (0, 20)];
+        convex_hull(&mut points, &mut hull);
+        let (quad, changed) = reduce_to_quad(&mut hull, true).expect("four corners");
+        assert!((changed - 8.0).abs() < 1e-9, "{changed}");
+        assert!(quad.iter().any(|p| (p[0] - 20.0).abs() < 1e-9 && p[1].abs() < 1e-9), "{quad:?}");
+        // Too few points for a hull.
+        let mut points = vec![(0, 0), (3, 3)];
+        convex_hull(&mut points, &mut hull);
+        assert!(hull.is_empty() && reduce_to_quad(&mut hull, true).is_none());
+    }
+
+    #[test]
+    fn a_square_outline_covers_its_quadrilateral_and_a_circle_does_not() {
+        let quad = [[0.0, 0.0], [20.0, 0.0], [20.0, 20.0], [0.0, 20.0]];
+        let mut square = Vec::new();
+        square.extend((0..20).map(|x| (x, 0)));
+        square.extend((0..20).map(|y| (20, y)));
+        square.extend((0..20).map(|x| (20 - x, 20)));
+        square.extend((0..20).map(|y| (0, 20 - y)));
+        assert!(side_coverage(&square, &quad, 0.01, 1.5) > 0.99);
+        // A circle through the four corners runs along the sides only near them.
+        let circle: Vec<(i32, i32)> = (0..120)
+            .map(|k| {
+                let a = k as f64 * std::f64::consts::TAU / 120.0;
+                ((10.0 + 14.142 * a.cos()).round() as i32, (10.0 + 14.142 * a.sin()).round() as i32)
+            })
+            .collect();
+        assert!(side_coverage(&circle, &quad, 0.01, 1.5) < 0.5);
+        assert_eq!(side_coverage(&[], &quad, 0.01, 1.5), 0.0);
     }
 }

@@ -3,7 +3,9 @@
 //! 1. Adaptive mean threshold (dark = below the local mean by a constant).
 //! 2. 8-connected dark components, filtered by size; outer border traced.
 //! 3. Douglas–Peucker polygon; keep convex quadrilaterals with long enough
-//!    sides, away from the image border.
+//!    sides, away from the image border. A contour whose polygon is not one
+//!    (an occluder crossing the border, corners smeared by motion blur) is
+//!    tried again as its convex hull reduced to four corners.
 //! 4. Sub-pixel corners by edge-line fitting (see `refine`).
 //! 5. Perspective removal: a homography from the marker grid to the image;
 //!    each cell's centre region (a margin ignored) is averaged.
@@ -24,6 +26,25 @@ use crate::{GrayImage, VisionError};
 /// With `require_refinement`: the least fraction of the edge points found
 /// along each side that must lie on its fitted straight line.
 const MIN_ON_EDGE: f64 = 0.6;
+
+/// For the hull fallback: the least share of the quadrilateral's perimeter
+/// the contour must run along (within 1.5 px or 1 % of the perimeter). A
+/// marker's outline with a spike or a cut keeps most of it; the hull of a
+/// rounded blob, a letter or an L-shaped bit cluster does not, and is
+/// dropped before refinement.
+const MIN_HULL_SIDE_COVERAGE: f64 = 0.75;
+
+/// For the hull fallback: the most area, as a share of the quadrilateral's,
+/// that reducing the hull may cut off or add. A bar's spike a cell and a
+/// half long cuts off up to 9 % (its tip's triangle with the two corners),
+/// a rounded corner less; overlapping rectangles of clutter more.
+const MAX_HULL_AREA_CHANGE: f64 = 0.12;
+
+/// The hull fallback multiplies the candidates; it is used only with a
+/// dictionary where a random code lands within the correction radius of a
+/// marker (any rotation) with at most this chance (DICT_6X6_100: 4.5e-5;
+/// DICT_4X4_50: 3e-3, so no fallback there).
+const MAX_HULL_FALSE_MATCH: f64 = 1e-4;
 
 /// Detector thresholds. The defaults follow OpenCV's `DetectorParameters`
 /// where the meaning is the same, and are stricter where a false positive
@@ -66,6 +87,13 @@ pub struct DetectorParams {
     /// edge bends the side), instead of keeping corners
     /// that are then off by up to a cell.
     pub require_refinement: bool,
+    /// When a contour's polygon is not a convex quadrilateral, try its
+    /// convex hull reduced to four corners: first by cutting off the
+    /// smallest triangles (a spike), and if that does not decode, also by
+    /// extending sides over cut-off corners. The candidate must pass the same
+    /// refinement and dictionary checks. Used only with dictionaries whose
+    /// codes a random pattern matches rarely (see [`Detector::uses_hull_fallback`]).
+    pub hull_fallback: bool,
 }
 
 impl Default for DetectorParams {
@@ -85,6 +113,7 @@ impl Default for DetectorParams {
             cell_margin: 0.13,
             refine_corners: true,
             require_refinement: true,
+            hull_fallback: true,
         }
     }
 }
@@ -162,9 +191,13 @@ pub struct Detector {
     contour: Vec<(i32, i32)>,
     stack: Vec<(usize, usize)>,
     keep: Vec<usize>,
+    sorted_points: Vec<(i32, i32)>,
+    hull: Vec<[f64; 2]>,
     refine: RefineBuffers,
     cells: Vec<f64>,
     sorted_cells: Vec<f64>,
+    /// `hull_fallback`, and the dictionary strong enough for it.
+    hull_enabled: bool,
     /// What the last call found at each stage.
     pub stats: DetectStats,
 }
@@ -178,6 +211,8 @@ impl Detector {
     /// A detector for any dictionary (one read from a file, say) with checked parameters.
     pub fn with_dictionary(dictionary: Arc<Dictionary>, params: DetectorParams) -> Result<Self, VisionError> {
         params.validate()?;
+        let max_errors = (f64::from(dictionary.max_correction_bits) * params.error_correction_rate).floor() as u32;
+        let hull_enabled = params.hull_fallback && false_match_chance(&dictionary, max_errors) <= MAX_HULL_FALSE_MATCH;
         Ok(Self {
             dictionary,
             params,
@@ -188,9 +223,12 @@ impl Detector {
             contour: Vec::new(),
             stack: Vec::new(),
             keep: Vec::new(),
+            sorted_points: Vec::new(),
+            hull: Vec::new(),
             refine: RefineBuffers::default(),
             cells: Vec::new(),
             sorted_cells: Vec::new(),
+            hull_enabled,
             stats: DetectStats::default(),
         })
     }
@@ -203,6 +241,13 @@ impl Detector {
     /// The detector's thresholds.
     pub fn params(&self) -> &DetectorParams {
         &self.params
+    }
+
+    /// Whether the hull fallback runs: asked for, and the dictionary's codes
+    /// are far enough apart that a random pattern matches one with a chance
+    /// of at most 1e-4.
+    pub fn uses_hull_fallback(&self) -> bool {
+        self.hull_enabled
     }
 
     /// Detects markers, sorted by id.
@@ -248,9 +293,14 @@ impl Detector {
                 if length < min_perimeter || length > max_perimeter {
                     continue;
                 }
-                let Some(quad) = self.quad_from_contour(image, length) else { continue };
+                let Some((quad, from_hull)) = self.quad_from_contour(image, length) else { continue };
                 self.stats.quads += 1;
-                if let Some((perimeter, det)) = self.decode(image, &quad) {
+                let mut decoded = self.decode(image, &quad);
+                if decoded.is_none() && from_hull {
+                    // The hull again, now with cut-off corners restored.
+                    decoded = self.hull_quad(image, length, true).and_then(|q| self.decode(image, &q));
+                }
+                if let Some((perimeter, det)) = decoded {
                     self.stats.decoded += 1;
                     found.push((perimeter, det));
                 }
@@ -259,43 +309,66 @@ impl Detector {
         resolve_overlaps(found)
     }
 
-    /// Polygon approximation and the geometric filters.
-    fn quad_from_contour(&mut self, image: &GrayImage, length: f64) -> Option<[[f64; 2]; 4]> {
+    /// Polygon approximation and the geometric filters; true when the
+    /// quadrilateral comes from the hull fallback.
+    fn quad_from_contour(&mut self, image: &GrayImage, length: f64) -> Option<([[f64; 2]; 4], bool)> {
         let epsilon = self.params.polygon_accuracy_rate * length;
         contour::approx_polygon(&self.contour, epsilon, &mut self.stack, &mut self.keep);
         let retry = self.params.polygon_retry_accuracy_rate * length;
         if (5..=6).contains(&self.keep.len()) && retry > epsilon {
             contour::approx_polygon(&self.contour, retry, &mut self.stack, &mut self.keep);
         }
-        if self.keep.len() != 4 {
+        let mut quad = [[0.0; 2]; 4];
+        if self.keep.len() == 4 {
+            for (q, &i) in quad.iter_mut().zip(&self.keep) {
+                let p = self.contour[i];
+                *q = [f64::from(p.0), f64::from(p.1)];
+            }
+            if self.quad_passes(image, &quad, length) {
+                return Some((quad, false));
+            }
+        }
+        if !self.hull_enabled {
             return None;
         }
-        let mut quad = [[0.0; 2]; 4];
-        for (q, &i) in quad.iter_mut().zip(&self.keep) {
-            let p = self.contour[i];
-            *q = [f64::from(p.0), f64::from(p.1)];
-        }
+        self.hull_quad(image, length, false).map(|q| (q, true))
+    }
+
+    /// The convex hull of the polygon's vertices (within the tolerance of the
+    /// contour's hull, and a few points instead of the whole contour),
+    /// reduced to a quadrilateral that passes the geometric filters.
+    fn hull_quad(&mut self, image: &GrayImage, length: f64, extend_sides: bool) -> Option<[[f64; 2]; 4]> {
+        self.sorted_points.clear();
+        self.sorted_points.extend(self.keep.iter().map(|&i| self.contour[i]));
+        contour::convex_hull(&mut self.sorted_points, &mut self.hull);
+        let (quad, changed) = contour::reduce_to_quad(&mut self.hull, extend_sides)?;
+        let area = 0.5 * (0..4).map(|k| contour_cross(quad[k], quad[(k + 1) % 4])).sum::<f64>();
+        (changed <= MAX_HULL_AREA_CHANGE * area
+            && self.quad_passes(image, &quad, length)
+            && contour::side_coverage(&self.contour, &quad, 0.01, 1.5) >= MIN_HULL_SIDE_COVERAGE)
+            .then_some(quad)
+    }
+
+    /// Convex, clockwise, long enough sides, away from the image border.
+    fn quad_passes(&self, image: &GrayImage, quad: &[[f64; 2]; 4], length: f64) -> bool {
         // Convex and clockwise on screen (y down): every turn has a positive cross product.
         for k in 0..4 {
             let (a, b, c) = (quad[k], quad[(k + 1) % 4], quad[(k + 2) % 4]);
             let cross = (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0]);
             if cross <= 0.0 {
-                return None;
+                return false;
             }
         }
         let min_side = self.params.min_corner_distance_rate * length;
         for k in 0..4 {
             let (a, b) = (quad[k], quad[(k + 1) % 4]);
             if ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt() < min_side {
-                return None;
+                return false;
             }
         }
         let border = self.params.min_distance_to_border;
         let (w, h) = ((image.width - 1) as f64, (image.height - 1) as f64);
-        if quad.iter().any(|p| p[0] < border || p[1] < border || p[0] > w - border || p[1] > h - border) {
-            return None;
-        }
-        Some(quad)
+        !quad.iter().any(|p| p[0] < border || p[1] < border || p[0] > w - border || p[1] > h - border)
     }
 
     /// Refinement, bit sampling and lookup. Returns the perimeter and the detection.
@@ -377,6 +450,24 @@ impl Detector {
         let ordered = [corners[r % 4], corners[(r + 1) % 4], corners[(r + 2) % 4], corners[(r + 3) % 4]];
         Some((perimeter, Detection { id: found.id, corners: ordered, bit_errors: found.bit_errors }))
     }
+}
+
+/// The chance that a uniformly random code of the dictionary's size lies
+/// within `max_errors` bits of one of its markers in one of four rotations.
+fn false_match_chance(dictionary: &Dictionary, max_errors: u32) -> f64 {
+    let bits = (dictionary.marker_size * dictionary.marker_size) as u32;
+    // Σ_{k ≤ max_errors} C(bits, k)
+    let (mut ball, mut term) = (0.0, 1.0);
+    for k in 0..=max_errors.min(bits) {
+        ball += term;
+        term *= f64::from(bits - k) / f64::from(k + 1);
+    }
+    (4 * dictionary.len()) as f64 * ball / 2f64.powi(bits as i32)
+}
+
+/// The cross product `a × b`, a term of the shoelace area.
+fn contour_cross(a: [f64; 2], b: [f64; 2]) -> f64 {
+    a[0] * b[1] - a[1] * b[0]
 }
 
 /// Otsu's threshold over a small set of values (the cell means); `sorted`
@@ -468,7 +559,8 @@ mod tests {
         (GrayImage::filled(w, h, 128), dark)
     }
 
-    fn quad_of(detector: &mut Detector, image: &GrayImage, dark: &[u8]) -> Option<[[f64; 2]; 4]> {
+    /// The quadrilateral of the first component and whether it came from the hull.
+    fn quad_of(detector: &mut Detector, image: &GrayImage, dark: &[u8]) -> Option<([[f64; 2]; 4], bool)> {
         let start =
             (0..dark.len()).find(|&i| dark[i] != 0).map(|i| ((i % image.width) as i32, (i / image.width) as i32));
         assert!(contour::trace_outer(dark, image.width, image.height, start?, 1000, &mut detector.contour));
@@ -481,20 +573,42 @@ mod tests {
         let (image, dark) = chamfered_square(4);
         let mut without = Detector::new(
             DictionaryName::Dict6x6_100,
-            DetectorParams { polygon_retry_accuracy_rate: 0.0, ..DetectorParams::default() },
+            DetectorParams { polygon_retry_accuracy_rate: 0.0, hull_fallback: false, ..DetectorParams::default() },
         )
         .unwrap();
         assert!(quad_of(&mut without, &image, &dark).is_none(), "the fine tolerance keeps the chamfer as a side");
         assert_eq!(without.keep.len(), 5);
-        let mut with = Detector::new(DictionaryName::Dict6x6_100, DetectorParams::default()).unwrap();
-        let quad = quad_of(&mut with, &image, &dark).expect("a quadrilateral");
+        let no_hull = DetectorParams { hull_fallback: false, ..DetectorParams::default() };
+        let mut with = Detector::new(DictionaryName::Dict6x6_100, no_hull).unwrap();
+        let (quad, from_hull) = quad_of(&mut with, &image, &dark).expect("a quadrilateral");
+        assert!(!from_hull);
         // Three corners exact, the cut one at an end of the chamfer.
         for (corner, want) in quad.iter().zip([[15.0, 15.0], [40.0, 15.0], [40.0, 40.0], [15.0, 40.0]]) {
             let err = ((corner[0] - want[0]).powi(2) + (corner[1] - want[1]).powi(2)).sqrt();
             assert!(err <= 4.0 + 1e-9, "{quad:?}");
         }
-        // A large cut is a real fifth side: no quadrilateral either way.
+        // A large cut is a real fifth side: no quadrilateral from the polygon.
         let (image, dark) = chamfered_square(12);
         assert!(quad_of(&mut with, &image, &dark).is_none());
+        // Nor from the hull: reducing it would change too much of the area.
+        let mut fallback = Detector::new(DictionaryName::Dict6x6_100, DetectorParams::default()).unwrap();
+        assert!(quad_of(&mut fallback, &image, &dark).is_none());
+        // A small cut the hull fallback does restore.
+        let (image, dark) = chamfered_square(3);
+        let (_, from_hull) = quad_of(&mut fallback, &image, &dark).expect("a quadrilateral");
+        assert!(!from_hull, "the polygon retry handles a small cut first");
+    }
+
+    #[test]
+    fn the_hull_fallback_runs_only_with_a_dictionary_random_codes_rarely_match() {
+        let strong = Detector::new(DictionaryName::Dict6x6_100, DetectorParams::default()).unwrap();
+        assert!(strong.uses_hull_fallback());
+        let weak = Detector::new(DictionaryName::Dict4x4_50, DetectorParams::default()).unwrap();
+        assert!(!weak.uses_hull_fallback());
+        let off = DetectorParams { hull_fallback: false, ..DetectorParams::default() };
+        assert!(!Detector::new(DictionaryName::Dict6x6_100, off).unwrap().uses_hull_fallback());
+        // 400 codes, balls of 1 + 36 + 630 + 7140 codes, in 2^36.
+        let chance = false_match_chance(DictionaryName::Dict6x6_100.dictionary(), 3);
+        assert!((chance - 400.0 * 7807.0 / 2f64.powi(36)).abs() < 1e-12, "{chance}");
     }
 }
