@@ -3,6 +3,8 @@
 //! - [`read_ntu`]: NTU RGB+D `.skeleton` files (below).
 //! - [`kinect_csv`]: Kinect V2 CSV exports, with or without timestamps,
 //!   whose columns a small mapping file names.
+//! - [`azure_json`]: the Azure Kinect Body Tracking SDK's offline
+//!   processor JSON (32 joints, mapped onto the 25).
 //! - [`guard`]: the implausible-jump rule and the bone envelope that keep
 //!   a recorded body's capsules safe.
 //!
@@ -27,6 +29,7 @@
 //! Kinect V2 ([`NTU_FRAME_RATE_HZ`]), or at a rate given. Every error names
 //! the 1-based line and what was expected there.
 
+pub mod azure_json;
 pub mod guard;
 pub mod kinect_csv;
 
@@ -52,6 +55,16 @@ pub enum BodyError {
         source_name: String,
         /// 1-based line.
         line: usize,
+        /// What was expected.
+        reason: String,
+    },
+    /// A JSON document does not hold what the format puts there.
+    #[error("{source_name}: {path}: {reason}")]
+    Json {
+        /// File name.
+        source_name: String,
+        /// JSON path of the value (or the line and column of a syntax error).
+        path: String,
         /// What was expected.
         reason: String,
     },
