@@ -24,7 +24,7 @@ use recell_kin::{
 };
 use serde::{Deserialize, Serialize};
 
-use crate::distances::{box_minima, operator_minima};
+use crate::distances::{box_minima, people_minima};
 use crate::{ArmError, GroupMinimum, MAX_GROUPS, RepulsionParams, SphereModel};
 
 /// Parameters of the control law.
@@ -81,6 +81,11 @@ pub struct ArmInput<'a> {
     pub feedforward_in_base: Vector6<f64>,
     /// The operator (world frame).
     pub operator: &'a OperatorCapsules,
+    /// Every other person near the cell (world frame), at most
+    /// [`MAX_OTHERS`](crate::MAX_OTHERS), each in the same slot from tick
+    /// to tick: they enter the distances, the repulsion and the supervisor
+    /// like the operator.
+    pub others: &'a [OperatorCapsules],
 }
 
 /// One tick's output.
@@ -226,10 +231,28 @@ impl ArmController {
     /// Evaluates FK, places the spheres and computes the distances at `q`
     /// (the first half of [`step`](Self::step)).
     pub fn sense(&mut self, q: &[f64], operator: &OperatorCapsules) -> Result<(), ArmError> {
+        self.sense_people(q, operator, &[])
+    }
+
+    /// [`sense`](Self::sense) with other people besides the operator (at
+    /// most [`MAX_OTHERS`](crate::MAX_OTHERS)).
+    pub fn sense_people(
+        &mut self,
+        q: &[f64],
+        operator: &OperatorCapsules,
+        others: &[OperatorCapsules],
+    ) -> Result<(), ArmError> {
+        if others.len() > crate::MAX_OTHERS {
+            return Err(ArmError::Config(format!(
+                "{} other people; the supervisor follows at most {}",
+                others.len(),
+                crate::MAX_OTHERS
+            )));
+        }
         self.chain.check_q(q, false)?;
         forward_kinematics(&self.chain, &mut self.data, q)?;
         self.spheres.place(&self.data, &self.world_from_base, &mut self.placed);
-        operator_minima(&self.spheres, &self.placed, operator, &mut self.operator_min)?;
+        people_minima(&self.spheres, &self.placed, operator, others, &mut self.operator_min)?;
         if let Some(table) = &self.table {
             box_minima(&self.spheres, &self.placed, table, &mut self.table_min)?;
         }
@@ -242,7 +265,7 @@ impl ArmController {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(ArmError::Config(format!("time step must be positive, got {dt}")));
         }
-        self.sense(input.q, input.operator)?;
+        self.sense_people(input.q, input.operator, input.others)?;
         let dof = self.chain.dof();
         let p = &self.params;
         let mut cmd = ArmCommand::zero(dof);
@@ -341,7 +364,13 @@ mod tests {
         let none = OperatorCapsules::none(0.0);
         c.sense(&q, &none).unwrap();
         let target = c.data().base_from_tcp();
-        let input = ArmInput { q: &q, target_in_base: target, feedforward_in_base: Vector6::zeros(), operator: &none };
+        let input = ArmInput {
+            q: &q,
+            target_in_base: target,
+            feedforward_in_base: Vector6::zeros(),
+            operator: &none,
+            others: &[],
+        };
         let cmd = c.step(&input, 1e-3).unwrap();
         assert!(cmd.qdot().iter().all(|v| v.abs() < 1e-9));
         assert_eq!(cmd.max_repulsion_ratio, 0.0);
@@ -359,7 +388,13 @@ mod tests {
         let hand = c.spheres_world()[14].center;
         let y = hand.y + 0.12 + 0.05 + 0.1;
         let ops = one_capsule(Point3::new(hand.x - 0.3, y, hand.z), Point3::new(hand.x + 0.3, y, hand.z), 0.05);
-        let input = ArmInput { q: &q, target_in_base: target, feedforward_in_base: Vector6::zeros(), operator: &ops };
+        let input = ArmInput {
+            q: &q,
+            target_in_base: target,
+            feedforward_in_base: Vector6::zeros(),
+            operator: &ops,
+            others: &[],
+        };
         let cmd = c.step(&input, 1e-3).unwrap();
         let g6 = c.operator_minima()[5];
         assert!(g6.valid && (g6.distance_m - 0.1).abs() < 1e-9, "{}", g6.distance_m);
@@ -387,8 +422,13 @@ mod tests {
         let mut target = c.data().base_from_tcp();
         target.translation.vector += Vector3::new(-2.0, 3.0, 1.0);
         for _ in 0..5000 {
-            let input =
-                ArmInput { q: &q, target_in_base: target, feedforward_in_base: Vector6::zeros(), operator: &none };
+            let input = ArmInput {
+                q: &q,
+                target_in_base: target,
+                feedforward_in_base: Vector6::zeros(),
+                operator: &none,
+                others: &[],
+            };
             let cmd = c.step(&input, 1e-3).unwrap();
             for ((qi, v), l) in q.iter_mut().zip(cmd.qdot()).zip(c.chain().free_limits()) {
                 assert!(v.abs() <= l.velocity + 1e-9);
@@ -408,11 +448,15 @@ mod tests {
             target_in_base: Isometry3::identity(),
             feedforward_in_base: Vector6::zeros(),
             operator: &none,
+            others: &[],
         };
         assert!(c.step(&input, 1e-3).is_err());
         let q = home6();
         let input = ArmInput { q: &q[..5], ..input };
         assert!(c.step(&input, 1e-3).is_err());
+        let crowd = [none; crate::MAX_OTHERS + 1];
+        let input = ArmInput { q: &q, others: &crowd, ..input };
+        assert!(c.step(&input, 1e-3).is_err(), "more people than the supervisor follows");
         let bad = ControllerParams {
             repulsion: RepulsionParams { rho_m: 0.0, ..RepulsionParams::default() },
             ..Default::default()

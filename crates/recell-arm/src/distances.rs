@@ -21,6 +21,9 @@ pub struct GroupMinimum {
     pub sphere: usize,
     /// Index of the obstacle (capsule index in `Limb::ALL` order, 0 for the table).
     pub obstacle: usize,
+    /// Index of the person the capsule belongs to: 0 the operator, `k` the
+    /// `k`-th other person (see [`people_minima`]); 0 for the table.
+    pub body: usize,
     /// Witness point on the robot sphere's surface, world frame.
     pub point_on_robot: Point3<f64>,
     /// Witness point on the obstacle's surface, world frame.
@@ -36,6 +39,7 @@ impl GroupMinimum {
         distance_m: f64::INFINITY,
         sphere: 0,
         obstacle: 0,
+        body: 0,
         point_on_robot: Point3::new(0.0, 0.0, 0.0),
         point_on_obstacle: Point3::new(0.0, 0.0, 0.0),
         normal: Vector3::new(0.0, 0.0, 1.0),
@@ -54,9 +58,36 @@ pub fn operator_minima(
     operator: &OperatorCapsules,
     out: &mut [GroupMinimum],
 ) -> Result<(), ArmError> {
+    people_minima(model, spheres_world, operator, &[], out)
+}
+
+/// Per group, the minimum over its spheres and the valid capsules of every
+/// person: the operator (`body` 0) and `others` (`body` 1, 2, …), so that
+/// anyone near the cell is avoided. The same pruning as [`operator_minima`].
+pub fn people_minima(
+    model: &SphereModel,
+    spheres_world: &[Sphere],
+    operator: &OperatorCapsules,
+    others: &[OperatorCapsules],
+    out: &mut [GroupMinimum],
+) -> Result<(), ArmError> {
     for slot in out.iter_mut().take(model.group_count()) {
         *slot = GroupMinimum::NONE;
     }
+    for (body, person) in std::iter::once(operator).chain(others).enumerate() {
+        fold_person(model, spheres_world, person, body, out)?;
+    }
+    Ok(())
+}
+
+/// Lowers each group's minimum in `out` by one person's capsules.
+fn fold_person(
+    model: &SphereModel,
+    spheres_world: &[Sphere],
+    operator: &OperatorCapsules,
+    body: usize,
+    out: &mut [GroupMinimum],
+) -> Result<(), ArmError> {
     // Bounding ball of each capsule: centre at the axis midpoint.
     let mut bound_centre = [Point3::origin(); LIMB_COUNT];
     let mut bound_radius = [0.0; LIMB_COUNT];
@@ -81,6 +112,7 @@ pub fn operator_minima(
                     distance_m: p.distance,
                     sphere: i,
                     obstacle: k,
+                    body,
                     point_on_robot: p.point_on_a,
                     point_on_obstacle: p.point_on_b,
                     normal: p.normal,
@@ -110,6 +142,7 @@ pub fn box_minima(
                 distance_m: p.distance,
                 sphere: i,
                 obstacle: 0,
+                body: 0,
                 point_on_robot: p.point_on_a,
                 point_on_obstacle: p.point_on_b,
                 normal: p.normal,
@@ -163,5 +196,36 @@ mod tests {
             assert_eq!(found.distance_m, brute, "group {}", g + 1);
             assert_ne!(found.obstacle, 4);
         }
+    }
+
+    /// With several people, each group's minimum is the nearest person's,
+    /// and says whose it is.
+    #[test]
+    fn every_person_enters_and_the_nearest_one_wins() {
+        let chain = fr3();
+        let model = SphereModel::fr3_default(&chain).unwrap();
+        let mut data = ChainData::new(&chain);
+        forward_kinematics(&chain, &mut data, &Robot::Fr3.home()).unwrap();
+        let mut spheres = vec![Sphere::new(Point3::origin(), 0.0); 15];
+        model.place(&data, &nalgebra::Isometry3::identity(), &mut spheres);
+        let person = |x: f64| {
+            let mut p = OperatorCapsules::none(0.0);
+            p.capsules[1] = Capsule::new(Point3::new(x, -0.3, 0.0), Point3::new(x, -0.3, 0.8), 0.15);
+            p.valid[1] = true;
+            p
+        };
+        let (operator, far, near) = (person(1.2), person(2.0), person(0.5));
+        let mut alone = [GroupMinimum::NONE; crate::MAX_GROUPS];
+        let mut each = [GroupMinimum::NONE; crate::MAX_GROUPS];
+        let mut all = [GroupMinimum::NONE; crate::MAX_GROUPS];
+        operator_minima(&model, &spheres, &operator, &mut alone).unwrap();
+        operator_minima(&model, &spheres, &near, &mut each).unwrap();
+        people_minima(&model, &spheres, &operator, &[far, OperatorCapsules::none(0.0), near], &mut all).unwrap();
+        for g in 0..model.group_count() {
+            let want = alone[g].distance_m.min(each[g].distance_m);
+            assert_eq!(all[g].distance_m, want, "group {}", g + 1);
+            assert_eq!(all[g].body, if each[g].distance_m < alone[g].distance_m { 3 } else { 0 });
+        }
+        assert!(all.iter().take(model.group_count()).any(|m| m.body == 3));
     }
 }

@@ -40,3 +40,7 @@ pub use task::{Phase, TaskCycle, TaskCycleParams};
 
 /// Most link groups a sphere model may have; per-group buffers are sized by it.
 pub const MAX_GROUPS: usize = recell_kin::MAX_DOF;
+
+/// Most people besides the operator that the controller and the supervisor
+/// follow at once.
+pub const MAX_OTHERS: usize = 7;

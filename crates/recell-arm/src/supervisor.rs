@@ -19,7 +19,7 @@ use recell_kin::{Jacobian, point_jacobian};
 use serde::{Deserialize, Serialize};
 
 use crate::ssm::{max_robot_speed, protective_separation};
-use crate::{ArmCommand, ArmController, ArmError, MAX_GROUPS, SeparationTerms, SsmParams, StoppingModel};
+use crate::{ArmCommand, ArmController, ArmError, MAX_GROUPS, MAX_OTHERS, SeparationTerms, SsmParams, StoppingModel};
 
 /// Parameters of the supervisor.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -117,12 +117,19 @@ pub struct BaseCommand {
 /// Frames of operator history used to measure the operator's speed.
 const HISTORY: usize = 4;
 
+/// Everyone's capsules at one frame: the operator in slot 0, the others after.
+#[derive(Debug, Clone, Copy)]
+struct People {
+    bodies: [OperatorCapsules; 1 + MAX_OTHERS],
+    count: usize,
+}
+
 /// The supervisor's state.
 #[derive(Debug)]
 pub struct SafetySupervisor {
     params: SupervisorParams,
     jacobian: Jacobian,
-    history: [Option<OperatorCapsules>; HISTORY],
+    history: [Option<People>; HISTORY],
     history_next: usize,
     human_speed_m_s: [f64; MAX_GROUPS],
     in_stop: bool,
@@ -267,30 +274,39 @@ impl SafetySupervisor {
         })
     }
 
-    /// Updates the operator speed per group when a new skeleton arrives:
-    /// the rate at which the operator closed in on each group's closest
-    /// sphere over the last few frames (the sphere held where it is now, so
-    /// only the operator's motion counts).
-    fn measure(&mut self, ctl: &ArmController, operator: &OperatorCapsules) {
+    /// Updates the people's speed per group when a new skeleton arrives:
+    /// the rate at which the person closest to each group closed in on the
+    /// group's closest sphere over the last few frames (the sphere held
+    /// where it is now, so only the person's motion counts). A person is
+    /// followed by slot.
+    fn measure(&mut self, ctl: &ArmController, operator: &OperatorCapsules, others: &[OperatorCapsules]) {
         let newest = (self.history_next + HISTORY - 1) % HISTORY;
-        if self.history[newest].is_some_and(|h| h.time_s == operator.time_s) {
+        if self.history[newest].is_some_and(|h| h.bodies[0].time_s == operator.time_s) {
             return;
         }
         let oldest = self.history[self.history_next];
         if let Some(old) = oldest {
-            let dt = operator.time_s - old.time_s;
+            let dt = operator.time_s - old.bodies[0].time_s;
             for (g, m) in ctl.operator_minima().iter().enumerate() {
                 self.human_speed_m_s[g] = 0.0;
-                if !m.valid || dt.is_nan() || dt <= 0.0 || !old.valid[m.obstacle] {
+                if !m.valid || dt.is_nan() || dt <= 0.0 || m.body >= old.count {
+                    continue;
+                }
+                let before = &old.bodies[m.body];
+                if !before.valid[m.obstacle] {
                     continue;
                 }
                 let sphere = &ctl.spheres_world()[m.sphere];
-                if let Ok(before) = sphere_capsule(sphere, &old.capsules[m.obstacle]) {
+                if let Ok(before) = sphere_capsule(sphere, &before.capsules[m.obstacle]) {
                     self.human_speed_m_s[g] = ((before.distance - m.distance_m) / dt).max(0.0);
                 }
             }
         }
-        self.history[self.history_next] = Some(*operator);
+        let mut now = People { bodies: [*operator; 1 + MAX_OTHERS], count: 1 + others.len().min(MAX_OTHERS) };
+        for (slot, other) in now.bodies[1..].iter_mut().zip(others) {
+            *slot = *other;
+        }
+        self.history[self.history_next] = Some(now);
         self.history_next = (self.history_next + 1) % HISTORY;
     }
 
@@ -301,6 +317,20 @@ impl SafetySupervisor {
         &mut self,
         ctl: &ArmController,
         operator: &OperatorCapsules,
+        now_s: f64,
+        q: &[f64],
+        cmd: &mut ArmCommand,
+    ) -> Decision {
+        self.check_arm_people(ctl, operator, &[], now_s, q, cmd)
+    }
+
+    /// [`check_arm`](Self::check_arm) with the other people the controller
+    /// saw (`ArmInput::others`, in the same slots).
+    pub fn check_arm_people(
+        &mut self,
+        ctl: &ArmController,
+        operator: &OperatorCapsules,
+        others: &[OperatorCapsules],
         now_s: f64,
         q: &[f64],
         cmd: &mut ArmCommand,
@@ -319,7 +349,7 @@ impl SafetySupervisor {
         if !fresh {
             return self.stop(now_s, StopReason::StaleOperator, age, separation, cmd);
         }
-        self.measure(ctl, operator);
+        self.measure(ctl, operator, others);
 
         let base_from_world = ctl.world_from_base().inverse();
         let world_from_base_rot = ctl.world_from_base().rotation;
@@ -483,7 +513,8 @@ mod tests {
         ctl.sense(q, ops).unwrap();
         let mut target = ctl.data().base_from_tcp();
         target.translation.vector.x += 0.3;
-        let input = ArmInput { q, target_in_base: target, feedforward_in_base: Vector6::zeros(), operator: ops };
+        let input =
+            ArmInput { q, target_in_base: target, feedforward_in_base: Vector6::zeros(), operator: ops, others: &[] };
         let mut cmd = ctl.step(&input, 1e-3).unwrap();
         let d = sup.check_arm(ctl, ops, now, q, &mut cmd);
         (cmd, d)

@@ -1000,7 +1000,8 @@ impl RobotAgent {
                 let Some((ctl, cycle)) = self.arm.as_mut() else { return out };
                 let rate = 1.0;
                 let (target, ff) = cycle.reference(rate);
-                let input = ArmInput { q, target_in_base: target, feedforward_in_base: ff, operator: p.operator };
+                let input =
+                    ArmInput { q, target_in_base: target, feedforward_in_base: ff, operator: p.operator, others: &[] };
                 let mut cmd = match ctl.step(&input, dt) {
                     Ok(c) => c,
                     Err(e) => {

@@ -59,8 +59,13 @@ pub fn fixture(log_capacity: usize) -> Fixture {
 /// the 12 capsules and the table, the control law with 6 partial Jacobians
 /// and damped solves, then the supervisor's SSM check.
 pub fn safety_tick(f: &mut Fixture, now_s: f64) -> (ArmCommand, Decision) {
-    let input =
-        ArmInput { q: &f.q, target_in_base: f.target, feedforward_in_base: Vector6::zeros(), operator: &f.operator };
+    let input = ArmInput {
+        q: &f.q,
+        target_in_base: f.target,
+        feedforward_in_base: Vector6::zeros(),
+        operator: &f.operator,
+        others: &[],
+    };
     let mut cmd = f.ctl.step(&input, 1e-3).unwrap();
     let d = f.sup.check_arm(&f.ctl, &f.operator, now_s, &f.q, &mut cmd);
     (cmd, d)

@@ -9,4 +9,4 @@ pub mod run;
 pub mod scenario;
 
 pub use run::{ArmMetrics, ArmRun, ArmRunError, ArmSample, run};
-pub use scenario::{ArmScenario, BUNDLED, list};
+pub use scenario::{ArmScenario, BUNDLED, PersonSpec, list};

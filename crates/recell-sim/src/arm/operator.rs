@@ -120,6 +120,38 @@ impl ReachMotion {
     }
 }
 
+/// A person walking at constant speed along a straight line, arms
+/// hanging, facing the way they walk, then standing at the end.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WalkMotion {
+    /// World position of the SpineBase joint at the start, m.
+    pub from_m: [f64; 3],
+    /// World position of the SpineBase joint at the end, m.
+    pub to_m: [f64; 3],
+    /// When the walk starts, s.
+    pub start_s: f64,
+    /// Walking speed, m/s.
+    pub speed_m_s: f64,
+}
+
+impl WalkMotion {
+    /// The true skeleton at `t`, world frame, every joint tracked.
+    pub fn skeleton_at(&self, t: f64) -> SkeletonFrame {
+        let from = Vector3::from(self.from_m);
+        let path = Vector3::from(self.to_m) - from;
+        let length = path.norm();
+        let travelled = (self.speed_m_s * (t - self.start_s)).clamp(0.0, length);
+        let dir = path.try_normalize(1e-9).unwrap_or(Vector3::x());
+        let p = from + dir * travelled;
+        let world_from_body = Isometry3::from_parts(
+            Translation3::from(p),
+            UnitQuaternion::from_euler_angles(0.0, 0.0, dir.y.atan2(dir.x)),
+        );
+        standing_body(t).transformed(&world_from_body)
+    }
+}
+
 /// A synthetic recording of a reach: the true skeleton sampled at `rate_hz`
 /// from 0 to `duration_s`, with Gaussian noise of `noise_m` on every
 /// coordinate (seeded), all joints tracked, camera 0, world frame. The

@@ -8,7 +8,7 @@ use std::path::Path;
 use nalgebra::{Isometry3, Point3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use recell_arm::distances::{operator_minima, overall};
+use recell_arm::distances::{overall, people_minima};
 use recell_arm::{
     ArmController, ArmInput, Decision, GroupMinimum, MAX_GROUPS, Phase, SafetySupervisor, SphereModel, TaskCycle,
     Verdict,
@@ -20,7 +20,7 @@ use recell_kin::{ChainData, Robot, forward_kinematics};
 use serde::Serialize;
 use thiserror::Error;
 
-use super::scenario::{ArmScenario, OperatorSpec, RECORDINGS, joint_by_name};
+use super::scenario::{ArmScenario, OperatorSpec, PersonSpec, RECORDINGS, joint_by_name};
 use crate::sensor::Sensor;
 
 /// Why an arm run could not start or failed.
@@ -93,6 +93,9 @@ pub struct ArmMetrics {
     pub min_table_distance_m: Option<f64>,
     /// Smallest true distance per link group, m.
     pub group_min_distance_m: Vec<f64>,
+    /// Smallest true distance per person, m: the operator, then each of
+    /// the scenario's `others` (∞ → null for one never present).
+    pub person_min_distance_m: Vec<f64>,
     /// ρ_F of the run, m.
     pub rho_m: f64,
     /// Whether the supervisor was on.
@@ -149,6 +152,95 @@ fn load_replay(s: &ArmScenario, csv: &Path, dir: Option<&Path>) -> Result<Vec<Sk
         return Err(ArmRunError::Setup(format!("{name}: no frames")));
     }
     Ok(frames)
+}
+
+/// One occlusion window of a camera: from, to (s) and the joints hidden.
+type Occlusion = (f64, f64, Vec<usize>);
+
+/// Feeds one person's true skeleton (world frame) to every camera's sensor
+/// model and keeps each camera's latest delivered frame, with `occlusions`
+/// applied. Returns whether any camera delivered a new frame.
+#[allow(clippy::too_many_arguments)]
+fn observe(
+    truth: &SkeletonFrame,
+    t: f64,
+    world_from_camera: &[Isometry3<f64>],
+    sensors: &mut [Sensor<[Point3<f64>; JOINT_COUNT]>],
+    latest: &mut [Option<SkeletonFrame>],
+    occlusions: &[Vec<Occlusion>],
+    rng: &mut ChaCha8Rng,
+) -> bool {
+    let mut new_data = false;
+    for (c, sensor) in sensors.iter_mut().enumerate() {
+        let camera_from_world = world_from_camera[c].inverse();
+        let truth_cam = truth.joints.map(|p| camera_from_world * p);
+        // The sensor model's clock starts at 0: shift it by the warm-up.
+        sensor.update(t + WARMUP_S, &truth_cam, rng);
+        if let Some(r) = sensor.latest(t + WARMUP_S) {
+            let sampled_at_s = r.sampled_at_s - WARMUP_S;
+            if latest[c].is_none_or(|f| f.time_s != sampled_at_s) {
+                let mut f = SkeletonFrame {
+                    time_s: sampled_at_s,
+                    camera: c as u32,
+                    joints: r.value,
+                    states: [TrackingState::Tracked; JOINT_COUNT],
+                };
+                for (from, to, joints) in occlusions.get(c).into_iter().flatten() {
+                    if sampled_at_s >= *from && sampled_at_s < *to {
+                        for &j in joints {
+                            f.states[j] = TrackingState::NotTracked;
+                        }
+                    }
+                }
+                latest[c] = Some(f);
+                new_data = true;
+            }
+        }
+    }
+    new_data
+}
+
+/// Another person during a run: the motion, its sensors and latest frames.
+struct Other {
+    spec: PersonSpec,
+    sensors: Vec<Sensor<[Point3<f64>; JOINT_COUNT]>>,
+    latest: Vec<Option<SkeletonFrame>>,
+}
+
+impl Other {
+    fn skeleton_at(&self, t: f64) -> SkeletonFrame {
+        match &self.spec {
+            PersonSpec::Reach(r) => r.skeleton_at(t),
+            PersonSpec::Walk(w) => w.skeleton_at(t),
+        }
+    }
+}
+
+/// Whether any valid capsule of `person` comes within `range_m` of `point`.
+fn within_range(person: &OperatorCapsules, point: &Point3<f64>, range_m: f64) -> bool {
+    person.iter_valid().any(|(_, c)| {
+        let axis = c.b - c.a;
+        let u = if axis.norm_squared() > 0.0 {
+            ((point - c.a).dot(&axis) / axis.norm_squared()).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        (c.a + axis * u - point).norm() - c.radius_a.max(c.radius_b) <= range_m
+    })
+}
+
+/// The smallest distance from the robot's spheres to one person (∞ when
+/// none of the person's capsules is valid).
+fn person_minimum(
+    spheres: &SphereModel,
+    spheres_world: &[recell_core::shapes::Sphere],
+    person: &OperatorCapsules,
+    scratch: &mut [GroupMinimum],
+    t: f64,
+) -> Result<f64, ArmRunError> {
+    recell_arm::distances::operator_minima(spheres, spheres_world, person, scratch)
+        .map_err(|e| ArmRunError::Runtime { time_s: t, message: e.to_string() })?;
+    Ok(overall(&scratch[..spheres.group_count()]).distance_m)
 }
 
 /// Runs a scenario with a seed (noise and dropout). `dir` is the scenario
@@ -212,11 +304,28 @@ pub fn run(s: &ArmScenario, seed: u64, dir: Option<&Path>) -> Result<ArmRun, Arm
             OperatorSource::Replay { frames: load_replay(s, csv, dir)?, next: 0, offset_s: *time_offset_s }
         }
     };
+    let mut others: Vec<Other> = s
+        .others
+        .iter()
+        .map(|spec| {
+            Ok(Other {
+                spec: *spec,
+                sensors: s.camera.iter().map(|c| Sensor::new(c.sensor)).collect::<Result<_, _>>()?,
+                latest: vec![None; s.camera.len()],
+            })
+        })
+        .collect::<Result<_, crate::sensor::SensorError>>()
+        .map_err(|e| setup(format!("camera sensor: {e}")))?;
+    let mut others_sensed = vec![OperatorCapsules::none(f64::NEG_INFINITY); others.len()];
+    let mut others_in_range = Vec::with_capacity(others.len());
+    let mut truth_people = vec![OperatorCapsules::none(0.0); others.len()];
+    let base_in_world = Point3::from(world_from_base.translation.vector);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut latest: Vec<Option<SkeletonFrame>> = vec![None; s.camera.len()];
     let mut sensed = OperatorCapsules::none(f64::NEG_INFINITY);
     let groups = spheres.group_count();
     let mut true_min = [GroupMinimum::NONE; MAX_GROUPS];
+    let mut person_min = [GroupMinimum::NONE; MAX_GROUPS];
 
     let dt = 1.0 / s.rate_hz;
     let max_ticks = (s.max_time_s * s.rate_hz).ceil() as usize;
@@ -240,6 +349,7 @@ pub fn run(s: &ArmScenario, seed: u64, dir: Option<&Path>) -> Result<ArmRun, Arm
         max_repulsion_m_s: 0.0,
         min_table_distance_m: None,
         group_min_distance_m: vec![f64::INFINITY; groups],
+        person_min_distance_m: vec![f64::INFINITY; 1 + s.others.len()],
         rho_m: s.control.repulsion.rho_m,
         supervisor_enabled: s.supervisor_enabled,
         first_stale_stop_s: None,
@@ -261,32 +371,8 @@ pub fn run(s: &ArmScenario, seed: u64, dir: Option<&Path>) -> Result<ArmRun, Arm
             OperatorSource::Reach(reach, sensors) => {
                 truth_frame = reach.skeleton_at(t);
                 if !in_dropout {
-                    for (c, sensor) in sensors.iter_mut().enumerate() {
-                        let camera_from_world = world_from_camera[c].inverse();
-                        let truth_cam = truth_frame.joints.map(|p| camera_from_world * p);
-                        // The sensor model's clock starts at 0: shift it by the warm-up.
-                        sensor.update(t + WARMUP_S, &truth_cam, &mut rng);
-                        if let Some(r) = sensor.latest(t + WARMUP_S) {
-                            let sampled_at_s = r.sampled_at_s - WARMUP_S;
-                            if latest[c].is_none_or(|f| f.time_s != sampled_at_s) {
-                                let mut f = SkeletonFrame {
-                                    time_s: sampled_at_s,
-                                    camera: c as u32,
-                                    joints: r.value,
-                                    states: [TrackingState::Tracked; JOINT_COUNT],
-                                };
-                                for (from, to, joints) in &occlusions[c] {
-                                    if sampled_at_s >= *from && sampled_at_s < *to {
-                                        for &j in joints {
-                                            f.states[j] = TrackingState::NotTracked;
-                                        }
-                                    }
-                                }
-                                latest[c] = Some(f);
-                                new_data = true;
-                            }
-                        }
-                    }
+                    new_data =
+                        observe(&truth_frame, t, &world_from_camera, sensors, &mut latest, &occlusions, &mut rng);
                 }
             }
             OperatorSource::Replay { frames, next, offset_s } => {
@@ -313,21 +399,43 @@ pub fn run(s: &ArmScenario, seed: u64, dir: Option<&Path>) -> Result<ArmRun, Arm
         if let Some(fused) = fused {
             sensed = body_capsules(&fused, &s.body);
         }
+        // The other people, through the same cameras (no occlusions).
+        for ((o, seen), truth) in others.iter_mut().zip(&mut others_sensed).zip(&mut truth_people) {
+            let frame = o.skeleton_at(t);
+            *truth = body_capsules(&FusedSkeleton::from_single(&frame), &s.body);
+            if !in_dropout
+                && observe(&frame, t, &world_from_camera, &mut o.sensors, &mut o.latest, &[], &mut rng)
+                && let Ok(fused) = fuse(&world_from_camera, &o.latest, t, &s.fusion)
+            {
+                *seen = body_capsules(&fused, &s.body);
+            }
+        }
         if k < 0 {
             continue;
         }
         let k = k as usize;
         let truth_caps = body_capsules(&FusedSkeleton::from_single(&truth_frame), &s.body);
+        // Everyone within range enters the distances, each in its own slot.
+        others_in_range.clear();
+        others_in_range.extend(others_sensed.iter().map(|p| {
+            if within_range(p, &base_in_world, s.others_range_m) { *p } else { OperatorCapsules::none(p.time_s) }
+        }));
 
         // Control and supervision.
         let rate = if s.pause_task_when_repelled { clock_rate } else { 1.0 };
         let (target, ff) = task.reference(rate);
-        let input = ArmInput { q: &q, target_in_base: target, feedforward_in_base: ff, operator: &sensed };
+        let input = ArmInput {
+            q: &q,
+            target_in_base: target,
+            feedforward_in_base: ff,
+            operator: &sensed,
+            others: &others_in_range,
+        };
         let mut cmd = ctl.step(&input, dt).map_err(|e| ArmRunError::Runtime { time_s: t, message: e.to_string() })?;
         let mut verdict = Verdict::Pass;
         let mut scale = 1.0;
         if s.supervisor_enabled {
-            let d = sup.check_arm(&ctl, &sensed, t, &q, &mut cmd);
+            let d = sup.check_arm_people(&ctl, &sensed, &others_in_range, t, &q, &mut cmd);
             verdict = d.verdict;
             scale = d.scale;
             if d.verdict != Verdict::Pass {
@@ -340,9 +448,19 @@ pub fn run(s: &ArmScenario, seed: u64, dir: Option<&Path>) -> Result<ArmRun, Arm
         clock_rate = ((1.0 - cmd.max_repulsion_ratio) * scale).clamp(0.0, 1.0);
 
         // Metrics against the true operator, at the current joints.
-        operator_minima(&spheres, ctl.spheres_world(), &truth_caps, &mut true_min)
+        people_minima(&spheres, ctl.spheres_world(), &truth_caps, &truth_people, &mut true_min)
             .map_err(|e| ArmRunError::Runtime { time_s: t, message: e.to_string() })?;
         let o = overall(&true_min[..groups]);
+        if o.valid {
+            m.person_min_distance_m[0] = m.person_min_distance_m[0].min(if others.is_empty() {
+                o.distance_m
+            } else {
+                person_minimum(&spheres, ctl.spheres_world(), &truth_caps, &mut person_min, t)?
+            });
+        }
+        for (best, person) in m.person_min_distance_m[1..].iter_mut().zip(&truth_people) {
+            *best = best.min(person_minimum(&spheres, ctl.spheres_world(), person, &mut person_min, t)?);
+        }
         if o.valid {
             m.min_distance_m = m.min_distance_m.min(o.distance_m);
         }

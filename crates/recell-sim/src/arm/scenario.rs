@@ -13,7 +13,7 @@ use recell_core::distance_box::OrientedBox;
 use recell_core::skeleton::{BodyProfile, FusionParams, JointId};
 use serde::{Deserialize, Serialize};
 
-use super::operator::ReachMotion;
+use super::operator::{ReachMotion, WalkMotion};
 use crate::scenario::{ScenarioError, Source};
 use crate::sensor::SensorSpec;
 
@@ -103,6 +103,16 @@ pub enum OperatorSpec {
     },
 }
 
+/// Another person near the cell, seen by the same cameras.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, tag = "kind", rename_all = "snake_case")]
+pub enum PersonSpec {
+    /// Standing and reaching.
+    Reach(ReachMotion),
+    /// Walking along a line.
+    Walk(WalkMotion),
+}
+
 /// Joints a camera cannot see for a while.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -177,6 +187,14 @@ pub struct ArmScenario {
     pub table: Option<ArmTableSpec>,
     /// The operator.
     pub operator: OperatorSpec,
+    /// Other people near the cell (colleagues, visitors), each protected
+    /// like the operator while within `others_range_m`.
+    #[serde(default)]
+    pub others: Vec<PersonSpec>,
+    /// A person whose nearest capsule is within this distance of the
+    /// robot's base enters the arm's distances and the supervisor, m.
+    #[serde(default = "default_others_range_m")]
+    pub others_range_m: f64,
     /// Capsule radii.
     #[serde(default)]
     pub body: BodyProfile,
@@ -196,6 +214,10 @@ pub struct ArmScenario {
 
 fn yes() -> bool {
     true
+}
+
+fn default_others_range_m() -> f64 {
+    3.0
 }
 
 impl ArmScenario {
@@ -261,6 +283,25 @@ impl ArmScenario {
                     return Err(bad(&format!("operator.{f}"), format!("{v} must be ≥ 0")));
                 }
             }
+        }
+        if self.others.len() > recell_arm::MAX_OTHERS {
+            return Err(bad("others", format!("{} people, at most {}", self.others.len(), recell_arm::MAX_OTHERS)));
+        }
+        for (i, o) in self.others.iter().enumerate() {
+            let ok = match o {
+                PersonSpec::Reach(r) => [r.extend_s, r.hold_s, r.retract_s].iter().all(|v| v.is_finite() && *v >= 0.0),
+                PersonSpec::Walk(w) => {
+                    w.speed_m_s.is_finite()
+                        && w.speed_m_s >= 0.0
+                        && w.from_m.iter().chain(&w.to_m).chain([&w.start_s]).all(|v| v.is_finite())
+                }
+            };
+            if !ok {
+                return Err(bad(&format!("others.{i}"), "times and speeds must be finite and ≥ 0".into()));
+            }
+        }
+        if !(self.others_range_m.is_finite() && self.others_range_m > 0.0) {
+            return Err(bad("others_range_m", format!("{} must be positive", self.others_range_m)));
         }
         self.control.repulsion.validate().map_err(|e| bad("control.repulsion", e.to_string()))?;
         self.supervisor.ssm.validate().map_err(|e| bad("supervisor.ssm", e.to_string()))?;
