@@ -5,8 +5,10 @@
 //! `recell_arm`'s control law under its safety supervisor.
 
 pub mod operator;
+pub mod recorded;
 pub mod run;
 pub mod scenario;
 
-pub use run::{ArmMetrics, ArmRun, ArmRunError, ArmSample, run};
+pub use recorded::{RecordedPeople, RecordingFit};
+pub use run::{ArmMetrics, ArmRun, ArmRunError, ArmSample, Contact, ContactKind, RecordingStats, run, run_recorded};
 pub use scenario::{ArmScenario, BUNDLED, PersonSpec, list};

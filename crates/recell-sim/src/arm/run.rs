@@ -20,6 +20,7 @@ use recell_kin::{ChainData, Robot, forward_kinematics};
 use serde::Serialize;
 use thiserror::Error;
 
+use super::recorded::{Cursor, RecordedPeople};
 use super::scenario::{ArmScenario, OperatorSpec, PersonSpec, RECORDINGS, joint_by_name};
 use crate::sensor::Sensor;
 
@@ -96,6 +97,18 @@ pub struct ArmMetrics {
     /// Smallest true distance per person, m: the operator, then each of
     /// the scenario's `others` (∞ → null for one never present).
     pub person_min_distance_m: Vec<f64>,
+    /// Every contact (a run of ticks in which a robot sphere touches a
+    /// person), classified.
+    pub contacts: Vec<Contact>,
+    /// Contacts in which the robot moved towards the person.
+    pub contacts_robot_approaching: usize,
+    /// Contacts in which the robot retreated or stood while the person moved in.
+    pub contacts_person_moving_in: usize,
+    /// Contacts that a jump the jump rule flagged brought about.
+    pub contacts_sensor_artefact: usize,
+    /// With a recording: joint positions the jump rule held, frames it
+    /// flagged, and ticks the arm was stopped by it (`JumpRule::Stop`).
+    pub recording: Option<RecordingStats>,
     /// ρ_F of the run, m.
     pub rho_m: f64,
     /// Whether the supervisor was on.
@@ -106,6 +119,57 @@ pub struct ArmMetrics {
     pub rate_hz: f64,
     /// Ticks run.
     pub ticks: usize,
+}
+
+/// What brought a contact about.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactKind {
+    /// The robot's closest sphere moved towards the person (faster than
+    /// the supervisor's approach tolerance) as the contact began.
+    RobotApproaching,
+    /// The robot retreated or stood while the person moved in.
+    PersonMovingIn,
+    /// The person's frame at the contact's start was one the jump rule
+    /// flagged as implausible (a glitch, not a motion the arm was shown).
+    SensorArtefact,
+}
+
+/// One contact: from the first tick a sphere touches a person to the first
+/// tick it no longer does.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Contact {
+    /// Start, s.
+    pub start_s: f64,
+    /// End, s (the run's end if it lasted).
+    pub end_s: f64,
+    /// The person: 0 the operator, `k` the `k`-th other person.
+    pub person: usize,
+    /// Deepest (most negative) separation, m.
+    pub min_distance_m: f64,
+    /// Speed of the closest sphere towards the person at the start (its
+    /// velocity projected on the separation direction), m/s: what
+    /// ISO/TS 15066's transient-contact limits bound.
+    pub robot_speed_towards_m_s: f64,
+    /// The largest such speed during the contact, m/s.
+    pub max_robot_speed_towards_m_s: f64,
+    /// The class.
+    pub kind: ContactKind,
+}
+
+/// How the jump rule acted on a replayed recording.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RecordingStats {
+    /// Bodies in the recording besides the operator.
+    pub other_people: usize,
+    /// Joint positions held at their last plausible position.
+    pub held_joints: u64,
+    /// Body frames with an implausible jump.
+    pub flagged_frames: u64,
+    /// Ticks the arm was stopped because the rule is `stop`.
+    pub jump_stop_ticks: usize,
+    /// How the recording was fitted.
+    pub fit: super::recorded::RecordingFit,
 }
 
 /// A finished run.
@@ -246,6 +310,27 @@ fn person_minimum(
 /// Runs a scenario with a seed (noise and dropout). `dir` is the scenario
 /// file's folder for relative paths (None for bundled scenarios).
 pub fn run(s: &ArmScenario, seed: u64, dir: Option<&Path>) -> Result<ArmRun, ArmRunError> {
+    run_inner(s, seed, dir, None)
+}
+
+/// Runs a scenario with a recorded session as its people (see
+/// [`super::recorded`]): the recording's operator replaces the scenario's,
+/// its other bodies join the scenario's `others`.
+pub fn run_recorded(
+    s: &ArmScenario,
+    seed: u64,
+    dir: Option<&Path>,
+    people: &RecordedPeople,
+) -> Result<ArmRun, ArmRunError> {
+    run_inner(s, seed, dir, Some(people))
+}
+
+fn run_inner(
+    s: &ArmScenario,
+    seed: u64,
+    dir: Option<&Path>,
+    recorded: Option<&RecordedPeople>,
+) -> Result<ArmRun, ArmRunError> {
     let setup = |m: String| ArmRunError::Setup(m);
     let robot: Robot = s.robot.name.parse().map_err(|e: recell_kin::KinError| setup(format!("robot.name: {e}")))?;
     let full = robot.chain();
@@ -316,9 +401,25 @@ pub fn run(s: &ArmScenario, seed: u64, dir: Option<&Path>) -> Result<ArmRun, Arm
         })
         .collect::<Result<_, crate::sensor::SensorError>>()
         .map_err(|e| setup(format!("camera sensor: {e}")))?;
-    let mut others_sensed = vec![OperatorCapsules::none(f64::NEG_INFINITY); others.len()];
-    let mut others_in_range = Vec::with_capacity(others.len());
-    let mut truth_people = vec![OperatorCapsules::none(0.0); others.len()];
+    let workstation = world_from_base * Point3::from(s.task.above_bolt_m);
+    let prepared =
+        recorded.map(|r| r.prepare(&workstation, &s.body, recell_arm::MAX_OTHERS - s.others.len())).transpose()?;
+    let people = 1 + s.others.len() + prepared.as_ref().map_or(0, |p| p.others);
+    let mut others_sensed = vec![OperatorCapsules::none(f64::NEG_INFINITY); people - 1];
+    let mut others_in_range = Vec::with_capacity(people - 1);
+    let mut truth_people = vec![OperatorCapsules::none(0.0); people - 1];
+    // With a recording: the truth's operator, whether each person's frame
+    // now was flagged, whether each asks for a stop, and the read positions.
+    let mut truth_operator = OperatorCapsules::none(0.0);
+    let mut truth_flagged = vec![false; people];
+    let mut jump_stop = vec![false; people];
+    let (mut deliver_at, mut truth_at) = (Cursor::default(), Cursor::default());
+    let mut jump_stop_ticks = 0;
+    let latency_s = s.camera[0].sensor.latency_s;
+    // Contacts: the one under way, and the spheres' centres a tick ago.
+    let mut contacts: Vec<Contact> = Vec::new();
+    let mut in_contact = false;
+    let mut prev_centres: Vec<Point3<f64>> = vec![Point3::origin(); spheres.spheres().len()];
     let base_in_world = Point3::from(world_from_base.translation.vector);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut latest: Vec<Option<SkeletonFrame>> = vec![None; s.camera.len()];
@@ -349,7 +450,12 @@ pub fn run(s: &ArmScenario, seed: u64, dir: Option<&Path>) -> Result<ArmRun, Arm
         max_repulsion_m_s: 0.0,
         min_table_distance_m: None,
         group_min_distance_m: vec![f64::INFINITY; groups],
-        person_min_distance_m: vec![f64::INFINITY; 1 + s.others.len()],
+        person_min_distance_m: vec![f64::INFINITY; people],
+        contacts: Vec::new(),
+        contacts_robot_approaching: 0,
+        contacts_person_moving_in: 0,
+        contacts_sensor_artefact: 0,
+        recording: None,
         rho_m: s.control.repulsion.rho_m,
         supervisor_enabled: s.supervisor_enabled,
         first_stale_stop_s: None,
@@ -366,33 +472,68 @@ pub fn run(s: &ArmScenario, seed: u64, dir: Option<&Path>) -> Result<ArmRun, Arm
         let in_dropout = s.dropouts.iter().any(|w| t >= w[0] && t < w[1]);
         // The operator and what the cameras deliver.
         let mut new_data = false;
-        let truth_frame;
-        match &mut source {
-            OperatorSource::Reach(reach, sensors) => {
-                truth_frame = reach.skeleton_at(t);
-                if !in_dropout {
-                    new_data =
-                        observe(&truth_frame, t, &world_from_camera, sensors, &mut latest, &occlusions, &mut rng);
+        let mut truth_frame = SkeletonFrame::empty(t, 0);
+        if let (Some(p), Some(r)) = (&prepared, recorded) {
+            let first = s.others.len();
+            let start_s = -WARMUP_S;
+            deliver_at.advance(p, r.fit, start_s, t - latency_s, |ts, bodies| {
+                if in_dropout {
+                    return;
+                }
+                for b in bodies {
+                    let caps = OperatorCapsules { time_s: ts, ..b.guarded };
+                    jump_stop[b.slot] = b.stop;
+                    if b.slot == 0 {
+                        sensed = caps;
+                    } else {
+                        others_sensed[first + b.slot - 1] = caps;
+                    }
+                }
+            });
+            truth_at.advance(p, r.fit, start_s, t, |_, bodies| {
+                for b in bodies {
+                    truth_flagged[if b.slot == 0 { 0 } else { first + b.slot }] = b.flagged;
+                    if b.slot == 0 {
+                        truth_operator = b.raw;
+                    } else {
+                        truth_people[first + b.slot - 1] = b.raw;
+                    }
+                }
+            });
+            // A recorded person no longer tracked leaves after the fusion's age limit.
+            for o in others_sensed[first..].iter_mut() {
+                if t - o.time_s > s.fusion.max_age_s {
+                    *o = OperatorCapsules::none(o.time_s);
                 }
             }
-            OperatorSource::Replay { frames, next, offset_s } => {
-                while *next < frames.len() {
-                    let f = frames[*next];
-                    let camera = f.camera as usize;
-                    let sampled = f.time_s + *offset_s;
-                    if sampled + s.camera[camera].sensor.latency_s > t + 1e-9 {
-                        break;
-                    }
-                    *next += 1;
+        } else {
+            match &mut source {
+                OperatorSource::Reach(reach, sensors) => {
+                    truth_frame = reach.skeleton_at(t);
                     if !in_dropout {
-                        latest[camera] = Some(SkeletonFrame { time_s: sampled, ..f });
-                        new_data = true;
+                        new_data =
+                            observe(&truth_frame, t, &world_from_camera, sensors, &mut latest, &occlusions, &mut rng);
                     }
                 }
-                // The truth is the recording itself (in the world), as of now.
-                let idx = frames.partition_point(|f| f.time_s + *offset_s <= t).saturating_sub(1);
-                let f = frames[idx];
-                truth_frame = f.transformed(&world_from_camera[f.camera as usize]);
+                OperatorSource::Replay { frames, next, offset_s } => {
+                    while *next < frames.len() {
+                        let f = frames[*next];
+                        let camera = f.camera as usize;
+                        let sampled = f.time_s + *offset_s;
+                        if sampled + s.camera[camera].sensor.latency_s > t + 1e-9 {
+                            break;
+                        }
+                        *next += 1;
+                        if !in_dropout {
+                            latest[camera] = Some(SkeletonFrame { time_s: sampled, ..f });
+                            new_data = true;
+                        }
+                    }
+                    // The truth is the recording itself (in the world), as of now.
+                    let idx = frames.partition_point(|f| f.time_s + *offset_s <= t).saturating_sub(1);
+                    let f = frames[idx];
+                    truth_frame = f.transformed(&world_from_camera[f.camera as usize]);
+                }
             }
         }
         let fused = if new_data { fuse(&world_from_camera, &latest, t, &s.fusion).ok() } else { None };
@@ -414,7 +555,11 @@ pub fn run(s: &ArmScenario, seed: u64, dir: Option<&Path>) -> Result<ArmRun, Arm
             continue;
         }
         let k = k as usize;
-        let truth_caps = body_capsules(&FusedSkeleton::from_single(&truth_frame), &s.body);
+        let truth_caps = if prepared.is_some() {
+            truth_operator
+        } else {
+            body_capsules(&FusedSkeleton::from_single(&truth_frame), &s.body)
+        };
         // Everyone within range enters the distances, each in its own slot.
         others_in_range.clear();
         others_in_range.extend(others_sensed.iter().map(|p| {
@@ -445,6 +590,13 @@ pub fn run(s: &ArmScenario, seed: u64, dir: Option<&Path>) -> Result<ArmRun, Arm
                 m.first_stale_stop_s = Some(t);
             }
         }
+        // The jump rule `stop`: the arm stands while a person's latest frame jumped.
+        if jump_stop.iter().any(|j| *j) {
+            cmd.qdot = [0.0; recell_kin::MAX_DOF];
+            scale = 0.0;
+            verdict = Verdict::ProtectiveStop;
+            jump_stop_ticks += 1;
+        }
         clock_rate = ((1.0 - cmd.max_repulsion_ratio) * scale).clamp(0.0, 1.0);
 
         // Metrics against the true operator, at the current joints.
@@ -463,6 +615,40 @@ pub fn run(s: &ArmScenario, seed: u64, dir: Option<&Path>) -> Result<ArmRun, Arm
         }
         if o.valid {
             m.min_distance_m = m.min_distance_m.min(o.distance_m);
+        }
+        // Contacts, with the closest sphere's speed towards the person.
+        let towards = if k == 0 || !o.valid {
+            0.0
+        } else {
+            (ctl.spheres_world()[o.sphere].center - prev_centres[o.sphere]).dot(&o.normal) / dt
+        };
+        let touching = o.valid && o.distance_m <= 0.0;
+        if touching && !in_contact {
+            let kind = if truth_flagged[o.body] {
+                ContactKind::SensorArtefact
+            } else if towards > s.supervisor.approach_tolerance_m_s {
+                ContactKind::RobotApproaching
+            } else {
+                ContactKind::PersonMovingIn
+            };
+            contacts.push(Contact {
+                start_s: t,
+                end_s: t,
+                person: o.body,
+                min_distance_m: o.distance_m,
+                robot_speed_towards_m_s: towards,
+                max_robot_speed_towards_m_s: towards,
+                kind,
+            });
+        }
+        if let Some(c) = contacts.last_mut().filter(|_| touching) {
+            c.end_s = t;
+            c.min_distance_m = c.min_distance_m.min(o.distance_m);
+            c.max_robot_speed_towards_m_s = c.max_robot_speed_towards_m_s.max(towards);
+        }
+        in_contact = touching;
+        for (p, sphere) in prev_centres.iter_mut().zip(ctl.spheres_world()) {
+            *p = sphere.center;
         }
         for (best, now) in m.group_min_distance_m.iter_mut().zip(&true_min[..groups]) {
             if now.valid {
@@ -511,6 +697,20 @@ pub fn run(s: &ArmScenario, seed: u64, dir: Option<&Path>) -> Result<ArmRun, Arm
         }
     }
     m.contact = m.min_distance_m <= 0.0;
+    let count = |kind| contacts.iter().filter(|c| c.kind == kind).count();
+    m.contacts_robot_approaching = count(ContactKind::RobotApproaching);
+    m.contacts_person_moving_in = count(ContactKind::PersonMovingIn);
+    m.contacts_sensor_artefact = count(ContactKind::SensorArtefact);
+    m.contacts = contacts;
+    if let (Some(p), Some(r)) = (&prepared, recorded) {
+        m.recording = Some(RecordingStats {
+            other_people: p.others,
+            held_joints: p.held_joints,
+            flagged_frames: p.flagged_frames,
+            jump_stop_ticks,
+            fit: r.fit,
+        });
+    }
     m.task_completed = task.completed_at_s().is_some();
     m.task_time_s = task.completed_at_s().unwrap_or(task.elapsed_s());
     m.protective_stops = sup.protective_stops();
