@@ -36,6 +36,28 @@ pub struct SimArgs {
     /// Folder for the trajectory CSV and SVG plots.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Arm scenarios: replay this body-tracker recording as the people
+    /// (the body nearest the workstation is the operator).
+    #[arg(long, value_name = "FILE")]
+    pub operator_recording: Option<PathBuf>,
+    /// The recording's format (`auto`: by extension, `.csv` by its header).
+    #[arg(long, value_enum, default_value_t = crate::cmd::sim_arm::RecordingFormat::Auto)]
+    pub format: crate::cmd::sim_arm::RecordingFormat,
+    /// The column-mapping TOML of a Kinect V2 CSV recording.
+    #[arg(long, value_name = "FILE")]
+    pub mapping: Option<PathBuf>,
+    /// Where the recording's camera was: `x,y,z,roll,pitch,yaw_deg` (m, degrees; default: the recording is in the world frame).
+    #[arg(long, value_name = "X,Y,Z,ROLL,PITCH,YAW_DEG", allow_hyphen_values = true)]
+    pub world_from_camera: Option<String>,
+    /// Repeat the recording until the run ends.
+    #[arg(long = "loop", conflicts_with = "trim")]
+    pub loop_recording: bool,
+    /// Cut the recording at the run's end; a shorter one plays once, then its frames stop (the default).
+    #[arg(long)]
+    pub trim: bool,
+    /// The implausible-jump rule: hold the last plausible position for one frame, or stop the arm.
+    #[arg(long, value_enum, default_value_t = crate::cmd::sim_arm::JumpRuleArg::Hold)]
+    pub jump_rule: crate::cmd::sim_arm::JumpRuleArg,
 }
 
 /// Whether a scenario name or file is an arm scenario.
@@ -72,6 +94,9 @@ pub fn run(args: SimArgs, out: &Output) -> anyhow::Result<()> {
     let name = args.scenario.clone().unwrap_or_default();
     if is_arm(&name) {
         return crate::cmd::sim_arm::run(&args, out);
+    }
+    if args.operator_recording.is_some() {
+        return Err(bad_input(format!("--operator-recording: `{name}` is not an arm scenario (franka-…)")));
     }
     let (source, scenario) = load(&name, &args.set)?;
     let world = World::new(scenario.clone(), source.dir.as_deref()).map_err(scenario_error)?;

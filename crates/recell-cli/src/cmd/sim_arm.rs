@@ -5,10 +5,12 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::Context;
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+use recell_body::guard::{JumpGuardConfig, JumpRule};
 use recell_io::plot::{ChartSpec, Series, line_chart};
 use recell_sim::Source;
 use recell_sim::arm::scenario::bundled_source;
-use recell_sim::arm::{ArmRun, ArmScenario};
+use recell_sim::arm::{ArmRun, ArmScenario, RecordedPeople, RecordingFit};
 use serde_json::{Value, json};
 
 use super::sim::scenario_error;
@@ -19,10 +21,123 @@ pub fn list() -> Vec<(String, String)> {
     recell_sim::arm::list()
 }
 
+/// A recording's file format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum RecordingFormat {
+    /// `.json` Azure, `.skeleton` NTU, `.csv` recell's (header `time_s,camera,…`) or else Kinect V2 CSV.
+    Auto,
+    /// NTU RGB+D `.skeleton` (no timestamps: 30 Hz).
+    Ntu,
+    /// Kinect V2 CSV, columns named by `--mapping`.
+    KinectCsv,
+    /// The Azure Kinect Body Tracking offline processor's JSON.
+    AzureJson,
+    /// recell's own skeleton CSV (one body).
+    RecellCsv,
+}
+
+/// The implausible-jump rule.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum JumpRuleArg {
+    /// Hold the last plausible position for at most one frame.
+    Hold,
+    /// Stop the arm.
+    Stop,
+}
+
+/// Parses `x,y,z,roll,pitch,yaw_deg` into `world_from_camera`.
+fn parse_world_from_camera(text: &str) -> anyhow::Result<Isometry3<f64>> {
+    let v: Vec<f64> = text
+        .split(',')
+        .map(|f| f.trim().parse::<f64>().ok().filter(|v| v.is_finite()))
+        .collect::<Option<_>>()
+        .filter(|v: &Vec<f64>| v.len() == 6)
+        .ok_or_else(|| {
+            bad_input(format!("--world-from-camera `{text}`: six finite numbers x,y,z,roll,pitch,yaw_deg expected"))
+        })?;
+    let [r, p, y] = [v[3], v[4], v[5]].map(f64::to_radians);
+    Ok(Isometry3::from_parts(Translation3::new(v[0], v[1], v[2]), UnitQuaternion::from_euler_angles(r, p, y)))
+}
+
+/// Reads the recording `args` names, in the format given or detected.
+fn read_recording(args: &super::sim::SimArgs, path: &Path) -> anyhow::Result<RecordedPeople> {
+    let name = path.display().to_string();
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {name}"))?;
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let format = match args.format {
+        RecordingFormat::Auto => match ext.as_str() {
+            "json" => RecordingFormat::AzureJson,
+            "skeleton" => RecordingFormat::Ntu,
+            "csv" if text.trim_start().starts_with("time_s,camera") => RecordingFormat::RecellCsv,
+            "csv" => RecordingFormat::KinectCsv,
+            _ => return Err(bad_input(format!("{name}: cannot tell the format from `.{ext}`; give --format"))),
+        },
+        f => f,
+    };
+    let recording = match format {
+        RecordingFormat::Ntu => recell_body::read_ntu(&text, &name, recell_body::NTU_FRAME_RATE_HZ),
+        RecordingFormat::AzureJson => recell_body::azure_json::read_azure_json(&text, &name),
+        RecordingFormat::KinectCsv => {
+            let mapping_path = args
+                .mapping
+                .as_ref()
+                .ok_or_else(|| bad_input(format!("{name}: a Kinect V2 CSV needs --mapping FILE")))?;
+            let mapping_name = mapping_path.display().to_string();
+            let mapping_text =
+                std::fs::read_to_string(mapping_path).with_context(|| format!("reading {mapping_name}"))?;
+            recell_body::kinect_csv::CsvMapping::parse(&mapping_text, &mapping_name)
+                .and_then(|m| recell_body::kinect_csv::read_csv(&text, &name, &m))
+        }
+        RecordingFormat::RecellCsv => {
+            let frames = recell_core::skeleton::read_csv(&text).map_err(|e| bad_input(format!("{name}: {e}")))?;
+            if let Some(f) = frames.iter().find(|f| f.camera != 0) {
+                return Err(bad_input(format!(
+                    "{name}: a frame at {} s is from camera {}; a replayed recording comes from one camera (0)",
+                    f.time_s, f.camera
+                )));
+            }
+            let bodies = frames
+                .iter()
+                .enumerate()
+                .map(|(frame_index, skeleton)| recell_body::TrackedBody {
+                    body_id: 0,
+                    frame_index,
+                    skeleton: *skeleton,
+                })
+                .collect();
+            Ok(recell_body::BodyRecording { frames: frames.len(), bodies })
+        }
+        RecordingFormat::Auto => return Err(bad_input(format!("{name}: cannot tell the format; give --format"))),
+    }
+    .map_err(|e| bad_input(e.to_string()))?;
+    if recording.bodies.is_empty() {
+        return Err(bad_input(format!("{name}: no body in the recording")));
+    }
+    let world_from_camera = match &args.world_from_camera {
+        Some(t) => parse_world_from_camera(t)?,
+        None => Isometry3::identity(),
+    };
+    let rule = match args.jump_rule {
+        JumpRuleArg::Hold => JumpRule::HoldOneFrame,
+        JumpRuleArg::Stop => JumpRule::Stop,
+    };
+    Ok(RecordedPeople {
+        recording,
+        world_from_camera,
+        fit: if args.loop_recording { RecordingFit::Loop } else { RecordingFit::Trim },
+        guard: JumpGuardConfig { rule, ..JumpGuardConfig::default() },
+        bone_window_s: BONE_WINDOW_S,
+    })
+}
+
+/// The bone envelope's window for replayed recordings, s.
+const BONE_WINDOW_S: f64 = 1.0;
+
 /// Runs the arm scenario named by `args`.
 pub fn run(args: &super::sim::SimArgs, out: &Output) -> anyhow::Result<()> {
     let name = args.scenario.as_deref().ok_or_else(|| bad_input("name a scenario or a scenario file (see --list)"))?;
-    let doc = run_named(name, &args.set, args.seed, args.out.as_deref(), out)?;
+    let recorded = args.operator_recording.as_deref().map(|p| read_recording(args, p)).transpose()?;
+    let doc = run_named_with(name, &args.set, args.seed, args.out.as_deref(), out, recorded.as_ref())?;
     let text = summary(&doc);
     out.emit(&doc, || text)
 }
@@ -36,13 +151,30 @@ pub fn run_named(
     out_dir: Option<&Path>,
     out: &Output,
 ) -> anyhow::Result<Value> {
+    run_named_with(name_or_file, overrides, seed, out_dir, out, None)
+}
+
+/// [`run_named`] with a recording as the people.
+fn run_named_with(
+    name_or_file: &str,
+    overrides: &[String],
+    seed: u64,
+    out_dir: Option<&Path>,
+    out: &Output,
+    recorded: Option<&RecordedPeople>,
+) -> anyhow::Result<Value> {
     let source = match bundled_source(name_or_file) {
         Some(s) => s,
         None => Source::find(name_or_file).map_err(scenario_error)?,
     };
     let scenario = ArmScenario::load(&source, overrides).map_err(scenario_error)?;
     out.status(&format!("sim: {} — {}", scenario.name, scenario.description));
-    let run = recell_sim::arm::run(&scenario, seed, source.dir.as_deref()).map_err(|e| match e {
+    let dir = source.dir.as_deref();
+    let result = match recorded {
+        Some(r) => recell_sim::arm::run_recorded(&scenario, seed, dir, r),
+        None => recell_sim::arm::run(&scenario, seed, dir),
+    };
+    let run = result.map_err(|e| match e {
         recell_sim::arm::ArmRunError::Setup(m) => bad_input(format!("{}: {m}", source.name)),
         other => anyhow::Error::new(other),
     })?;
@@ -85,6 +217,36 @@ pub fn summary(doc: &Value) -> String {
         f("max_deviation_m"),
         doc["protective_stops"]
     );
+    let _ = writeln!(
+        s,
+        "  contacts: {} robot approaching, {} person moving in, {} sensor artefact",
+        doc["contacts_robot_approaching"], doc["contacts_person_moving_in"], doc["contacts_sensor_artefact"]
+    );
+    for c in doc["contacts"].as_array().into_iter().flatten() {
+        let g = |k: &str| c[k].as_f64().unwrap_or(f64::NAN);
+        let _ = writeln!(
+            s,
+            "    {:.3}–{:.3} s, person {}, {}: depth {:.3} m, robot towards the person at {:+.3} m/s (max {:+.3})",
+            g("start_s"),
+            g("end_s"),
+            c["person"],
+            c["kind"].as_str().unwrap_or("?"),
+            g("min_distance_m"),
+            g("robot_speed_towards_m_s"),
+            g("max_robot_speed_towards_m_s")
+        );
+    }
+    if let Some(r) = doc.get("recording").filter(|r| !r.is_null()) {
+        let _ = writeln!(
+            s,
+            "  recording ({}): {} other people, jump rule held {} joints in {} flagged frames, stopped the arm {} ticks",
+            r["fit"].as_str().unwrap_or("?"),
+            r["other_people"],
+            r["held_joints"],
+            r["flagged_frames"],
+            r["jump_stop_ticks"]
+        );
+    }
     if let Some(files) = doc["files"].as_array() {
         for file in files {
             let _ = writeln!(s, "  wrote {}", file.as_str().unwrap_or(""));
