@@ -3,7 +3,7 @@
 
 use recell_sim::arm::operator::{ReachMotion, WalkMotion};
 use recell_sim::arm::scenario::OperatorSpec;
-use recell_sim::arm::{ArmScenario, PersonSpec, run};
+use recell_sim::arm::{ArmScenario, ContactKind, PersonSpec, run};
 
 /// `franka-sim-b` with the operator standing still at the workstation and
 /// a colleague walking from the side into the arm's working space.
@@ -37,4 +37,40 @@ fn a_second_person_walking_into_the_arm_makes_it_repel() {
     // into the arm, is kept farther than without protection.
     assert!(protected.person_min_distance_m[0] > 0.3);
     assert!(protected.person_min_distance_m[1] > ignored.person_min_distance_m[1] + 0.03);
+}
+
+/// `franka-sim-b` with the operator's hand held on the tool's way down and
+/// an arm that barely repels; with or without its supervisor.
+fn hand_in_the_way(supervisor: bool) -> ArmScenario {
+    let mut s = ArmScenario::bundled("franka-sim-b").unwrap();
+    let OperatorSpec::Reach(reach) = s.operator else { panic!("franka-sim-b has a reach") };
+    s.operator = OperatorSpec::Reach(ReachMotion { target_m: [0.5, 0.15, 1.12], hold_s: 20.0, ..reach });
+    s.supervisor_enabled = supervisor;
+    s.pause_task_when_repelled = false;
+    s.control.repulsion.v_max_m_s = 0.001;
+    s.max_time_s = 12.0;
+    s
+}
+
+#[test]
+fn contacts_are_classified_by_who_closed_the_gap() {
+    // The blind arm drives its tool into the held hand.
+    let blind = run(&hand_in_the_way(false), 1, None).unwrap().metrics;
+    assert_eq!(blind.contacts.len(), 1, "{:?}", blind.contacts);
+    let c = blind.contacts[0];
+    assert_eq!(c.kind, ContactKind::RobotApproaching);
+    assert_eq!(c.person, 0);
+    assert!(c.robot_speed_towards_m_s > 0.02 && c.robot_speed_towards_m_s < 0.5, "{c:?}");
+    assert!(c.min_distance_m < 0.0 && c.end_s > c.start_s);
+    assert_eq!(blind.contacts_robot_approaching, 1);
+    // Its supervisor stops it first.
+    let supervised = run(&hand_in_the_way(true), 1, None).unwrap().metrics;
+    assert!(supervised.contacts.is_empty(), "{:?}", supervised.contacts);
+    // The colleague who walks on into the retreating arm closed the gap.
+    let walked = run(&walk_in(3.0), 1, None).unwrap().metrics;
+    assert!(!walked.contacts.is_empty());
+    for c in &walked.contacts {
+        assert_eq!((c.kind, c.person), (ContactKind::PersonMovingIn, 1), "{c:?}");
+        assert!(c.robot_speed_towards_m_s <= 0.005, "{c:?}");
+    }
 }
