@@ -15,6 +15,8 @@ pub struct Fixture {
     pub sup: SafetySupervisor,
     pub q: Vec<f64>,
     pub operator: OperatorCapsules,
+    /// Other people near the cell (none unless a test adds them).
+    pub others: Vec<OperatorCapsules>,
     pub target: Isometry3<f64>,
 }
 
@@ -48,7 +50,7 @@ pub fn fixture(log_capacity: usize) -> Fixture {
         operator.capsules[k] = Capsule::new(base + a, base + b, *r);
         operator.valid[k] = true;
     }
-    let mut f = Fixture { ctl, sup, q, operator, target: Isometry3::identity() };
+    let mut f = Fixture { ctl, sup, q, operator, others: Vec::new(), target: Isometry3::identity() };
     f.ctl.sense(&f.q, &f.operator).unwrap();
     f.target = f.ctl.data().base_from_tcp();
     f.target.translation.vector += Vector3::new(0.1, -0.1, -0.1);
@@ -64,9 +66,9 @@ pub fn safety_tick(f: &mut Fixture, now_s: f64) -> (ArmCommand, Decision) {
         target_in_base: f.target,
         feedforward_in_base: Vector6::zeros(),
         operator: &f.operator,
-        others: &[],
+        others: &f.others,
     };
     let mut cmd = f.ctl.step(&input, 1e-3).unwrap();
-    let d = f.sup.check_arm(&f.ctl, &f.operator, now_s, &f.q, &mut cmd);
+    let d = f.sup.check_arm_people(&f.ctl, &f.operator, &f.others, now_s, &f.q, &mut cmd);
     (cmd, d)
 }
