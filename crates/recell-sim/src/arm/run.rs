@@ -95,7 +95,8 @@ pub struct ArmMetrics {
     /// Smallest true distance per link group, m.
     pub group_min_distance_m: Vec<f64>,
     /// Smallest true distance per person, m: the operator, then each of
-    /// the scenario's `others` (∞ → null for one never present).
+    /// the scenario's `others`, then a recording's other bodies (∞ → null
+    /// for one never present).
     pub person_min_distance_m: Vec<f64>,
     /// Every contact (a run of ticks in which a robot sphere touches a
     /// person), classified.
