@@ -395,6 +395,37 @@ impl RosBridge {
         self.last_rejection = Some(line);
     }
 
+    /// Takes the reports waiting on the operator's done topic (or, with
+    /// `starts`, its start topic) into their queue, dropping oversized ones
+    /// and any beyond `max_reports`. Returns how many were kept.
+    fn take_reports(&mut self, starts: bool) -> usize {
+        let mut accepted = 0;
+        loop {
+            let sub = if starts { &self.operator_start_sub } else { &self.operator_done_sub };
+            let Some(sub) = sub else { return accepted };
+            let taken = sub.take();
+            let t = &self.config.topics;
+            let topic = if starts { t.operator_start.clone() } else { t.operator_done.clone() };
+            match taken {
+                Ok(Some((m, _))) => {
+                    let (max_bytes, max_reports) = (self.config.max_report_bytes, self.config.max_reports);
+                    let queue =
+                        if starts { &mut self.inputs.operator_starts } else { &mut self.inputs.operator_reports };
+                    if m.data.len() > max_bytes {
+                        self.reject(&topic, format!("{} bytes exceed the limit of {max_bytes}", m.data.len()));
+                    } else if queue.len() >= max_reports {
+                        self.reject(&topic, format!("more than {max_reports} operator reports"));
+                    } else {
+                        queue.push(Stamped { message: m.data, received: Instant::now() });
+                        accepted += 1;
+                    }
+                }
+                Ok(None) => return accepted,
+                Err(e) => self.reject(&topic, format!("malformed: {e:?}")),
+            }
+        }
+    }
+
     /// Takes every message waiting on the subscriptions, keeps the latest
     /// valid one of each kind, and drops (with a log line) malformed ones
     /// (that do not decode), oversized ones and ones with non-finite numbers.
@@ -490,46 +521,8 @@ impl RosBridge {
                 Err(e) => self.reject(&topic, format!("malformed: {e:?}")),
             }
         }
-        while let Some(sub) = &self.operator_done_sub {
-            let taken = sub.take();
-            let topic = self.config.topics.operator_done.clone();
-            match taken {
-                Ok(Some((m, _))) => {
-                    if m.data.len() > self.config.max_report_bytes {
-                        let why =
-                            format!("{} bytes exceed the limit of {}", m.data.len(), self.config.max_report_bytes);
-                        self.reject(&topic, why);
-                    } else if self.inputs.operator_reports.len() >= self.config.max_reports {
-                        self.reject(&topic, format!("more than {} operator reports", self.config.max_reports));
-                    } else {
-                        self.inputs.operator_reports.push(Stamped { message: m.data, received: Instant::now() });
-                        accepted += 1;
-                    }
-                }
-                Ok(None) => break,
-                Err(e) => self.reject(&topic, format!("malformed: {e:?}")),
-            }
-        }
-        while let Some(sub) = &self.operator_start_sub {
-            let taken = sub.take();
-            let topic = self.config.topics.operator_start.clone();
-            match taken {
-                Ok(Some((m, _))) => {
-                    if m.data.len() > self.config.max_report_bytes {
-                        let why =
-                            format!("{} bytes exceed the limit of {}", m.data.len(), self.config.max_report_bytes);
-                        self.reject(&topic, why);
-                    } else if self.inputs.operator_starts.len() >= self.config.max_reports {
-                        self.reject(&topic, format!("more than {} operator reports", self.config.max_reports));
-                    } else {
-                        self.inputs.operator_starts.push(Stamped { message: m.data, received: Instant::now() });
-                        accepted += 1;
-                    }
-                }
-                Ok(None) => break,
-                Err(e) => self.reject(&topic, format!("malformed: {e:?}")),
-            }
-        }
+        accepted += self.take_reports(false);
+        accepted += self.take_reports(true);
         while let Some(sub) = &self.clock_sub {
             let taken = sub.take();
             match taken {
