@@ -384,7 +384,7 @@ fn bad_cell_files_are_rejected_with_the_field_named() {
 #[test]
 fn the_cell_report_renders_in_chromium_and_its_slider_moves_the_base() {
     let Some(browser) = recell_testkit::chromium() else {
-        eprintln!("SKIPPED: no Chromium found (apt-get install chromium); .ci/run installs it");
+        recell_testkit::skip("no Chromium found (apt-get install chromium); .ci/run installs it");
         return;
     };
     let (cell, schedule) = short_cell(6);
@@ -429,9 +429,7 @@ print(json.dumps({"counts": counts, "schemas": schemas}))
 
 #[test]
 fn an_independent_mcap_reader_opens_the_cell_recording() {
-    let have = std::process::Command::new("python3").args(["-c", "import mcap.reader"]).output();
-    if !matches!(have, Ok(o) if o.status.success()) {
-        eprintln!("SKIPPED: the Python package `mcap` is not installed (pip install mcap); .ci/run installs it");
+    if !recell_testkit::python_module_or_skip("mcap.reader") {
         return;
     }
     let (cell, schedule) = short_cell(4);

@@ -37,9 +37,7 @@ with open(sys.argv[1], "rb") as f:
 
 #[test]
 fn python_mcap_reader_opens_the_recording() {
-    let have = Command::new("python3").args(["-c", "import mcap.reader"]).output().map(|o| o.status.success());
-    if !matches!(have, Ok(true)) {
-        eprintln!("SKIPPED: the Python package `mcap` is not installed (pip install mcap); .ci/run installs it");
+    if !recell_testkit::python_module_or_skip("mcap.reader") {
         return;
     }
     let path = std::env::temp_dir().join(format!("recell-py-{}.mcap", std::process::id()));

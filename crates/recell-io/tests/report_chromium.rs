@@ -9,7 +9,7 @@ use recell_io::report::{sample_report, write_html};
 #[test]
 fn report_renders_and_slider_moves_the_scene() {
     let Some(browser) = recell_testkit::chromium() else {
-        eprintln!("SKIPPED: no Chromium found (apt-get install chromium); .ci/run installs it");
+        recell_testkit::skip("no Chromium found (apt-get install chromium); .ci/run installs it");
         return;
     };
     let dir = std::env::temp_dir().join(format!("recell-report-{}", std::process::id()));

@@ -114,15 +114,36 @@ pub fn in_loopback_netns(test: &str, python_module: &str) -> bool {
     if std::env::var_os(NETNS_CHILD_ENV).is_some() {
         return true;
     }
-    let have = Command::new("python3").args(["-c", &format!("import {python_module}")]).output();
-    if !matches!(have, Ok(o) if o.status.success()) {
-        let package = python_module.split('.').next().unwrap_or(python_module);
-        eprintln!(
-            "SKIPPED: the Python package `{package}` is not installed (pip install {package}); .ci/run installs it"
-        );
+    if !python_module_or_skip(python_module) {
         return false;
     }
     in_loopback_namespace(test)
+}
+
+/// The environment variable that turns a missing test peer (a Python
+/// package, Chromium, a network namespace) from a skip into a failure.
+/// `.ci/run` sets it, so CI never passes a test that did not run.
+pub const REQUIRE_PEERS_ENV: &str = "RECELL_REQUIRE_PEERS";
+
+/// A test's peer is missing: prints `SKIPPED: <why>` and returns, or panics
+/// with the same message when [`REQUIRE_PEERS_ENV`] is set.
+pub fn skip(why: &str) {
+    if std::env::var_os(REQUIRE_PEERS_ENV).is_some_and(|v| !v.is_empty() && v != "0") {
+        panic!("required test peer missing ({REQUIRE_PEERS_ENV} is set): {why}");
+    }
+    eprintln!("SKIPPED: {why}");
+}
+
+/// Whether `python3` imports `module`; when not, [`skip`]s with the pip
+/// command that installs it.
+pub fn python_module_or_skip(module: &str) -> bool {
+    let have = std::process::Command::new("python3").args(["-c", &format!("import {module}")]).output();
+    if matches!(have, Ok(o) if o.status.success()) {
+        return true;
+    }
+    let package = module.split('.').next().unwrap_or(module);
+    skip(&format!("the Python package `{package}` is not installed (pip install {package}); .ci/run installs it"));
+    false
 }
 
 /// [`in_loopback_netns`] for tests that need no Python peer.
@@ -133,7 +154,7 @@ pub fn in_loopback_namespace(test: &str) -> bool {
     }
     let probe = Command::new("unshare").args(["-n", "true"]).status();
     if !matches!(probe, Ok(s) if s.success()) {
-        eprintln!("SKIPPED: cannot create a network namespace here (unshare -n needs root)");
+        skip("cannot create a network namespace here (unshare -n needs root)");
         return false;
     }
     let exe = std::env::current_exe().expect("the test binary");
