@@ -19,8 +19,10 @@
 
 pub mod bridge;
 pub mod cell_driver;
-pub mod msg;
 pub mod world_driver;
+
+/// The message types, from the leaf crate the recorder shares.
+pub use recell_msgs as msg;
 
 pub use bridge::{
     BridgeConfig, BridgeError, Commands, Freshness, Inputs, LoopStats, RosBridge, Stamped, Topics, run_loop,

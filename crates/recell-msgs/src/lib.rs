@@ -1,5 +1,12 @@
-//! The ROS 2 messages recell exchanges, as serde types whose field order is
-//! the CDR wire layout of the `.msg` definitions (ROS 2 Humble–Jazzy).
+//! The ROS 2 messages recell exchanges and records, as serde types whose
+//! field order is the CDR wire layout of the `.msg` definitions (ROS 2
+//! Jazzy, `ros2/common_interfaces`).
+//!
+//! A leaf crate: the DDS bridge (`recell-ros`, with the `dds` feature, which
+//! makes every type a `ros2_client::Message`) and the recorder (`recell-io`)
+//! share these types, so what is published is what is recorded. Each type
+//! names itself through [`RosMessage`].
+#![warn(missing_docs)]
 
 use serde::de::{SeqAccess, Visitor};
 use serde::ser::SerializeTuple;
@@ -322,10 +329,305 @@ pub struct StringMessage {
     pub data: String,
 }
 
-macro_rules! impl_message {
-    ($($t:ty),*) => { $(impl ros2_client::Message for $t {})* };
+/// `builtin_interfaces/Duration`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct Duration {
+    /// Seconds.
+    pub sec: i32,
+    /// Nanoseconds within the second.
+    pub nanosec: u32,
 }
-impl_message!(PoseWithCovarianceStamped, PoseArray, JointState, Twist, Float64MultiArray, Image, StringMessage, Clock);
+
+/// `geometry_msgs/TwistStamped`: the base velocity command as Nav2 on Jazzy
+/// sends it.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct TwistStamped {
+    /// Header.
+    pub header: Header,
+    /// The velocity.
+    pub twist: Twist,
+}
+
+/// `geometry_msgs/Transform`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Transform {
+    /// Translation, m.
+    pub translation: Vector3,
+    /// Rotation.
+    pub rotation: Quaternion,
+}
+
+/// `geometry_msgs/TransformStamped`: `header.frame_id` from
+/// `child_frame_id`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct TransformStamped {
+    /// Header (the parent frame).
+    pub header: Header,
+    /// The child frame.
+    pub child_frame_id: String,
+    /// Parent from child.
+    pub transform: Transform,
+}
+
+/// `tf2_msgs/TFMessage`: what `/tf` and `/tf_static` carry.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct TFMessage {
+    /// The transforms.
+    pub transforms: Vec<TransformStamped>,
+}
+
+/// `std_msgs/ColorRGBA`, each channel in [0, 1].
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct ColorRGBA {
+    /// Red.
+    pub r: f32,
+    /// Green.
+    pub g: f32,
+    /// Blue.
+    pub b: f32,
+    /// Opacity.
+    pub a: f32,
+}
+
+/// `sensor_msgs/CompressedImage`: a JPEG or PNG camera frame.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct CompressedImage {
+    /// Header (capture time, camera frame).
+    pub header: Header,
+    /// The encoding: `jpeg`, `png`, or image_transport's longer forms such
+    /// as `rgb8; jpeg compressed bgr8`.
+    pub format: String,
+    /// The compressed bytes.
+    pub data: Vec<u8>,
+}
+
+/// `sensor_msgs/RegionOfInterest`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct RegionOfInterest {
+    /// Leftmost column, px.
+    pub x_offset: u32,
+    /// Top row, px.
+    pub y_offset: u32,
+    /// Rows, px (0: the full image).
+    pub height: u32,
+    /// Columns, px (0: the full image).
+    pub width: u32,
+    /// Whether the region is to be rectified.
+    pub do_rectify: bool,
+}
+
+/// `sensor_msgs/CameraInfo`: a camera's intrinsics (`k`, row-major 3×3),
+/// distortion (`d`, `plumb_bob`: k1 k2 p1 p2 k3) and projection.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct CameraInfo {
+    /// Header (camera frame).
+    pub header: Header,
+    /// Rows, px.
+    pub height: u32,
+    /// Columns, px.
+    pub width: u32,
+    /// The distortion model's name (`plumb_bob`, `rational_polynomial`, …).
+    pub distortion_model: String,
+    /// Distortion coefficients.
+    pub d: Vec<f64>,
+    /// Intrinsic matrix, row-major.
+    pub k: [f64; 9],
+    /// Rectification rotation, row-major.
+    pub r: [f64; 9],
+    /// Projection matrix, row-major 3×4.
+    pub p: [f64; 12],
+    /// Horizontal binning.
+    pub binning_x: u32,
+    /// Vertical binning.
+    pub binning_y: u32,
+    /// Region of interest.
+    pub roi: RegionOfInterest,
+}
+
+/// `visualization_msgs/UVCoordinate`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct UVCoordinate {
+    /// u in [0, 1].
+    pub u: f32,
+    /// v in [0, 1].
+    pub v: f32,
+}
+
+/// `visualization_msgs/MeshFile`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct MeshFile {
+    /// The mesh's file name.
+    pub filename: String,
+    /// The file's bytes.
+    pub data: Vec<u8>,
+}
+
+/// `visualization_msgs/Marker`: one shape for RViz or Foxglove, and one
+/// joint of a body in the Azure Kinect driver's `/body_tracking_data`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Marker {
+    /// Header (frame and time of the shape).
+    pub header: Header,
+    /// Namespace: with `id`, the shape's name.
+    pub ns: String,
+    /// Id within the namespace.
+    pub id: i32,
+    /// Shape: one of the `Marker::*` type constants.
+    #[serde(rename = "type")]
+    pub kind: i32,
+    /// [`Marker::ADD`], [`Marker::DELETE`] or [`Marker::DELETEALL`].
+    pub action: i32,
+    /// Pose in the header's frame.
+    pub pose: Pose,
+    /// Size, m (for a sphere: the diameters).
+    pub scale: Vector3,
+    /// Colour.
+    pub color: ColorRGBA,
+    /// How long the shape stays (zero: until replaced).
+    pub lifetime: Duration,
+    /// Whether the shape moves with its frame.
+    pub frame_locked: bool,
+    /// Points of lines, lists and points markers.
+    pub points: Vec<Point>,
+    /// Per-point colours (none, or one per point).
+    pub colors: Vec<ColorRGBA>,
+    /// Texture resource URI.
+    pub texture_resource: String,
+    /// Embedded texture.
+    pub texture: CompressedImage,
+    /// Texture coordinates per vertex.
+    pub uv_coordinates: Vec<UVCoordinate>,
+    /// Text of text markers.
+    pub text: String,
+    /// Mesh resource URI.
+    pub mesh_resource: String,
+    /// Embedded mesh.
+    pub mesh_file: MeshFile,
+    /// Whether an embedded mesh keeps its materials.
+    pub mesh_use_embedded_materials: bool,
+}
+
+impl Marker {
+    /// An arrow.
+    pub const ARROW: i32 = 0;
+    /// A box.
+    pub const CUBE: i32 = 1;
+    /// A sphere (or ellipsoid).
+    pub const SPHERE: i32 = 2;
+    /// A cylinder along z.
+    pub const CYLINDER: i32 = 3;
+    /// A polyline through `points`.
+    pub const LINE_STRIP: i32 = 4;
+    /// Line segments, two `points` each.
+    pub const LINE_LIST: i32 = 5;
+    /// Spheres at `points`.
+    pub const SPHERE_LIST: i32 = 7;
+    /// Text facing the viewer.
+    pub const TEXT_VIEW_FACING: i32 = 9;
+    /// Add or replace the shape.
+    pub const ADD: i32 = 0;
+    /// Delete the shape.
+    pub const DELETE: i32 = 2;
+    /// Delete every shape (of the namespace, when one is given).
+    pub const DELETEALL: i32 = 3;
+}
+
+/// `visualization_msgs/MarkerArray`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct MarkerArray {
+    /// The markers.
+    pub markers: Vec<Marker>,
+}
+
+/// `diagnostic_msgs/KeyValue`.
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct KeyValue {
+    /// Name of the value.
+    pub key: String,
+    /// The value, as text.
+    pub value: String,
+}
+
+/// `diagnostic_msgs/DiagnosticStatus`: one component's state.
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct DiagnosticStatus {
+    /// [`DiagnosticStatus::OK`], `WARN`, `ERROR` or `STALE`.
+    pub level: u8,
+    /// The component's name.
+    pub name: String,
+    /// Its state in words.
+    pub message: String,
+    /// The hardware it runs on.
+    pub hardware_id: String,
+    /// Values that describe the state.
+    pub values: Vec<KeyValue>,
+}
+
+impl DiagnosticStatus {
+    /// Working normally.
+    pub const OK: u8 = 0;
+    /// Working, with a warning.
+    pub const WARN: u8 = 1;
+    /// Not working.
+    pub const ERROR: u8 = 2;
+    /// No recent information.
+    pub const STALE: u8 = 3;
+}
+
+/// `diagnostic_msgs/DiagnosticArray`: what `/diagnostics` carries.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct DiagnosticArray {
+    /// Header.
+    pub header: Header,
+    /// One status per component.
+    pub status: Vec<DiagnosticStatus>,
+}
+
+/// A ROS 2 message type: its package and name, as ROS writes them
+/// (`geometry_msgs/msg/Twist`).
+pub trait RosMessage {
+    /// The package (`geometry_msgs`).
+    const PACKAGE: &'static str;
+    /// The type's name within the package (`Twist`).
+    const NAME: &'static str;
+
+    /// `package/msg/Name`, the form `ros2 topic` and rosbag2 use.
+    fn type_name() -> String {
+        format!("{}/msg/{}", Self::PACKAGE, Self::NAME)
+    }
+}
+
+macro_rules! ros_message {
+    ($($t:ty => $package:literal / $name:literal),* $(,)?) => {
+        $(
+            impl RosMessage for $t {
+                const PACKAGE: &'static str = $package;
+                const NAME: &'static str = $name;
+            }
+            #[cfg(feature = "dds")]
+            impl ros2_client::Message for $t {}
+        )*
+    };
+}
+
+ros_message!(
+    Clock => "rosgraph_msgs" / "Clock",
+    PoseWithCovarianceStamped => "geometry_msgs" / "PoseWithCovarianceStamped",
+    PoseArray => "geometry_msgs" / "PoseArray",
+    Twist => "geometry_msgs" / "Twist",
+    TwistStamped => "geometry_msgs" / "TwistStamped",
+    TransformStamped => "geometry_msgs" / "TransformStamped",
+    JointState => "sensor_msgs" / "JointState",
+    Image => "sensor_msgs" / "Image",
+    CompressedImage => "sensor_msgs" / "CompressedImage",
+    CameraInfo => "sensor_msgs" / "CameraInfo",
+    Float64MultiArray => "std_msgs" / "Float64MultiArray",
+    StringMessage => "std_msgs" / "String",
+    TFMessage => "tf2_msgs" / "TFMessage",
+    Marker => "visualization_msgs" / "Marker",
+    MarkerArray => "visualization_msgs" / "MarkerArray",
+    DiagnosticArray => "diagnostic_msgs" / "DiagnosticArray",
+);
 
 #[cfg(test)]
 mod tests {
@@ -395,6 +697,66 @@ mod tests {
         }
         assert_eq!(Time::from_secs(1.9999999999), Time { sec: 2, nanosec: 0 });
         assert_eq!(Time::from_secs(f64::NAN), Time::default());
+    }
+
+    fn cdr<T: Serialize>(value: &T) -> Vec<u8> {
+        cdr_encoding::to_vec::<T, byteorder::LittleEndian>(value).unwrap()
+    }
+
+    fn from_cdr<T: for<'de> Deserialize<'de>>(bytes: &[u8]) -> T {
+        cdr_encoding::from_bytes::<T, byteorder::LittleEndian>(bytes).unwrap().0
+    }
+
+    #[test]
+    fn fixed_arrays_have_no_length_on_the_wire() {
+        // Header 13 bytes, two u32 to 24, an empty string to 29, an empty
+        // sequence (aligned to 4) to 36, then k, r, p (aligned to 8):
+        // 40 + 8 × 30 = 280, two u32 to 288, the region of interest to 305.
+        let info = CameraInfo::default();
+        assert_eq!(cdr(&info).len(), 305);
+        let mut full = info.clone();
+        full.k = [600.0, 0.0, 320.0, 0.0, 600.0, 240.0, 0.0, 0.0, 1.0];
+        full.d = vec![0.1, -0.2, 0.0, 0.0, 0.05];
+        full.distortion_model = "plumb_bob".into();
+        assert_eq!(from_cdr::<CameraInfo>(&cdr(&full)), full);
+    }
+
+    #[test]
+    fn markers_and_transforms_round_trip() {
+        let header = Header { stamp: Time { sec: 3, nanosec: 7 }, frame_id: "world".into() };
+        let marker = Marker {
+            header: header.clone(),
+            ns: "robot spheres".into(),
+            id: 4,
+            kind: Marker::SPHERE,
+            scale: Vector3 { x: 0.2, y: 0.2, z: 0.2 },
+            color: ColorRGBA { r: 1.0, g: 0.5, b: 0.0, a: 0.8 },
+            points: vec![Point { x: 1.0, y: 2.0, z: 3.0 }],
+            text: "stop".into(),
+            ..Default::default()
+        };
+        let array = MarkerArray { markers: vec![marker.clone(), Marker { id: 5, ..marker }] };
+        assert_eq!(from_cdr::<MarkerArray>(&cdr(&array)), array);
+        let tf = TFMessage {
+            transforms: vec![TransformStamped {
+                header,
+                child_frame_id: "base_link".into(),
+                transform: Transform {
+                    translation: Vector3 { x: 1.0, y: -2.0, z: 0.0 },
+                    rotation: Quaternion::default(),
+                },
+            }],
+        };
+        assert_eq!(from_cdr::<TFMessage>(&cdr(&tf)), tf);
+        // The `type` field keeps its ROS name in self-describing formats.
+        assert!(serde_json::to_string(&array.markers[0]).unwrap().contains("\"type\":2"));
+    }
+
+    #[test]
+    fn types_name_themselves_as_ros_does() {
+        assert_eq!(TFMessage::type_name(), "tf2_msgs/msg/TFMessage");
+        assert_eq!(StringMessage::type_name(), "std_msgs/msg/String");
+        assert_eq!(DiagnosticArray::type_name(), "diagnostic_msgs/msg/DiagnosticArray");
     }
 
     #[test]
