@@ -44,7 +44,7 @@ fn task(id: &str, zone: &str, preds: &[&str], human: Option<ModeSpec>, robot: Op
     }
 }
 
-pub fn five_tasks() -> Instance {
+fn five_tasks() -> Instance {
     let tasks = vec![
         task("T1", "A", &[], mode(10.0, "hand"), None),
         task("T2", "B", &[], mode(6.0, "hand"), mode(8.0, "grip")),

@@ -14,6 +14,9 @@
 //! assert_eq!(recell_testkit::allocations(), before);
 //! ```
 #![warn(missing_docs)]
+// The counting allocator forwards to the system allocator: the one unsafe
+// code in the workspace, which denies it everywhere else.
+#![allow(unsafe_code)]
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
