@@ -28,9 +28,10 @@ use thiserror::Error;
 
 /// The bundled Chevrolet Bolt 2017 cell.
 pub const BUNDLED_CELL: &str = include_str!("../data/bolt_cell.toml");
-const BUNDLED_MARKERS: &str = include_str!("../data/bolt_table_markers.toml");
-const BUNDLED_CAMERA: &str = include_str!("../../recell-vision/data/realsense_d435_1280x720.toml");
-const BUNDLED_PLAN_CELL: &str = include_str!("../../recell-plan/data/bolt_cell.toml");
+/// The bundled cell's marker map: the Bolt pack's markers and objects.
+pub const BUNDLED_MARKERS: &str = include_str!("../data/bolt_table_markers.toml");
+const BUNDLED_CAMERA: &str = recell_vision::bundled::REALSENSE_D435_1280X720_TOML;
+const BUNDLED_PLAN_CELL: &str = recell_plan::bundled::BOLT_CELL_TOML;
 
 /// Why a cell file could not be used.
 #[derive(Debug, Error)]

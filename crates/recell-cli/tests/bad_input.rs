@@ -89,7 +89,7 @@ fn nan_and_infinite_task_numbers_are_refused_with_file_and_row() {
 
 #[test]
 fn planner_meaning_errors_name_file_and_row() {
-    let text = include_str!("../../recell-plan/data/chevy_bolt_2017_tasks.csv");
+    let text = recell_plan::bundled::BOLT_TASKS_CSV;
     let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
     lines[5] = lines[5].replacen(",D4,", ",D999,", 1);
     let p = temp("unknown-pred.csv", (lines.join("\n") + "\n").as_bytes());
@@ -142,8 +142,8 @@ fn calibration_row_counts_are_bounded_and_the_option_raises_them() {
 #[test]
 fn hand_eye_file_with_rpy_1e308_is_refused() {
     let he = case("hand-eye-toml-issue20-rpy-1e308.toml");
-    let map = temp("map.toml", include_bytes!("../../recell-cell/data/bolt_table_markers.toml"));
-    let cam = temp("cam.toml", include_bytes!("../../recell-vision/data/realsense_d435_1280x720.toml"));
+    let map = temp("map.toml", recell_cell::cell::BUNDLED_MARKERS.as_bytes());
+    let cam = temp("cam.toml", recell_vision::bundled::REALSENSE_D435_1280X720_TOML.as_bytes());
     let img = temp("blank2.png", &blank_png());
     refused(
         &["locate", "--map", s(&map), "--camera", s(&cam), "--hand-eye", s(&he), s(&img)],

@@ -27,15 +27,15 @@ pub struct Target {
     pub run: fn(&[u8]) -> bool,
 }
 
-const PLAN_CELL: &str = include_str!("../../recell-plan/data/bolt_cell.toml");
-const TASKS_CSV: &str = include_str!("../../recell-plan/data/chevy_bolt_2017_tasks.csv");
-const TASKS_XLSX: &[u8] = include_bytes!("../../recell-plan/data/chevy_bolt_2017_tasks.xlsx");
-const CAMERA: &str = include_str!("../../recell-vision/data/realsense_d435_1280x720.toml");
-const MARKERS: &str = include_str!("../../recell-cell/data/bolt_table_markers.toml");
-const UR5_URDF: &str = include_str!("../../recell-kin/data/ur5.urdf");
-const FR3_URDF: &str = include_str!("../../recell-kin/data/fr3.urdf");
+const PLAN_CELL: &str = recell_plan::bundled::BOLT_CELL_TOML;
+const TASKS_CSV: &str = recell_plan::bundled::BOLT_TASKS_CSV;
+const TASKS_XLSX: &[u8] = recell_plan::bundled::BOLT_TASKS_XLSX;
+const CAMERA: &str = recell_vision::bundled::REALSENSE_D435_1280X720_TOML;
+const MARKERS: &str = recell_cell::cell::BUNDLED_MARKERS;
+const UR5_URDF: &str = recell_kin::urdf::UR5_URDF;
+const FR3_URDF: &str = recell_kin::urdf::FR3_URDF;
 /// A recorded skeleton of the operator reaching (the arm scenarios' recording).
-const REACH_RECORDING: &str = include_str!("../../recell-sim/src/arm/scenarios/reach-before.csv");
+const REACH_RECORDING: &str = recell_sim::arm::scenario::RECORDINGS[0].1;
 
 fn text(bytes: &[u8]) -> Option<&str> {
     utf8(bytes).ok()

@@ -18,6 +18,12 @@ use crate::{Chain, KinError};
 /// deep); checked in one pass before the XML parser sees the text.
 pub const MAX_URDF_DEPTH: usize = 64;
 
+/// The bundled Universal Robots UR5 description (`data/ur5.urdf`).
+pub const UR5_URDF: &str = include_str!("../data/ur5.urdf");
+
+/// The bundled Franka FR3 description (`data/fr3.urdf`).
+pub const FR3_URDF: &str = include_str!("../data/fr3.urdf");
+
 /// Refuses text whose elements nest deeper than [`MAX_URDF_DEPTH`], naming
 /// the line, in time linear in its length.
 fn check_nesting(text: &str) -> Result<(), KinError> {

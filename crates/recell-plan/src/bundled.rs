@@ -12,6 +12,8 @@ pub const UNIT_TIMES_CSV: &str = include_str!("../data/unit_times.csv");
 pub const BOLT_TASKS_CSV: &str = include_str!("../data/chevy_bolt_2017_tasks.csv");
 /// The bundled cell: zones with coordinates, one operator, one robot.
 pub const BOLT_CELL_TOML: &str = include_str!("../data/bolt_cell.toml");
+/// The bundled task table as a spreadsheet (the same rows as the CSV).
+pub const BOLT_TASKS_XLSX: &[u8] = include_bytes!("../data/chevy_bolt_2017_tasks.xlsx");
 
 /// The bundled task table.
 pub fn bolt_tasks() -> Vec<TaskSpec> {

@@ -15,6 +15,7 @@
 #![warn(missing_docs)]
 
 pub mod board;
+pub mod bundled;
 pub mod calibration;
 pub mod camera;
 pub mod chain;

@@ -25,8 +25,8 @@ use serde_json::json;
 use super::Leg;
 use crate::output::Output;
 
-const CAMERA: &str = include_str!("../../../../recell-vision/data/realsense_d435_1280x720.toml");
-const TABLE: &str = include_str!("../../../../recell-vision/data/table_markers.toml");
+const CAMERA: &str = recell_vision::bundled::REALSENSE_D435_1280X720_TOML;
+const TABLE: &str = recell_vision::bundled::TABLE_MARKERS_TOML;
 /// The object the arm is sent to (the screw of §5.4.2).
 const OBJECT: &str = "bolt-3";
 /// Presentations of the hand's marker for the hand-eye calibration.
