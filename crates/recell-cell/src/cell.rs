@@ -8,7 +8,7 @@
 //! table centre); the *pack* frame is the battery's (the planner's zone
 //! coordinates, x along the pack from its front edge, y across, z up from the
 //! tray floor), with axes parallel to the world's and its origin at
-//! `workbench.world_from_pack_m`. The marker map's *battery* frame is the pack
+//! `workbench.pack_origin_in_world_m`. The marker map's *battery* frame is the pack
 //! frame.
 
 use std::path::{Path, PathBuf};
@@ -115,7 +115,7 @@ pub struct WorkbenchSection {
     /// Field gain K_t.
     pub field_k: f64,
     /// Origin of the pack frame in the world, m (pack axes = world axes).
-    pub world_from_pack_m: [f64; 3],
+    pub pack_origin_in_world_m: [f64; 3],
 }
 
 /// One zone of the plan, placed in the cell.
@@ -789,7 +789,7 @@ impl Cell {
 
     /// `world_from_pack`.
     pub fn world_from_pack(&self) -> Isometry3<f64> {
-        let p = self.file.workbench.world_from_pack_m;
+        let p = self.file.workbench.pack_origin_in_world_m;
         Isometry3::translation(p[0], p[1], p[2])
     }
 
@@ -897,7 +897,7 @@ fn check_file(f: &CellFile, field: &FieldErr) -> Result<(), CellError> {
     count("plan.iterations", f.plan.iterations, 1, MAX_ITERATIONS)?;
     let w = &f.workbench;
     positions("workbench.center_m", &w.center_m)?;
-    positions("workbench.world_from_pack_m", &w.world_from_pack_m)?;
+    positions("workbench.pack_origin_in_world_m", &w.pack_origin_in_world_m)?;
     for (i, v) in w.size_m.iter().enumerate() {
         range(&format!("workbench.size_m[{i}]"), limits::LENGTH_M, *v)?;
     }

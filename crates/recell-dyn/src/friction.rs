@@ -58,22 +58,22 @@ pub fn aligning_torque(fr: &Friction, slip_angle: f64, normal_n: f64) -> f64 {
     piecewise_odd(slip_angle, fr.am1, fr.am2, fr.f_a * k, fr.f * k)
 }
 
-/// Slip ratio (eq. 3.7) of a wheel with peripheral speed `rim_mps` (ω r)
-/// whose hub moves at `hub_mps` along the wheel's heading. The denominator
+/// Slip ratio (eq. 3.7) of a wheel with peripheral speed `rim_m_s` (ω r)
+/// whose hub moves at `hub_m_s` along the wheel's heading. The denominator
 /// is max(|ω r|, |V|, v_reg): for motion in either direction the ratio stays
 /// in [−1, 1], and near standstill it is measured against the
 /// regularisation speed so it stays finite and continuous.
 #[inline]
-pub fn slip_ratio(rim_mps: f64, hub_mps: f64, regularisation_mps: f64) -> f64 {
-    (rim_mps - hub_mps) / rim_mps.abs().max(hub_mps.abs()).max(regularisation_mps)
+pub fn slip_ratio(rim_m_s: f64, hub_m_s: f64, regularisation_m_s: f64) -> f64 {
+    (rim_m_s - hub_m_s) / rim_m_s.abs().max(hub_m_s.abs()).max(regularisation_m_s)
 }
 
 /// Slip angle (eq. 3.8): asin(V_μ / |V|), the angle between the hub
 /// velocity and the wheel's heading, in [−π/2, π/2]; |V| is floored at the
 /// regularisation speed.
 #[inline]
-pub fn slip_angle(v_lambda: f64, v_mu: f64, regularisation_mps: f64) -> f64 {
-    let speed = v_lambda.hypot(v_mu).max(regularisation_mps);
+pub fn slip_angle(v_lambda: f64, v_mu: f64, regularisation_m_s: f64) -> f64 {
+    let speed = v_lambda.hypot(v_mu).max(regularisation_m_s);
     (v_mu / speed).clamp(-1.0, 1.0).asin()
 }
 

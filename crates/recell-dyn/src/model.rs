@@ -307,7 +307,7 @@ impl BaseModel {
     fn wheel_forces(&self, state: &State, loads: &[f64; 6]) -> WheelForces {
         let p = &self.params;
         let fr = &p.friction;
-        let vreg = fr.regularisation_speed_mps;
+        let vreg = fr.regularisation_speed_m_s;
         let (u, v, r) = (state[idx::U], state[idx::V], state[idx::R]);
         let mut out = WheelForces {
             force: [0.0; 2],
@@ -481,7 +481,7 @@ fn solve_caster_lateral(
     }
     let sign = target.signum();
     let goal = target.abs();
-    let vreg = fr.regularisation_speed_mps;
+    let vreg = fr.regularisation_speed_m_s;
     let vl = v_lambda.abs();
     let residual = |vm: f64| bc * lateral_force(fr, slip_angle(v_lambda, vm, vreg), load) + k * vm - goal;
     let v1 = (vl * fr.a1.tan()).max(vreg * fr.a1.sin());
@@ -687,7 +687,7 @@ mod tests {
         {
             let bc = 0.035;
             let vm = solve_caster_lateral(&fr, load, bc, c, r, vl, vm0);
-            let alpha = slip_angle(vl, vm, fr.regularisation_speed_mps);
+            let alpha = slip_angle(vl, vm, fr.regularisation_speed_m_s);
             let phidot = r + (vm0 - vm) / bc;
             let balance = c * phidot - bc * lateral_force(&fr, alpha, load);
             assert!(balance.abs() < 1e-8 * (1.0 + c), "c {c}: residual {balance}");

@@ -80,7 +80,7 @@ pub struct Friction {
     /// Self-aligning torque over longitudinal peak force (M_st / F_λ,st), m.
     pub aligning_arm_m: f64,
     /// Speed below which slip ratio and slip angle are regularised, m/s.
-    pub regularisation_speed_mps: f64,
+    pub regularisation_speed_m_s: f64,
 }
 
 /// Caster wheels.
@@ -209,7 +209,7 @@ impl BaseParams {
             ("friction.a1", self.friction.a1),
             ("friction.am1", self.friction.am1),
             ("friction.lateral_ratio", self.friction.lateral_ratio),
-            ("friction.regularisation_speed_mps", self.friction.regularisation_speed_mps),
+            ("friction.regularisation_speed_m_s", self.friction.regularisation_speed_m_s),
             ("drive.gear_ratio", self.drive.gear_ratio),
             ("drive.torque_constant_nm_per_a", self.drive.torque_constant_nm_per_a),
             ("drive.resistance_ohm", self.drive.resistance_ohm),

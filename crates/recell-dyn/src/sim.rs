@@ -433,7 +433,7 @@ pub struct StepError {
     /// Largest heading difference, rad.
     pub max_heading_rad: f64,
     /// Largest wheel-speed difference, rad/s.
-    pub max_wheel_speed_radps: f64,
+    pub max_wheel_speed_rad_s: f64,
 }
 
 /// Runs the same simulation at `dt` and `dt/2` and compares them at the
@@ -449,13 +449,13 @@ pub fn step_error(
 ) -> Result<StepError, DynError> {
     let coarse = simulate(model, inputs, state0, t0, RunOptions { dt, log_every: 1, t_end })?;
     let fine = simulate(model, inputs, state0, t0, RunOptions { dt: 0.5 * dt, log_every: 2, t_end })?;
-    let mut e = StepError { dt, max_position_m: 0.0, max_heading_rad: 0.0, max_wheel_speed_radps: 0.0 };
+    let mut e = StepError { dt, max_position_m: 0.0, max_heading_rad: 0.0, max_wheel_speed_rad_s: 0.0 };
     for (a, b) in coarse.iter().zip(&fine) {
         let (sa, sb) = (&a.state, &b.state);
         e.max_position_m = e.max_position_m.max((sa[idx::X] - sb[idx::X]).hypot(sa[idx::Y] - sb[idx::Y]));
         e.max_heading_rad = e.max_heading_rad.max((sa[idx::PSI] - sb[idx::PSI]).abs());
         for k in idx::WHEEL {
-            e.max_wheel_speed_radps = e.max_wheel_speed_radps.max((sa[k] - sb[k]).abs());
+            e.max_wheel_speed_rad_s = e.max_wheel_speed_rad_s.max((sa[k] - sb[k]).abs());
         }
     }
     Ok(e)
