@@ -7,6 +7,7 @@
 //! `ᴬA_B` is `a_from_b`. All lengths are metres, all angles radians.
 #![warn(missing_docs)]
 
+pub mod bases;
 pub mod distance;
 pub mod distance_box;
 pub mod error;

@@ -441,6 +441,14 @@ mod tests {
     use super::*;
 
     #[test]
+    fn bundled_footprints_are_the_catalogs() {
+        for (name, spec) in [("mir250", recell_core::bases::MIR250), ("tiago", recell_core::bases::TIAGO)] {
+            let g = BaseParams::bundled(name).unwrap().geometry;
+            assert_eq!((g.length_m, g.width_m), (spec.footprint_length_m, spec.footprint_width_m), "{name}");
+        }
+    }
+
+    #[test]
     fn bundled_files_load() {
         let mir = BaseParams::bundled("mir250").unwrap();
         assert_eq!(mir.mass.body_kg, 83.0);

@@ -1,6 +1,7 @@
 //! Differential-drive bases as kinematic unicycles with speed and
 //! acceleration limits.
 
+use recell_core::bases;
 use recell_nav::{PlanarTwist, Pose2};
 use serde::Serialize;
 
@@ -22,24 +23,25 @@ pub struct BaseModel {
 }
 
 impl BaseModel {
-    /// Turtlebot3 Burger: 0.22 m/s and 2.84 rad/s (Table 4.4), outer radius
-    /// 0.105 m (fig. 4.20); acceleration limits are typical values, not from
-    /// the dissertation.
+    /// Turtlebot3 Burger: size and speed from the catalog
+    /// (`recell_core::bases`); acceleration limits are typical values, not
+    /// from the dissertation.
     pub const TURTLEBOT3: BaseModel = BaseModel {
-        name: "turtlebot3",
-        radius_m: 0.105,
-        v_max_m_s: 0.22,
+        name: bases::TURTLEBOT3_BURGER.name,
+        radius_m: bases::TURTLEBOT3_BURGER.clearance_radius_m,
+        v_max_m_s: bases::TURTLEBOT3_BURGER.v_max_m_s,
         omega_max_rad_s: 2.84,
         accel_max_m_s2: 1.0,
         angular_accel_max_rad_s2: 10.0,
     };
 
-    /// PAL TIAGo base: radius 0.32 m as in section 5.4.1, 1 m/s; ω and
-    /// acceleration limits are typical values, not from the dissertation.
+    /// PAL TIAGo base: the catalog's clearance radius (0.32 m, §5.4.1) and
+    /// speed; ω and acceleration limits are typical values, not from the
+    /// dissertation.
     pub const TIAGO: BaseModel = BaseModel {
-        name: "tiago",
-        radius_m: 0.32,
-        v_max_m_s: 1.0,
+        name: bases::TIAGO.name,
+        radius_m: bases::TIAGO.clearance_radius_m,
+        v_max_m_s: bases::TIAGO.v_max_m_s,
         omega_max_rad_s: 1.5,
         accel_max_m_s2: 1.0,
         angular_accel_max_rad_s2: 4.0,
@@ -147,6 +149,15 @@ impl HeadingTrig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn kinematic_bases_take_the_catalogs_sizes() {
+        for (model, spec) in [(BaseModel::TIAGO, bases::TIAGO), (BaseModel::TURTLEBOT3, bases::TURTLEBOT3_BURGER)] {
+            assert_eq!(model.radius_m, spec.clearance_radius_m);
+            assert!(model.radius_m >= spec.footprint_radius_m());
+            assert_eq!(BaseModel::by_name(spec.name), Some(model));
+        }
+    }
 
     #[test]
     fn limits_hold_and_arcs_close() {
