@@ -382,11 +382,9 @@ fn bad_cell_files_are_rejected_with_the_field_named() {
 }
 
 #[test]
+#[ignore = "needs Chromium; .ci/run runs it (cargo test -- --ignored)"]
 fn the_cell_report_renders_in_chromium_and_its_slider_moves_the_base() {
-    let Some(browser) = recell_testkit::chromium() else {
-        recell_testkit::skip("no Chromium found (apt-get install chromium); .ci/run installs it");
-        return;
-    };
+    let browser = recell_testkit::require_chromium();
     let (cell, schedule) = short_cell(6);
     let run = simulate(&cell, &schedule, &SimOptions::default(), None).unwrap();
     let dir = std::env::temp_dir().join(format!("recell-cell-report-{}", std::process::id()));
@@ -428,10 +426,9 @@ print(json.dumps({"counts": counts, "schemas": schemas}))
 "#;
 
 #[test]
+#[ignore = "needs the Python package mcap; .ci/run runs it (cargo test -- --ignored)"]
 fn an_independent_mcap_reader_opens_the_cell_recording() {
-    if !recell_testkit::python_module_or_skip("mcap.reader") {
-        return;
-    }
+    recell_testkit::require_python_module("mcap.reader");
     let (cell, schedule) = short_cell(4);
     let path = std::env::temp_dir().join(format!("recell-cell-py-{}.mcap", std::process::id()));
     let run = simulate(&cell, &schedule, &SimOptions::default(), Some(&path)).unwrap();

@@ -12,8 +12,8 @@
 //! a network namespace the test creates (`unshare -n`), whose only
 //! interface is loopback.
 //!
-//! Skipped with a message where `cyclonedds` is not installed (`.ci/run`
-//! installs it) or a network namespace cannot be created.
+//! Ignored by default: they need `cyclonedds` and a network namespace, which
+//! `.ci/run` provides before it runs the ignored tests.
 #![cfg(feature = "ros")]
 
 use std::path::PathBuf;
@@ -50,6 +50,7 @@ fn finish(recell: std::process::Child, peer: &std::process::Output) -> (serde_js
 }
 
 #[test]
+#[ignore = "needs the Python package cyclonedds and a network namespace; .ci/run runs it (cargo test -- --ignored)"]
 fn the_cell_runs_over_ros2_with_cyclonedds() {
     if !in_namespace("the_cell_runs_over_ros2_with_cyclonedds") {
         return;
@@ -88,6 +89,7 @@ fn the_cell_runs_over_ros2_with_cyclonedds() {
 const POSE_BIAS_M: f64 = 0.04;
 
 #[test]
+#[ignore = "needs the Python package cyclonedds and a network namespace; .ci/run runs it (cargo test -- --ignored)"]
 fn the_camera_localises_and_the_operator_reports_over_ros2() {
     use recell_cell::{Cell, Dispatcher, plan};
     if !in_namespace("the_camera_localises_and_the_operator_reports_over_ros2") {
@@ -181,6 +183,7 @@ fn the_camera_localises_and_the_operator_reports_over_ros2() {
 }
 
 #[test]
+#[ignore = "needs the Python package cyclonedds and a network namespace; .ci/run runs it (cargo test -- --ignored)"]
 fn with_nobody_on_the_graph_it_publishes_zeros_and_stops_on_sigterm() {
     if !in_namespace("with_nobody_on_the_graph_it_publishes_zeros_and_stops_on_sigterm") {
         return;

@@ -45,6 +45,7 @@ fn lockstep_cell(dir: &std::path::Path) -> PathBuf {
 }
 
 #[test]
+#[ignore = "needs a network namespace (root) and the DDS peer; .ci/run runs it (cargo test -- --ignored)"]
 fn a_run_over_dds_equals_the_run_in_process() {
     if !recell_testkit::in_loopback_namespace("a_run_over_dds_equals_the_run_in_process") {
         return;

@@ -1,7 +1,8 @@
 //! The recordings open in an independent MCAP reader: Foxglove's `mcap`
 //! Python package reads the file, checks the summary, the schema names and
-//! encodings, and decodes every message as JSON. Skipped, with a message,
-//! where the package is not installed (`.ci/run` installs it).
+//! encodings, and decodes every message as JSON. Ignored by default: it
+//! needs the package, which `.ci/run` installs before it runs the ignored
+//! tests.
 
 use std::process::Command;
 
@@ -36,10 +37,9 @@ with open(sys.argv[1], "rb") as f:
 "#;
 
 #[test]
+#[ignore = "needs the Python package mcap; .ci/run runs it (cargo test -- --ignored)"]
 fn python_mcap_reader_opens_the_recording() {
-    if !recell_testkit::python_module_or_skip("mcap.reader") {
-        return;
-    }
+    recell_testkit::require_python_module("mcap.reader");
     let path = std::env::temp_dir().join(format!("recell-py-{}.mcap", std::process::id()));
     let mut rec = Recorder::create(&path).unwrap();
     for k in 0..25 {

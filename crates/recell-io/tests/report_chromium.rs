@@ -1,17 +1,15 @@
 //! The report renders in a real headless Chromium without script errors, and
 //! its time slider moves the scene (the page's `#selftest` moves the slider
-//! and records the outcome on `<body data-selftest>`). Skipped, with a
-//! message, where Chromium is not installed (`.ci/run` installs Debian's
-//! `chromium`).
+//! and records the outcome on `<body data-selftest>`). Ignored by default:
+//! it needs Chromium, which `.ci/run` installs (Debian's `chromium`) before
+//! it runs the ignored tests.
 
 use recell_io::report::{sample_report, write_html};
 
 #[test]
+#[ignore = "needs Chromium; .ci/run runs it (cargo test -- --ignored)"]
 fn report_renders_and_slider_moves_the_scene() {
-    let Some(browser) = recell_testkit::chromium() else {
-        recell_testkit::skip("no Chromium found (apt-get install chromium); .ci/run installs it");
-        return;
-    };
+    let browser = recell_testkit::require_chromium();
     let dir = std::env::temp_dir().join(format!("recell-report-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("report.html");

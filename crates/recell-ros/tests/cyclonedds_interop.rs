@@ -6,8 +6,8 @@
 //! leaves it. It measures input-to-command latency and checks that recell
 //! sends zeros once the poses go stale, and on stop.
 //!
-//! Skipped with a message where `cyclonedds` is not installed (`.ci/run`
-//! installs it) or a network namespace cannot be created.
+//! Ignored by default: it needs `cyclonedds` and a network namespace, which
+//! `.ci/run` provides before it runs the ignored tests.
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -21,6 +21,7 @@ use recell_ros::{BridgeConfig, Commands, Freshness, RosBridge, run_loop};
 const ARM_JOINTS: usize = 7;
 
 #[test]
+#[ignore = "needs the Python package cyclonedds and a network namespace; .ci/run runs it (cargo test -- --ignored)"]
 fn ros_interop_with_cyclonedds() {
     if recell_testkit::in_loopback_netns("ros_interop_with_cyclonedds", "cyclonedds.domain") {
         run_in_namespace();

@@ -109,43 +109,35 @@ const NETNS_CHILD_ENV: &str = "RECELL_TESTKIT_NETNS_CHILD";
 /// whose only interface is loopback, with multicast on it and a multicast
 /// route, so that nothing (DDS discovery included) leaves it. Returns `true`
 /// in that child run (go on with the test body; print `"<test> ok"` at its
-/// end) and `false` in the parent, after the child passed. Returns `false`
-/// with a SKIPPED message when the Python module `python_module` is missing
-/// or no namespace can be created.
+/// end) and `false` in the parent, after the child passed. Panics when the
+/// Python module `python_module` is missing or no namespace can be created:
+/// such tests are `#[ignore]`d (see [`require_python_module`]).
 pub fn in_loopback_netns(test: &str, python_module: &str) -> bool {
     if std::env::var_os(NETNS_CHILD_ENV).is_some() {
         return true;
     }
-    if !python_module_or_skip(python_module) {
-        return false;
-    }
+    require_python_module(python_module);
     in_loopback_namespace(test)
 }
 
-/// The environment variable that turns a missing test peer (a Python
-/// package, Chromium, a network namespace) from a skip into a failure.
-/// `.ci/run` sets it, so CI never passes a test that did not run.
-pub const REQUIRE_PEERS_ENV: &str = "RECELL_REQUIRE_PEERS";
-
-/// A test's peer is missing: prints `SKIPPED: <why>` and returns, or panics
-/// with the same message when [`REQUIRE_PEERS_ENV`] is set.
-pub fn skip(why: &str) {
-    if std::env::var_os(REQUIRE_PEERS_ENV).is_some_and(|v| !v.is_empty() && v != "0") {
-        panic!("required test peer missing ({REQUIRE_PEERS_ENV} is set): {why}");
+/// A test that needs something outside Rust (a Python package, Chromium, a
+/// network namespace) is `#[ignore]`d with that reason, so that a run
+/// without the peer never looks like a pass. `.ci/run` installs the peers
+/// and runs them with `cargo test --workspace --release -- --ignored`. Once
+/// running, such a test fails when its peer is missing; this panics with
+/// the command that installs `module`.
+pub fn require_python_module(module: &str) {
+    let have = std::process::Command::new("python3").args(["-c", &format!("import {module}")]).output();
+    if !matches!(have, Ok(o) if o.status.success()) {
+        let package = module.split('.').next().unwrap_or(module);
+        panic!("this test needs the Python package `{package}`: pip install {package} (.ci/run installs it)");
     }
-    eprintln!("SKIPPED: {why}");
 }
 
-/// Whether `python3` imports `module`; when not, [`skip`]s with the pip
-/// command that installs it.
-pub fn python_module_or_skip(module: &str) -> bool {
-    let have = std::process::Command::new("python3").args(["-c", &format!("import {module}")]).output();
-    if matches!(have, Ok(o) if o.status.success()) {
-        return true;
-    }
-    let package = module.split('.').next().unwrap_or(module);
-    skip(&format!("the Python package `{package}` is not installed (pip install {package}); .ci/run installs it"));
-    false
+/// Chromium's command, or a panic that says how to install it (see
+/// [`require_python_module`] for why peers panic).
+pub fn require_chromium() -> &'static str {
+    chromium().unwrap_or_else(|| panic!("this test needs Chromium: apt-get install chromium (.ci/run installs it)"))
 }
 
 /// [`in_loopback_netns`] for tests that need no Python peer.
@@ -156,8 +148,7 @@ pub fn in_loopback_namespace(test: &str) -> bool {
     }
     let probe = Command::new("unshare").args(["-n", "true"]).status();
     if !matches!(probe, Ok(s) if s.success()) {
-        skip("cannot create a network namespace here (unshare -n needs root)");
-        return false;
+        panic!("this test needs a network namespace: unshare -n, which needs root (CI runs as root)");
     }
     let exe = std::env::current_exe().expect("the test binary");
     let script =
@@ -165,7 +156,7 @@ pub fn in_loopback_namespace(test: &str) -> bool {
     let out = Command::new("unshare")
         .args(["-n", "sh", "-c", script])
         .arg(&exe)
-        .args([test, "--exact", "--nocapture", "--test-threads=1"])
+        .args([test, "--exact", "--include-ignored", "--nocapture", "--test-threads=1"])
         .env(NETNS_CHILD_ENV, "1")
         .output()
         .expect("unshare");
