@@ -178,6 +178,17 @@ pub struct Occluder {
 /// taken at the pixel). The scene has nothing but the markers, so a ball
 /// shows only where it hides paper; a ball that holds the camera is
 /// ignored. With no occluders the image is bitwise [`render_scene`]'s.
+///
+/// Every pixel is the mean of its `k × k` sub-samples, but only pixels
+/// whose sub-samples can differ are sampled: the pixel corners are
+/// undistorted once (each shared by four pixels), and a pixel whose
+/// corners bound a region of one colour of one marker, or lie wholly off
+/// its paper, takes that colour (or keeps what is below) without
+/// sampling; likewise a pixel wholly inside or outside a ball's
+/// silhouette. The sub-samples lie an eighth of a pixel or more inside
+/// their pixel, far more than a lens bends a pixel's edges, so none can
+/// cross a boundary that the corners do not straddle. Blur and noise
+/// follow as in [`gaussian_blur`] and [`add_noise`].
 pub fn render_scene_occluded(
     camera: &CameraModel,
     dictionary: &Dictionary,
@@ -193,7 +204,95 @@ pub fn render_scene_occluded(
     order.sort_by(|a, b| {
         b.camera_from_marker.translation.vector.norm().total_cmp(&a.camera_from_marker.translation.vector.norm())
     });
+    let mut views = Vec::with_capacity(order.len());
     for marker in order {
+        if let Some(view) = MarkerView::new(camera, dictionary, marker)? {
+            views.push(view);
+        }
+    }
+    // The rays of the pixel corners of all the markers' boxes.
+    let mut scene = [w, h, 0, 0];
+    for v in &views {
+        scene = [scene[0].min(v.bbox[0]), scene[1].min(v.bbox[1]), scene[2].max(v.bbox[2]), scene[3].max(v.bbox[3])];
+    }
+    let grid = CornerRays::new(camera, scene);
+    // The pixels drawn: [x0, y0, x1, y1), empty when x0 >= x1.
+    let mut drawn = [w, h, 0, 0];
+    let mut on_plane = Vec::new();
+    for view in &views {
+        view.draw(camera, &grid, options, &mut on_plane, &mut img, &mut paper_depth, &mut drawn);
+    }
+    if drawn[0] < drawn[2] {
+        for o in occluders {
+            draw_occluder(camera, o, &paper_depth, &grid, drawn, options, &mut img);
+        }
+        if options.blur_sigma_px > 0.0 {
+            // Outside the drawn box (and the blur's reach around it) the
+            // image is the plain background, which the blur leaves as it is.
+            blur_region(&mut img, options.blur_sigma_px, drawn);
+        }
+    }
+    if options.noise_sigma > 0.0 {
+        add_noise(&mut img, options.noise_sigma, options.seed);
+    }
+    Ok(img)
+}
+
+/// The undistorted rays (normalised image points) of the pixel corners
+/// (x − ½, y − ½) of a box of pixels, one row and one column more than
+/// the box.
+struct CornerRays {
+    x0: usize,
+    y0: usize,
+    columns: usize,
+    rays: Vec<[f64; 2]>,
+}
+
+impl CornerRays {
+    /// The corners of the pixels in `[x0, y0, x1, y1)` (none if empty).
+    fn new(camera: &CameraModel, bbox: [usize; 4]) -> Self {
+        let [x0, y0, x1, y1] = bbox;
+        if x0 >= x1 || y0 >= y1 {
+            return Self { x0, y0, columns: 0, rays: Vec::new() };
+        }
+        let columns = x1 - x0 + 1;
+        let mut rays = Vec::with_capacity(columns * (y1 - y0 + 1));
+        for gy in y0..=y1 {
+            for gx in x0..=x1 {
+                rays.push(camera.undistort([gx as f64 - 0.5, gy as f64 - 0.5]));
+            }
+        }
+        Self { x0, y0, columns, rays }
+    }
+
+    /// The ray of corner (`gx` − ½, `gy` − ½), which must lie in the box.
+    fn at(&self, gx: usize, gy: usize) -> [f64; 2] {
+        self.rays[(gy - self.y0) * self.columns + gx - self.x0]
+    }
+
+    /// The four corner rays of pixel (`x`, `y`): top left, top right,
+    /// bottom left, bottom right.
+    fn pixel(&self, x: usize, y: usize) -> [[f64; 2]; 4] {
+        [self.at(x, y), self.at(x + 1, y), self.at(x, y + 1), self.at(x + 1, y + 1)]
+    }
+}
+
+/// One marker as the camera sees it: its cells, its paper, the image box
+/// it may cover, and the map between its plane and the image.
+struct MarkerView {
+    cells: Vec<Vec<bool>>,
+    side: f64,
+    half_paper: f64,
+    bbox: [usize; 4],
+    rotation: Matrix3<f64>,
+    translation: Vector3<f64>,
+    plane_to_image: Matrix3<f64>,
+    image_to_plane: Matrix3<f64>,
+}
+
+impl MarkerView {
+    /// None when the marker's paper reaches behind the camera or misses the image.
+    fn new(camera: &CameraModel, dictionary: &Dictionary, marker: &SceneMarker) -> Result<Option<Self>, VisionError> {
         let cells = marker_cells(dictionary, marker.id, 1)?;
         let n_cells = cells.len() as f64;
         let half_paper = 0.5 * marker.side * (1.0 + 2.0 * marker.margin_cells / n_cells);
@@ -205,87 +304,187 @@ pub fn render_scene_occluded(
             Point3::new(-half_paper, -half_paper, 0.0),
         ];
         let mut bbox = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
-        let mut visible = true;
         for p in &paper {
-            match camera.project(&(marker.camera_from_marker * p)) {
-                Some(px) => {
-                    bbox[0] = bbox[0].min(px[0]);
-                    bbox[1] = bbox[1].min(px[1]);
-                    bbox[2] = bbox[2].max(px[0]);
-                    bbox[3] = bbox[3].max(px[1]);
-                }
-                None => visible = false,
-            }
+            let Some(px) = camera.project(&(marker.camera_from_marker * p)) else { return Ok(None) };
+            bbox = [bbox[0].min(px[0]), bbox[1].min(px[1]), bbox[2].max(px[0]), bbox[3].max(px[1])];
         }
-        if !visible {
-            continue;
-        }
+        let (w, h) = (camera.width as usize, camera.height as usize);
         let slack = 3.0 + 0.02 * (bbox[2] - bbox[0]).max(bbox[3] - bbox[1]);
         let x0 = (bbox[0] - slack).floor().max(0.0) as usize;
         let y0 = (bbox[1] - slack).floor().max(0.0) as usize;
         let x1 = ((bbox[2] + slack).ceil().max(0.0) as usize).min(w);
         let y1 = ((bbox[3] + slack).ceil().max(0.0) as usize).min(h);
+        if x0 >= x1 || y0 >= y1 {
+            return Ok(None);
+        }
         // Plane (X, Y) → normalised image: columns r1, r2, t; and its inverse.
-        let r = marker.camera_from_marker.rotation.to_rotation_matrix().into_inner();
-        let t = marker.camera_from_marker.translation.vector;
-        let plane_to_image = Matrix3::from_columns(&[r.column(0).into_owned(), r.column(1).into_owned(), t]);
-        let Some(image_to_plane) = plane_to_image.try_inverse() else { continue };
+        let rotation = marker.camera_from_marker.rotation.to_rotation_matrix().into_inner();
+        let translation = marker.camera_from_marker.translation.vector;
+        let plane_to_image =
+            Matrix3::from_columns(&[rotation.column(0).into_owned(), rotation.column(1).into_owned(), translation]);
+        let Some(image_to_plane) = plane_to_image.try_inverse() else { return Ok(None) };
+        Ok(Some(Self {
+            cells,
+            side: marker.side,
+            half_paper,
+            bbox: [x0, y0, x1, y1],
+            rotation,
+            translation,
+            plane_to_image,
+            image_to_plane,
+        }))
+    }
+
+    /// Where the ray through normalised image point `n` meets the marker's
+    /// plane (marker frame, m); None when it does not meet it in front.
+    fn on_plane(&self, n: [f64; 2]) -> Option<[f64; 2]> {
+        let q = self.image_to_plane * Vector3::new(n[0], n[1], 1.0);
+        if q.z.abs() < 1e-15 || (self.plane_to_image * Vector3::new(q.x / q.z, q.y / q.z, 1.0)).z <= 0.0 {
+            return None;
+        }
+        Some([q.x / q.z, q.y / q.z])
+    }
+
+    /// Depth along the optical axis of the plane point `m`.
+    fn depth(&self, m: [f64; 2]) -> f64 {
+        self.rotation[(2, 0)] * m[0] + self.rotation[(2, 1)] * m[1] + self.translation.z
+    }
+
+    /// The cell column of plane x `mx` (inside the black square).
+    fn column(&self, mx: f64) -> usize {
+        let half = 0.5 * self.side;
+        (((mx + half) / self.side * self.cells.len() as f64) as usize).min(self.cells.len() - 1)
+    }
+
+    /// The cell row of plane y `my` (inside the black square; rows run down).
+    fn row(&self, my: f64) -> usize {
+        let half = 0.5 * self.side;
+        (((half - my) / self.side * self.cells.len() as f64) as usize).min(self.cells.len() - 1)
+    }
+
+    /// Whether the paper is white at plane point (`mx`, `my`).
+    fn is_white(&self, mx: f64, my: f64) -> bool {
+        let half = 0.5 * self.side;
+        if mx.abs() < half && my.abs() < half { self.cells[self.row(my)][self.column(mx)] } else { true }
+    }
+
+    /// What the marker covers of a pixel whose corners meet its plane at
+    /// `quad`. The pixel's image on the plane lies in the corners'
+    /// bounding box (a projective map keeps the pixel convex on the side of
+    /// the horizon its corners are on).
+    fn cover(&self, quad: &[Option<[f64; 2]>; 4]) -> Cover {
+        let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+        for c in quad {
+            let Some(m) = c else { return Cover::Mixed };
+            b = [b[0].min(m[0]), b[1].min(m[1]), b[2].max(m[0]), b[3].max(m[1])];
+        }
+        let [x_lo, y_lo, x_hi, y_hi] = b;
+        let (hp, half) = (self.half_paper, 0.5 * self.side);
+        if x_lo > hp || x_hi < -hp || y_lo > hp || y_hi < -hp {
+            return Cover::Empty;
+        }
+        if x_lo <= -hp || x_hi >= hp || y_lo <= -hp || y_hi >= hp {
+            return Cover::Mixed;
+        }
+        if x_hi < -half || x_lo > half || y_hi < -half || y_lo > half {
+            return Cover::Full(true);
+        }
+        if x_lo <= -half || x_hi >= half || y_lo <= -half || y_hi >= half {
+            return Cover::Mixed;
+        }
+        let (c0, c1, r0, r1) = (self.column(x_lo), self.column(x_hi), self.row(y_hi), self.row(y_lo));
+        let first = self.cells[r0][c0];
+        if self.cells[r0..=r1].iter().all(|row| row[c0..=c1].iter().all(|&v| v == first)) {
+            Cover::Full(first)
+        } else {
+            Cover::Mixed
+        }
+    }
+
+    /// Draws the marker over `img`, lowers `paper_depth` where it shows
+    /// paper (when kept) and widens `drawn` to the pixels it changed;
+    /// `on_plane` is scratch space.
+    #[allow(clippy::too_many_arguments)]
+    fn draw(
+        &self,
+        camera: &CameraModel,
+        grid: &CornerRays,
+        options: &RenderOptions,
+        on_plane: &mut Vec<Option<[f64; 2]>>,
+        img: &mut GrayImage,
+        paper_depth: &mut [f64],
+        drawn: &mut [usize; 4],
+    ) {
+        let w = img.width;
+        let [x0, y0, x1, y1] = self.bbox;
+        let columns = x1 - x0 + 1;
+        on_plane.clear();
+        for gy in y0..=y1 {
+            for gx in x0..=x1 {
+                on_plane.push(self.on_plane(grid.at(gx, gy)));
+            }
+        }
         let k = options.supersampling.max(1);
         let inv_k = 1.0 / k as f64;
+        let total = k * k;
         for y in y0..y1 {
             for x in x0..x1 {
-                let mut hits = 0usize;
-                let mut sum = 0.0;
-                for sy in 0..k {
-                    for sx in 0..k {
-                        let n = camera.undistort(sub_sample(x, y, sx, sy, inv_k));
-                        let q = image_to_plane * Vector3::new(n[0], n[1], 1.0);
-                        // The ray must meet the plane in front of the camera.
-                        if q.z.abs() < 1e-15 || (plane_to_image * Vector3::new(q.x / q.z, q.y / q.z, 1.0)).z <= 0.0 {
-                            continue;
+                let at = (y - y0) * columns + (x - x0);
+                let quad = [on_plane[at], on_plane[at + 1], on_plane[at + columns], on_plane[at + columns + 1]];
+                let (hits, sum, depth) = match self.cover(&quad) {
+                    Cover::Empty => continue,
+                    Cover::Full(white) => {
+                        let colour = if white { options.white } else { options.black };
+                        let mut sum = 0.0;
+                        for _ in 0..total {
+                            sum += colour;
                         }
-                        let (mx, my) = (q.x / q.z, q.y / q.z);
-                        if mx.abs() > half_paper || my.abs() > half_paper {
-                            continue;
-                        }
-                        hits += 1;
-                        if !paper_depth.is_empty() {
-                            let z = r[(2, 0)] * mx + r[(2, 1)] * my + t.z;
-                            let d = &mut paper_depth[y * w + x];
-                            *d = d.min(z);
-                        }
-                        let half = 0.5 * marker.side;
-                        let white = if mx.abs() < half && my.abs() < half {
-                            let col = (((mx + half) / marker.side * n_cells) as usize).min(cells.len() - 1);
-                            let row = (((half - my) / marker.side * n_cells) as usize).min(cells.len() - 1);
-                            cells[row][col]
-                        } else {
-                            true
-                        };
-                        sum += if white { options.white } else { options.black };
+                        let depth = quad.iter().flatten().map(|m| self.depth(*m)).fold(f64::INFINITY, f64::min);
+                        (total, sum, depth)
                     }
-                }
+                    Cover::Mixed => {
+                        let (mut hits, mut sum, mut depth) = (0usize, 0.0, f64::INFINITY);
+                        for sy in 0..k {
+                            for sx in 0..k {
+                                let Some(m) = self.on_plane(camera.undistort(sub_sample(x, y, sx, sy, inv_k))) else {
+                                    continue;
+                                };
+                                if m[0].abs() > self.half_paper || m[1].abs() > self.half_paper {
+                                    continue;
+                                }
+                                hits += 1;
+                                depth = depth.min(self.depth(m));
+                                sum += if self.is_white(m[0], m[1]) { options.white } else { options.black };
+                            }
+                        }
+                        (hits, sum, depth)
+                    }
+                };
                 if hits > 0 {
                     let idx = y * w + x;
+                    if !paper_depth.is_empty() {
+                        paper_depth[idx] = paper_depth[idx].min(depth);
+                    }
                     let old = f64::from(img.data[idx]);
                     let lit = sum * light(options, x, w);
-                    let total = k * k;
                     let value = (lit + old * (total - hits) as f64) / total as f64;
                     img.data[idx] = value.round().clamp(0.0, 255.0) as u8;
+                    *drawn = [drawn[0].min(x), drawn[1].min(y), drawn[2].max(x + 1), drawn[3].max(y + 1)];
                 }
             }
         }
     }
-    for o in occluders {
-        draw_occluder(camera, o, &paper_depth, options, &mut img);
-    }
-    if options.blur_sigma_px > 0.0 {
-        gaussian_blur(&mut img, options.blur_sigma_px);
-    }
-    if options.noise_sigma > 0.0 {
-        add_noise(&mut img, options.noise_sigma, options.seed);
-    }
-    Ok(img)
+}
+
+/// What one marker covers of a pixel.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Cover {
+    /// None of the paper: the pixel keeps what is below.
+    Empty,
+    /// Only paper or ink of one colour (true = white).
+    Full(bool),
+    /// Possibly several: sample it.
+    Mixed,
 }
 
 /// The light's relative strength at column `x` of an image `w` wide.
@@ -300,11 +499,16 @@ pub(crate) fn sub_sample(x: usize, y: usize, sx: usize, sy: usize, inv_k: f64) -
 
 /// Draws one ball over `img` where its surface is nearer than
 /// `paper_depth` (depth along the optical axis), area-averaged over the
-/// sub-samples like the markers.
+/// sub-samples like the markers, within the `drawn` box (the only pixels
+/// with paper). A pixel whose centre ray is farther from the ball's
+/// silhouette than the pixel is wide (as an angle seen from the camera,
+/// from its corner rays in `grid`) is wholly in or out of it.
 fn draw_occluder(
     camera: &CameraModel,
     o: &Occluder,
     paper_depth: &[f64],
+    grid: &CornerRays,
+    drawn: [usize; 4],
     options: &RenderOptions,
     img: &mut GrayImage,
 ) {
@@ -333,38 +537,62 @@ fn draw_occluder(
         x1 = (bbox[2] + slack).ceil().clamp(0.0, w as f64) as usize;
         y1 = (bbox[3] + slack).ceil().clamp(0.0, h as f64) as usize;
     }
+    let (x0, y0, x1, y1) = (x0.max(drawn[0]), y0.max(drawn[1]), x1.min(drawn[2]), y1.min(drawn[3]));
+    // The silhouette: rays within `alpha` of the centre's direction meet
+    // the ball; where they meet it, its depth lies in [near, far].
+    let alpha = (o.radius / c.norm()).asin();
+    let (near, far) = (c.z - o.radius, c.z + o.radius);
     let k = options.supersampling.max(1);
     let inv_k = 1.0 / k as f64;
+    let total = k * k;
     for y in y0..y1 {
         for x in x0..x1 {
             // Only the markers' paper is in the scene: where there is none,
             // nothing is hidden (and no time is spent).
             let behind = paper_depth[y * w + x];
-            if behind == f64::INFINITY {
+            if behind == f64::INFINITY || near >= behind {
                 continue;
             }
-            let mut hits = 0usize;
-            for sy in 0..k {
-                for sx in 0..k {
-                    let n = camera.undistort(sub_sample(x, y, sx, sy, inv_k));
-                    // The ray p = s (n, 1), s > 0, meets the ball at the
-                    // smaller root of |s d − c|² = r², d = (n, 1).
-                    let d = Vector3::new(n[0], n[1], 1.0);
-                    let (a, b, cc) = (d.norm_squared(), d.dot(&c), c.norm_squared() - r2);
-                    let disc = b * b - a * cc;
-                    if disc < 0.0 {
-                        continue;
-                    }
-                    let s_near = (b - disc.sqrt()) / a;
-                    // s is the depth along the optical axis (d.z = 1).
-                    if s_near > 0.0 && s_near < behind {
-                        hits += 1;
+            let corners = grid.pixel(x, y);
+            let centre = [
+                0.25 * (corners[0][0] + corners[1][0] + corners[2][0] + corners[3][0]),
+                0.25 * (corners[0][1] + corners[1][1] + corners[2][1] + corners[3][1]),
+            ];
+            // The pixel's half width as an angle: its rays lie within
+            // `spread` of the centre ray (a ray's direction (n, 1) turns by
+            // at most |Δn|; the factor covers the lens bending the edges).
+            let spread = 1.5 * corners.iter().map(|q| (q[0] - centre[0]).hypot(q[1] - centre[1])).fold(0.0, f64::max);
+            let d = Vector3::new(centre[0], centre[1], 1.0);
+            let off_centre = d.cross(&c).norm().atan2(d.dot(&c));
+            let hits = if off_centre > alpha + spread {
+                continue;
+            } else if off_centre < alpha - spread && near > 0.0 && far < behind {
+                total
+            } else {
+                let mut hits = 0usize;
+                for sy in 0..k {
+                    for sx in 0..k {
+                        let n = camera.undistort(sub_sample(x, y, sx, sy, inv_k));
+                        // The ray p = s (n, 1), s > 0, meets the ball at the
+                        // smaller root of |s d − c|² = r², d = (n, 1).
+                        let d = Vector3::new(n[0], n[1], 1.0);
+                        let (a, b, cc) = (d.norm_squared(), d.dot(&c), c.norm_squared() - r2);
+                        let disc = b * b - a * cc;
+                        if disc < 0.0 {
+                            continue;
+                        }
+                        let s_near = (b - disc.sqrt()) / a;
+                        // s is the depth along the optical axis (d.z = 1).
+                        if s_near > 0.0 && s_near < behind {
+                            hits += 1;
+                        }
                     }
                 }
-            }
+                hits
+            };
             if hits > 0 {
                 let idx = y * w + x;
-                let total = (k * k) as f64;
+                let total = total as f64;
                 let old = f64::from(img.data[idx]);
                 let lit = o.grey * light(options, x, w);
                 let value = (lit * hits as f64 + old * (total - hits as f64)) / total;
@@ -376,27 +604,44 @@ fn draw_occluder(
 
 /// Separable Gaussian blur, edges clamped.
 pub fn gaussian_blur(img: &mut GrayImage, sigma: f64) {
+    let all = [0, 0, img.width, img.height];
+    blur_region(img, sigma, all);
+}
+
+/// [`gaussian_blur`] of the pixels within the blur's reach of `region`
+/// (`[x0, y0, x1, y1)`), bit for bit as the whole image's blur there; the
+/// pixels beyond are left alone (right when the image is one grey there).
+fn blur_region(img: &mut GrayImage, sigma: f64, region: [usize; 4]) {
     let radius = (3.0 * sigma).ceil() as i64;
     let kernel: Vec<f64> = (-radius..=radius).map(|i| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp()).collect();
     let norm: f64 = kernel.iter().sum();
     let (w, h) = (img.width as i64, img.height as i64);
-    let mut tmp = vec![0.0f64; img.data.len()];
-    for y in 0..h {
-        for x in 0..w {
+    let [rx0, ry0, rx1, ry1] = region.map(|v| v as i64);
+    // Output box, and the rows of the first pass it reads.
+    let (x0, x1) = ((rx0 - radius).max(0), (rx1 + radius).min(w));
+    let (y0, y1) = ((ry0 - radius).max(0), (ry1 + radius).min(h));
+    let (t0, t1) = ((y0 - radius).max(0), (y1 + radius).min(h));
+    if x0 >= x1 || y0 >= y1 {
+        return;
+    }
+    let tw = x1 - x0;
+    let mut tmp = vec![0.0f64; (tw * (t1 - t0)) as usize];
+    for y in t0..t1 {
+        for x in x0..x1 {
             let mut acc = 0.0;
             for (i, kv) in kernel.iter().enumerate() {
                 let xx = (x + i as i64 - radius).clamp(0, w - 1);
                 acc += kv * f64::from(img.data[(y * w + xx) as usize]);
             }
-            tmp[(y * w + x) as usize] = acc / norm;
+            tmp[((y - t0) * tw + x - x0) as usize] = acc / norm;
         }
     }
-    for y in 0..h {
-        for x in 0..w {
+    for y in y0..y1 {
+        for x in x0..x1 {
             let mut acc = 0.0;
             for (i, kv) in kernel.iter().enumerate() {
                 let yy = (y + i as i64 - radius).clamp(0, h - 1);
-                acc += kv * tmp[(yy * w + x) as usize];
+                acc += kv * tmp[((yy - t0) * tw + x - x0) as usize];
             }
             img.data[(y * w + x) as usize] = (acc / norm).round().clamp(0.0, 255.0) as u8;
         }
