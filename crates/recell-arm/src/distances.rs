@@ -3,7 +3,7 @@
 //! points (section 5.2: d_{L_i}, the minimum over the group's control points).
 
 use nalgebra::{Point3, Vector3};
-use recell_core::distance::sphere_capsule;
+use recell_core::distance::{CapsuleAxis, sphere_capsule_axis};
 use recell_core::distance_box::{OrientedBox, sphere_box};
 use recell_core::shapes::Sphere;
 use recell_core::skeleton::{LIMB_COUNT, OperatorCapsules};
@@ -91,21 +91,49 @@ fn fold_person(
     // Bounding ball of each capsule: centre at the axis midpoint.
     let mut bound_centre = [Point3::origin(); LIMB_COUNT];
     let mut bound_radius = [0.0; LIMB_COUNT];
+    // Each capsule's axis, worked out once for all the spheres (when first needed).
+    let mut axes: [Option<CapsuleAxis>; LIMB_COUNT] = [None; LIMB_COUNT];
     for (k, cap) in operator.capsules.iter().enumerate() {
         bound_centre[k] = nalgebra::center(&cap.a, &cap.b);
         bound_radius[k] = 0.5 * (cap.b - cap.a).norm() + cap.radius_a.max(cap.radius_b);
     }
     for (i, (spec, sphere)) in model.spheres().iter().zip(spheres_world).enumerate() {
         let best = &mut out[spec.group - 1];
-        for (k, cap) in operator.capsules.iter().enumerate() {
+        // The lower bounds of this sphere's pairs; the capsule with the
+        // smallest (or an undefined one, so that bad input is reported) is
+        // evaluated first: no pair whose bound exceeds its exact distance
+        // can be the group's minimum, so such pairs are skipped, and the
+        // minimum (and which pair realises it, the first in order) is the
+        // exhaustive search's.
+        let mut lower = [f64::INFINITY; LIMB_COUNT];
+        let mut seed: Option<usize> = None;
+        for k in 0..LIMB_COUNT {
             if !operator.valid[k] {
                 continue;
             }
-            let lower = (sphere.center - bound_centre[k]).norm() - bound_radius[k] - sphere.radius;
-            if lower >= best.distance_m {
+            lower[k] = (sphere.center - bound_centre[k]).norm() - bound_radius[k] - sphere.radius;
+            if seed.is_none_or(|s| lower[k] < lower[s] || lower[k].is_nan()) {
+                seed = Some(k);
+            }
+        }
+        let Some(first) = seed else { continue };
+        if lower[first] >= best.distance_m {
+            continue;
+        }
+        let first_pair = sphere_capsule_axis(
+            sphere,
+            axes[first].get_or_insert_with(|| CapsuleAxis::new(&operator.capsules[first])),
+        )?;
+        let upper = first_pair.distance;
+        for (k, axis) in axes.iter_mut().enumerate() {
+            if !operator.valid[k] || lower[k] >= best.distance_m || lower[k] > upper {
                 continue;
             }
-            let p = sphere_capsule(sphere, cap)?;
+            let p = if k == first {
+                first_pair
+            } else {
+                sphere_capsule_axis(sphere, axis.get_or_insert_with(|| CapsuleAxis::new(&operator.capsules[k])))?
+            };
             if p.distance < best.distance_m {
                 *best = GroupMinimum {
                     valid: true,
@@ -160,10 +188,13 @@ pub fn overall(minima: &[GroupMinimum]) -> GroupMinimum {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use recell_core::distance::sphere_capsule;
     use recell_core::shapes::Capsule;
     use recell_kin::{ChainData, Robot, forward_kinematics, fr3};
 
-    /// The culled search finds exactly the minimum of all pairs.
+    /// The culled search finds exactly the minimum of all pairs, realised by
+    /// the same pair (the first in order) with the same witness points, on
+    /// scattered, crowded and symmetric (tied) operators.
     #[test]
     fn culling_gives_the_exhaustive_minimum() {
         let chain = fr3();
@@ -172,30 +203,61 @@ mod tests {
         forward_kinematics(&chain, &mut data, &Robot::Fr3.home()).unwrap();
         let mut spheres = vec![Sphere::new(Point3::origin(), 0.0); 15];
         model.place(&data, &nalgebra::Isometry3::identity(), &mut spheres);
-        let mut ops = OperatorCapsules::none(0.0);
-        for k in 0..LIMB_COUNT {
-            let f = k as f64;
-            let a = Point3::new(0.6 + 0.05 * (f * 1.3).sin(), -0.4 + 0.07 * f, 0.1 + 0.05 * f);
-            ops.capsules[k] = Capsule::new(a, a + Vector3::new(-0.1 * (f * 0.7).cos(), 0.1, 0.05), 0.05 + 0.005 * f);
-            ops.valid[k] = k != 4;
+        let mut scenes = Vec::new();
+        for scene in 0..40 {
+            let (spread, shift) = (0.05 + 0.01 * scene as f64, 0.02 * scene as f64);
+            let mut ops = OperatorCapsules::none(0.0);
+            for k in 0..LIMB_COUNT {
+                let f = k as f64 + 0.37 * scene as f64;
+                let a = Point3::new(
+                    0.6 - shift + spread * (f * 1.3).sin(),
+                    -0.4 + 0.07 * f - shift,
+                    0.1 + spread * (f * 0.9).cos(),
+                );
+                ops.capsules[k] =
+                    Capsule::new(a, a + Vector3::new(-0.1 * (f * 0.7).cos(), 0.1, 0.05), 0.05 + 0.005 * k as f64);
+                ops.valid[k] = k != 4;
+            }
+            scenes.push(ops);
         }
-        let mut out = [GroupMinimum::NONE; crate::MAX_GROUPS];
-        operator_minima(&model, &spheres, &ops, &mut out).unwrap();
-        for (g, found) in out.iter().enumerate().take(model.group_count()) {
-            let mut brute = f64::INFINITY;
-            for (spec, s) in model.spheres().iter().zip(&spheres) {
-                if spec.group != g + 1 {
-                    continue;
-                }
-                for (k, c) in ops.capsules.iter().enumerate() {
-                    if ops.valid[k] {
-                        brute = brute.min(sphere_capsule(s, c).unwrap().distance);
+        // Two equal capsules: every group's minimum is tied between them.
+        let mut tied = OperatorCapsules::none(0.0);
+        for k in [2, 7] {
+            tied.capsules[k] = Capsule::new(Point3::new(0.5, 0.0, 0.2), Point3::new(0.5, 0.0, 0.9), 0.1);
+            tied.valid[k] = true;
+        }
+        scenes.push(tied);
+        // A later, longer capsule over an earlier one: the later one has the
+        // smaller bound and is evaluated first; near ties in its favour.
+        let mut nested = tied;
+        nested.capsules[7] = Capsule::new(Point3::new(0.5, 0.0, -0.5), Point3::new(0.5, 0.0, 1.6), 0.1);
+        scenes.push(nested);
+        for (n, ops) in scenes.iter().enumerate() {
+            let mut out = [GroupMinimum::NONE; crate::MAX_GROUPS];
+            operator_minima(&model, &spheres, ops, &mut out).unwrap();
+            for (g, found) in out.iter().enumerate().take(model.group_count()) {
+                let mut brute = (f64::INFINITY, 0, 0, Point3::origin());
+                for (i, (spec, s)) in model.spheres().iter().zip(&spheres).enumerate() {
+                    if spec.group != g + 1 {
+                        continue;
+                    }
+                    for (k, c) in ops.capsules.iter().enumerate() {
+                        let p = sphere_capsule(s, c).unwrap();
+                        if ops.valid[k] && p.distance < brute.0 {
+                            brute = (p.distance, i, k, p.point_on_b);
+                        }
                     }
                 }
+                let got = (found.distance_m, found.sphere, found.obstacle, found.point_on_obstacle);
+                assert_eq!(got, brute, "scene {n}, group {}", g + 1);
+                assert_ne!(found.obstacle, 4);
             }
-            assert_eq!(found.distance_m, brute, "group {}", g + 1);
-            assert_ne!(found.obstacle, 4);
         }
+        // Bad input is still reported.
+        let mut bad = scenes[0];
+        bad.capsules[9].a.x = f64::NAN;
+        let mut out = [GroupMinimum::NONE; crate::MAX_GROUPS];
+        assert!(operator_minima(&model, &spheres, &bad, &mut out).is_err());
     }
 
     /// With several people, each group's minimum is the nearest person's,

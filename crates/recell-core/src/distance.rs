@@ -76,25 +76,33 @@ fn any_perpendicular(axis: &Vector3<f64>) -> Vector3<f64> {
 }
 
 /// Distance between two balls given by centre and radius; the core of most
-/// queries below. `fallback` is the normal used when the centres coincide.
-fn ball_ball(ca: &Point3<f64>, ra: f64, cb: &Point3<f64>, rb: f64, fallback: Vector3<f64>) -> Proximity {
+/// queries below. `fallback` gives the normal used when the centres
+/// coincide (only then is it called: it costs a cross product and a root).
+fn ball_ball(
+    ca: &Point3<f64>,
+    ra: f64,
+    cb: &Point3<f64>,
+    rb: f64,
+    fallback: impl FnOnce() -> Vector3<f64>,
+) -> Proximity {
     let d = cb - ca;
-    let n = unit_or(d, fallback);
-    Proximity { distance: d.norm() - ra - rb, point_on_a: ca + n * ra, point_on_b: cb - n * rb, normal: n }
+    let length = d.norm();
+    let n = if length > EPS { d / length } else { fallback() };
+    Proximity { distance: length - ra - rb, point_on_a: ca + n * ra, point_on_b: cb - n * rb, normal: n }
 }
 
 /// Distance from a point (shape A, radius zero) to a sphere (shape B).
 pub fn point_sphere(p: &Point3<f64>, s: &Sphere) -> Result<Proximity, GeometryError> {
     check_point(p, "point")?;
     check_sphere(s)?;
-    Ok(ball_ball(p, 0.0, &s.center, s.radius, Vector3::z()))
+    Ok(ball_ball(p, 0.0, &s.center, s.radius, Vector3::z))
 }
 
 /// Distance between two spheres.
 pub fn sphere_sphere(a: &Sphere, b: &Sphere) -> Result<Proximity, GeometryError> {
     check_sphere(a)?;
     check_sphere(b)?;
-    Ok(ball_ball(&a.center, a.radius, &b.center, b.radius, Vector3::z()))
+    Ok(ball_ball(&a.center, a.radius, &b.center, b.radius, Vector3::z))
 }
 
 /// Parameter in [0, 1] of the point of `seg` closest to `p`.
@@ -110,7 +118,7 @@ pub fn point_segment(p: &Point3<f64>, seg: &Segment) -> Result<Proximity, Geomet
     check_point(&seg.a, "segment end a")?;
     check_point(&seg.b, "segment end b")?;
     let q = seg.at(closest_parameter_on_segment(p, seg));
-    Ok(ball_ball(p, 0.0, &q, 0.0, any_perpendicular(&(seg.b - seg.a))))
+    Ok(ball_ball(p, 0.0, &q, 0.0, || any_perpendicular(&(seg.b - seg.a))))
 }
 
 /// Parameters (s on `p`, t on `q`) of the closest points between two
@@ -158,32 +166,73 @@ pub fn segment_segment(p: &Segment, q: &Segment) -> Result<Proximity, GeometryEr
     }
     let (s, t) = closest_parameters_segment_segment(p, q);
     let (pa, qb) = (p.at(s), q.at(t));
-    let fallback = any_perpendicular(&unit_or(p.b - p.a, Vector3::x()));
+    let fallback = || any_perpendicular(&unit_or(p.b - p.a, Vector3::x()));
     Ok(ball_ball(&pa, 0.0, &qb, 0.0, fallback))
 }
 
-/// For a capsule (possibly tapered) and a point, the ball of the capsule
-/// (centre and radius on the axis) nearest to the point. The capsule is the
-/// union of balls `B(a + t(b−a), r_a + t(r_b−r_a))`, `t ∈ [0,1]`; the surface
-/// distance `|p − c(t)| − r(t)` is convex in t, and its minimiser has the
-/// closed form used here.
-fn nearest_ball(p: &Point3<f64>, cap: &Capsule) -> (Point3<f64>, f64) {
-    let axis = cap.b - cap.a;
-    let len = axis.norm();
-    let dr = cap.radius_b - cap.radius_a;
-    if len < EPS || dr.abs() >= len {
-        // One end ball contains the other: the capsule is the bigger ball.
-        return if cap.radius_b > cap.radius_a { (cap.b, cap.radius_b) } else { (cap.a, cap.radius_a) };
+/// A capsule with what every nearest-ball query on it needs worked out
+/// once (axis length and direction, taper slope): for many spheres against
+/// one capsule, as the arm's spheres against an operator limb each tick.
+/// Queries through it give bit for bit the results of the plain ones.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CapsuleAxis {
+    capsule: Capsule,
+    axis: Vector3<f64>,
+    length: f64,
+    unit: Vector3<f64>,
+    taper: f64,
+    slope: f64,
+    root: f64,
+    one_ball: bool,
+}
+
+impl CapsuleAxis {
+    /// The axis quantities of `capsule` (any capsule; bad ones are reported by the queries).
+    pub fn new(capsule: &Capsule) -> Self {
+        let axis = capsule.b - capsule.a;
+        let length = axis.norm();
+        let taper = capsule.radius_b - capsule.radius_a;
+        let slope = -taper / length;
+        Self {
+            capsule: *capsule,
+            axis,
+            length,
+            unit: axis / length,
+            taper,
+            slope,
+            root: (1.0 - slope * slope).sqrt(),
+            one_ball: length < EPS || taper.abs() >= length,
+        }
     }
-    let u = axis / len;
-    let ap = p - cap.a;
-    let x = ap.dot(&u);
-    let h = (ap - u * x).norm();
-    // Stationarity: (x − tL)/√((x − tL)² + h²) = −Δr/L =: k.
-    let k = -dr / len;
-    let w = k * h / (1.0 - k * k).sqrt();
-    let t = ((x - w) / len).clamp(0.0, 1.0);
-    (cap.a + axis * t, cap.radius_a + dr * t)
+
+    /// The capsule.
+    pub fn capsule(&self) -> &Capsule {
+        &self.capsule
+    }
+
+    /// The ball of the capsule (centre and radius on the axis) nearest to
+    /// `p`. The capsule is the union of balls `B(a + t(b−a), r_a +
+    /// t(r_b−r_a))`, `t ∈ [0,1]`; the surface distance `|p − c(t)| − r(t)`
+    /// is convex in t, and its minimiser has the closed form used here.
+    fn nearest_ball(&self, p: &Point3<f64>) -> (Point3<f64>, f64) {
+        let cap = &self.capsule;
+        if self.one_ball {
+            // One end ball contains the other: the capsule is the bigger ball.
+            return if cap.radius_b > cap.radius_a { (cap.b, cap.radius_b) } else { (cap.a, cap.radius_a) };
+        }
+        let ap = p - cap.a;
+        let x = ap.dot(&self.unit);
+        let h = (ap - self.unit * x).norm();
+        // Stationarity: (x − tL)/√((x − tL)² + h²) = −Δr/L =: k.
+        let w = self.slope * h / self.root;
+        let t = ((x - w) / self.length).clamp(0.0, 1.0);
+        (cap.a + self.axis * t, cap.radius_a + self.taper * t)
+    }
+}
+
+/// The ball of `cap` nearest to `p` (see [`CapsuleAxis`]).
+fn nearest_ball(p: &Point3<f64>, cap: &Capsule) -> (Point3<f64>, f64) {
+    CapsuleAxis::new(cap).nearest_ball(p)
 }
 
 /// Distance from a point (A) to a capsule (B), tapered or not.
@@ -191,16 +240,21 @@ pub fn point_capsule(p: &Point3<f64>, cap: &Capsule) -> Result<Proximity, Geomet
     check_point(p, "point")?;
     check_capsule(cap)?;
     let (c, r) = nearest_ball(p, cap);
-    Ok(ball_ball(p, 0.0, &c, r, any_perpendicular(&(cap.b - cap.a))))
+    Ok(ball_ball(p, 0.0, &c, r, || any_perpendicular(&(cap.b - cap.a))))
 }
 
 /// Distance from a sphere (A) to a capsule (B), tapered or not. This is the
 /// per-tick query between a robot sphere and an operator limb.
 pub fn sphere_capsule(s: &Sphere, cap: &Capsule) -> Result<Proximity, GeometryError> {
+    sphere_capsule_axis(s, &CapsuleAxis::new(cap))
+}
+
+/// [`sphere_capsule`] with the capsule's axis worked out beforehand.
+pub fn sphere_capsule_axis(s: &Sphere, cap: &CapsuleAxis) -> Result<Proximity, GeometryError> {
     check_sphere(s)?;
-    check_capsule(cap)?;
-    let (c, r) = nearest_ball(&s.center, cap);
-    Ok(ball_ball(&s.center, s.radius, &c, r, any_perpendicular(&(cap.b - cap.a))))
+    check_capsule(&cap.capsule)?;
+    let (c, r) = cap.nearest_ball(&s.center);
+    Ok(ball_ball(&s.center, s.radius, &c, r, || any_perpendicular(&cap.axis)))
 }
 
 /// Distance between two capsules. Uniform capsules use the exact
@@ -211,15 +265,16 @@ pub fn sphere_capsule(s: &Sphere, cap: &Capsule) -> Result<Proximity, GeometryEr
 pub fn capsule_capsule(a: &Capsule, b: &Capsule) -> Result<Proximity, GeometryError> {
     check_capsule(a)?;
     check_capsule(b)?;
-    let fallback = any_perpendicular(&unit_or(a.b - a.a, Vector3::x()));
+    let fallback = || any_perpendicular(&unit_or(a.b - a.a, Vector3::x()));
     if a.is_uniform() && b.is_uniform() {
         let (s, t) = closest_parameters_segment_segment(&a.axis(), &b.axis());
         return Ok(ball_ball(&a.axis().at(s), a.radius_a, &b.axis().at(t), b.radius_a, fallback));
     }
     let ball_a = |s: f64| (a.axis().at(s), a.radius_a + (a.radius_b - a.radius_a) * s);
+    let b_axis = CapsuleAxis::new(b);
     let gap = |s: f64| {
         let (ca, ra) = ball_a(s);
-        let (cb, rb) = nearest_ball(&ca, b);
+        let (cb, rb) = b_axis.nearest_ball(&ca);
         (cb - ca).norm() - ra - rb
     };
     let inv_phi = (5f64.sqrt() - 1.0) / 2.0;
@@ -253,7 +308,7 @@ pub fn capsule_capsule(a: &Capsule, b: &Capsule) -> Result<Proximity, GeometryEr
         }
     }
     let (ca, ra) = ball_a(best_s);
-    let (cb, rb) = nearest_ball(&ca, b);
+    let (cb, rb) = b_axis.nearest_ball(&ca);
     Ok(ball_ball(&ca, ra, &cb, rb, fallback))
 }
 
@@ -265,6 +320,37 @@ mod tests {
 
     fn rp(rng: &mut ChaCha8Rng, s: f64) -> Point3<f64> {
         Point3::new(rng.random_range(-s..s), rng.random_range(-s..s), rng.random_range(-s..s))
+    }
+
+    /// One prepared axis serves many spheres: each distance matches the
+    /// densely sampled surface (uniform, tapered, one-ball and zero-length
+    /// capsules), and the witness on the capsule lies on its surface.
+    #[test]
+    fn one_prepared_axis_serves_many_spheres() {
+        let mut rng = ChaCha8Rng::seed_from_u64(17);
+        for n in 0..60 {
+            let a = rp(&mut rng, 1.0);
+            let b = match n % 4 {
+                0 => a,
+                1 => a + Vector3::new(0.01, 0.0, 0.0),
+                _ => rp(&mut rng, 1.0),
+            };
+            let cap =
+                Capsule { radius_b: rng.random_range(0.0..0.2), ..Capsule::new(a, b, rng.random_range(0.0..0.2)) };
+            let axis = CapsuleAxis::new(&cap);
+            assert_eq!(axis.capsule(), &cap);
+            for _ in 0..10 {
+                let s = Sphere::new(rp(&mut rng, 1.5), rng.random_range(0.0..0.1));
+                let d = sphere_capsule_axis(&s, &axis).unwrap();
+                let brute = capsule_distance_brute(&s.center, &cap) - s.radius;
+                assert!((d.distance - brute).abs() < 1e-5, "capsule {n}: {} vs {brute}", d.distance);
+                if d.distance > 1e-6 {
+                    assert!(capsule_distance_brute(&d.point_on_b, &cap).abs() < 1e-5);
+                }
+            }
+        }
+        let bad = Capsule::new(Point3::new(f64::NAN, 0.0, 0.0), Point3::origin(), 0.1);
+        assert!(sphere_capsule_axis(&Sphere::new(Point3::origin(), 0.1), &CapsuleAxis::new(&bad)).is_err());
     }
 
     /// Surface points of a capsule sampled densely (for brute-force checks).
