@@ -3,7 +3,7 @@
 //! points (section 5.2: d_{L_i}, the minimum over the group's control points).
 
 use nalgebra::{Point3, Vector3};
-use recell_core::distance::{CapsuleAxis, sphere_capsule_axis};
+use recell_core::distance::{CapsuleAxis, Proximity, sphere_capsule_axis};
 use recell_core::distance_box::{OrientedBox, sphere_box};
 use recell_core::shapes::Sphere;
 use recell_core::skeleton::{LIMB_COUNT, OperatorCapsules};
@@ -80,6 +80,93 @@ pub fn people_minima(
     Ok(())
 }
 
+/// The smallest distance between any of `spheres_world` and any valid
+/// capsule of `operator` (infinity when there is none): the overall
+/// minimum of [`operator_minima`]'s groups, found with one bound shared by
+/// all groups, so that far fewer pairs are evaluated (for metrics that need
+/// only the value).
+pub fn operator_distance(spheres_world: &[Sphere], operator: &OperatorCapsules) -> Result<f64, ArmError> {
+    let mut capsules = PreparedCapsules::new(operator);
+    let mut best_m = f64::INFINITY;
+    for sphere in spheres_world {
+        best_m = capsules.nearest(sphere, best_m, |_, _| {})?;
+    }
+    Ok(best_m)
+}
+
+/// One person's capsules prepared for many sphere queries: bounding balls
+/// (centre at the axis midpoint) and axes (worked out when first needed).
+struct PreparedCapsules<'a> {
+    operator: &'a OperatorCapsules,
+    bound_centre: [Point3<f64>; LIMB_COUNT],
+    bound_radius: [f64; LIMB_COUNT],
+    axes: [Option<CapsuleAxis>; LIMB_COUNT],
+}
+
+impl<'a> PreparedCapsules<'a> {
+    fn new(operator: &'a OperatorCapsules) -> Self {
+        let mut bound_centre = [Point3::origin(); LIMB_COUNT];
+        let mut bound_radius = [0.0; LIMB_COUNT];
+        for (k, cap) in operator.capsules.iter().enumerate() {
+            bound_centre[k] = nalgebra::center(&cap.a, &cap.b);
+            bound_radius[k] = 0.5 * (cap.b - cap.a).norm() + cap.radius_a.max(cap.radius_b);
+        }
+        Self { operator, bound_centre, bound_radius, axes: [None; LIMB_COUNT] }
+    }
+
+    /// Lowers `best_m` by the pairs of `sphere` with the valid capsules,
+    /// calling `better(k, pair)` for each pair (in capsule order) that
+    /// lowers it, and returns the new best. Only pairs whose bound can
+    /// beat the best are evaluated: the capsule with the smallest bound (or
+    /// an undefined one, so that bad input is reported) first, and then no
+    /// pair whose bound exceeds that pair's exact distance (it cannot be
+    /// the minimum). The minimum, and the first pair in order that
+    /// realises it, are those of evaluating every pair.
+    fn nearest(
+        &mut self,
+        sphere: &Sphere,
+        mut best_m: f64,
+        mut better: impl FnMut(usize, &Proximity),
+    ) -> Result<f64, ArmError> {
+        let operator = self.operator;
+        let mut lower = [f64::INFINITY; LIMB_COUNT];
+        let mut seed: Option<usize> = None;
+        for k in 0..LIMB_COUNT {
+            if !operator.valid[k] {
+                continue;
+            }
+            lower[k] = (sphere.center - self.bound_centre[k]).norm() - self.bound_radius[k] - sphere.radius;
+            if seed.is_none_or(|s| lower[k] < lower[s] || lower[k].is_nan()) {
+                seed = Some(k);
+            }
+        }
+        let Some(first) = seed else { return Ok(best_m) };
+        if lower[first] >= best_m {
+            return Ok(best_m);
+        }
+        let first_pair = sphere_capsule_axis(
+            sphere,
+            self.axes[first].get_or_insert_with(|| CapsuleAxis::new(&operator.capsules[first])),
+        )?;
+        let upper = first_pair.distance;
+        for (k, axis) in self.axes.iter_mut().enumerate() {
+            if !operator.valid[k] || lower[k] >= best_m || lower[k] > upper {
+                continue;
+            }
+            let p = if k == first {
+                first_pair
+            } else {
+                sphere_capsule_axis(sphere, axis.get_or_insert_with(|| CapsuleAxis::new(&operator.capsules[k])))?
+            };
+            if p.distance < best_m {
+                best_m = p.distance;
+                better(k, &p);
+            }
+        }
+        Ok(best_m)
+    }
+}
+
 /// Lowers each group's minimum in `out` by one person's capsules.
 fn fold_person(
     model: &SphereModel,
@@ -88,65 +175,21 @@ fn fold_person(
     body: usize,
     out: &mut [GroupMinimum],
 ) -> Result<(), ArmError> {
-    // Bounding ball of each capsule: centre at the axis midpoint.
-    let mut bound_centre = [Point3::origin(); LIMB_COUNT];
-    let mut bound_radius = [0.0; LIMB_COUNT];
-    // Each capsule's axis, worked out once for all the spheres (when first needed).
-    let mut axes: [Option<CapsuleAxis>; LIMB_COUNT] = [None; LIMB_COUNT];
-    for (k, cap) in operator.capsules.iter().enumerate() {
-        bound_centre[k] = nalgebra::center(&cap.a, &cap.b);
-        bound_radius[k] = 0.5 * (cap.b - cap.a).norm() + cap.radius_a.max(cap.radius_b);
-    }
+    let mut capsules = PreparedCapsules::new(operator);
     for (i, (spec, sphere)) in model.spheres().iter().zip(spheres_world).enumerate() {
         let best = &mut out[spec.group - 1];
-        // The lower bounds of this sphere's pairs; the capsule with the
-        // smallest (or an undefined one, so that bad input is reported) is
-        // evaluated first: no pair whose bound exceeds its exact distance
-        // can be the group's minimum, so such pairs are skipped, and the
-        // minimum (and which pair realises it, the first in order) is the
-        // exhaustive search's.
-        let mut lower = [f64::INFINITY; LIMB_COUNT];
-        let mut seed: Option<usize> = None;
-        for k in 0..LIMB_COUNT {
-            if !operator.valid[k] {
-                continue;
-            }
-            lower[k] = (sphere.center - bound_centre[k]).norm() - bound_radius[k] - sphere.radius;
-            if seed.is_none_or(|s| lower[k] < lower[s] || lower[k].is_nan()) {
-                seed = Some(k);
-            }
-        }
-        let Some(first) = seed else { continue };
-        if lower[first] >= best.distance_m {
-            continue;
-        }
-        let first_pair = sphere_capsule_axis(
-            sphere,
-            axes[first].get_or_insert_with(|| CapsuleAxis::new(&operator.capsules[first])),
-        )?;
-        let upper = first_pair.distance;
-        for (k, axis) in axes.iter_mut().enumerate() {
-            if !operator.valid[k] || lower[k] >= best.distance_m || lower[k] > upper {
-                continue;
-            }
-            let p = if k == first {
-                first_pair
-            } else {
-                sphere_capsule_axis(sphere, axis.get_or_insert_with(|| CapsuleAxis::new(&operator.capsules[k])))?
+        capsules.nearest(sphere, best.distance_m, |k, p| {
+            *best = GroupMinimum {
+                valid: true,
+                distance_m: p.distance,
+                sphere: i,
+                obstacle: k,
+                body,
+                point_on_robot: p.point_on_a,
+                point_on_obstacle: p.point_on_b,
+                normal: p.normal,
             };
-            if p.distance < best.distance_m {
-                *best = GroupMinimum {
-                    valid: true,
-                    distance_m: p.distance,
-                    sphere: i,
-                    obstacle: k,
-                    body,
-                    point_on_robot: p.point_on_a,
-                    point_on_obstacle: p.point_on_b,
-                    normal: p.normal,
-                };
-            }
-        }
+        })?;
     }
     Ok(())
 }
@@ -252,12 +295,17 @@ mod tests {
                 assert_eq!(got, brute, "scene {n}, group {}", g + 1);
                 assert_ne!(found.obstacle, 4);
             }
+            // The overall minimum alone, with the bound shared by all groups.
+            let all = overall(&out[..model.group_count()]).distance_m;
+            assert_eq!(operator_distance(&spheres, ops).unwrap(), all, "scene {n}");
         }
         // Bad input is still reported.
         let mut bad = scenes[0];
         bad.capsules[9].a.x = f64::NAN;
         let mut out = [GroupMinimum::NONE; crate::MAX_GROUPS];
         assert!(operator_minima(&model, &spheres, &bad, &mut out).is_err());
+        assert!(operator_distance(&spheres, &bad).is_err());
+        assert_eq!(operator_distance(&spheres, &OperatorCapsules::none(0.0)).unwrap(), f64::INFINITY);
     }
 
     /// With several people, each group's minimum is the nearest person's,

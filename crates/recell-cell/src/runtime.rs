@@ -22,8 +22,8 @@
 //! that no image answers within `max_image_age_s` is a failed attempt.
 
 use nalgebra::{Isometry3, Point2, Point3};
-use recell_arm::distances::{operator_minima, overall};
-use recell_arm::{GroupMinimum, MAX_GROUPS, Verdict};
+use recell_arm::Verdict;
+use recell_arm::distances::operator_distance;
 use recell_core::shapes::Sphere;
 use recell_core::skeleton::{BodyProfile, FusionParams, OperatorCapsules, SkeletonFrame, body_capsules, fuse};
 use recell_kin::{ChainData, MAX_DOF, forward_kinematics};
@@ -304,7 +304,6 @@ pub struct CellRuntime<'c> {
     // The arm's geometry for the separation: FK workspace and placed spheres.
     data: ChainData,
     placed: Vec<Sphere>,
-    minima: [GroupMinimum; MAX_GROUPS],
     q_free: Vec<f64>,
     have_q: bool,
     locked_joint: usize,
@@ -370,7 +369,6 @@ impl<'c> CellRuntime<'c> {
             detector,
             data,
             placed,
-            minima: [GroupMinimum::NONE; MAX_GROUPS],
             have_q: false,
             q_free: q_home,
             locked_joint: f.robot.lock_joint,
@@ -796,10 +794,7 @@ impl<'c> CellRuntime<'c> {
         }
         let world_from_arm = world_from_base(&pose) * self.cell.base_from_arm();
         spheres.place(&self.data, &world_from_arm, &mut self.placed);
-        let arm_sep = match operator_minima(spheres, &self.placed, operator, &mut self.minima) {
-            Ok(()) => overall(&self.minima[..spheres.group_count()]).distance_m,
-            Err(_) => f64::INFINITY,
-        };
+        let arm_sep = operator_distance(&self.placed, operator).unwrap_or(f64::INFINITY);
         let base_sep = base_operator_distance(&pose, self.base_radius_m, operator);
         let separation = arm_sep.min(base_sep);
         let m = &mut self.metrics;

@@ -83,7 +83,7 @@ pub struct SimWorld<'c> {
     display: OperatorDisplay,
     reports: Vec<OperatorReport>,
     kinects: Vec<Sensor<[Point3<f64>; JOINT_COUNT]>>,
-    world_from_kinect: Vec<Isometry3<f64>>,
+    kinect_from_world: Vec<Isometry3<f64>>,
     last_frame_s: Vec<f64>,
     frames: Vec<SkeletonFrame>,
     truth_caps: OperatorCapsules,
@@ -125,7 +125,8 @@ impl<'c> SimWorld<'c> {
             Point2::new(f.workbench.center_m[0], f.workbench.center_m[1]),
             f.workbench.size_m,
         );
-        let world_from_kinect: Vec<Isometry3<f64>> = f.kinects.iter().map(|k| k.world_from_camera()).collect();
+        let kinect_from_world: Vec<Isometry3<f64>> =
+            f.kinects.iter().map(|k| k.world_from_camera().inverse()).collect();
         let kinects = f
             .kinects
             .iter()
@@ -182,7 +183,7 @@ impl<'c> SimWorld<'c> {
             display: OperatorDisplay::default(),
             reports: Vec::new(),
             kinects,
-            world_from_kinect,
+            kinect_from_world,
             last_frame_s: vec![f64::NEG_INFINITY; n_kinects],
             frames: Vec::with_capacity(n_kinects),
             truth_caps: OperatorCapsules::none(0.0),
@@ -198,7 +199,7 @@ impl<'c> SimWorld<'c> {
             let t = k as f64 * dt_s;
             let truth = world.operator.skeleton_at(t);
             for (c, sensor) in world.kinects.iter_mut().enumerate() {
-                let camera_from_world = world.world_from_kinect[c].inverse();
+                let camera_from_world = world.kinect_from_world[c];
                 sensor.update(t + WARMUP_S, &truth.joints.map(|p| camera_from_world * p), &mut world.rng);
             }
             world.pose_sensor.update(t + WARMUP_S, &world.base.pose, &mut world.rng);
@@ -241,7 +242,7 @@ impl<'c> SimWorld<'c> {
         let dropout = inside(&self.options.faults.skeleton_dropouts, t);
         self.frames.clear();
         for (c, k) in self.kinects.iter_mut().enumerate() {
-            let camera_from_world = self.world_from_kinect[c].inverse();
+            let camera_from_world = self.kinect_from_world[c];
             k.update(t + WARMUP_S, &truth.joints.map(|p| camera_from_world * p), &mut self.rng);
             if dropout {
                 continue;

@@ -560,8 +560,10 @@ fn draw_occluder(
             ];
             // The pixel's half width as an angle: its rays lie within
             // `spread` of the centre ray (a ray's direction (n, 1) turns by
-            // at most |Δn|; the factor covers the lens bending the edges).
-            let spread = 1.5 * corners.iter().map(|q| (q[0] - centre[0]).hypot(q[1] - centre[1])).fold(0.0, f64::max);
+            // at most |Δn|, here bounded by |Δx| + |Δy|; the factor covers
+            // the lens bending the edges).
+            let spread =
+                1.5 * corners.iter().map(|q| (q[0] - centre[0]).abs() + (q[1] - centre[1]).abs()).fold(0.0, f64::max);
             let d = Vector3::new(centre[0], centre[1], 1.0);
             let off_centre = d.cross(&c).norm().atan2(d.dot(&c));
             let hits = if off_centre > alpha + spread {
