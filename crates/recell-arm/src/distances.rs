@@ -3,7 +3,7 @@
 //! points (section 5.2: d_{L_i}, the minimum over the group's control points).
 
 use nalgebra::{Point3, Vector3};
-use recell_core::distance::sphere_capsule;
+use recell_core::distance::{CapsuleAxis, Proximity, sphere_capsule_axis};
 use recell_core::distance_box::{OrientedBox, sphere_box};
 use recell_core::shapes::Sphere;
 use recell_core::skeleton::{LIMB_COUNT, OperatorCapsules};
@@ -80,6 +80,93 @@ pub fn people_minima(
     Ok(())
 }
 
+/// The smallest distance between any of `spheres_world` and any valid
+/// capsule of `operator` (infinity when there is none): the overall
+/// minimum of [`operator_minima`]'s groups, found with one bound shared by
+/// all groups, so that far fewer pairs are evaluated (for metrics that need
+/// only the value).
+pub fn operator_distance(spheres_world: &[Sphere], operator: &OperatorCapsules) -> Result<f64, ArmError> {
+    let mut capsules = PreparedCapsules::new(operator);
+    let mut best_m = f64::INFINITY;
+    for sphere in spheres_world {
+        best_m = capsules.nearest(sphere, best_m, |_, _| {})?;
+    }
+    Ok(best_m)
+}
+
+/// One person's capsules prepared for many sphere queries: bounding balls
+/// (centre at the axis midpoint) and axes (worked out when first needed).
+struct PreparedCapsules<'a> {
+    operator: &'a OperatorCapsules,
+    bound_centre: [Point3<f64>; LIMB_COUNT],
+    bound_radius: [f64; LIMB_COUNT],
+    axes: [Option<CapsuleAxis>; LIMB_COUNT],
+}
+
+impl<'a> PreparedCapsules<'a> {
+    fn new(operator: &'a OperatorCapsules) -> Self {
+        let mut bound_centre = [Point3::origin(); LIMB_COUNT];
+        let mut bound_radius = [0.0; LIMB_COUNT];
+        for (k, cap) in operator.capsules.iter().enumerate() {
+            bound_centre[k] = nalgebra::center(&cap.a, &cap.b);
+            bound_radius[k] = 0.5 * (cap.b - cap.a).norm() + cap.radius_a.max(cap.radius_b);
+        }
+        Self { operator, bound_centre, bound_radius, axes: [None; LIMB_COUNT] }
+    }
+
+    /// Lowers `best_m` by the pairs of `sphere` with the valid capsules,
+    /// calling `better(k, pair)` for each pair (in capsule order) that
+    /// lowers it, and returns the new best. Only pairs whose bound can
+    /// beat the best are evaluated: the capsule with the smallest bound (or
+    /// an undefined one, so that bad input is reported) first, and then no
+    /// pair whose bound exceeds that pair's exact distance (it cannot be
+    /// the minimum). The minimum, and the first pair in order that
+    /// realises it, are those of evaluating every pair.
+    fn nearest(
+        &mut self,
+        sphere: &Sphere,
+        mut best_m: f64,
+        mut better: impl FnMut(usize, &Proximity),
+    ) -> Result<f64, ArmError> {
+        let operator = self.operator;
+        let mut lower = [f64::INFINITY; LIMB_COUNT];
+        let mut seed: Option<usize> = None;
+        for k in 0..LIMB_COUNT {
+            if !operator.valid[k] {
+                continue;
+            }
+            lower[k] = (sphere.center - self.bound_centre[k]).norm() - self.bound_radius[k] - sphere.radius;
+            if seed.is_none_or(|s| lower[k] < lower[s] || lower[k].is_nan()) {
+                seed = Some(k);
+            }
+        }
+        let Some(first) = seed else { return Ok(best_m) };
+        if lower[first] >= best_m {
+            return Ok(best_m);
+        }
+        let first_pair = sphere_capsule_axis(
+            sphere,
+            self.axes[first].get_or_insert_with(|| CapsuleAxis::new(&operator.capsules[first])),
+        )?;
+        let upper = first_pair.distance;
+        for (k, axis) in self.axes.iter_mut().enumerate() {
+            if !operator.valid[k] || lower[k] >= best_m || lower[k] > upper {
+                continue;
+            }
+            let p = if k == first {
+                first_pair
+            } else {
+                sphere_capsule_axis(sphere, axis.get_or_insert_with(|| CapsuleAxis::new(&operator.capsules[k])))?
+            };
+            if p.distance < best_m {
+                best_m = p.distance;
+                better(k, &p);
+            }
+        }
+        Ok(best_m)
+    }
+}
+
 /// Lowers each group's minimum in `out` by one person's capsules.
 fn fold_person(
     model: &SphereModel,
@@ -88,37 +175,21 @@ fn fold_person(
     body: usize,
     out: &mut [GroupMinimum],
 ) -> Result<(), ArmError> {
-    // Bounding ball of each capsule: centre at the axis midpoint.
-    let mut bound_centre = [Point3::origin(); LIMB_COUNT];
-    let mut bound_radius = [0.0; LIMB_COUNT];
-    for (k, cap) in operator.capsules.iter().enumerate() {
-        bound_centre[k] = nalgebra::center(&cap.a, &cap.b);
-        bound_radius[k] = 0.5 * (cap.b - cap.a).norm() + cap.radius_a.max(cap.radius_b);
-    }
+    let mut capsules = PreparedCapsules::new(operator);
     for (i, (spec, sphere)) in model.spheres().iter().zip(spheres_world).enumerate() {
         let best = &mut out[spec.group - 1];
-        for (k, cap) in operator.capsules.iter().enumerate() {
-            if !operator.valid[k] {
-                continue;
-            }
-            let lower = (sphere.center - bound_centre[k]).norm() - bound_radius[k] - sphere.radius;
-            if lower >= best.distance_m {
-                continue;
-            }
-            let p = sphere_capsule(sphere, cap)?;
-            if p.distance < best.distance_m {
-                *best = GroupMinimum {
-                    valid: true,
-                    distance_m: p.distance,
-                    sphere: i,
-                    obstacle: k,
-                    body,
-                    point_on_robot: p.point_on_a,
-                    point_on_obstacle: p.point_on_b,
-                    normal: p.normal,
-                };
-            }
-        }
+        capsules.nearest(sphere, best.distance_m, |k, p| {
+            *best = GroupMinimum {
+                valid: true,
+                distance_m: p.distance,
+                sphere: i,
+                obstacle: k,
+                body,
+                point_on_robot: p.point_on_a,
+                point_on_obstacle: p.point_on_b,
+                normal: p.normal,
+            };
+        })?;
     }
     Ok(())
 }
@@ -160,10 +231,13 @@ pub fn overall(minima: &[GroupMinimum]) -> GroupMinimum {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use recell_core::distance::sphere_capsule;
     use recell_core::shapes::Capsule;
     use recell_kin::{ChainData, Robot, forward_kinematics, fr3};
 
-    /// The culled search finds exactly the minimum of all pairs.
+    /// The culled search finds exactly the minimum of all pairs, realised by
+    /// the same pair (the first in order) with the same witness points, on
+    /// scattered, crowded and symmetric (tied) operators.
     #[test]
     fn culling_gives_the_exhaustive_minimum() {
         let chain = fr3();
@@ -172,30 +246,66 @@ mod tests {
         forward_kinematics(&chain, &mut data, &Robot::Fr3.home()).unwrap();
         let mut spheres = vec![Sphere::new(Point3::origin(), 0.0); 15];
         model.place(&data, &nalgebra::Isometry3::identity(), &mut spheres);
-        let mut ops = OperatorCapsules::none(0.0);
-        for k in 0..LIMB_COUNT {
-            let f = k as f64;
-            let a = Point3::new(0.6 + 0.05 * (f * 1.3).sin(), -0.4 + 0.07 * f, 0.1 + 0.05 * f);
-            ops.capsules[k] = Capsule::new(a, a + Vector3::new(-0.1 * (f * 0.7).cos(), 0.1, 0.05), 0.05 + 0.005 * f);
-            ops.valid[k] = k != 4;
+        let mut scenes = Vec::new();
+        for scene in 0..40 {
+            let (spread, shift) = (0.05 + 0.01 * scene as f64, 0.02 * scene as f64);
+            let mut ops = OperatorCapsules::none(0.0);
+            for k in 0..LIMB_COUNT {
+                let f = k as f64 + 0.37 * scene as f64;
+                let a = Point3::new(
+                    0.6 - shift + spread * (f * 1.3).sin(),
+                    -0.4 + 0.07 * f - shift,
+                    0.1 + spread * (f * 0.9).cos(),
+                );
+                ops.capsules[k] =
+                    Capsule::new(a, a + Vector3::new(-0.1 * (f * 0.7).cos(), 0.1, 0.05), 0.05 + 0.005 * k as f64);
+                ops.valid[k] = k != 4;
+            }
+            scenes.push(ops);
         }
-        let mut out = [GroupMinimum::NONE; crate::MAX_GROUPS];
-        operator_minima(&model, &spheres, &ops, &mut out).unwrap();
-        for (g, found) in out.iter().enumerate().take(model.group_count()) {
-            let mut brute = f64::INFINITY;
-            for (spec, s) in model.spheres().iter().zip(&spheres) {
-                if spec.group != g + 1 {
-                    continue;
-                }
-                for (k, c) in ops.capsules.iter().enumerate() {
-                    if ops.valid[k] {
-                        brute = brute.min(sphere_capsule(s, c).unwrap().distance);
+        // Two equal capsules: every group's minimum is tied between them.
+        let mut tied = OperatorCapsules::none(0.0);
+        for k in [2, 7] {
+            tied.capsules[k] = Capsule::new(Point3::new(0.5, 0.0, 0.2), Point3::new(0.5, 0.0, 0.9), 0.1);
+            tied.valid[k] = true;
+        }
+        scenes.push(tied);
+        // A later, longer capsule over an earlier one: the later one has the
+        // smaller bound and is evaluated first; near ties in its favour.
+        let mut nested = tied;
+        nested.capsules[7] = Capsule::new(Point3::new(0.5, 0.0, -0.5), Point3::new(0.5, 0.0, 1.6), 0.1);
+        scenes.push(nested);
+        for (n, ops) in scenes.iter().enumerate() {
+            let mut out = [GroupMinimum::NONE; crate::MAX_GROUPS];
+            operator_minima(&model, &spheres, ops, &mut out).unwrap();
+            for (g, found) in out.iter().enumerate().take(model.group_count()) {
+                let mut brute = (f64::INFINITY, 0, 0, Point3::origin());
+                for (i, (spec, s)) in model.spheres().iter().zip(&spheres).enumerate() {
+                    if spec.group != g + 1 {
+                        continue;
+                    }
+                    for (k, c) in ops.capsules.iter().enumerate() {
+                        let p = sphere_capsule(s, c).unwrap();
+                        if ops.valid[k] && p.distance < brute.0 {
+                            brute = (p.distance, i, k, p.point_on_b);
+                        }
                     }
                 }
+                let got = (found.distance_m, found.sphere, found.obstacle, found.point_on_obstacle);
+                assert_eq!(got, brute, "scene {n}, group {}", g + 1);
+                assert_ne!(found.obstacle, 4);
             }
-            assert_eq!(found.distance_m, brute, "group {}", g + 1);
-            assert_ne!(found.obstacle, 4);
+            // The overall minimum alone, with the bound shared by all groups.
+            let all = overall(&out[..model.group_count()]).distance_m;
+            assert_eq!(operator_distance(&spheres, ops).unwrap(), all, "scene {n}");
         }
+        // Bad input is still reported.
+        let mut bad = scenes[0];
+        bad.capsules[9].a.x = f64::NAN;
+        let mut out = [GroupMinimum::NONE; crate::MAX_GROUPS];
+        assert!(operator_minima(&model, &spheres, &bad, &mut out).is_err());
+        assert!(operator_distance(&spheres, &bad).is_err());
+        assert_eq!(operator_distance(&spheres, &OperatorCapsules::none(0.0)).unwrap(), f64::INFINITY);
     }
 
     /// With several people, each group's minimum is the nearest person's,
