@@ -16,6 +16,7 @@ use crate::blink::{BlinkConfig, BlinkCounts, BlinkGate, MAX_RELEASE};
 use crate::calibrate::EyeOffsets;
 use crate::controller::{FollowerConfig, GazeFollower, GazeInput, Mode};
 use crate::filter::{FilterSpec, GazeFilter};
+use crate::fixation::{FixationConfig, FixationHold};
 use crate::openface::GazeSample;
 use crate::sim::SimUr5;
 use crate::synth::Script;
@@ -62,6 +63,9 @@ pub struct RunConfig {
     pub tail_s: f64,
     /// Blink removal before the mapping.
     pub blinks: BlinkConfig,
+    /// Fixation classification between the filter and the controller
+    /// (`None`: the controller follows every filtered point).
+    pub fixations: Option<FixationConfig>,
 }
 
 impl Default for RunConfig {
@@ -75,6 +79,7 @@ impl Default for RunConfig {
             reset_gap_s: 1.0,
             tail_s: 2.0,
             blinks: BlinkConfig::default(),
+            fixations: None,
         }
     }
 }
@@ -103,7 +108,8 @@ pub struct FilteredSample {
     pub t: f64,
     /// Raw gaze point, base frame xy.
     pub raw_xy: [f64; 2],
-    /// Filtered gaze point.
+    /// Filtered gaze point (after the fixation classifier when it is on):
+    /// the point the controller follows.
     pub filtered_xy: [f64; 2],
 }
 
@@ -116,6 +122,7 @@ pub struct FollowLoop {
     blinks: BlinkGate,
     mapping: TargetMapping,
     filter: GazeFilter,
+    fixations: Option<FixationHold>,
     follower: GazeFollower,
     arm: SimUr5,
     chain: Chain,
@@ -139,6 +146,7 @@ impl FollowLoop {
         let data = ChainData::new(&chain);
         Ok(Self {
             filter: GazeFilter::new(config.filter, config.reset_gap_s)?,
+            fixations: fixation_hold(&config)?,
             follower,
             arm,
             chain,
@@ -196,12 +204,18 @@ impl FollowLoop {
     fn feed(&mut self, sample: &GazeSample) -> Option<FilteredSample> {
         match self.mapping.target(sample) {
             GazeTarget::Point(p) => {
-                let f = self.filter.filter(sample.timestamp_s, Vector2::new(p.x, p.y));
+                let mut f = self.filter.filter(sample.timestamp_s, Vector2::new(p.x, p.y));
+                if let Some(hold) = &mut self.fixations {
+                    f = hold.push(sample.timestamp_s, f);
+                }
                 self.latest = Some(GazeInput::Point(Point3::new(f.x, f.y, p.z)));
                 self.latest_raw = Some([p.x, p.y]);
                 Some(FilteredSample { t: sample.timestamp_s, raw_xy: [p.x, p.y], filtered_xy: [f.x, f.y] })
             }
             GazeTarget::Away => {
+                if let Some(hold) = &mut self.fixations {
+                    hold.reset();
+                }
                 self.latest = Some(GazeInput::Away);
                 self.latest_raw = None;
                 None
@@ -234,6 +248,10 @@ impl FollowLoop {
     pub fn arm(&self) -> &SimUr5 {
         &self.arm
     }
+}
+
+fn fixation_hold(config: &RunConfig) -> Result<Option<FixationHold>, GazeError> {
+    config.fixations.map(|f| FixationHold::new(f, config.reset_gap_s)).transpose()
 }
 
 /// Everything a run recorded.
@@ -486,6 +504,7 @@ pub fn filter_quality(
     follower: &GazeFollower,
 ) -> Result<FilterQuality, GazeError> {
     let mut filter = GazeFilter::new(config.filter, config.reset_gap_s)?;
+    let mut fixations = fixation_hold(config)?;
     let (Some(first), Some(last)) = (samples.first(), samples.last()) else {
         return Ok(FilterQuality { lag_s: None, jitter_rest_m: None });
     };
@@ -513,7 +532,10 @@ pub fn filter_quality(
             for sample in &released {
                 held = match config.mapping.target(sample) {
                     GazeTarget::Point(p) => {
-                        let f = filter.filter(sample.timestamp_s, Vector2::new(p.x, p.y));
+                        let mut f = filter.filter(sample.timestamp_s, Vector2::new(p.x, p.y));
+                        if let Some(hold) = &mut fixations {
+                            f = hold.push(sample.timestamp_s, f);
+                        }
                         filtered.push(FilteredSample {
                             t: sample.timestamp_s,
                             raw_xy: [p.x, p.y],
@@ -521,7 +543,12 @@ pub fn filter_quality(
                         });
                         Some([f.x, f.y])
                     }
-                    GazeTarget::Away => None,
+                    GazeTarget::Away => {
+                        if let Some(hold) = &mut fixations {
+                            hold.reset();
+                        }
+                        None
+                    }
                 };
             }
             next += 1;

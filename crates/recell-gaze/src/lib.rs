@@ -8,6 +8,7 @@
 //! - [`target`]: from a sample to the gaze point on the work plane in the
 //!   robot base frame (gaze ray and camera calibration, or the angle mapping).
 //! - [`filter`]: moving mean and One Euro filter on the timestamped stream.
+//! - [`fixation`]: the arm follows fixations (I-DT), not samples.
 //! - [`controller`]: the gaze-following UR5 controller (`step` allocates nothing).
 //! - [`sim`]: a simulated UR5; [`synth`]: a synthetic operator writing
 //!   OpenFace-format rows; [`eval`]: the experiment loop and its metrics.
@@ -19,6 +20,7 @@ pub mod controller;
 pub mod error;
 pub mod eval;
 pub mod filter;
+pub mod fixation;
 pub mod openface;
 pub mod sim;
 pub mod synth;
@@ -29,6 +31,7 @@ pub use calibrate::{CalibrationPoint, EyeOffsets, GazeCalibration, calibrate};
 pub use controller::{FollowerConfig, FollowerOutput, GazeFollower, GazeInput, Mode};
 pub use error::GazeError;
 pub use filter::{FilterSpec, GazeFilter, MovingMean, OneEuro, OneEuroParams};
+pub use fixation::{FixationConfig, FixationHold};
 pub use openface::{
     ColumnSet, Columns, FaceChoice, GazeSample, HeadPose, ReadResult, ReaderConfig, SkipCounts, TailReader, read_all,
 };
