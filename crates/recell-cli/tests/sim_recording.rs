@@ -103,6 +103,7 @@ fn a_recorded_session_replays_as_the_operator_with_contacts_classified() {
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(doc["recording"]["other_people"], 1);
     assert_eq!(doc["recording"]["fit"], "trim");
+    assert_eq!(doc["recording"]["view"], "cameras", "the scenario's cameras see the recording by default");
     assert_eq!(doc["person_min_distance_m"].as_array().unwrap().len(), 2);
     assert!(doc["contacts"].is_array());
     assert_eq!(doc["contacts_robot_approaching"], 0, "{}", doc["contacts"]);

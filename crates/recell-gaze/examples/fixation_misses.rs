@@ -90,8 +90,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                         let raw = t.raw_xy.map_or("-".to_string(), |p| format!("({:.3}, {:.3})", p[0], p[1]));
                         let d = t.distance_m.map_or(f64::NAN, |d| d);
                         println!(
-                            "  t {:.2} raw {raw} followed {f} tcp ({:.3}, {:.3}) d {d:.3} {:?}",
-                            t.t, t.tcp[0], t.tcp[1], t.mode
+                            "  t {:.2} raw {raw} followed {f} tcp ({:.3}, {:.3}, {:.3}) d {d:.3} {:?}",
+                            t.t, t.tcp[0], t.tcp[1], t.tcp[2], t.mode
                         );
                     }
                 }

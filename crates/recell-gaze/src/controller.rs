@@ -5,7 +5,8 @@
 //! 1. Mode from the gaze: a fresh gaze point inside the workspace sphere
 //!    (1 m about the shoulder) is followed; a point outside it, or a gaze
 //!    off the work plane, sends the arm home; stale or missing gaze data
-//!    stops it. Following stops (holds) once the TCP is within the stop
+//!    stops it. A point beyond the arm's reach at the work height is
+//!    followed to the nearest point within reach. Following stops (holds) once the TCP is within the stop
 //!    distance (40 mm) of the target and resumes beyond `resume_distance_m`.
 //! 2. Following: the TCP speed is a smooth profile of the distance,
 //!    `v(d) = v_max tanh(d / d_ramp)`, capped at `v_max`
@@ -65,6 +66,13 @@ pub enum Mode {
 pub struct FollowerConfig {
     /// Workspace sphere radius about the shoulder, m (1.0: 850 mm reach plus the RG2).
     pub workspace_radius_m: f64,
+    /// Horizontal reach about the shoulder at the work height, m (0.80 for
+    /// the UR5 with the RG2 pointing down: beyond 0.82 m the arm can no
+    /// longer hold the work height and the orientation, and damped least
+    /// squares let the TCP rise by 0.3–0.45 m). A gaze point inside the
+    /// workspace sphere but beyond this is followed to the nearest point
+    /// within it.
+    pub reach_m: f64,
     /// The TCP stops within this distance of the target, m (0.04).
     pub stop_distance_m: f64,
     /// Following resumes when the target is farther than this, m.
@@ -113,12 +121,13 @@ impl Default for FollowerConfig {
     fn default() -> Self {
         Self {
             workspace_radius_m: 1.0,
+            reach_m: 0.80,
             stop_distance_m: 0.04,
             resume_distance_m: 0.05,
             max_tcp_speed_m_s: 0.35,
             tcp_speed_margin: 0.01,
             max_tcp_accel_m_s2: 1.0,
-            speed_ramp_m: 0.2,
+            speed_ramp_m: 0.1,
             z_gain_per_s: 2.0,
             orientation_gain_per_s: 2.0,
             max_angular_speed_rad_s: 0.5,
@@ -145,7 +154,8 @@ pub struct FollowerOutput {
     pub tcp: Point3<f64>,
     /// Commanded TCP linear speed `|J_v q̇|`, m/s.
     pub tcp_speed_m_s: f64,
-    /// Distance from the TCP to the gaze point, when there is one, m.
+    /// Distance from the TCP to the gaze point (taken within reach), when
+    /// there is one, m.
     pub distance_m: Option<f64>,
 }
 
@@ -176,6 +186,7 @@ impl GazeFollower {
         }
         let positive = [
             ("workspace_radius_m", config.workspace_radius_m),
+            ("reach_m", config.reach_m),
             ("stop_distance_m", config.stop_distance_m),
             ("max_tcp_speed_m_s", config.max_tcp_speed_m_s),
             ("max_tcp_accel_m_s2", config.max_tcp_accel_m_s2),
@@ -263,11 +274,24 @@ impl GazeFollower {
         (point - self.shoulder).norm() <= self.config.workspace_radius_m
     }
 
+    /// The point the TCP goes to for a gaze point in the workspace: the
+    /// gaze point, or, beyond [`FollowerConfig::reach_m`] from the shoulder
+    /// horizontally, the point at that reach in its direction.
+    pub fn within_reach(&self, target: &Point3<f64>) -> Point3<f64> {
+        let (dx, dy) = (target.x - self.shoulder.x, target.y - self.shoulder.y);
+        let r = dx.hypot(dy);
+        if r <= self.config.reach_m {
+            return *target;
+        }
+        let k = self.config.reach_m / r;
+        Point3::new(self.shoulder.x + k * dx, self.shoulder.y + k * dy, target.z)
+    }
+
     /// The speed profile: commanded TCP speed at distance `d` from the
     /// target, `v_max tanh(d / d_ramp)`. It is still positive at the stop
     /// distance, so the TCP does enter the stop volume (a profile that
     /// vanished there would only approach it), and then decelerates at the
-    /// acceleration limit: at 40 mm, 0.07 m/s stops within 3 mm.
+    /// acceleration limit: at 40 mm, 0.13 m/s stops within 9 mm.
     pub fn profile_speed(&self, distance_m: f64) -> f64 {
         let c = &self.config;
         (c.max_tcp_speed_m_s * (distance_m.max(0.0) / c.speed_ramp_m).tanh()).min(c.max_tcp_speed_m_s)
@@ -306,7 +330,7 @@ impl GazeFollower {
             GazeInput::Away => self.leave_mode(at_home),
             GazeInput::Point(target) if !self.in_workspace(&target) => self.leave_mode(at_home),
             GazeInput::Point(target) => {
-                let d = (target - tcp).norm();
+                let d = (self.within_reach(&target) - tcp).norm();
                 distance = Some(d);
                 let holding = matches!(self.mode, Mode::Holding);
                 if d <= c.stop_distance_m || (holding && d <= c.resume_distance_m) {
@@ -321,7 +345,7 @@ impl GazeFollower {
         let mut qdot = [0.0; DOF];
         match (self.mode, gaze) {
             (Mode::Tracking | Mode::Holding, GazeInput::Point(target)) => {
-                let mut planar = target - tcp;
+                let mut planar = self.within_reach(&target) - tcp;
                 planar.z = 0.0;
                 let d = distance.unwrap_or(0.0);
                 let speed = if self.mode == Mode::Tracking { self.profile_speed(d) } else { 0.0 };

@@ -34,8 +34,9 @@ const MAX_RUN: usize = 16;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct FixationConfig {
     /// A point within this distance of a fixation's centroid belongs to it,
-    /// m (under the 175 mm between the bundled sessions' nearest targets,
-    /// over twice the raw gaze point's 40–60 mm scatter at rest).
+    /// m (0.15: under the 175 mm between the bundled sessions' nearest
+    /// targets, over twice the raw gaze point's 40–60 mm scatter at rest;
+    /// chosen on seeds 101–132, see docs/gaze.md).
     pub radius_m: f64,
     /// A candidate run becomes a fixation once it spans this long, s (over
     /// the 0.11 s a 0.2 s blink's points stay within the radius at its
@@ -48,7 +49,7 @@ pub struct FixationConfig {
 
 impl Default for FixationConfig {
     fn default() -> Self {
-        Self { radius_m: 0.12, min_duration_s: 0.15, min_samples: 2 }
+        Self { radius_m: 0.15, min_duration_s: 0.15, min_samples: 2 }
     }
 }
 
@@ -194,10 +195,10 @@ mod tests {
             step(&mut f, 0.0, 0.0);
         }
         // A lone outlier 0.4 m away, then a blink-like sweep of points
-        // 0.15 m apart (never within the radius of their own centroid).
+        // 0.2 m apart (never three within the radius of their own centroid).
         assert_eq!(step(&mut f, -0.4, 0.0), Vector2::zeros());
         for k in 1..6 {
-            assert_eq!(step(&mut f, -0.2 - 0.15 * k as f64, 0.0), Vector2::zeros());
+            assert_eq!(step(&mut f, -0.3 - 0.2 * k as f64, 0.0), Vector2::zeros());
         }
         assert_eq!(step(&mut f, 0.0, 0.0), Vector2::zeros());
         assert_eq!(f.fixations(), 1);

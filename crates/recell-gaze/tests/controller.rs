@@ -48,6 +48,35 @@ fn stops_within_40_mm_of_a_fixed_gaze_point() {
 }
 
 #[test]
+fn a_gaze_point_beyond_reach_is_followed_to_the_reach_at_the_work_height() {
+    // Inside the 1 m workspace sphere but 0.90 m from the shoulder
+    // horizontally: without the reach limit the TCP rose by 0.3–0.45 m
+    // there (docs/gaze.md, "Fixations reached").
+    let chain = ur5_rg2();
+    let mut follower = GazeFollower::new(chain.clone(), FollowerConfig::default()).unwrap();
+    let mut arm = SimUr5::new(&chain, ur5_home_q());
+    let s = follower.shoulder();
+    for angle_deg in [165.0_f64, 195.0, 210.0] {
+        let a = angle_deg.to_radians();
+        let target = Point3::new(s.x + 0.9 * a.cos(), s.y + 0.9 * a.sin(), follower.work_z());
+        assert!(follower.in_workspace(&target));
+        let reachable = follower.within_reach(&target);
+        assert!(((reachable.x - s.x).hypot(reachable.y - s.y) - 0.80).abs() < 1e-9);
+        let mut worst_z = 0.0_f64;
+        for _ in 0..(6.0 / DT) as usize {
+            let out = follower.step(arm.q(), GazeInput::Point(target), DT);
+            arm.step(&out.qdot, DT);
+            worst_z = worst_z.max((out.tcp.z - follower.work_z()).abs());
+        }
+        let tcp = tcp_of(&chain, arm.q());
+        assert_eq!(follower.mode(), Mode::Holding, "{angle_deg}°");
+        assert!((tcp - reachable).norm() <= 0.04, "{angle_deg}°: {} m from the reach point", (tcp - reachable).norm());
+        eprintln!("{angle_deg}°: work height kept within {worst_z:.4} m");
+        assert!(worst_z < 0.025, "{angle_deg}°: the work height was lost by {worst_z} m");
+    }
+}
+
+#[test]
 fn goes_home_when_the_gaze_leaves_the_workspace() {
     let chain = ur5_rg2();
     let mut follower = GazeFollower::new(chain.clone(), FollowerConfig::default()).unwrap();

@@ -11,9 +11,8 @@ use recell_gaze::eval::{
     COMPARISON_SEEDS, ComparisonCase, ComparisonRow, RunConfig, compare, comparison_cases, comparison_filters,
     filter_quality, synthetic_sessions, tuned_one_euro,
 };
-use recell_gaze::eval::{TargetMapping, evaluate, run_replay_with_mapping};
 use recell_gaze::synth::{NoiseModel, SynthConfig, write_session};
-use recell_gaze::{BlinkConfig, BlinkSource, CalibrationPoint, FilterSpec, calibrate};
+use recell_gaze::{BlinkConfig, BlinkSource, FilterSpec, FixationConfig};
 
 fn chain() -> recell_kin::Chain {
     recell_kin::ur5().with_tool(recell_kin::catalog::rg2_tool())
@@ -238,11 +237,15 @@ fn perfect_tracker() -> NoiseModel {
 
 #[test]
 fn fixations_reached_with_openface_like_noise_and_blinks() {
-    // The bundled comparison sessions (8 seeds, 96 fixations per case).
+    // The bundled comparison sessions (seeds 1–8, 96 fixations per case),
+    // which the fixation classifier's parameters and the speed ramp were
+    // not chosen on (seeds 101–132, docs/gaze.md "Fixations reached"):
+    // at least 95 of 96 at 2–3 Hz and at 20–30 Hz, raw and with mean:5,
+    // blinks included, with the arm following fixations.
     let cases = comparison_cases();
     let filters = [FilterSpec::None, FilterSpec::Mean { window: 5 }];
-    let reached = |case: &ComparisonCase, synth: &SynthConfig| -> Vec<usize> {
-        compare(&chain(), synth, &case.run, &filters, COMPARISON_SEEDS)
+    let reached = |case: &ComparisonCase, synth: &SynthConfig, fixations: Option<FixationConfig>| -> Vec<usize> {
+        compare(&chain(), synth, &RunConfig { fixations, ..case.run }, &filters, COMPARISON_SEEDS)
             .unwrap()
             .iter()
             .map(|r| {
@@ -251,57 +254,14 @@ fn fixations_reached_with_openface_like_noise_and_blinks() {
             })
             .collect()
     };
-    // 2–3 Hz: at least 95 of 96 with either filter, blinks included.
-    let slow = reached(&cases[0], &cases[0].synth);
-    eprintln!("2–3 Hz: {slow:?}");
+    let on = Some(FixationConfig::default());
+    let slow = reached(&cases[0], &cases[0].synth, on);
+    let fast = reached(&cases[2], &cases[2].synth, on);
+    let fast_samples = reached(&cases[2], &cases[2].synth, None);
+    let bound = reached(&cases[2], &SynthConfig { noise: perfect_tracker(), ..cases[2].synth }, None);
+    eprintln!("2–3 Hz: {slow:?}; 20–30 Hz: {fast:?}, following samples {fast_samples:?}, perfect tracker {bound:?}");
     assert!(slow.iter().all(|&r| r >= 95), "{slow:?}");
-    // 20–30 Hz: the same with each person calibrated first (a two-minute
-    // session of the same person, fixations of 8–12 s).
-    let fast = reached(&cases[2], &cases[2].synth);
-    let bound = reached(&cases[2], &SynthConfig { noise: perfect_tracker(), ..cases[2].synth });
-    let calibrated: Vec<usize> = filters
-        .iter()
-        .map(|&filter| {
-            let run = RunConfig { filter, ..cases[2].run };
-            let follower = recell_gaze::GazeFollower::new(chain(), run.follower).unwrap();
-            COMPARISON_SEEDS
-                .map(|seed| {
-                    let task = SynthConfig { seed, person_seed: Some(seed), ..cases[2].synth };
-                    let calib = SynthConfig {
-                        seed: seed + 1000,
-                        person_seed: Some(seed),
-                        rate_hz: [20.0, 30.0],
-                        ..SynthConfig::dissertation_loop()
-                    };
-                    let (script, samples) =
-                        synthetic_sessions(&calib, seed + 1000..seed + 1001).map(|mut v| v.remove(0)).unwrap();
-                    let (task_script, task_samples) =
-                        synthetic_sessions(&task, seed..seed + 1).map(|mut v| v.remove(0)).unwrap();
-                    let points: Vec<CalibrationPoint> = script
-                        .segments
-                        .iter()
-                        .filter(|s| s.fixation.is_some())
-                        .map(|s| CalibrationPoint {
-                            point_xy_m: s.point_xy_m,
-                            start_s: s.start_s + s.saccade_s + 0.3,
-                            end_s: s.end_s,
-                        })
-                        .collect();
-                    let c = calibrate(&samples, &points, &run.mapping, run.mapping.tcp_z).unwrap();
-                    let trace =
-                        run_replay_with_mapping(chain(), &task_samples, run, TargetMapping::Ray(run.mapping), c.plane)
-                            .unwrap();
-                    evaluate(&trace, Some(&task_script), &follower).fixations_reached.unwrap()
-                })
-                .sum()
-        })
-        .collect();
-    eprintln!("20–30 Hz: {fast:?}, calibrated {calibrated:?}, perfect tracker {bound:?}");
-    // Not 95 of 96 at 20–30 Hz: an error-free tracker reaches 94–95, the
-    // OpenFace-like one 89 with either filter, calibrated or not (87–91):
-    // the misses are short fixations (2 s) approached through 40–50 mm of
-    // jitter, not the offset.
-    assert!(bound.iter().all(|&b| b >= 94), "{bound:?}");
-    assert!(fast.iter().all(|&r| r >= 88), "{fast:?}");
-    assert!(calibrated.iter().all(|&r| r >= 86), "{calibrated:?}");
+    assert!(fast.iter().all(|&r| r >= 95), "{fast:?}");
+    // An error-free tracker followed sample by sample: the controller's own reach.
+    assert!(bound.iter().all(|&b| b >= 95), "{bound:?}");
 }

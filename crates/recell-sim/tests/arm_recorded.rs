@@ -12,7 +12,7 @@ use recell_body::guard::{JumpGuardConfig, JumpRule};
 use recell_body::{BodyRecording, NTU_FRAME_RATE_HZ, TrackedBody, read_ntu};
 use recell_core::skeleton::{JOINT_COUNT, JointId, SkeletonFrame};
 use recell_sim::arm::operator::{ReachMotion, Side, WalkMotion};
-use recell_sim::arm::{ArmRun, ArmScenario, ContactKind, RecordedPeople, RecordingFit, run_recorded};
+use recell_sim::arm::{ArmRun, ArmScenario, ContactKind, RecordedPeople, RecordingFit, RecordingView, run_recorded};
 
 const OPERATOR: u64 = 72_057_594_037_931_101;
 const COLLEAGUE: u64 = 72_057_594_037_931_345;
@@ -114,13 +114,25 @@ fn scenario(max_time_s: f64) -> ArmScenario {
     s
 }
 
+/// The recording alone as what the arm sees (the tables of docs/operator.md).
 fn replay(recording: BodyRecording, rule: Option<JumpRule>, fit: RecordingFit, max_time_s: f64) -> ArmRun {
+    replay_seen(recording, rule, fit, max_time_s, RecordingView::RecordingAlone)
+}
+
+fn replay_seen(
+    recording: BodyRecording,
+    rule: Option<JumpRule>,
+    fit: RecordingFit,
+    max_time_s: f64,
+    view: RecordingView,
+) -> ArmRun {
     let guard = match rule {
         Some(rule) => JumpGuardConfig { rule, ..JumpGuardConfig::default() },
         // No rule: no speed is implausible.
         None => JumpGuardConfig { max_speed_m_s: f64::INFINITY, ..JumpGuardConfig::default() },
     };
-    let people = RecordedPeople { recording, world_from_camera: world_from_camera(), fit, guard, bone_window_s: 1.0 };
+    let people =
+        RecordedPeople { recording, world_from_camera: world_from_camera(), fit, guard, bone_window_s: 1.0, view };
     run_recorded(&scenario(max_time_s), 1, None, &people).unwrap()
 }
 
@@ -244,4 +256,54 @@ fn a_recording_without_timestamps_replays_at_the_nominal_rate() {
     assert_eq!(m.recording.unwrap().other_people, 1);
     assert!(m.first_stale_stop_s.is_none(), "30 Hz frames are never stale");
     assert_eq!(m.contacts_robot_approaching, 0, "{:?}", m.contacts);
+}
+
+#[test]
+fn seen_by_the_scenarios_cameras_and_fused_the_recording_is_kept_at_least_as_safe() {
+    // The recording as the people's motion, observed by franka-exp-1's
+    // cameras (each with its own pose, rate, latency and noise) and fused,
+    // against the recording alone as the arm's input: the same sessions,
+    // every artefact. Fused, the cameras' steady frames replace the
+    // recording's dropped ones, so the stale-data stops go, and the
+    // separation is kept at least as well.
+    for seed in 1..=2 {
+        let alone = replay(session(seed, 14.0, ALL), Some(JumpRule::HoldOneFrame), RecordingFit::Trim, 12.0);
+        let fused = replay_seen(
+            session(seed, 14.0, ALL),
+            Some(JumpRule::HoldOneFrame),
+            RecordingFit::Trim,
+            12.0,
+            RecordingView::Cameras,
+        );
+        let (a, f) = (&alone.metrics, &fused.metrics);
+        eprintln!(
+            "seed {seed}: alone min {:.3} m, stops {}, contacts {:?}; fused min {:.3} m, stops {}, contacts {:?}",
+            a.min_distance_m,
+            a.protective_stops,
+            a.contacts.iter().map(|c| c.kind).collect::<Vec<_>>(),
+            f.min_distance_m,
+            f.protective_stops,
+            f.contacts.iter().map(|c| c.kind).collect::<Vec<_>>()
+        );
+        assert_eq!(f.contacts_robot_approaching, 0, "seed {seed}: {:?}", f.contacts);
+        assert!(
+            f.min_distance_m >= a.min_distance_m - 0.005,
+            "seed {seed}: {} vs {}",
+            f.min_distance_m,
+            a.min_distance_m
+        );
+        assert_eq!(f.person_min_distance_m.len(), 2, "the colleague is seen by the cameras too");
+        assert!(f.person_min_distance_m[1].is_finite());
+        assert!(f.first_stale_stop_s.is_none(), "the cameras' frames never go stale: {:?}", f.first_stale_stop_s);
+        assert!(a.first_stale_stop_s.is_some(), "the recording's dropped frames do");
+    }
+    // Trimmed: when the recording ends the people are gone, the cameras'
+    // frames stop, and the arm stops.
+    let plain = Artefacts { irregular: false, bones: true, glitch_s: None, colleague: true };
+    let recording = session(5, 5.0, plain);
+    let last_s = recording.bodies.last().unwrap().skeleton.time_s - 0.5;
+    let r = replay_seen(recording, Some(JumpRule::HoldOneFrame), RecordingFit::Trim, 9.0, RecordingView::Cameras);
+    let stop = r.metrics.first_stale_stop_s.expect("the arm stops when the people are gone");
+    assert!(stop > last_s && stop < last_s + 1.0, "stopped at {stop}, last frame {last_s}");
+    assert!(r.decisions.iter().filter(|d| d.time_s > stop).all(|d| d.verdict == recell_arm::Verdict::ProtectiveStop));
 }

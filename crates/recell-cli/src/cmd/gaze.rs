@@ -16,9 +16,9 @@ use recell_gaze::eval::{
 };
 use recell_gaze::synth::{Script, SynthConfig, read_script, write_script, write_session};
 use recell_gaze::{
-    BlinkConfig, BlinkCounts, BlinkSource, CalibrationPoint, EyeOffsets, FaceChoice, FilterSpec, GazeCalibration,
-    GazeFollower, LinearAngleMapping, ReadResult, ReaderConfig, SetupGeometry, SkipCounts, TailReader, calibrate,
-    read_all,
+    BlinkConfig, BlinkCounts, BlinkSource, CalibrationPoint, EyeOffsets, FaceChoice, FilterSpec, FixationConfig,
+    GazeCalibration, GazeFollower, LinearAngleMapping, ReadResult, ReaderConfig, SetupGeometry, SkipCounts, TailReader,
+    calibrate, read_all,
 };
 use recell_io::plot::{ChartSpec, Series, line_chart};
 use recell_kin::Chain;
@@ -88,6 +88,10 @@ pub struct FollowArgs {
     /// downward excursion), au45, gaze or off.
     #[arg(long, value_enum, default_value = "auto")]
     pub blinks: BlinkArg,
+    /// Follow fixations (an I-DT classifier between the filter and the arm:
+    /// the target is the current fixation's centroid) or every filtered sample.
+    #[arg(long, value_enum, default_value = "on")]
+    pub fixations: FixationArg,
     /// A calibration written by `recell gaze calibrate` (its angle mapping
     /// with --mapping angle, its eye offsets with --mapping plane).
     #[arg(long)]
@@ -95,6 +99,15 @@ pub struct FollowArgs {
     /// Folder for the plots (figs. 4.12–4.17) and the trace CSV.
     #[arg(long)]
     pub out: Option<PathBuf>,
+}
+
+/// The fixation classifier on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum FixationArg {
+    /// The arm follows fixations (`FixationConfig::default()`).
+    On,
+    /// The arm follows every filtered sample.
+    Off,
 }
 
 /// Blink removal on the command line.
@@ -331,6 +344,7 @@ fn follow_report(args: &FollowArgs, out: &Output) -> anyhow::Result<(serde_json:
         stale_after_s: args.stale_after,
         reset_gap_s: args.stale_after,
         blinks: BlinkConfig { source: args.blinks.into(), ..BlinkConfig::default() },
+        fixations: (args.fixations == FixationArg::On).then(FixationConfig::default),
         ..RunConfig::default()
     };
     let calibration = match &args.calibration {
@@ -407,6 +421,7 @@ fn follow_report(args: &FollowArgs, out: &Output) -> anyhow::Result<(serde_json:
         "openface": args.openface.display().to_string(),
         "truth": truth_path.as_ref().map(|p| p.display().to_string()),
         "filter": filter.to_string(),
+        "fixations": config.fixations,
         "mapping": mapping,
         "rows_read": rows_read,
         "rows_skipped": skipped.total(),
@@ -746,6 +761,7 @@ mod tests {
             min_confidence: 0.75,
             face_id: None,
             blinks: BlinkArg::Auto,
+            fixations: FixationArg::On,
             calibration: None,
             out: None,
         }

@@ -62,6 +62,9 @@ pub struct SimArgs {
     /// The implausible-jump rule: hold the last plausible position for one frame, or stop the arm.
     #[arg(long, value_enum, default_value_t = crate::cmd::sim_arm::JumpRuleArg::Hold)]
     pub jump_rule: crate::cmd::sim_arm::JumpRuleArg,
+    /// Who sees the recording: the scenario's cameras, fused (the recording is the people's motion), or nobody but the recording itself.
+    #[arg(long, value_enum, default_value_t = crate::cmd::sim_arm::RecordingViewArg::Cameras)]
+    pub recording_view: crate::cmd::sim_arm::RecordingViewArg,
 }
 
 /// Whether a scenario name or file is an arm scenario.

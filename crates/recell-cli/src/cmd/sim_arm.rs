@@ -10,7 +10,7 @@ use recell_body::guard::{JumpGuardConfig, JumpRule};
 use recell_io::plot::{ChartSpec, Series, line_chart};
 use recell_sim::Source;
 use recell_sim::arm::scenario::bundled_source;
-use recell_sim::arm::{ArmRun, ArmScenario, RecordedPeople, RecordingFit};
+use recell_sim::arm::{ArmRun, ArmScenario, RecordedPeople, RecordingFit, RecordingView};
 use serde_json::{Value, json};
 
 use super::sim::scenario_error;
@@ -43,6 +43,15 @@ pub enum JumpRuleArg {
     Hold,
     /// Stop the arm.
     Stop,
+}
+
+/// Who sees a replayed recording.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum RecordingViewArg {
+    /// The recording is the people's motion; the scenario's cameras observe it and the runtime fuses them.
+    Cameras,
+    /// The recording's own frames are what the arm sees (one tracker, camera 0's latency).
+    RecordingAlone,
 }
 
 /// Parses `x,y,z,roll,pitch,yaw_deg` into `world_from_camera`.
@@ -127,6 +136,10 @@ fn read_recording(args: &super::sim::SimArgs, path: &Path) -> anyhow::Result<Rec
         fit: if args.loop_recording { RecordingFit::Loop } else { RecordingFit::Trim },
         guard: JumpGuardConfig { rule, ..JumpGuardConfig::default() },
         bone_window_s: BONE_WINDOW_S,
+        view: match args.recording_view {
+            RecordingViewArg::Cameras => RecordingView::Cameras,
+            RecordingViewArg::RecordingAlone => RecordingView::RecordingAlone,
+        },
     })
 }
 

@@ -9,6 +9,6 @@ pub mod recorded;
 pub mod run;
 pub mod scenario;
 
-pub use recorded::{RecordedPeople, RecordingFit};
+pub use recorded::{RecordedPeople, RecordingFit, RecordingView};
 pub use run::{ArmMetrics, ArmRun, ArmRunError, ArmSample, Contact, ContactKind, RecordingStats, run, run_recorded};
 pub use scenario::{ArmScenario, BUNDLED, PersonSpec, list};

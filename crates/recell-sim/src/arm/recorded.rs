@@ -7,8 +7,8 @@
 //!
 //! - **Time.** The recording's first frame is at the start of the cameras'
 //!   warm-up ([`super::run::WARMUP_S`] before the robot starts); frames keep
-//!   their spacing, gaps (dropped frames) included. Each frame reaches the
-//!   arm after camera 0's latency.
+//!   their spacing, gaps (dropped frames) included; between frames the
+//!   people stand as in the last one.
 //! - **Fit.** [`RecordingFit::Trim`]: a recording longer than the run is
 //!   cut at the run's end; a shorter one plays once and then its frames
 //!   stop (the supervisor stops the arm on stale data).
@@ -18,6 +18,10 @@
 //!   frames, is nearest the task's point above the bolt (the workstation).
 //!   Every other body is another person, protected the same way while
 //!   within the scenario's `others_range_m`.
+//! - **View** ([`RecordingView`]). By default the recording is the people's
+//!   motion and the scenario's cameras observe it; the jump rule then runs
+//!   on each camera's frames and the fusion combines them. With
+//!   `RecordingAlone` the recording's own frames are what the arm sees.
 //! - **Truth.** The run's distances and contacts are measured against the
 //!   recording as it is (unguarded), as of the tick: a glitch the guard held
 //!   back still counts as a contact, and is classified as a sensor artefact.
@@ -25,7 +29,9 @@
 use nalgebra::{Isometry3, Point3};
 use recell_body::BodyRecording;
 use recell_body::guard::{BoneEnvelope, GuardOutcome, JumpGuard, JumpGuardConfig};
-use recell_core::skeleton::{BodyProfile, FusedSkeleton, JointId, OperatorCapsules, TrackingState, body_capsules};
+use recell_core::skeleton::{
+    BodyProfile, FusedSkeleton, JointId, OperatorCapsules, SkeletonFrame, TrackingState, body_capsules,
+};
 
 /// How a recording is fitted to the run's length.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -35,6 +41,24 @@ pub enum RecordingFit {
     Trim,
     /// Repeated until the run ends.
     Loop,
+}
+
+/// What the arm is shown of a recording.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RecordingView {
+    /// The recording is the people's motion, and the scenario's skeleton
+    /// cameras observe it, each through its own sensor model (pose, rate,
+    /// latency, noise, dropout; its occlusion windows for the operator).
+    /// Each camera's frames pass the jump rule (one guard per person and
+    /// camera), the runtime's fusion combines the cameras, and the bone
+    /// envelope acts on the fused capsules. When a trimmed recording ends,
+    /// the people are no longer there to be seen: the cameras' frames stop.
+    Cameras,
+    /// The recording is one tracker's view and the only one: its frames,
+    /// after the jump rule and the bone envelope, are what the arm sees,
+    /// after camera 0's latency; the scenario's cameras are not used.
+    RecordingAlone,
 }
 
 /// A recording to replay as the people of an arm run.
@@ -50,6 +74,8 @@ pub struct RecordedPeople {
     pub guard: JumpGuardConfig,
     /// The bone envelope's window, s.
     pub bone_window_s: f64,
+    /// Observed by the scenario's cameras, or shown as it is.
+    pub view: RecordingView,
 }
 
 /// One body in one frame, ready for the run.
@@ -59,6 +85,8 @@ pub(super) struct PreparedBody {
     pub slot: usize,
     /// The capsules as recorded (the truth).
     pub raw: OperatorCapsules,
+    /// The skeleton as recorded, in the world (time from the first frame).
+    pub world: SkeletonFrame,
     /// The capsules after the jump rule and the bone envelope.
     pub guarded: OperatorCapsules,
     /// Whether the jump rule flagged the frame (held or stop).
@@ -136,6 +164,7 @@ impl RecordedPeople {
             }
             let mut world = b.skeleton.transformed(&self.world_from_camera);
             world.time_s = t;
+            let recorded = world;
             let raw = body_capsules(&FusedSkeleton::from_single(&world), profile);
             let outcome = guard.apply(b.body_id, &mut world);
             let mut guarded = body_capsules(&FusedSkeleton::from_single(&world), profile);
@@ -149,6 +178,7 @@ impl RecordedPeople {
                 list.push(PreparedBody {
                     slot: slot(b.body_id),
                     raw,
+                    world: recorded,
                     guarded,
                     flagged,
                     stop: outcome == GuardOutcome::Stop,

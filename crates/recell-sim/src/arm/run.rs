@@ -20,7 +20,7 @@ use recell_kin::{ChainData, Robot, forward_kinematics};
 use serde::Serialize;
 use thiserror::Error;
 
-use super::recorded::{Cursor, RecordedPeople};
+use super::recorded::{Cursor, RecordedPeople, RecordingView};
 use super::scenario::{ArmScenario, OperatorSpec, PersonSpec, RECORDINGS, joint_by_name};
 use crate::sensor::Sensor;
 
@@ -163,14 +163,18 @@ pub struct Contact {
 pub struct RecordingStats {
     /// Bodies in the recording besides the operator.
     pub other_people: usize,
-    /// Joint positions held at their last plausible position.
+    /// Joint positions held at their last plausible position (in the
+    /// cameras' frames when the cameras see the recording).
     pub held_joints: u64,
-    /// Body frames with an implausible jump.
+    /// The recording's body frames with an implausible jump (these classify
+    /// contacts as sensor artefacts).
     pub flagged_frames: u64,
     /// Ticks the arm was stopped because the rule is `stop`.
     pub jump_stop_ticks: usize,
     /// How the recording was fitted.
     pub fit: super::recorded::RecordingFit,
+    /// Who saw it.
+    pub view: RecordingView,
 }
 
 /// A finished run.
@@ -263,6 +267,64 @@ fn observe(
         }
     }
     new_data
+}
+
+/// A recorded person absent from the recording for longer than this has
+/// left the cell, s.
+const PRESENCE_GAP_S: f64 = 0.5;
+
+/// One recorded person seen by the scenario's cameras: their sensor models,
+/// latest frames, jump guard (one body per camera), bone envelope, and
+/// whether each camera's latest frame asked for a stop.
+struct CameraView {
+    sensors: Vec<Sensor<[Point3<f64>; JOINT_COUNT]>>,
+    latest: Vec<Option<SkeletonFrame>>,
+    guard: recell_body::guard::JumpGuard,
+    envelope: recell_body::guard::BoneEnvelope,
+    stop: Vec<bool>,
+}
+
+impl CameraView {
+    fn new(s: &ArmScenario, r: &RecordedPeople) -> Result<Self, crate::sensor::SensorError> {
+        Ok(Self {
+            sensors: s.camera.iter().map(|c| Sensor::new(c.sensor)).collect::<Result<_, _>>()?,
+            latest: vec![None; s.camera.len()],
+            guard: recell_body::guard::JumpGuard::new(r.guard),
+            envelope: recell_body::guard::BoneEnvelope::new(r.bone_window_s),
+            stop: vec![false; s.camera.len()],
+        })
+    }
+
+    /// Shows the recorded skeleton `truth` (world frame) to every camera;
+    /// joints the recording does not track stay untracked. Each new frame
+    /// passes the jump rule; when any camera delivered, the fused capsules
+    /// after the bone envelope.
+    fn observe(
+        &mut self,
+        truth: &SkeletonFrame,
+        t: f64,
+        world_from_camera: &[Isometry3<f64>],
+        occlusions: &[Vec<Occlusion>],
+        s: &ArmScenario,
+        rng: &mut ChaCha8Rng,
+    ) -> Option<OperatorCapsules> {
+        let before: Vec<f64> = self.latest.iter().map(|f| f.map_or(f64::NAN, |f| f.time_s)).collect();
+        if !observe(truth, t, world_from_camera, &mut self.sensors, &mut self.latest, occlusions, rng) {
+            return None;
+        }
+        for (c, frame) in self.latest.iter_mut().enumerate() {
+            let Some(f) = frame.as_mut().filter(|f| f.time_s != before[c]) else { continue };
+            for (state, recorded) in f.states.iter_mut().zip(&truth.states) {
+                *state = (*state).min(*recorded);
+            }
+            let outcome = self.guard.apply(c as u64, f);
+            self.stop[c] = outcome == recell_body::guard::GuardOutcome::Stop;
+        }
+        let fused = fuse(world_from_camera, &self.latest, t, &s.fusion).ok()?;
+        let mut caps = body_capsules(&fused, &s.body);
+        self.envelope.apply(0, &mut caps);
+        Some(caps)
+    }
 }
 
 /// Another person during a run: the motion, its sensors and latest frames.
@@ -417,6 +479,16 @@ fn run_inner(
     let (mut deliver_at, mut truth_at) = (Cursor::default(), Cursor::default());
     let mut jump_stop_ticks = 0;
     let latency_s = s.camera[0].sensor.latency_s;
+    // With a recording observed by the scenario's cameras: each person's
+    // sensors, frames and guards, and the recording's frame as of now.
+    let mut views: Vec<CameraView> = match (recorded, &prepared) {
+        (Some(r), Some(_)) if r.view == RecordingView::Cameras => (0..people - s.others.len())
+            .map(|_| CameraView::new(s, r))
+            .collect::<Result<_, _>>()
+            .map_err(|e| setup(format!("camera sensor: {e}")))?,
+        _ => Vec::new(),
+    };
+    let mut truth_world: Vec<Option<SkeletonFrame>> = vec![None; views.len()];
     // Contacts: the one under way, and the spheres' centres a tick ago.
     let mut contacts: Vec<Contact> = Vec::new();
     let mut in_contact = false;
@@ -477,22 +549,32 @@ fn run_inner(
         if let (Some(p), Some(r)) = (&prepared, recorded) {
             let first = s.others.len();
             let start_s = -WARMUP_S;
-            deliver_at.advance(p, r.fit, start_s, t - latency_s, |ts, bodies| {
-                if in_dropout {
-                    return;
-                }
-                for b in bodies {
-                    let caps = OperatorCapsules { time_s: ts, ..b.guarded };
-                    jump_stop[b.slot] = b.stop;
-                    if b.slot == 0 {
-                        sensed = caps;
-                    } else {
-                        others_sensed[first + b.slot - 1] = caps;
+            let alone = r.view == RecordingView::RecordingAlone;
+            deliver_at.advance(
+                p,
+                r.fit,
+                start_s,
+                if alone { t - latency_s } else { f64::NEG_INFINITY },
+                |ts, bodies| {
+                    if in_dropout {
+                        return;
                     }
-                }
-            });
-            truth_at.advance(p, r.fit, start_s, t, |_, bodies| {
+                    for b in bodies {
+                        let caps = OperatorCapsules { time_s: ts, ..b.guarded };
+                        jump_stop[b.slot] = b.stop;
+                        if b.slot == 0 {
+                            sensed = caps;
+                        } else {
+                            others_sensed[first + b.slot - 1] = caps;
+                        }
+                    }
+                },
+            );
+            truth_at.advance(p, r.fit, start_s, t, |ts, bodies| {
                 for b in bodies {
+                    if let Some(w) = truth_world.get_mut(b.slot) {
+                        *w = Some(SkeletonFrame { time_s: ts, ..b.world });
+                    }
                     truth_flagged[if b.slot == 0 { 0 } else { first + b.slot }] = b.flagged;
                     if b.slot == 0 {
                         truth_operator = b.raw;
@@ -501,6 +583,22 @@ fn run_inner(
                     }
                 }
             });
+            for (slot, (view, truth)) in views.iter_mut().zip(&truth_world).enumerate() {
+                // A person the recording no longer holds is gone: nothing to see.
+                let Some(truth) = truth.filter(|f| t - f.time_s <= PRESENCE_GAP_S) else { continue };
+                if in_dropout {
+                    continue;
+                }
+                let hidden: &[Vec<Occlusion>] = if slot == 0 { &occlusions } else { &[] };
+                if let Some(caps) = view.observe(&truth, t, &world_from_camera, hidden, s, &mut rng) {
+                    if slot == 0 {
+                        sensed = caps;
+                    } else {
+                        others_sensed[first + slot - 1] = caps;
+                    }
+                }
+                jump_stop[slot] = view.stop.iter().any(|j| *j);
+            }
             // A recorded person no longer tracked leaves after the fusion's age limit.
             for o in others_sensed[first..].iter_mut() {
                 if t - o.time_s > s.fusion.max_age_s {
@@ -706,10 +804,15 @@ fn run_inner(
     if let (Some(p), Some(r)) = (&prepared, recorded) {
         m.recording = Some(RecordingStats {
             other_people: p.others,
-            held_joints: p.held_joints,
+            held_joints: if views.is_empty() {
+                p.held_joints
+            } else {
+                views.iter().map(|v| v.guard.held_total()).sum()
+            },
             flagged_frames: p.flagged_frames,
             jump_stop_ticks,
             fit: r.fit,
+            view: r.view,
         });
     }
     m.task_completed = task.completed_at_s().is_some();
