@@ -1,12 +1,17 @@
 //! Prints the filter comparison of docs/gaze.md: per case, every filter of
 //! the comparison (the arm following every filtered sample) and the raw
 //! gaze and the 5-sample mean with the arm following fixations, averaged
-//! over the bundled sessions (seeds 1–8) or `seeds=A..B`.
+//! over the bundled sessions (seeds 1–8) or `seeds=A..B`; then the demo's
+//! one session (the dissertation loop, seed 1, mean:5).
 //!
 //! `cargo run --release -p recell-gaze --example comparison_table -- [CASE_INDEX…] [seeds=A..B]`
 
-use recell_gaze::eval::{COMPARISON_SEEDS, RunConfig, compare, comparison_cases, comparison_filters_for};
-use recell_gaze::{FilterSpec, FixationConfig};
+use recell_gaze::eval::{
+    COMPARISON_SEEDS, RunConfig, compare, comparison_cases, comparison_filters_for, evaluate, run_replay,
+    synthetic_sessions,
+};
+use recell_gaze::synth::SynthConfig;
+use recell_gaze::{FilterSpec, FixationConfig, GazeFollower};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let chain = recell_kin::ur5().with_tool(recell_kin::catalog::rg2_tool());
@@ -38,7 +43,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let rows = samples.iter().map(|r| (r, "")).chain(held.iter().map(|r| (r, " + fixations")));
         for (k, (r, suffix)) in rows.enumerate() {
             println!(
-                "| {} | {}{suffix} | {:.3} | {:.2} | {:.2} | {:.1} | {}/{} |",
+                "| {} | {}{suffix} | {:.3} | {:.2} | {:.3} | {:.1} | {}/{} |",
                 if k == 0 { case.name } else { "" },
                 r.filter,
                 r.lag_s,
@@ -50,5 +55,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             );
         }
     }
+    // The demo's one session: the dissertation loop, seed 1, mean:5.
+    let synth = SynthConfig { seed: 1, ..SynthConfig::dissertation_loop() };
+    let (script, samples) = synthetic_sessions(&synth, 1..2)?.remove(0);
+    let run = RunConfig {
+        filter: FilterSpec::Mean { window: 5 },
+        stale_after_s: 2.0,
+        reset_gap_s: 2.0,
+        ..RunConfig::default()
+    };
+    let m =
+        evaluate(&run_replay(chain.clone(), &samples, run)?, Some(&script), &GazeFollower::new(chain, run.follower)?);
+    println!(
+        "one session with mean:5: returns home {}, largest TCP speed {:.3} m/s",
+        m.returns_home, m.max_tcp_speed_m_s
+    );
     Ok(())
 }

@@ -276,15 +276,14 @@ fn seen_by_the_scenarios_cameras_and_fused_the_recording_is_kept_at_least_as_saf
             RecordingView::Cameras,
         );
         let (a, f) = (&alone.metrics, &fused.metrics);
-        eprintln!(
-            "seed {seed}: alone min {:.3} m, stops {}, contacts {:?}; fused min {:.3} m, stops {}, contacts {:?}",
-            a.min_distance_m,
-            a.protective_stops,
-            a.contacts.iter().map(|c| c.kind).collect::<Vec<_>>(),
-            f.min_distance_m,
-            f.protective_stops,
-            f.contacts.iter().map(|c| c.kind).collect::<Vec<_>>()
-        );
+        for (what, m) in [("alone", a), ("fused", f)] {
+            eprintln!(
+                "seed {seed} {what}: min {:.3} m, stops {}, contacts {:?}",
+                m.min_distance_m,
+                m.protective_stops,
+                m.contacts.iter().map(|c| (c.kind, c.robot_speed_towards_m_s)).collect::<Vec<_>>()
+            );
+        }
         assert_eq!(f.contacts_robot_approaching, 0, "seed {seed}: {:?}", f.contacts);
         assert!(
             f.min_distance_m >= a.min_distance_m - 0.005,
