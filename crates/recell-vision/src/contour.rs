@@ -31,6 +31,11 @@ pub(crate) struct ContourBuffers {
     runs: Vec<Run>,
     parent: Vec<u32>,
     boxes: Vec<Component>,
+    /// The light runs between the dark runs, for [`holes`].
+    gaps: Vec<Run>,
+    gap_parent: Vec<u32>,
+    /// Per light component root: whether it touches the image border.
+    gap_open: Vec<bool>,
 }
 
 fn find(parent: &mut [u32], mut i: u32) -> u32 {
@@ -142,6 +147,92 @@ pub(crate) fn components(
     }));
 }
 
+/// Finds the holes of the dark image: the 4-connected light components that
+/// do not touch the image border and whose bounding box's larger side is
+/// within `[min_extent, max_extent]`. Each one's `start` is its first light
+/// pixel in scan order, whose west neighbour is dark; [`trace_border`] from
+/// that neighbour with `back = EAST` follows the hole's border.
+///
+/// Must follow [`components`] on the same image: the light runs are the gaps
+/// between its dark runs, so no pixel is read again.
+pub(crate) fn holes(
+    width: usize,
+    height: usize,
+    min_extent: u32,
+    max_extent: u32,
+    buffers: &mut ContourBuffers,
+    out: &mut Vec<Component>,
+) {
+    let (runs, gaps, parent) = (&buffers.runs, &mut buffers.gaps, &mut buffers.gap_parent);
+    gaps.clear();
+    parent.clear();
+    let mut next_run = 0;
+    let mut prev = 0..0;
+    let mut open = std::mem::take(&mut buffers.gap_open);
+    open.clear();
+    for y in 0..height as u32 {
+        let row_start = gaps.len();
+        let mut x = 0u32;
+        while next_run < runs.len() && runs[next_run].y == y {
+            let r = runs[next_run];
+            if r.x0 > x {
+                gaps.push(Run { y, x0: x, x1: r.x0 });
+            }
+            x = r.x1;
+            next_run += 1;
+        }
+        if x < width as u32 {
+            gaps.push(Run { y, x0: x, x1: width as u32 });
+        }
+        for g in row_start..gaps.len() {
+            parent.push(g as u32);
+            let r = gaps[g];
+            open.push(y == 0 || y + 1 == height as u32 || r.x0 == 0 || r.x1 == width as u32);
+        }
+        // Merge with the previous row's gaps that share a column (4-connectivity).
+        let mut p = prev.start;
+        for c in row_start..gaps.len() {
+            let cur = gaps[c];
+            while p < prev.end && gaps[p].x1 <= cur.x0 {
+                p += 1;
+            }
+            let mut q = p;
+            while q < prev.end && gaps[q].x0 < cur.x1 {
+                union(parent, q as u32, c as u32);
+                q += 1;
+            }
+        }
+        prev = row_start..gaps.len();
+    }
+    let boxes = &mut buffers.boxes;
+    boxes.clear();
+    boxes.extend(gaps.iter().map(|r| Component {
+        min_x: r.x0,
+        max_x: r.x1 - 1,
+        min_y: r.y,
+        max_y: r.y,
+        start: (r.x0 as i32, r.y as i32),
+    }));
+    for (i, &r) in gaps.iter().enumerate() {
+        let root = find(parent, i as u32) as usize;
+        if root != i {
+            let b = &mut boxes[root];
+            b.min_x = b.min_x.min(r.x0);
+            b.max_x = b.max_x.max(r.x1 - 1);
+            b.max_y = b.max_y.max(r.y);
+            open[root] |= open[i];
+        }
+    }
+    out.clear();
+    out.extend(boxes.iter().enumerate().filter(|&(i, _)| parent[i] == i as u32 && !open[i]).map(|(_, b)| *b).filter(
+        |b| {
+            let extent = (b.max_x - b.min_x + 1).max(b.max_y - b.min_y + 1);
+            (min_extent..=max_extent).contains(&extent)
+        },
+    ));
+    buffers.gap_open = open;
+}
+
 /// Neighbour offsets, clockwise on screen (y down) starting east.
 const DIRS: [(i32, i32); 8] = [(1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1)];
 
@@ -149,6 +240,14 @@ fn dir_of(dx: i32, dy: i32) -> usize {
     const TABLE: [usize; 9] = [5, 6, 7, 4, 0, 0, 3, 2, 1];
     TABLE[((dy + 1) * 3 + (dx + 1)) as usize]
 }
+
+/// The direction index of east in [`DIRS`]: a hole's border starts at the
+/// dark pixel west of the hole's first pixel.
+pub(crate) const EAST: usize = 0;
+
+/// The direction index of west in [`DIRS`]: a component's outer border
+/// starts at its top-left pixel, whose west neighbour is light.
+const WEST: usize = 4;
 
 /// Follows the outer border of the component whose top-left pixel is
 /// `start`. Returns false (and a partial contour) when the border is longer
@@ -161,13 +260,31 @@ pub(crate) fn trace_outer(
     max_len: usize,
     contour: &mut Vec<(i32, i32)>,
 ) -> bool {
+    trace_border(dark, width, height, start, WEST, max_len, contour)
+}
+
+/// Moore-neighbour tracing of the border between the dark component of
+/// `start` and the light component of its neighbour in direction `back`
+/// (an index into the clockwise neighbour offsets: [`EAST`] for a hole whose
+/// first pixel is east of `start`). The outer border and each hole's border
+/// are traced the same way; only the light side differs. Returns false (and
+/// a partial contour) when the border is longer than `max_len` pixels.
+pub(crate) fn trace_border(
+    dark: &[u8],
+    width: usize,
+    height: usize,
+    start: (i32, i32),
+    back: usize,
+    max_len: usize,
+    contour: &mut Vec<(i32, i32)>,
+) -> bool {
     let is_dark = |x: i32, y: i32| {
         x >= 0 && y >= 0 && (x as usize) < width && (y as usize) < height && dark[y as usize * width + x as usize] != 0
     };
     contour.clear();
     contour.push(start);
     let mut cur = start;
-    let mut back = 4usize; // the pixel west of the start is not dark
+    let mut back = back;
     let mut second = None;
     loop {
         let mut next = None;

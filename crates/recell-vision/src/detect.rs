@@ -5,7 +5,11 @@
 //! 3. Douglas–Peucker polygon; keep convex quadrilaterals with long enough
 //!    sides, away from the image border. A contour whose polygon is not one
 //!    (an occluder crossing the border, corners smeared by motion blur) is
-//!    tried again as its convex hull reduced to four corners.
+//!    tried again as its convex hull reduced to four corners. A contour that
+//!    still gives no marker (a marker joined to other dark regions by an
+//!    occluder) has every four consecutive polygon vertices tried as a
+//!    marker's corners; optionally the borders of holes too (the paper
+//!    margin when the marker is joined to the dark rim around the paper).
 //! 4. Sub-pixel corners by edge-line fitting (see `refine`).
 //! 5. Perspective removal: a homography from the marker grid to the image;
 //!    each cell's centre region (a margin ignored) is averaged.
@@ -94,6 +98,20 @@ pub struct DetectorParams {
     /// refinement and dictionary checks. Used only with dictionaries whose
     /// codes a random pattern matches rarely (see [`Detector::uses_hull_fallback`]).
     pub hull_fallback: bool,
+    /// Find markers whose outline is part of a larger one: a dark occluder
+    /// joins the black border to the dark rim around the paper or to other
+    /// dark regions, so the marker is no component of its own. Candidates
+    /// are then any four consecutive polygon vertices of outer borders that
+    /// gave no marker and of hole borders (see [`Detector::detect`]). Runs
+    /// only where the hull fallback does (a dictionary random codes rarely
+    /// match).
+    pub merged_outlines: bool,
+    /// With `merged_outlines`, also take the candidates from the borders of
+    /// holes (light regions enclosed by one dark component: the paper margin
+    /// when an occluder joins the marker to the dark rim around the paper).
+    /// Off by default: on the development hard set it found 2 more of 228
+    /// markers for about 20 % more instructions per frame.
+    pub hole_borders: bool,
 }
 
 impl Default for DetectorParams {
@@ -114,6 +132,8 @@ impl Default for DetectorParams {
             refine_corners: true,
             require_refinement: true,
             hull_fallback: true,
+            merged_outlines: true,
+            hole_borders: false,
         }
     }
 }
@@ -172,6 +192,8 @@ pub struct Detection {
 pub struct DetectStats {
     /// Components within the size limits.
     pub components: usize,
+    /// Holes (light regions inside a dark component) within the size limits.
+    pub holes: usize,
     /// Convex quadrilaterals passing the geometric filters.
     pub quads: usize,
     /// Quadrilaterals whose bits decoded to a marker.
@@ -193,11 +215,15 @@ pub struct Detector {
     keep: Vec<usize>,
     sorted_points: Vec<(i32, i32)>,
     hull: Vec<[f64; 2]>,
+    holes: Vec<Component>,
+    windows: Vec<[[f64; 2]; 4]>,
     refine: RefineBuffers,
     cells: Vec<f64>,
     sorted_cells: Vec<f64>,
     /// `hull_fallback`, and the dictionary strong enough for it.
     hull_enabled: bool,
+    /// `merged_outlines`, and the dictionary strong enough for it.
+    merged_enabled: bool,
     /// What the last call found at each stage.
     pub stats: DetectStats,
 }
@@ -212,7 +238,8 @@ impl Detector {
     pub fn with_dictionary(dictionary: Arc<Dictionary>, params: DetectorParams) -> Result<Self, VisionError> {
         params.validate()?;
         let max_errors = (f64::from(dictionary.max_correction_bits) * params.error_correction_rate).floor() as u32;
-        let hull_enabled = params.hull_fallback && false_match_chance(&dictionary, max_errors) <= MAX_HULL_FALSE_MATCH;
+        let strong = false_match_chance(&dictionary, max_errors) <= MAX_HULL_FALSE_MATCH;
+        let (hull_enabled, merged_enabled) = (params.hull_fallback && strong, params.merged_outlines && strong);
         Ok(Self {
             dictionary,
             params,
@@ -225,10 +252,13 @@ impl Detector {
             keep: Vec::new(),
             sorted_points: Vec::new(),
             hull: Vec::new(),
+            holes: Vec::new(),
+            windows: Vec::new(),
             refine: RefineBuffers::default(),
             cells: Vec::new(),
             sorted_cells: Vec::new(),
             hull_enabled,
+            merged_enabled,
             stats: DetectStats::default(),
         })
     }
@@ -293,20 +323,124 @@ impl Detector {
                 if length < min_perimeter || length > max_perimeter {
                     continue;
                 }
-                let Some((quad, from_hull)) = self.quad_from_contour(image, length) else { continue };
-                self.stats.quads += 1;
-                let mut decoded = self.decode(image, &quad);
-                if decoded.is_none() && from_hull {
-                    // The hull again, now with cut-off corners restored.
-                    decoded = self.hull_quad(image, length, true).and_then(|q| self.decode(image, &q));
+                let mut decoded = None;
+                if let Some((quad, from_hull)) = self.quad_from_contour(image, length) {
+                    self.stats.quads += 1;
+                    decoded = self.decode(image, &quad, false);
+                    if decoded.is_none() && from_hull {
+                        // The hull again, now with cut-off corners restored.
+                        decoded = self.hull_quad(image, length, true).and_then(|q| self.decode(image, &q, false));
+                    }
                 }
                 if let Some((perimeter, det)) = decoded {
                     self.stats.decoded += 1;
                     found.push((perimeter, det));
+                } else if self.merged_enabled && self.keep.len() > 4 {
+                    // A marker joined to other dark pixels: its corners are
+                    // four consecutive vertices of the larger outline.
+                    self.decode_windows(image, min_perimeter, max_perimeter, &mut found);
                 }
+            }
+            if self.merged_enabled && self.params.hole_borders {
+                self.hole_candidates(image, min_perimeter, max_perimeter, &mut found);
             }
         }
         resolve_overlaps(found)
+    }
+
+    /// Candidates from the borders of holes (light regions enclosed by one
+    /// dark component). A marker whose black border a dark occluder joins to
+    /// the dark rim around its paper is no component of its own: its outline
+    /// is part of the border of the hole that the white paper margin makes.
+    /// Holes inside a marker already found are skipped.
+    fn hole_candidates(
+        &mut self,
+        image: &GrayImage,
+        min_perimeter: f64,
+        max_perimeter: f64,
+        found: &mut Vec<(f64, Detection)>,
+    ) {
+        let min_extent = (min_perimeter / (4.0 * std::f64::consts::SQRT_2)).floor() as u32;
+        let max_extent = (max_perimeter / 2.0).ceil() as u32;
+        contour::holes(image.width, image.height, min_extent, max_extent, &mut self.contours, &mut self.holes);
+        self.stats.holes += self.holes.len();
+        for hi in 0..self.holes.len() {
+            let hole = self.holes[hi];
+            let c = [0.5 * f64::from(hole.min_x + hole.max_x), 0.5 * f64::from(hole.min_y + hole.max_y)];
+            if found.iter().any(|(_, d)| {
+                inside(&d.corners, c) || inside(&[d.corners[3], d.corners[2], d.corners[1], d.corners[0]], c)
+            }) {
+                continue;
+            }
+            let start = (hole.start.0 - 1, hole.start.1);
+            let traced = contour::trace_border(
+                &self.dark,
+                image.width,
+                image.height,
+                start,
+                contour::EAST,
+                2 * max_perimeter as usize + 8,
+                &mut self.contour,
+            );
+            let length = self.contour.len() as f64;
+            if !traced || length < min_perimeter {
+                continue;
+            }
+            // The tolerance from the hole's size, not its border's length: the
+            // border runs around the paper margin and along the occluder too.
+            let box_sum = f64::from(hole.max_x - hole.min_x + hole.max_y - hole.min_y + 2);
+            let epsilon = self.params.polygon_accuracy_rate * box_sum.min(length);
+            contour::approx_polygon(&self.contour, epsilon, &mut self.stack, &mut self.keep);
+            self.decode_windows(image, min_perimeter, max_perimeter, found);
+        }
+    }
+
+    /// Tries every four consecutive vertices of the current polygon
+    /// (`self.keep` on `self.contour`, either winding) as a marker's corners:
+    /// the quadrilateral must be convex, within the perimeter limits, with
+    /// sides of at least `min_corner_distance_rate` of its perimeter, and
+    /// then decode. Pushes what decodes into `found`.
+    fn decode_windows(
+        &mut self,
+        image: &GrayImage,
+        min_perimeter: f64,
+        max_perimeter: f64,
+        found: &mut Vec<(f64, Detection)>,
+    ) {
+        let m = self.keep.len();
+        if m < 4 {
+            return;
+        }
+        self.windows.clear();
+        for i in 0..m {
+            let mut quad = [[0.0; 2]; 4];
+            for (k, q) in quad.iter_mut().enumerate() {
+                let p = self.contour[self.keep[(i + k) % m]];
+                *q = [f64::from(p.0), f64::from(p.1)];
+            }
+            let signed = (0..4).map(|k| contour_cross(quad[k], quad[(k + 1) % 4])).sum::<f64>();
+            if signed < 0.0 {
+                quad.reverse();
+            }
+            let perimeter = quad_perimeter(&quad);
+            if perimeter < min_perimeter
+                || perimeter > max_perimeter
+                || !self.quad_passes(image, &quad, perimeter)
+                || !self.sides_dark_inside(image, &quad, perimeter)
+            {
+                continue;
+            }
+            self.windows.push(quad);
+        }
+        for wi in 0..self.windows.len() {
+            let quad = self.windows[wi];
+            self.stats.quads += 1;
+            let dec = self.decode(image, &quad, true);
+            if let Some((perimeter, det)) = dec {
+                self.stats.decoded += 1;
+                found.push((perimeter, det));
+            }
+        }
     }
 
     /// Polygon approximation and the geometric filters; true when the
@@ -349,6 +483,33 @@ impl Detector {
             .then_some(quad)
     }
 
+    /// A cheap test before refinement: at a third and two thirds along each
+    /// side, half a cell inside (the black border) is darker than half a
+    /// cell outside (the white margin) by `min_contrast`, at seven of the
+    /// eight places (an occluder may cross one).
+    fn sides_dark_inside(&self, image: &GrayImage, quad: &[[f64; 2]; 4], perimeter: f64) -> bool {
+        let half_cell = 0.5 * perimeter / (4.0 * (self.dictionary.marker_size + 2) as f64);
+        let mut failed = 0;
+        for k in 0..4 {
+            let (a, b) = (quad[k], quad[(k + 1) % 4]);
+            let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt().max(1e-9);
+            // Outward normal of a clockwise (on screen) side.
+            let n = [(b[1] - a[1]) / len, -(b[0] - a[0]) / len];
+            for t in [1.0 / 3.0, 2.0 / 3.0] {
+                let m = [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
+                let inner = image.sample(m[0] - half_cell * n[0], m[1] - half_cell * n[1]);
+                let outer = image.sample(m[0] + half_cell * n[0], m[1] + half_cell * n[1]);
+                if outer - inner < self.params.min_contrast {
+                    failed += 1;
+                    if failed > 1 {
+                        return false;
+                    }
+                }
+            }
+        }
+        true
+    }
+
     /// Convex, clockwise, long enough sides, away from the image border.
     fn quad_passes(&self, image: &GrayImage, quad: &[[f64; 2]; 4], length: f64) -> bool {
         // Convex and clockwise on screen (y down): every turn has a positive cross product.
@@ -372,7 +533,7 @@ impl Detector {
     }
 
     /// Refinement, bit sampling and lookup. Returns the perimeter and the detection.
-    fn decode(&mut self, image: &GrayImage, quad: &[[f64; 2]; 4]) -> Option<(f64, Detection)> {
+    fn decode(&mut self, image: &GrayImage, quad: &[[f64; 2]; 4], rough: bool) -> Option<(f64, Detection)> {
         let n = self.dictionary.marker_size;
         let cells_per_side = n + 2;
         let perimeter: f64 = (0..4)
@@ -390,6 +551,7 @@ impl Detector {
                 cell_px,
                 self.params.min_contrast * 0.5,
                 min_on_edge,
+                rough,
                 &mut self.refine,
             );
             match refined {
@@ -463,6 +625,13 @@ fn false_match_chance(dictionary: &Dictionary, max_errors: u32) -> f64 {
         term *= f64::from(bits - k) / f64::from(k + 1);
     }
     (4 * dictionary.len()) as f64 * ball / 2f64.powi(bits as i32)
+}
+
+/// The sum of the four side lengths.
+fn quad_perimeter(quad: &[[f64; 2]; 4]) -> f64 {
+    (0..4)
+        .map(|k| ((quad[k][0] - quad[(k + 1) % 4][0]).powi(2) + (quad[k][1] - quad[(k + 1) % 4][1]).powi(2)).sqrt())
+        .sum()
 }
 
 /// The cross product `a × b`, a term of the shoelace area.

@@ -55,6 +55,8 @@ fn distance_to(line: &Line, p: &Pt) -> f64 {
 }
 
 /// Edge point along the normal through `base`, or None without contrast.
+/// The plateaus and the half-level crossing are searched within `reach`;
+/// the slope's centroid may extend half a reach further (a wide blur).
 fn edge_along_normal(
     image: &GrayImage,
     base: Pt,
@@ -64,30 +66,58 @@ fn edge_along_normal(
     profile: &mut Vec<f64>,
 ) -> Option<Pt> {
     const STEP: f64 = 0.25;
-    let steps = (2.0 * reach / STEP).round() as usize;
+    let half = (reach / STEP).round() as usize;
+    let pad = half / 2;
+    // Samples at s = (i − half − pad)·STEP; within the reach from `first` to `last`.
+    let (first, last) = (pad, 2 * half + pad);
+    let at = |i: usize| (i as f64 - (half + pad) as f64) * STEP;
     profile.clear();
-    for k in 0..=steps {
-        let s = -reach + k as f64 * STEP;
+    for i in 0..=2 * (half + pad) {
+        let s = at(i);
         profile.push(image.sample(base[0] + s * outward[0], base[1] + s * outward[1]));
     }
-    let inside = 0.5 * (profile[0] + profile[1]);
-    let outside = 0.5 * (profile[steps] + profile[steps - 1]);
+    let inside = 0.5 * (profile[first] + profile[first + 1]);
+    let outside = 0.5 * (profile[last] + profile[last - 1]);
     if outside - inside < min_contrast {
         return None;
     }
     let mid = 0.5 * (inside + outside);
     // The crossing nearest to the current estimate (s = 0).
-    let mut best: Option<(f64, f64)> = None;
-    for k in 0..steps {
+    let mut best: Option<(f64, usize)> = None;
+    for k in first..last {
         let (a, b) = (profile[k], profile[k + 1]);
         if (a - mid) * (b - mid) <= 0.0 && a != b {
-            let s = -reach + (k as f64 + (mid - a) / (b - a)) * STEP;
-            if best.is_none_or(|(_, bs)| s.abs() < bs.abs()) {
-                best = Some((s.abs(), s));
+            let s = at(k) + (mid - a) / (b - a) * STEP;
+            if best.is_none_or(|(bs, _)| s.abs() < bs.abs()) {
+                best = Some((s, k));
             }
         }
     }
-    let (_, s) = best?;
+    let (crossing, k) = best?;
+    // The centroid of the rising slope around that crossing: for a step
+    // blurred by any symmetric kernel (defocus, motion) the slope is the
+    // kernel itself, centred on the edge, even where the plateaus the
+    // half-level comes from are spoiled by the neighbouring cells. The
+    // slope is taken down to a fifth of its height near the crossing, and
+    // no further than where it stops rising (the next cell's edge).
+    let slope = |i: usize| profile[i + 1] - profile[i];
+    let steps = profile.len() - 1;
+    let peak = (k.saturating_sub(2)..(k + 3).min(steps)).map(slope).fold(0.0, f64::max);
+    let floor = 0.2 * peak;
+    let (mut lo, mut hi) = (k, k);
+    while lo > 0 && slope(lo - 1) > floor {
+        lo -= 1;
+    }
+    while hi + 1 < steps && slope(hi + 1) > floor {
+        hi += 1;
+    }
+    let (mut weight, mut moment) = (0.0, 0.0);
+    for i in lo..=hi {
+        let g = (slope(i) - floor).max(0.0);
+        weight += g;
+        moment += g * (at(i) + 0.5 * STEP);
+    }
+    let s = if peak > 0.0 && weight > 0.0 && lo > 0 && hi + 1 < steps { moment / weight } else { crossing };
     Some([base[0] + s * outward[0], base[1] + s * outward[1]])
 }
 
@@ -108,19 +138,23 @@ const ON_EDGE_PX: f64 = 1.0;
 /// In the last pass at least `min_on_edge` of the edge points found along
 /// each side must lie within [`ON_EDGE_PX`] of the line fitted to them (a
 /// side bent by an occluder, or a polygon side that is not the marker's
-/// edge, fails this). None when an edge cannot be found, is not straight enough,
-/// or the result moves too far.
+/// edge, fails this). `rough` is for corners that may be up to two cells
+/// off (taken from a larger outline): four passes instead of two, and the
+/// corners may move two cells instead of one. None when an edge cannot be
+/// found, is not straight enough, or the result moves too far.
 pub(crate) fn refine_corners(
     image: &GrayImage,
     corners: &[Pt; 4],
     cell: f64,
     min_contrast: f64,
     min_on_edge: f64,
+    rough: bool,
     buffers: &mut RefineBuffers,
 ) -> Option<[Pt; 4]> {
     let mut current = *corners;
     let reach = (0.6 * cell).clamp(1.0, 5.0);
-    for pass in 0..2 {
+    let passes = if rough { 4 } else { 2 };
+    for pass in 0..passes {
         let mut lines = [Line { point: [0.0; 2], direction: [1.0, 0.0] }; 4];
         for k in 0..4 {
             let (a, b) = (current[k], current[(k + 1) % 4]);
@@ -153,7 +187,7 @@ pub(crate) fn refine_corners(
             let limit = (3.0 * residuals[residuals.len() / 2]).max(0.3);
             buffers.points.retain(|p| distance_to(&first, p) <= limit);
             lines[k] = fit_line(&buffers.points)?;
-            if pass == 1 {
+            if pass == passes - 1 {
                 let on_edge = buffers.points.iter().filter(|p| distance_to(&lines[k], p) <= ON_EDGE_PX).count();
                 if (on_edge as f64) < min_on_edge * found as f64 {
                     return None;
@@ -164,7 +198,7 @@ pub(crate) fn refine_corners(
             current[k] = intersect(&lines[(k + 3) % 4], &lines[k])?;
         }
     }
-    let limit = cell.max(3.0);
+    let limit = if rough { 2.0 * cell } else { cell }.max(3.0);
     let moved_ok =
         current.iter().zip(corners).all(|(c, o)| ((c[0] - o[0]).powi(2) + (c[1] - o[1]).powi(2)).sqrt() <= limit);
     moved_ok.then_some(current)
