@@ -155,6 +155,7 @@ pub(crate) fn components(
 ///
 /// Must follow [`components`] on the same image: the light runs are the gaps
 /// between its dark runs, so no pixel is read again.
+#[inline(never)]
 pub(crate) fn holes(
     width: usize,
     height: usize,

@@ -56,18 +56,20 @@ fn distance_to(line: &Line, p: &Pt) -> f64 {
 
 /// Edge point along the normal through `base`, or None without contrast.
 /// The plateaus and the half-level crossing are searched within `reach`;
-/// the slope's centroid may extend half a reach further (a wide blur).
+/// with `wide`, the slope's centroid may extend half a reach further (a
+/// wide blur).
 fn edge_along_normal(
     image: &GrayImage,
     base: Pt,
     outward: Pt,
     reach: f64,
     min_contrast: f64,
+    wide: bool,
     profile: &mut Vec<f64>,
 ) -> Option<Pt> {
     const STEP: f64 = 0.25;
     let half = (reach / STEP).round() as usize;
-    let pad = half / 2;
+    let pad = if wide { half / 2 } else { 0 };
     // Samples at s = (i − half − pad)·STEP; within the reach from `first` to `last`.
     let (first, last) = (pad, 2 * half + pad);
     let at = |i: usize| (i as f64 - (half + pad) as f64) * STEP;
@@ -165,12 +167,18 @@ pub(crate) fn refine_corners(
             }
             let u = [dx / len, dy / len];
             let outward = [u[1], -u[0]];
-            let samples = ((len / 1.5) as usize).clamp(5, 60);
+            // The earlier passes only bring the sides near the edges: a third
+            // of the points, and no widened profiles.
+            let last = pass + 1 == passes;
+            let full = ((len / 1.5) as usize).clamp(5, 60);
+            let samples = if last { full } else { (full / 3).max(5) };
             buffers.points.clear();
             for i in 0..samples {
                 let t = 0.12 + 0.76 * i as f64 / (samples - 1) as f64;
                 let base = [a[0] + t * dx, a[1] + t * dy];
-                if let Some(p) = edge_along_normal(image, base, outward, reach, min_contrast, &mut buffers.profile) {
+                if let Some(p) =
+                    edge_along_normal(image, base, outward, reach, min_contrast, last, &mut buffers.profile)
+                {
                     buffers.points.push(p);
                 }
             }
@@ -187,7 +195,7 @@ pub(crate) fn refine_corners(
             let limit = (3.0 * residuals[residuals.len() / 2]).max(0.3);
             buffers.points.retain(|p| distance_to(&first, p) <= limit);
             lines[k] = fit_line(&buffers.points)?;
-            if pass == passes - 1 {
+            if last {
                 let on_edge = buffers.points.iter().filter(|p| distance_to(&lines[k], p) <= ON_EDGE_PX).count();
                 if (on_edge as f64) < min_on_edge * found as f64 {
                     return None;

@@ -143,9 +143,65 @@ fn markers_with_a_crossed_border_and_motion_blur_are_found_with_sub_pixel_corner
 
 #[test]
 fn without_the_hull_fallback_no_hard_frame_is_found() {
-    let params = DetectorParams { hull_fallback: false, ..DetectorParams::default() };
+    let params = DetectorParams { hull_fallback: false, merged_outlines: false, ..DetectorParams::default() };
     let mut detector = Detector::new(DictionaryName::Dict6x6_100, params).unwrap();
     for (i, (id, truth, img)) in hard_set().iter().enumerate() {
         assert!(corner_error(&mut detector, *id, truth, img).is_none(), "frame {i} found without the fallback");
+    }
+}
+
+/// A marker on paper with a one-cell margin before a darker background,
+/// and a dark bar from half a cell past the paper's edge to 1.2 cells inside
+/// the border: the adaptive threshold leaves a dark rim around the paper,
+/// and the bar joins the marker's border to it, so the marker is no dark
+/// component of its own.
+fn merged_frame(index: usize) -> (u32, [[f64; 2]; 4], GrayImage) {
+    let cam = CameraModel::ideal(640, 480, 69f64.to_radians());
+    let dict = DictionaryName::Dict6x6_100.dictionary();
+    let id = 3 + 13 * index as u32;
+    let marker = SceneMarker {
+        id,
+        side: 0.067,
+        camera_from_marker: Isometry3::from_parts(
+            Translation3::new(0.02 * index as f64 - 0.03, -0.01, 0.55 + 0.1 * index as f64),
+            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI + 0.2 + 0.1 * index as f64)
+                * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.5 + 0.7 * index as f64),
+        ),
+        margin_cells: 1.0,
+    };
+    let options = RenderOptions { background: 95, blur_sigma_px: 0.6, ..RenderOptions::default() };
+    let mut img = render_scene(&cam, dict, std::slice::from_ref(&marker), &options).expect("renders");
+    let truth = projected_corners(&cam, &marker).expect("in front of the camera");
+    let side = index % 4;
+    let (a, b) = (truth[side], truth[(side + 1) % 4]);
+    let centre = [truth.iter().map(|p| p[0]).sum::<f64>() / 4.0, truth.iter().map(|p| p[1]).sum::<f64>() / 4.0];
+    let on = [a[0] + 0.55 * (b[0] - a[0]), a[1] + 0.55 * (b[1] - a[1])];
+    let cell = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt() / 8.0;
+    let (ix, iy) = (centre[0] - on[0], centre[1] - on[1]);
+    let n = (ix * ix + iy * iy).sqrt();
+    let (ix, iy) = (ix / n, iy / n);
+    draw_bar(
+        &mut img,
+        [on[0] - 1.5 * cell * ix, on[1] - 1.5 * cell * iy],
+        [on[0] + 1.2 * cell * ix, on[1] + 1.2 * cell * iy],
+        0.6 * cell,
+        25.0,
+    );
+    gaussian_blur(&mut img, 0.5);
+    add_noise(&mut img, 2.0, 70 + index as u64);
+    (id, truth, img)
+}
+
+#[test]
+fn a_marker_whose_border_an_occluder_joins_to_the_dark_rim_is_found_from_the_merged_outline() {
+    let holes = DetectorParams { hole_borders: true, ..DetectorParams::default() };
+    let mut with = Detector::new(DictionaryName::Dict6x6_100, holes).unwrap();
+    let params = DetectorParams { merged_outlines: false, ..DetectorParams::default() };
+    let mut without = Detector::new(DictionaryName::Dict6x6_100, params).unwrap();
+    for i in 0..4 {
+        let (id, truth, img) = merged_frame(i);
+        assert!(corner_error(&mut without, id, &truth, &img).is_none(), "frame {i} found without merged outlines");
+        let err = corner_error(&mut with, id, &truth, &img);
+        assert!(err.is_some_and(|e| e < 0.15), "frame {i} (marker {id}): corner error {err:?}");
     }
 }
