@@ -21,7 +21,9 @@ every image; --crossed R lets a thin bar (0.3-0.8 cell wide, a
 cable or a finger's edge) cross one side of the black border of a fraction R
 of the markers that have no blob, reaching at most 1.5 cells inside
 (flagged "crossed", counted as unoccluded: the bits stay readable within the
-dictionary's error correction).
+dictionary's error correction). --jpeg Q saves each image as JPEG at a
+random quality from Q to 95 (8x8 block artefacts and ringing at the edges,
+as a phone or webcam writes them) instead of PNG.
 
 Markers are drawn by cv2.aruco.generateImageMarker and warped at 4x
 resolution with cv2.warpPerspective, then area-averaged down (INTER_AREA), so
@@ -218,6 +220,8 @@ def main():
     ap.add_argument("--seed", type=int, default=2024)
     ap.add_argument("--motion-blur", type=float, default=0.0, help="largest motion blur length (px)")
     ap.add_argument("--crossed", type=float, default=0.0, help="fraction of markers with a bar across the border")
+    ap.add_argument("--jpeg", type=int, default=0,
+                    help="save JPEG at a random quality from this to 95 instead of PNG (0: PNG)")
     args = ap.parse_args()
     rng = np.random.default_rng(args.seed)
     dictionary = aruco.getPredefinedDictionary(aruco.DICT_6X6_100)
@@ -258,8 +262,14 @@ def main():
             if args.motion_blur > 0:
                 img, motion = motion_blur(rng, img, args.motion_blur)
             img, blur = finish(rng, img, w)
-            name = f"{w}x{h}/{k:04d}.png"
-            cv2.imwrite(os.path.join(args.out, name), img)
+            if args.jpeg > 0:
+                # Drawn only when asked, so that PNG sets regenerate unchanged.
+                quality = int(rng.integers(args.jpeg, 96))
+                name = f"{w}x{h}/{k:04d}.jpg"
+                cv2.imwrite(os.path.join(args.out, name), img, [cv2.IMWRITE_JPEG_QUALITY, quality])
+            else:
+                name = f"{w}x{h}/{k:04d}.png"
+                cv2.imwrite(os.path.join(args.out, name), img)
             records.append({"image": name, "width": w, "height": h, "blur_sigma_px": blur, "motion_blur_px": motion, "clutter": clutter_only,
                             "markers": markers})
     with open(os.path.join(args.out, "ground_truth.json"), "w") as f:

@@ -155,7 +155,6 @@ pub(crate) fn components(
 ///
 /// Must follow [`components`] on the same image: the light runs are the gaps
 /// between its dark runs, so no pixel is read again.
-#[inline(never)]
 pub(crate) fn holes(
     width: usize,
     height: usize,
@@ -692,5 +691,41 @@ mod tests {
             .collect();
         assert!(side_coverage(&circle, &quad, 0.01, 1.5) < 0.5);
         assert_eq!(side_coverage(&[], &quad, 0.01, 1.5), 0.0);
+    }
+
+    #[test]
+    fn the_holes_of_a_ring_are_found_and_their_border_traced() {
+        // A 20 × 20 square with a 7 × 6 hole.
+        let (w, h) = (50, 40);
+        let mut dark = square_image(w, h, 10, 8, 20);
+        for y in 14..20 {
+            for x in 15..22 {
+                dark[y * w + x] = 0;
+            }
+        }
+        let mut buf = ContourBuffers::default();
+        let mut comps = Vec::new();
+        components(&dark, w, h, 5, 100, &mut buf, &mut comps);
+        let mut found = Vec::new();
+        holes(w, h, 3, 100, &mut buf, &mut found);
+        assert_eq!(found.len(), 1, "only the enclosed light region: {found:?}");
+        let hole = found[0];
+        assert_eq!((hole.min_x, hole.max_x, hole.min_y, hole.max_y, hole.start), (15, 21, 14, 19, (15, 14)));
+        let mut contour = Vec::new();
+        assert!(trace_border(&dark, w, h, (hole.start.0 - 1, hole.start.1), EAST, 1000, &mut contour));
+        // The dark pixels around the hole: the ring x 14..=22, y 13..=20 without its corners.
+        assert_eq!(contour.len(), 2 * (7 + 6));
+        assert!(contour.iter().all(|&(x, y)| {
+            let on_ring =
+                (14..=22).contains(&x) && (13..=20).contains(&y) && !((15..22).contains(&x) && (14..20).contains(&y));
+            on_ring && dark[y as usize * w + x as usize] == 1
+        }));
+        // Too small a hole is filtered; a light region open to the image border is no hole.
+        holes(w, h, 8, 100, &mut buf, &mut found);
+        assert!(found.is_empty());
+        let open = square_image(w, h, 0, 0, 12);
+        components(&open, w, h, 5, 100, &mut buf, &mut comps);
+        holes(w, h, 1, 100, &mut buf, &mut found);
+        assert!(found.is_empty());
     }
 }

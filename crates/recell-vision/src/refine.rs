@@ -225,3 +225,71 @@ mod tests {
         assert!(intersect(&h, &h).is_none());
     }
 }
+
+#[cfg(test)]
+mod edge_tests {
+    use super::*;
+
+    /// A marker-like frame (a dark square ring a cell wide on light paper,
+    /// light inside) turned by 15°, smeared by a straight motion blur of
+    /// `motion_px` at 35°: each pixel the mean of 6 × 6 sub-samples, each
+    /// the mean over 25 points along the motion. Returns the image and the
+    /// true outer corners, clockwise on screen.
+    fn blurred_frame(motion_px: f64) -> (GrayImage, [Pt; 4]) {
+        let (w, h) = (96usize, 96usize);
+        let (c, half, cell) = ([47.3, 48.6], 30.0, 7.5);
+        let (cos, sin) = (15f64.to_radians().cos(), 15f64.to_radians().sin());
+        let local = |p: Pt| {
+            let (dx, dy) = (p[0] - c[0], p[1] - c[1]);
+            (cos * dx + sin * dy, -sin * dx + cos * dy)
+        };
+        let dark = |p: Pt| {
+            let (u, v) = local(p);
+            let outer = u.abs().max(v.abs());
+            outer <= half && outer > half - cell
+        };
+        let (mx, my) = (35f64.to_radians().cos(), 35f64.to_radians().sin());
+        let mut data = vec![0u8; w * h];
+        for y in 0..h {
+            for x in 0..w {
+                let mut sum = 0.0f64;
+                for s in 0..36 {
+                    let px = x as f64 - 0.5 + (f64::from(s % 6) + 0.5) / 6.0;
+                    let py = y as f64 - 0.5 + (f64::from(s / 6) + 0.5) / 6.0;
+                    for m in 0..25 {
+                        let t = motion_px * (f64::from(m) / 24.0 - 0.5);
+                        sum += if dark([px + t * mx, py + t * my]) { 30.0 } else { 220.0 };
+                    }
+                }
+                data[y * w + x] = (sum / 900.0).round() as u8;
+            }
+        }
+        let corner = |u: f64, v: f64| [c[0] + cos * u - sin * v, c[1] + sin * u + cos * v];
+        let truth = [corner(-half, -half), corner(half, -half), corner(half, half), corner(-half, half)];
+        (GrayImage::from_raw(w, h, data).expect("size"), truth)
+    }
+
+    fn worst_error(found: &[Pt; 4], truth: &[Pt; 4]) -> f64 {
+        found.iter().zip(truth).map(|(a, b)| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()).fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn corners_of_a_sharp_and_a_motion_blurred_edge_are_within_five_hundredths_of_a_pixel() {
+        for motion_px in [0.0, 3.0, 6.0] {
+            let (image, truth) = blurred_frame(motion_px);
+            // Start a pixel off, as the polygon's vertices are.
+            let start = [0, 1, 2, 3]
+                .map(|k| [truth[k][0] + [0.8, -0.6, -0.9, 0.7][k], truth[k][1] + [0.9, 0.7, -0.8, -0.6][k]]);
+            let mut buffers = RefineBuffers::default();
+            let found = refine_corners(&image, &start, 7.5, 10.0, 0.6, false, &mut buffers).expect("refines");
+            let err = worst_error(&found, &truth);
+            assert!(err < 0.05, "motion {motion_px} px: worst corner error {err} px, {found:?}");
+            // Two cells off is only for the rough mode.
+            let far =
+                [0, 1, 2, 3].map(|k| [truth[k][0] + [9.0, 0.0, 0.0, 0.0][k], truth[k][1] + [9.0, 0.0, 0.0, 0.0][k]]);
+            assert!(refine_corners(&image, &far, 7.5, 10.0, 0.6, false, &mut buffers).is_none());
+            let rough = refine_corners(&image, &far, 7.5, 10.0, 0.6, true, &mut buffers).expect("rough refines");
+            assert!(worst_error(&rough, &truth) < 0.05, "rough, motion {motion_px} px: {rough:?}");
+        }
+    }
+}

@@ -205,3 +205,31 @@ fn a_marker_whose_border_an_occluder_joins_to_the_dark_rim_is_found_from_the_mer
         assert!(err.is_some_and(|e| e < 0.15), "frame {i} (marker {id}): corner error {err:?}");
     }
 }
+
+#[test]
+fn markers_smeared_by_six_to_eight_pixels_of_motion_blur_are_found_with_sub_pixel_corners() {
+    let cam = CameraModel::ideal(640, 480, 69f64.to_radians());
+    let dict = DictionaryName::Dict6x6_100.dictionary();
+    let mut detector = Detector::new(DictionaryName::Dict6x6_100, DetectorParams::default()).unwrap();
+    for (i, (distance_m, motion_px, angle)) in
+        [(0.5, 6.0, 0.3), (0.55, 7.0, 1.2), (0.6, 8.0, 2.2)].into_iter().enumerate()
+    {
+        let marker = SceneMarker {
+            id: 21 + i as u32,
+            side: 0.067,
+            camera_from_marker: Isometry3::from_parts(
+                Translation3::new(0.01, -0.02, distance_m),
+                UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI + 0.3)
+                    * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.2 + 0.5 * i as f64),
+            ),
+            margin_cells: 1.0,
+        };
+        let options = RenderOptions { background: 120, blur_sigma_px: 0.6, ..RenderOptions::default() };
+        let img = render_scene(&cam, dict, std::slice::from_ref(&marker), &options).expect("renders");
+        let mut img = motion_blur(&img, motion_px, angle);
+        add_noise(&mut img, 3.0, 90 + i as u64);
+        let truth = projected_corners(&cam, &marker).expect("in front of the camera");
+        let err = corner_error(&mut detector, marker.id, &truth, &img);
+        assert!(err.is_some_and(|e| e < 0.75), "{motion_px} px of motion blur: corner error {err:?}");
+    }
+}
