@@ -101,16 +101,16 @@ pub struct DetectorParams {
     /// Find markers whose outline is part of a larger one: a dark occluder
     /// joins the black border to the dark rim around the paper or to other
     /// dark regions, so the marker is no component of its own. Candidates
-    /// are then any four consecutive polygon vertices of outer borders that
-    /// gave no marker and of hole borders (see [`Detector::detect`]). Runs
-    /// only where the hull fallback does (a dictionary random codes rarely
-    /// match).
+    /// are then any four consecutive polygon vertices of an outer border
+    /// that gave no marker (and, with `hole_borders`, of hole borders),
+    /// refined with a wider reach. Runs only where the hull fallback does
+    /// (a dictionary random codes rarely match).
     pub merged_outlines: bool,
     /// With `merged_outlines`, also take the candidates from the borders of
     /// holes (light regions enclosed by one dark component: the paper margin
     /// when an occluder joins the marker to the dark rim around the paper).
     /// Off by default: on the development hard set it found 2 more of 228
-    /// markers for about 20 % more instructions per frame.
+    /// markers for about 18 % more instructions per frame.
     pub hole_borders: bool,
 }
 
