@@ -184,9 +184,8 @@ pub(crate) fn holes(
         if x < width as u32 {
             gaps.push(Run { y, x0: x, x1: width as u32 });
         }
-        for g in row_start..gaps.len() {
+        for (g, r) in gaps.iter().enumerate().skip(row_start) {
             parent.push(g as u32);
-            let r = gaps[g];
             open.push(y == 0 || y + 1 == height as u32 || r.x0 == 0 || r.x1 == width as u32);
         }
         // Merge with the previous row's gaps that share a column (4-connectivity).
