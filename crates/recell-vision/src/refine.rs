@@ -55,39 +55,71 @@ fn distance_to(line: &Line, p: &Pt) -> f64 {
 }
 
 /// Edge point along the normal through `base`, or None without contrast.
+/// The plateaus and the half-level crossing are searched within `reach`;
+/// with `wide`, the slope's centroid may extend half a reach further (a
+/// wide blur).
 fn edge_along_normal(
     image: &GrayImage,
     base: Pt,
     outward: Pt,
     reach: f64,
     min_contrast: f64,
+    wide: bool,
     profile: &mut Vec<f64>,
 ) -> Option<Pt> {
     const STEP: f64 = 0.25;
-    let steps = (2.0 * reach / STEP).round() as usize;
+    let half = (reach / STEP).round() as usize;
+    let pad = if wide { half / 2 } else { 0 };
+    // Samples at s = (i − half − pad)·STEP; within the reach from `first` to `last`.
+    let (first, last) = (pad, 2 * half + pad);
+    let at = |i: usize| (i as f64 - (half + pad) as f64) * STEP;
     profile.clear();
-    for k in 0..=steps {
-        let s = -reach + k as f64 * STEP;
+    for i in 0..=2 * (half + pad) {
+        let s = at(i);
         profile.push(image.sample(base[0] + s * outward[0], base[1] + s * outward[1]));
     }
-    let inside = 0.5 * (profile[0] + profile[1]);
-    let outside = 0.5 * (profile[steps] + profile[steps - 1]);
+    let inside = 0.5 * (profile[first] + profile[first + 1]);
+    let outside = 0.5 * (profile[last] + profile[last - 1]);
     if outside - inside < min_contrast {
         return None;
     }
     let mid = 0.5 * (inside + outside);
     // The crossing nearest to the current estimate (s = 0).
-    let mut best: Option<(f64, f64)> = None;
-    for k in 0..steps {
+    let mut best: Option<(f64, usize)> = None;
+    for k in first..last {
         let (a, b) = (profile[k], profile[k + 1]);
         if (a - mid) * (b - mid) <= 0.0 && a != b {
-            let s = -reach + (k as f64 + (mid - a) / (b - a)) * STEP;
-            if best.is_none_or(|(_, bs)| s.abs() < bs.abs()) {
-                best = Some((s.abs(), s));
+            let s = at(k) + (mid - a) / (b - a) * STEP;
+            if best.is_none_or(|(bs, _)| s.abs() < bs.abs()) {
+                best = Some((s, k));
             }
         }
     }
-    let (_, s) = best?;
+    let (crossing, k) = best?;
+    // The centroid of the rising slope around that crossing: for a step
+    // blurred by any symmetric kernel (defocus, motion) the slope is the
+    // kernel itself, centred on the edge, even where the plateaus the
+    // half-level comes from are spoiled by the neighbouring cells. The
+    // slope is taken down to a fifth of its height near the crossing, and
+    // no further than where it stops rising (the next cell's edge).
+    let slope = |i: usize| profile[i + 1] - profile[i];
+    let steps = profile.len() - 1;
+    let peak = (k.saturating_sub(2)..(k + 3).min(steps)).map(slope).fold(0.0, f64::max);
+    let floor = 0.2 * peak;
+    let (mut lo, mut hi) = (k, k);
+    while lo > 0 && slope(lo - 1) > floor {
+        lo -= 1;
+    }
+    while hi + 1 < steps && slope(hi + 1) > floor {
+        hi += 1;
+    }
+    let (mut weight, mut moment) = (0.0, 0.0);
+    for i in lo..=hi {
+        let g = (slope(i) - floor).max(0.0);
+        weight += g;
+        moment += g * (at(i) + 0.5 * STEP);
+    }
+    let s = if peak > 0.0 && weight > 0.0 && lo > 0 && hi + 1 < steps { moment / weight } else { crossing };
     Some([base[0] + s * outward[0], base[1] + s * outward[1]])
 }
 
@@ -108,19 +140,23 @@ const ON_EDGE_PX: f64 = 1.0;
 /// In the last pass at least `min_on_edge` of the edge points found along
 /// each side must lie within [`ON_EDGE_PX`] of the line fitted to them (a
 /// side bent by an occluder, or a polygon side that is not the marker's
-/// edge, fails this). None when an edge cannot be found, is not straight enough,
-/// or the result moves too far.
+/// edge, fails this). `rough` is for corners that may be up to two cells
+/// off (taken from a larger outline): four passes instead of two, and the
+/// corners may move two cells instead of one. None when an edge cannot be
+/// found, is not straight enough, or the result moves too far.
 pub(crate) fn refine_corners(
     image: &GrayImage,
     corners: &[Pt; 4],
     cell: f64,
     min_contrast: f64,
     min_on_edge: f64,
+    rough: bool,
     buffers: &mut RefineBuffers,
 ) -> Option<[Pt; 4]> {
     let mut current = *corners;
     let reach = (0.6 * cell).clamp(1.0, 5.0);
-    for pass in 0..2 {
+    let passes = if rough { 4 } else { 2 };
+    for pass in 0..passes {
         let mut lines = [Line { point: [0.0; 2], direction: [1.0, 0.0] }; 4];
         for k in 0..4 {
             let (a, b) = (current[k], current[(k + 1) % 4]);
@@ -131,12 +167,18 @@ pub(crate) fn refine_corners(
             }
             let u = [dx / len, dy / len];
             let outward = [u[1], -u[0]];
-            let samples = ((len / 1.5) as usize).clamp(5, 60);
+            // The earlier passes only bring the sides near the edges: a third
+            // of the points, and no widened profiles.
+            let last = pass + 1 == passes;
+            let full = ((len / 1.5) as usize).clamp(5, 60);
+            let samples = if last { full } else { (full / 3).max(5) };
             buffers.points.clear();
             for i in 0..samples {
                 let t = 0.12 + 0.76 * i as f64 / (samples - 1) as f64;
                 let base = [a[0] + t * dx, a[1] + t * dy];
-                if let Some(p) = edge_along_normal(image, base, outward, reach, min_contrast, &mut buffers.profile) {
+                if let Some(p) =
+                    edge_along_normal(image, base, outward, reach, min_contrast, last, &mut buffers.profile)
+                {
                     buffers.points.push(p);
                 }
             }
@@ -153,7 +195,7 @@ pub(crate) fn refine_corners(
             let limit = (3.0 * residuals[residuals.len() / 2]).max(0.3);
             buffers.points.retain(|p| distance_to(&first, p) <= limit);
             lines[k] = fit_line(&buffers.points)?;
-            if pass == 1 {
+            if last {
                 let on_edge = buffers.points.iter().filter(|p| distance_to(&lines[k], p) <= ON_EDGE_PX).count();
                 if (on_edge as f64) < min_on_edge * found as f64 {
                     return None;
@@ -164,7 +206,7 @@ pub(crate) fn refine_corners(
             current[k] = intersect(&lines[(k + 3) % 4], &lines[k])?;
         }
     }
-    let limit = cell.max(3.0);
+    let limit = if rough { 2.0 * cell } else { cell }.max(3.0);
     let moved_ok =
         current.iter().zip(corners).all(|(c, o)| ((c[0] - o[0]).powi(2) + (c[1] - o[1]).powi(2)).sqrt() <= limit);
     moved_ok.then_some(current)
@@ -181,5 +223,73 @@ mod tests {
         let p = intersect(&h, &v).unwrap();
         assert!((p[0] - 3.0).abs() < 1e-12 && (p[1] - 1.0).abs() < 1e-12);
         assert!(intersect(&h, &h).is_none());
+    }
+}
+
+#[cfg(test)]
+mod edge_tests {
+    use super::*;
+
+    /// A marker-like frame (a dark square ring a cell wide on light paper,
+    /// light inside) turned by 15°, smeared by a straight motion blur of
+    /// `motion_px` at 35°: each pixel the mean of 6 × 6 sub-samples, each
+    /// the mean over 25 points along the motion. Returns the image and the
+    /// true outer corners, clockwise on screen.
+    fn blurred_frame(motion_px: f64) -> (GrayImage, [Pt; 4]) {
+        let (w, h) = (96usize, 96usize);
+        let (c, half, cell) = ([47.3, 48.6], 30.0, 7.5);
+        let (cos, sin) = (15f64.to_radians().cos(), 15f64.to_radians().sin());
+        let local = |p: Pt| {
+            let (dx, dy) = (p[0] - c[0], p[1] - c[1]);
+            (cos * dx + sin * dy, -sin * dx + cos * dy)
+        };
+        let dark = |p: Pt| {
+            let (u, v) = local(p);
+            let outer = u.abs().max(v.abs());
+            outer <= half && outer > half - cell
+        };
+        let (mx, my) = (35f64.to_radians().cos(), 35f64.to_radians().sin());
+        let mut data = vec![0u8; w * h];
+        for y in 0..h {
+            for x in 0..w {
+                let mut sum = 0.0f64;
+                for s in 0..36 {
+                    let px = x as f64 - 0.5 + (f64::from(s % 6) + 0.5) / 6.0;
+                    let py = y as f64 - 0.5 + (f64::from(s / 6) + 0.5) / 6.0;
+                    for m in 0..25 {
+                        let t = motion_px * (f64::from(m) / 24.0 - 0.5);
+                        sum += if dark([px + t * mx, py + t * my]) { 30.0 } else { 220.0 };
+                    }
+                }
+                data[y * w + x] = (sum / 900.0).round() as u8;
+            }
+        }
+        let corner = |u: f64, v: f64| [c[0] + cos * u - sin * v, c[1] + sin * u + cos * v];
+        let truth = [corner(-half, -half), corner(half, -half), corner(half, half), corner(-half, half)];
+        (GrayImage::from_raw(w, h, data).expect("size"), truth)
+    }
+
+    fn worst_error(found: &[Pt; 4], truth: &[Pt; 4]) -> f64 {
+        found.iter().zip(truth).map(|(a, b)| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()).fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn corners_of_a_sharp_and_a_motion_blurred_edge_are_within_five_hundredths_of_a_pixel() {
+        for motion_px in [0.0, 3.0, 6.0] {
+            let (image, truth) = blurred_frame(motion_px);
+            // Start a pixel off, as the polygon's vertices are.
+            let start = [0, 1, 2, 3]
+                .map(|k| [truth[k][0] + [0.8, -0.6, -0.9, 0.7][k], truth[k][1] + [0.9, 0.7, -0.8, -0.6][k]]);
+            let mut buffers = RefineBuffers::default();
+            let found = refine_corners(&image, &start, 7.5, 10.0, 0.6, false, &mut buffers).expect("refines");
+            let err = worst_error(&found, &truth);
+            assert!(err < 0.05, "motion {motion_px} px: worst corner error {err} px, {found:?}");
+            // Two cells off is only for the rough mode.
+            let far =
+                [0, 1, 2, 3].map(|k| [truth[k][0] + [9.0, 0.0, 0.0, 0.0][k], truth[k][1] + [9.0, 0.0, 0.0, 0.0][k]]);
+            assert!(refine_corners(&image, &far, 7.5, 10.0, 0.6, false, &mut buffers).is_none());
+            let rough = refine_corners(&image, &far, 7.5, 10.0, 0.6, true, &mut buffers).expect("rough refines");
+            assert!(worst_error(&rough, &truth) < 0.05, "rough, motion {motion_px} px: {rough:?}");
+        }
     }
 }
