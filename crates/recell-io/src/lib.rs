@@ -9,4 +9,5 @@ pub mod gantt;
 pub mod plot;
 pub mod recording;
 pub mod report;
+pub mod rosbag;
 pub mod table;

@@ -1,17 +1,28 @@
-//! MCAP recordings of runs, with Foxglove schemas in JSON encoding so that
-//! Foxglove (and other MCAP viewers) open them as they are, and a reader that
-//! gives the messages back for rebuilding reports.
+//! MCAP recordings of runs, in one of two forms, and a reader that gives the
+//! messages back for rebuilding reports:
+//!
+//! - **ROS 2** ([`Recorder::create_ros2`], [`Recorder::create_bag`]): as
+//!   rosbag2 writes MCAP: the `ros2` profile, `ros2msg` schemas (the
+//!   complete `.msg` text, [`recell_msgs::MsgDefinition::ros2msg`]), `cdr`
+//!   messages (the 4-byte encapsulation header `00 01 00 00`, little-endian
+//!   CDR), each channel's `offered_qos_profiles`; a bag directory also gets
+//!   rosbag2's `metadata.yaml` (version 9, [`crate::rosbag`]). JSON values
+//!   go in as `std_msgs/msg/String` holding the JSON text.
+//! - **Foxglove JSON** ([`Recorder::create`]): Foxglove schemas in JSON
+//!   encoding and schema-less JSON channels.
 
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
 use std::io::{BufWriter, Seek, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
+use recell_msgs::{RosDefinition, StringMessage};
 use serde::Serialize;
 use serde_json::Value;
 use thiserror::Error;
 
 use crate::foxglove::{FoxgloveSchema, Timestamp};
+use crate::rosbag::{Qos, TopicSummary};
 
 /// A recording could not be written or read.
 #[derive(Debug, Error)]
@@ -44,85 +55,248 @@ pub enum RecordingError {
         /// Cause.
         source: serde_json::Error,
     },
+    /// A message could not be encoded as CDR.
+    #[error("CDR on topic {topic}: {reason}")]
+    Cdr {
+        /// Topic of the message.
+        topic: String,
+        /// Cause.
+        reason: String,
+    },
+    /// A message of the other form than the recording's (a Foxglove JSON
+    /// message in a ROS 2 recording, a CDR message in a JSON one).
+    #[error("topic {topic}: {reason}")]
+    Form {
+        /// Topic of the message.
+        topic: String,
+        /// What does not fit.
+        reason: String,
+    },
 }
 
-/// Writes an MCAP file: one channel per topic, JSON-encoded messages.
+/// Which form a recording is written in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RecordingForm {
+    /// ROS 2 messages in CDR, as rosbag2 writes them.
+    Ros2,
+    /// Foxglove schemas and plain values in JSON.
+    FoxgloveJson,
+}
+
+/// Writes an MCAP file: one channel per topic.
 pub struct Recorder<W: Write + Seek> {
     writer: mcap::Writer<W>,
+    form: RecordingForm,
     channels: HashMap<String, u16>,
+    topics: Vec<TopicSummary>,
+    topic_of_channel: HashMap<u16, usize>,
     sequence: u32,
     buffer: Vec<u8>,
+    bag: Option<(PathBuf, String)>,
 }
 
 impl Recorder<BufWriter<File>> {
-    /// Creates (or truncates) `path` and writes the MCAP header.
+    /// Creates (or truncates) `path` and writes the MCAP header: a
+    /// Foxglove JSON recording.
     pub fn create(path: &Path) -> Result<Self, RecordingError> {
+        Self::open(path, RecordingForm::FoxgloveJson)
+    }
+
+    /// Creates (or truncates) `path` as a ROS 2 MCAP file (no bag directory
+    /// around it).
+    pub fn create_ros2(path: &Path) -> Result<Self, RecordingError> {
+        Self::open(path, RecordingForm::Ros2)
+    }
+
+    /// Creates the bag directory `dir` (it must not hold a bag already) with
+    /// its MCAP file `<name>_0.mcap`; [`Recorder::finish`] writes its
+    /// `metadata.yaml`.
+    pub fn create_bag(dir: &Path) -> Result<Self, RecordingError> {
+        let io = |source| RecordingError::Io { path: dir.display().to_string(), source };
+        if dir.join("metadata.yaml").exists() {
+            return Err(io(std::io::Error::new(
+                std::io::ErrorKind::AlreadyExists,
+                "holds a bag already (metadata.yaml); remove it or record elsewhere",
+            )));
+        }
+        std::fs::create_dir_all(dir).map_err(io)?;
+        let name = dir.file_name().and_then(|n| n.to_str()).filter(|n| !n.is_empty()).unwrap_or("recording");
+        let file = format!("{name}_0.mcap");
+        let mut recorder = Self::open(&dir.join(&file), RecordingForm::Ros2)?;
+        recorder.bag = Some((dir.to_path_buf(), file));
+        Ok(recorder)
+    }
+
+    fn open(path: &Path, form: RecordingForm) -> Result<Self, RecordingError> {
         let file =
             File::create(path).map_err(|source| RecordingError::Io { path: path.display().to_string(), source })?;
-        Self::new(BufWriter::new(file))
+        Self::with_form(BufWriter::new(file), form)
     }
 }
 
 impl<W: Write + Seek> Recorder<W> {
-    /// A recorder writing to any seekable sink.
+    /// A Foxglove JSON recorder writing to any seekable sink.
     pub fn new(sink: W) -> Result<Self, RecordingError> {
-        let writer = mcap::WriteOptions::new().profile("").create(sink)?;
-        Ok(Self { writer, channels: HashMap::new(), sequence: 0, buffer: Vec::with_capacity(4096) })
+        Self::with_form(sink, RecordingForm::FoxgloveJson)
     }
 
-    fn channel(&mut self, topic: &str, schema_name: &str, schema: Option<Value>) -> Result<u16, RecordingError> {
+    /// A recorder of the given form writing to any seekable sink.
+    pub fn with_form(sink: W, form: RecordingForm) -> Result<Self, RecordingError> {
+        let profile = match form {
+            RecordingForm::Ros2 => "ros2",
+            RecordingForm::FoxgloveJson => "",
+        };
+        let writer = mcap::WriteOptions::new().profile(profile).create(sink)?;
+        Ok(Self {
+            writer,
+            form,
+            channels: HashMap::new(),
+            topics: Vec::new(),
+            topic_of_channel: HashMap::new(),
+            sequence: 0,
+            buffer: Vec::with_capacity(4096),
+            bag: None,
+        })
+    }
+
+    /// The recording's form.
+    pub fn form(&self) -> RecordingForm {
+        self.form
+    }
+
+    fn channel(
+        &mut self,
+        topic: &str,
+        schema: Option<(&str, &str, &[u8])>,
+        encoding: &str,
+        qos: Option<Qos>,
+    ) -> Result<u16, RecordingError> {
         if let Some(&id) = self.channels.get(topic) {
             return Ok(id);
         }
         let schema_id = match schema {
-            Some(s) => {
-                let bytes =
-                    serde_json::to_vec(&s).map_err(|source| RecordingError::Json { topic: topic.into(), source })?;
-                self.writer.add_schema(schema_name, "jsonschema", &bytes)?
-            }
+            Some((name, schema_encoding, data)) => self.writer.add_schema(name, schema_encoding, data)?,
             None => 0,
         };
-        let id = self.writer.add_channel(schema_id, topic, "json", &BTreeMap::new())?;
+        let mut metadata = BTreeMap::new();
+        if let Some(q) = qos {
+            metadata.insert("offered_qos_profiles".to_string(), crate::rosbag::qos_yaml(&[q]));
+        }
+        let id = self.writer.add_channel(schema_id, topic, encoding, &metadata)?;
         self.channels.insert(topic.to_string(), id);
+        self.topic_of_channel.insert(id, self.topics.len());
+        self.topics.push(TopicSummary {
+            name: topic.to_string(),
+            type_name: schema.map(|s| s.0.to_string()).unwrap_or_default(),
+            encoding: encoding.to_string(),
+            qos: qos.unwrap_or(Qos::DEFAULT),
+            message_count: 0,
+            first_ns: u64::MAX,
+            last_ns: 0,
+        });
         Ok(id)
     }
 
-    fn write_json(
-        &mut self,
-        channel_id: u16,
-        topic: &str,
-        t_s: f64,
-        value: &impl Serialize,
-    ) -> Result<(), RecordingError> {
-        self.buffer.clear();
-        serde_json::to_writer(&mut self.buffer, value)
-            .map_err(|source| RecordingError::Json { topic: topic.into(), source })?;
+    fn write_buffer(&mut self, channel_id: u16, t_s: f64) -> Result<(), RecordingError> {
         let time = Timestamp::from_secs(t_s).nanos();
         self.sequence = self.sequence.wrapping_add(1);
         let header =
             mcap::records::MessageHeader { channel_id, sequence: self.sequence, log_time: time, publish_time: time };
         self.writer.write_to_known_channel(&header, &self.buffer)?;
+        if let Some(t) = self.topic_of_channel.get(&channel_id).and_then(|&k| self.topics.get_mut(k)) {
+            t.message_count += 1;
+            t.first_ns = t.first_ns.min(time);
+            t.last_ns = t.last_ns.max(time);
+        }
         Ok(())
     }
 
+    fn write_json(&mut self, channel_id: u16, topic: &str, t_s: f64, value: &impl Serialize) -> Result<(), RecordingError> {
+        self.buffer.clear();
+        serde_json::to_writer(&mut self.buffer, value)
+            .map_err(|source| RecordingError::Json { topic: topic.into(), source })?;
+        self.write_buffer(channel_id, t_s)
+    }
+
+    /// Records a ROS 2 message on `topic` at time `t_s` seconds, offered
+    /// with `qos` (what a player republishes it with). Only in a ROS 2
+    /// recording.
+    pub fn ros<M: RosDefinition + Serialize>(
+        &mut self,
+        topic: &str,
+        t_s: f64,
+        message: &M,
+        qos: Qos,
+    ) -> Result<(), RecordingError> {
+        if self.form != RecordingForm::Ros2 {
+            return Err(RecordingError::Form {
+                topic: topic.into(),
+                reason: format!("a ROS 2 message ({}) in a Foxglove JSON recording", M::type_name()),
+            });
+        }
+        let id = match self.channels.get(topic) {
+            Some(&id) => id,
+            None => {
+                let schema = M::DEFINITION.ros2msg();
+                self.channel(topic, Some((&M::type_name(), "ros2msg", schema.as_bytes())), "cdr", Some(qos))?
+            }
+        };
+        self.buffer.clear();
+        self.buffer.extend_from_slice(&crate::rosbag::CDR_LE_HEADER);
+        let body = cdr_encoding::to_vec::<M, byteorder::LittleEndian>(message)
+            .map_err(|e| RecordingError::Cdr { topic: topic.into(), reason: e.to_string() })?;
+        self.buffer.extend_from_slice(&body);
+        self.write_buffer(id, t_s)
+    }
+
     /// Records a Foxglove message (scene update, transforms, pose) on `topic`
-    /// at simulation time `t_s` seconds.
+    /// at simulation time `t_s` seconds. Only in a Foxglove JSON recording.
     pub fn foxglove<M: FoxgloveSchema>(&mut self, topic: &str, t_s: f64, message: &M) -> Result<(), RecordingError> {
-        let id = self.channel(topic, M::NAME, Some(M::json_schema()))?;
+        if self.form != RecordingForm::FoxgloveJson {
+            return Err(RecordingError::Form {
+                topic: topic.into(),
+                reason: format!("a Foxglove JSON message ({}) in a ROS 2 recording", M::NAME),
+            });
+        }
+        let id = match self.channels.get(topic) {
+            Some(&id) => id,
+            None => {
+                let schema = serde_json::to_vec(&M::json_schema())
+                    .map_err(|source| RecordingError::Json { topic: topic.into(), source })?;
+                self.channel(topic, Some((M::NAME, "jsonschema", &schema)), "json", None)?
+            }
+        };
         self.write_json(id, topic, t_s, message)
     }
 
     /// Records any serialisable value as JSON on `topic` (plot channels,
-    /// decisions, settings). Viewers plot its numeric fields.
+    /// decisions, settings): a schema-less JSON channel in a Foxglove JSON
+    /// recording, a `std_msgs/msg/String` holding the JSON text in a ROS 2
+    /// one.
     pub fn json(&mut self, topic: &str, t_s: f64, value: &impl Serialize) -> Result<(), RecordingError> {
-        let id = self.channel(topic, "", None)?;
-        self.write_json(id, topic, t_s, value)
+        match self.form {
+            RecordingForm::FoxgloveJson => {
+                let id = self.channel(topic, None, "json", None)?;
+                self.write_json(id, topic, t_s, value)
+            }
+            RecordingForm::Ros2 => {
+                let data = serde_json::to_string(value)
+                    .map_err(|source| RecordingError::Json { topic: topic.into(), source })?;
+                self.ros(topic, t_s, &StringMessage { data }, Qos::DEFAULT)
+            }
+        }
     }
 
-    /// Writes the summary and footer; the file is complete after this.
-    pub fn finish(mut self) -> Result<(), RecordingError> {
+    /// Writes the summary and footer (and a bag directory's
+    /// `metadata.yaml`); the recording is complete after this. Returns
+    /// what each topic holds.
+    pub fn finish(mut self) -> Result<Vec<TopicSummary>, RecordingError> {
         self.writer.finish()?;
-        Ok(())
+        drop(self.writer);
+        if let Some((dir, file)) = &self.bag {
+            crate::rosbag::write_metadata(dir, file, &self.topics)?;
+        }
+        Ok(self.topics)
     }
 }
 
@@ -135,8 +309,24 @@ pub struct RecordedMessage {
     pub schema: String,
     /// Log time in seconds.
     pub t_s: f64,
-    /// The decoded JSON message.
+    /// The message encoding: `json` or `cdr`.
+    pub encoding: String,
+    /// The decoded JSON message: a JSON channel's message, or the JSON text
+    /// of a `std_msgs/msg/String` (its text as a JSON string when it is not
+    /// JSON); null for other CDR messages.
     pub value: Value,
+    /// A CDR message as recorded (encapsulation header included); empty
+    /// for JSON.
+    pub data: Vec<u8>,
+}
+
+impl RecordedMessage {
+    /// Decodes a CDR message as `M` (None when it is JSON, of another
+    /// endianness than little, or does not decode as `M`).
+    pub fn decode<M: serde::de::DeserializeOwned>(&self) -> Option<M> {
+        let body = self.data.strip_prefix(&crate::rosbag::CDR_LE_HEADER)?;
+        cdr_encoding::from_bytes::<M, byteorder::LittleEndian>(body).ok().map(|(m, _)| m)
+    }
 }
 
 /// Reads every message of a recording, in file order, up to the last whole
@@ -156,10 +346,25 @@ pub struct Recording {
     pub truncated: Option<String>,
 }
 
-/// Reads a recording, tolerating a file that ends mid-record.
+/// Reads a recording, tolerating a file that ends mid-record. `path` is an
+/// MCAP file or a bag directory (its MCAP files in name order, which is
+/// rosbag2's split order for fewer than ten files).
 pub fn read_recording_checked(path: &Path) -> Result<Recording, RecordingError> {
-    let bytes =
-        std::fs::read(path).map_err(|source| RecordingError::Io { path: path.display().to_string(), source })?;
+    let io = |source| RecordingError::Io { path: path.display().to_string(), source };
+    if path.is_dir() {
+        let files = crate::rosbag::bag_files(path)?;
+        let mut all = Recording { messages: Vec::new(), truncated: None };
+        for file in files {
+            let bytes = std::fs::read(&file).map_err(|source| RecordingError::Io { path: file.display().to_string(), source })?;
+            let r = parse_recording(&bytes, &file.display().to_string())?;
+            all.messages.extend(r.messages);
+            if all.truncated.is_none() {
+                all.truncated = r.truncated.map(|t| format!("{}: {t}", file.display()));
+            }
+        }
+        return Ok(all);
+    }
+    let bytes = std::fs::read(path).map_err(io)?;
     parse_recording(&bytes, &path.display().to_string())
 }
 
@@ -190,18 +395,24 @@ pub fn parse_recording(bytes: &[u8], name: &str) -> Result<Recording, RecordingE
             }
             Ok(MessageReadEvent::Message(m)) => {
                 let topic = m.channel.topic.clone();
-                let value = serde_json::from_slice(&m.data).map_err(|e| {
-                    fail(format!(
-                        "message {} on {topic} at {:.3} s: not JSON: {e}",
-                        out.len(),
-                        m.log_time as f64 * 1e-9
-                    ))
-                })?;
+                let schema = m.channel.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default();
+                let at = |why: String| fail(format!("message {} on {topic} at {:.3} s: {why}", out.len(), m.log_time as f64 * 1e-9));
+                let (value, data) = match m.channel.message_encoding.as_str() {
+                    "cdr" if schema == "std_msgs/msg/String" => {
+                        let text = cdr_string(&m.data).ok_or_else(|| at("not a CDR std_msgs/msg/String".into()))?;
+                        let value = serde_json::from_str(&text).unwrap_or(Value::String(text));
+                        (value, m.data.into_owned())
+                    }
+                    "cdr" => (Value::Null, m.data.into_owned()),
+                    _ => (serde_json::from_slice(&m.data).map_err(|e| at(format!("not JSON: {e}")))?, Vec::new()),
+                };
                 out.push(RecordedMessage {
                     topic,
-                    schema: m.channel.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default(),
+                    schema,
                     t_s: m.log_time as f64 * 1e-9,
+                    encoding: m.channel.message_encoding.clone(),
                     value,
+                    data,
                 });
             }
             Err(mcap::McapError::UnexpectedEof) => {
@@ -225,10 +436,21 @@ pub fn parse_recording(bytes: &[u8], name: &str) -> Result<Recording, RecordingE
     Ok(Recording { messages: out, truncated })
 }
 
+/// The text of a CDR `std_msgs/msg/String` (encapsulation header, u32
+/// length including the terminating NUL, the bytes, the NUL), or None.
+fn cdr_string(data: &[u8]) -> Option<String> {
+    let body = data.strip_prefix(&crate::rosbag::CDR_LE_HEADER)?;
+    let len = u32::from_le_bytes(body.get(..4)?.try_into().ok()?) as usize;
+    let bytes = body.get(4..4usize.checked_add(len)?)?;
+    let text = bytes.strip_suffix(&[0]).unwrap_or(bytes);
+    String::from_utf8(text.to_vec()).ok()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::foxglove::*;
+    use crate::rosbag::Qos;
 
     #[test]
     fn round_trip_through_an_mcap_file() {
@@ -267,6 +489,52 @@ mod tests {
         let metric = msgs.iter().rfind(|m| m.topic == "/metrics").unwrap();
         assert!((metric.value["clearance_m"].as_f64().unwrap() - 0.1).abs() < 1e-12);
         std::fs::remove_file(&path).ok();
+    }
+
+    #[test]
+    fn a_ros2_bag_round_trips_cdr_messages_and_json_as_strings() {
+        use recell_msgs::{Header, TFMessage, Time, Transform, TransformStamped, Vector3 as V3};
+        let dir = std::env::temp_dir().join(format!("recell-bag-{}", std::process::id()));
+        std::fs::remove_dir_all(&dir).ok();
+        let mut rec = Recorder::create_bag(&dir).unwrap();
+        for k in 0..5 {
+            let t = k as f64 * 0.5;
+            let tf = TFMessage {
+                transforms: vec![TransformStamped {
+                    header: Header { stamp: Time::from_secs(t), frame_id: "world".into() },
+                    child_frame_id: "base_link".into(),
+                    transform: Transform { translation: V3 { x: t, y: 0.0, z: 0.0 }, ..Default::default() },
+                }],
+            };
+            rec.ros("/tf", t, &tf, Qos::DEFAULT).unwrap();
+            rec.json("/cell/sample", t, &serde_json::json!({"t_s": t})).unwrap();
+        }
+        // The other form is refused, naming the topic.
+        let e = rec.foxglove("/scene", 0.0, &SceneUpdate::default()).unwrap_err().to_string();
+        assert!(e.contains("/scene"), "{e}");
+        let topics = rec.finish().unwrap();
+        assert_eq!(topics.iter().map(|t| t.message_count).sum::<u64>(), 10);
+        let yaml = std::fs::read_to_string(dir.join("metadata.yaml")).unwrap();
+        let file = format!("{}_0.mcap", dir.file_name().unwrap().to_str().unwrap());
+        assert!(yaml.contains(&file) && yaml.contains("message_count: 10"), "{yaml}");
+        let bytes = std::fs::read(dir.join(&file)).unwrap();
+        // The header's profile is `ros2`.
+        assert_eq!(&bytes[17..21], &4u32.to_le_bytes());
+        assert_eq!(&bytes[21..25], b"ros2");
+        let msgs = read_recording(&dir).unwrap();
+        assert_eq!(msgs.len(), 10);
+        let tf: Vec<_> = msgs.iter().filter(|m| m.topic == "/tf").collect();
+        assert_eq!(tf[3].schema, "tf2_msgs/msg/TFMessage");
+        assert_eq!(&tf[3].data[..4], &[0, 1, 0, 0]);
+        let back: TFMessage = tf[3].decode().unwrap();
+        assert_eq!(back.transforms[0].transform.translation.x, 1.5);
+        assert_eq!(back.transforms[0].child_frame_id, "base_link");
+        let sample = msgs.iter().rfind(|m| m.topic == "/cell/sample").unwrap();
+        assert_eq!(sample.schema, "std_msgs/msg/String");
+        assert_eq!(sample.value["t_s"], 2.0);
+        // A second bag in the same directory is refused.
+        assert!(Recorder::create_bag(&dir).is_err());
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     fn small_recording(messages: usize) -> Vec<u8> {

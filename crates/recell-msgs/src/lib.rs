@@ -12,6 +12,9 @@ use serde::de::{SeqAccess, Visitor};
 use serde::ser::SerializeTuple;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
+pub mod definitions;
+pub use definitions::MsgDefinition;
+
 /// `builtin_interfaces/Time`.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Time {
@@ -629,9 +632,68 @@ ros_message!(
     DiagnosticArray => "diagnostic_msgs" / "DiagnosticArray",
 );
 
+/// A message type with its `.msg` definition: what a recorder writes as
+/// the channel's `ros2msg` schema ([`MsgDefinition::ros2msg`]).
+pub trait RosDefinition: RosMessage {
+    /// The type's definition, with the types it uses.
+    const DEFINITION: &'static MsgDefinition;
+}
+
+macro_rules! ros_definition {
+    ($($t:ty => $def:ident),* $(,)?) => {
+        $(
+            impl RosDefinition for $t {
+                const DEFINITION: &'static MsgDefinition = &definitions::$def;
+            }
+        )*
+    };
+}
+
+ros_definition!(
+    Clock => CLOCK,
+    PoseWithCovarianceStamped => POSE_WITH_COVARIANCE_STAMPED,
+    PoseArray => POSE_ARRAY,
+    Twist => TWIST,
+    TwistStamped => TWIST_STAMPED,
+    TransformStamped => TRANSFORM_STAMPED,
+    JointState => JOINT_STATE,
+    Image => IMAGE,
+    CompressedImage => COMPRESSED_IMAGE,
+    CameraInfo => CAMERA_INFO,
+    Float64MultiArray => FLOAT64_MULTI_ARRAY,
+    StringMessage => STRING,
+    TFMessage => TF_MESSAGE,
+    Marker => MARKER,
+    MarkerArray => MARKER_ARRAY,
+    DiagnosticArray => DIAGNOSTIC_ARRAY,
+);
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_definition_names_the_type_it_belongs_to() {
+        fn same<T: RosDefinition>() {
+            assert_eq!(T::DEFINITION.type_name(), T::type_name());
+        }
+        same::<Clock>();
+        same::<PoseWithCovarianceStamped>();
+        same::<PoseArray>();
+        same::<Twist>();
+        same::<TwistStamped>();
+        same::<TransformStamped>();
+        same::<JointState>();
+        same::<Image>();
+        same::<CompressedImage>();
+        same::<CameraInfo>();
+        same::<Float64MultiArray>();
+        same::<StringMessage>();
+        same::<TFMessage>();
+        same::<Marker>();
+        same::<MarkerArray>();
+        same::<DiagnosticArray>();
+    }
 
     #[test]
     fn yaw_of_a_quaternion() {
