@@ -5,7 +5,8 @@
 //! world ([`sim_world`], with the simulated operator of [`operator`]) and
 //! the in-process simulation driver with faults ([`run`]); whole-cell
 //! sweeps ([`sweep`]); and the log that becomes an MCAP recording and an
-//! HTML report ([`log`]). The types they share are in [`types`], the errors
+//! HTML report ([`log`]); the cell's state as the ROS 2 messages ROS tools
+//! show ([`ros_outputs`]). The types they share are in [`types`], the errors
 //! in [`error`].
 
 #![warn(missing_docs)]
@@ -17,6 +18,7 @@ pub mod localise;
 pub mod log;
 pub mod operator;
 pub mod replan;
+pub mod ros_outputs;
 pub mod run;
 pub mod runtime;
 pub mod sim_world;

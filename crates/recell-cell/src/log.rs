@@ -1,9 +1,17 @@
 //! What a cell run leaves behind: the [`CellLog`] (samples, events, tasks,
 //! detections, metrics, the static scene and the settings), written to an
-//! MCAP recording with Foxglove schemas and JSON channels, read back from
-//! one, and turned into the self-contained HTML report. The report is built
-//! from the log alone, so a report rebuilt from a recording equals the one
-//! written by the run.
+//! MCAP recording, read back from one, and turned into the self-contained
+//! HTML report. The report is built from the log alone, so a report rebuilt
+//! from a recording equals the one written by the run.
+//!
+//! A recording is ROS 2 by default ([`RecordingForm::Ros2`]: a rosbag2 bag
+//! directory, or one MCAP file when the path ends in `.mcap`): `/tf_static`,
+//! `/tf`, `/diagnostics` and `/recell/safety_markers` from
+//! [`crate::ros_outputs`], and the log's channels (`/cell/sample`,
+//! `/cell/event`, …, [`topics`]) as `std_msgs/msg/String` holding JSON. The
+//! older Foxglove JSON form ([`RecordingForm::FoxgloveJson`]) has Foxglove
+//! scene, transform and pose channels and the same log channels as JSON.
+//! [`CellLog::from_recording`] reads both.
 
 use std::path::Path;
 
@@ -11,8 +19,11 @@ use recell_io::foxglove::{
     Color, CylinderPrimitive, FrameTransform, FrameTransforms, Pose, PoseInFrame, Quaternion, SceneEntity, SceneUpdate,
     SpherePrimitive, Timestamp, Vector3,
 };
+pub use recell_io::recording::RecordingForm;
 use recell_io::recording::{Recorder, RecordingError, read_recording_checked};
 use recell_io::report::{Frame, GanttBar, Polyline, RunReport, TimePlot};
+use recell_io::rosbag::Qos;
+use recell_msgs::TFMessage;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
@@ -145,8 +156,15 @@ fn scene_update(t_s: f64, s: &Scene3d) -> SceneUpdate {
 pub mod topics {
     /// Foxglove scene: robot spheres, base, operator capsules.
     pub const SCENE: &str = "/cell/scene";
-    /// Foxglove transforms world → base.
+    /// Transforms: world → base (Foxglove JSON); the robot's and the
+    /// operator's frames (ROS 2, `tf2_msgs/msg/TFMessage`).
     pub const TF: &str = "/tf";
+    /// The fixed frames (ROS 2, transient local).
+    pub const TF_STATIC: &str = "/tf_static";
+    /// The supervisors' state (ROS 2, `diagnostic_msgs/msg/DiagnosticArray`).
+    pub const DIAGNOSTICS: &str = "/diagnostics";
+    /// The safety markers (ROS 2, `visualization_msgs/msg/MarkerArray`).
+    pub const SAFETY_MARKERS: &str = "/recell/safety_markers";
     /// Foxglove pose of the base.
     pub const BASE_POSE: &str = "/robot/pose";
     /// JSON samples ([`super::CellSample`]), also the plots' source.
@@ -167,20 +185,31 @@ pub mod topics {
     pub const METRICS: &str = "/cell/metrics";
 }
 
-/// Writes a run to an MCAP file as it goes.
+/// Writes a run to an MCAP recording as it goes.
 pub struct CellRecorder {
     recorder: Recorder<std::io::BufWriter<std::fs::File>>,
 }
 
 impl CellRecorder {
-    /// Creates the file and writes the settings, the static scene and the plan.
+    /// Creates the recording and writes the settings, the static scene, the
+    /// plan and (ROS 2) the fixed frames. In the ROS 2 form a `path` ending
+    /// in `.mcap` is one MCAP file, any other a bag directory.
     pub fn create(
         path: &Path,
+        form: RecordingForm,
         settings: &Value,
         scene: &[Polyline],
         planned: &[TaskRecord],
+        tf_static: &TFMessage,
     ) -> Result<Self, RecordingError> {
-        let mut recorder = Recorder::create(path)?;
+        let mut recorder = match form {
+            RecordingForm::FoxgloveJson => Recorder::create(path)?,
+            RecordingForm::Ros2 if path.extension().is_some_and(|e| e == "mcap") => Recorder::create_ros2(path)?,
+            RecordingForm::Ros2 => Recorder::create_bag(path)?,
+        };
+        if form == RecordingForm::Ros2 {
+            recorder.ros(topics::TF_STATIC, 0.0, tf_static, Qos::LATCHED)?;
+        }
         recorder.json(topics::SETTINGS, 0.0, settings)?;
         recorder.json(topics::STATIC_SCENE, 0.0, &scene)?;
         for p in planned {
@@ -189,7 +218,28 @@ impl CellRecorder {
         Ok(Self { recorder })
     }
 
-    /// A sample, with its 3-D scene when given.
+    /// The recording's form.
+    pub fn form(&self) -> RecordingForm {
+        self.recorder.form()
+    }
+
+    /// A sample, with the ROS 2 outputs of its state (ROS 2 form) when given.
+    pub fn sample_ros(
+        &mut self,
+        s: &CellSample,
+        outputs: Option<&crate::ros_outputs::RosOutputs>,
+    ) -> Result<(), RecordingError> {
+        let r = &mut self.recorder;
+        r.json(topics::SAMPLE, s.t_s, s)?;
+        if let Some(o) = outputs {
+            r.ros(topics::TF, s.t_s, &o.tf, Qos::DEFAULT)?;
+            r.ros(topics::DIAGNOSTICS, s.t_s, &o.diagnostics, Qos::DEFAULT)?;
+            r.ros(topics::SAFETY_MARKERS, s.t_s, &o.markers, Qos::DEFAULT)?;
+        }
+        Ok(())
+    }
+
+    /// A sample, with its 3-D scene (Foxglove JSON form) when given.
     pub fn sample(&mut self, s: &CellSample, scene: Option<&Scene3d>) -> Result<(), RecordingError> {
         let r = &mut self.recorder;
         r.json(topics::SAMPLE, s.t_s, s)?;
@@ -234,7 +284,7 @@ impl CellRecorder {
     /// The metrics, then closes the file.
     pub fn finish(mut self, metrics: &CellMetrics) -> Result<(), RecordingError> {
         self.recorder.json(topics::METRICS, metrics.sim_time_s, metrics)?;
-        self.recorder.finish()
+        self.recorder.finish().map(|_| ())
     }
 }
 
@@ -264,7 +314,8 @@ pub enum ReplayError {
 }
 
 impl CellLog {
-    /// Reads a cell log back from a recording. Messages on other topics are ignored.
+    /// Reads a cell log back from a recording (an MCAP file or a bag
+    /// directory, in either form). Messages on other topics are ignored.
     pub fn from_recording(path: &Path) -> Result<CellLog, ReplayError> {
         let recording = read_recording_checked(path)?;
         let messages = recording.messages;

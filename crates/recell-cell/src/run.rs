@@ -15,7 +15,7 @@ use serde_json::json;
 
 use crate::cell::{Cell, GazeSection};
 use crate::error::RunError;
-use crate::log::{CellRecorder, TaskRecord};
+use crate::log::{CellRecorder, RecordingForm, TaskRecord};
 use crate::replan::PlanReply;
 use crate::runtime::{CellRun, CellRuntime, OperatorInterface, RuntimeOptions};
 use crate::sim_world::SimWorld;
@@ -206,19 +206,20 @@ pub fn static_scene(cell: &Cell) -> Vec<Polyline> {
 
 /// Runs the cell with `schedule` (from [`plan`]) in process: the world and
 /// the runtime tick by tick, a plan the runtime asks for solved at once and
-/// handed back on the next tick. Writes the recording to `recording` when
-/// given. The run ends when every task is done or at the cell's
+/// handed back on the next tick. Writes the recording to `recording` (path
+/// and form) when given. The run ends when every task is done or at the cell's
 /// `sim.max_time_s`.
 pub fn simulate(
     cell: &Cell,
     schedule: &Schedule,
     options: &SimOptions,
-    recording: Option<&Path>,
+    recording: Option<(&Path, RecordingForm)>,
 ) -> Result<CellRun, RunError> {
     let mut runtime = CellRuntime::new(cell, schedule, runtime_options(cell, options))?;
-    if let Some(path) = recording {
+    if let Some((path, form)) = recording {
         let log = runtime.log();
-        runtime.record_to(CellRecorder::create(path, &log.settings, &log.scene, &log.planned)?);
+        let tf_static = crate::ros_outputs::tf_static(cell, 0.0);
+        runtime.record_to(CellRecorder::create(path, form, &log.settings, &log.scene, &log.planned, &tf_static)?);
     }
     let mut world = SimWorld::new(cell, options)?;
     let max_ticks = (cell.file.sim.max_time_s / world.dt_s()).ceil() as u64;

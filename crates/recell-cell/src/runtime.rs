@@ -39,8 +39,9 @@ use crate::executive::{
     Dispatcher, HumanByPlan, HumanByReports, Perception, RobotAgent, RobotPhase, TaskState, base_operator_distance,
 };
 use crate::localise::localise_in_image;
-use crate::log::{CellLog, CellRecorder, Scene3d, operator_midpoints, top_view};
+use crate::log::{CellLog, CellRecorder, RecordingForm, Scene3d, operator_midpoints, top_view};
 use crate::replan::{PlanReply, PlanRequest, Replanner};
+use crate::ros_outputs::{CellState, RosOutputs};
 use crate::types::{
     CellMetrics, CellSample, DetectionRecord, Event, EventKind, NEAR_MISS_M, ReplanCause, verdict_name,
 };
@@ -337,6 +338,14 @@ pub struct CellRuntime<'c> {
     record_error: Option<recell_io::recording::RecordingError>,
     inputs: Option<Vec<InputRecord>>,
     new_events: usize,
+    // The state the ROS outputs are built from (`state`), as of the last measure.
+    view_pose: Option<Pose2>,
+    view_operator: OperatorCapsules,
+    last_separation_m: f64,
+    last_repulsion: f64,
+    last_stop: Option<Event>,
+    stale_inputs: Option<String>,
+    max_operator_age_s: f64,
 }
 
 impl<'c> CellRuntime<'c> {
@@ -400,6 +409,13 @@ impl<'c> CellRuntime<'c> {
             record_error: None,
             inputs: options.keep_inputs.then(Vec::new),
             new_events: 0,
+            view_pose: None,
+            view_operator: OperatorCapsules::none(f64::NEG_INFINITY),
+            last_separation_m: f64::INFINITY,
+            last_repulsion: 0.0,
+            last_stop: None,
+            stale_inputs: None,
+            max_operator_age_s: f.safety.supervisor.max_operator_age_s,
         })
     }
 
@@ -407,6 +423,34 @@ impl<'c> CellRuntime<'c> {
     /// scene and plan written: [`CellRecorder::create`]).
     pub fn record_to(&mut self, recorder: CellRecorder) {
         self.recorder = Some(recorder);
+    }
+
+    /// The cell's state now, for the ROS 2 outputs
+    /// ([`crate::ros_outputs::RosOutputs::of`]): the base, arm and operator
+    /// as the last tick measured them (the truth in simulation), and the
+    /// supervisors' state.
+    pub fn state(&self) -> CellState<'_> {
+        let t_s = self.last_t_s.unwrap_or(0.0);
+        CellState {
+            t_s,
+            base_pose: self.view_pose,
+            base_radius_m: self.base_radius_m,
+            arm: self.have_q.then_some(&self.data),
+            arm_joints: self.agent.chain().joint_count(),
+            base_from_arm: self.cell.base_from_arm(),
+            spheres: if self.view_pose.is_some() { &self.placed } else { &[] },
+            operator: &self.view_operator,
+            verdict: self.last_verdict,
+            protective_m: self.last_protective_m,
+            separation_m: self.last_separation_m,
+            repulsion_ratio: self.last_repulsion,
+            last_stop: self.last_stop.as_ref(),
+            stale_inputs: self.stale_inputs.as_deref(),
+            operator_age_s: t_s - self.sensed.time_s,
+            max_operator_age_s: self.max_operator_age_s,
+            last_localisation: self.log.detections.last().map(|d| (d.inliers, d.rms_px, d.task.as_str())),
+            status: format!("{}; {}", self.agent.status(), self.operator_status()),
+        }
     }
 
     /// The log so far (settings, scene and plan to put in a recording).
@@ -484,6 +528,7 @@ impl<'c> CellRuntime<'c> {
             EventKind::TaskError { .. } | EventKind::ArmError { .. } => {
                 self.replanner.request(ReplanCause::RobotTaskFailed);
             }
+            EventKind::ProtectiveStop { .. } => self.last_stop = Some(e.clone()),
             _ => {}
         }
         if let Some(r) = self.recorder.as_mut()
@@ -536,8 +581,11 @@ impl<'c> CellRuntime<'c> {
                 if joints.is_none() {
                     missing.push("joint states");
                 }
-                EventKind::InputsStale { inputs: missing.join(" and ") }
+                let inputs = missing.join(" and ");
+                self.stale_inputs = Some(inputs.clone());
+                EventKind::InputsStale { inputs }
             } else {
+                self.stale_inputs = None;
                 EventKind::InputsFresh
             };
             let task = self.agent.current_task();
@@ -802,6 +850,10 @@ impl<'c> CellRuntime<'c> {
         };
         let base_sep = base_operator_distance(&pose, self.base_radius_m, operator);
         let separation = arm_sep.min(base_sep);
+        self.view_pose = Some(pose);
+        self.view_operator = *operator;
+        self.last_separation_m = separation;
+        self.last_repulsion = repulsion;
         let m = &mut self.metrics;
         m.min_separation_m = m.min_separation_m.min(separation);
         let contact = separation <= 0.0;
@@ -852,7 +904,15 @@ impl<'c> CellRuntime<'c> {
             repulsion_ratio: repulsion,
             status: format!("{}; {}", self.agent.status(), self.operator_status()),
         };
-        if let Some(r) = self.recorder.as_mut() {
+        let form = self.recorder.as_ref().map(|r| r.form());
+        if form == Some(RecordingForm::Ros2) {
+            let outputs = on_schedule.then(|| RosOutputs::of(&self.state()));
+            if let Some(r) = self.recorder.as_mut()
+                && let Err(err) = r.sample_ros(&sample, outputs.as_ref())
+            {
+                self.record_error.get_or_insert(err);
+            }
+        } else if let Some(r) = self.recorder.as_mut() {
             let scene = on_schedule.then(|| Scene3d {
                 spheres: self.placed.iter().map(|s| [s.center.x, s.center.y, s.center.z, s.radius]).collect(),
                 capsules: operator

@@ -5,7 +5,7 @@
 use std::collections::HashMap;
 
 use recell_cell::cell::{BUNDLED_CELL, Cell, CellError};
-use recell_cell::log::{CellLog, TaskRecord};
+use recell_cell::log::{CellLog, RecordingForm, TaskRecord};
 use recell_cell::run::{Faults, PoseJump, SimOptions, plan, simulate};
 use recell_cell::{Event, EventKind};
 use recell_plan::Schedule;
@@ -106,9 +106,18 @@ fn the_bolt_plan_is_executed_end_to_end_without_contact_and_as_planned() {
 fn the_recording_rebuilds_the_same_log_and_report() {
     let (cell, schedule) = short_cell(6);
     let dir = std::env::temp_dir().join(format!("recell-cell-roundtrip-{}", std::process::id()));
+    std::fs::remove_dir_all(&dir).ok();
     std::fs::create_dir_all(&dir).unwrap();
+    // A ROS 2 bag directory, and the Foxglove JSON form of the same run.
+    let bag = dir.join("bag");
+    let run = simulate(&cell, &schedule, &SimOptions::default(), Some((&bag, RecordingForm::Ros2))).unwrap();
+    assert!(bag.join("metadata.yaml").is_file() && bag.join("bag_0.mcap").is_file());
+    let back = CellLog::from_recording(&bag).unwrap();
+    assert_eq!(back, run.log);
+    assert_eq!(back.report(), run.log.report());
     let path = dir.join("run.mcap");
-    let run = simulate(&cell, &schedule, &SimOptions::default(), Some(&path)).unwrap();
+    let json = simulate(&cell, &schedule, &SimOptions::default(), Some((&path, RecordingForm::FoxgloveJson))).unwrap();
+    assert_eq!(json.log, run.log);
     let back = CellLog::from_recording(&path).unwrap();
     assert_eq!(back, run.log);
     assert_eq!(back.report(), run.log.report());
@@ -411,8 +420,8 @@ fn the_cell_report_renders_in_chromium_and_its_slider_moves_the_base() {
     assert!(report.scene.iter().any(|p| p.label.starts_with("table field")));
 }
 
-/// Foxglove's Python `mcap` reader opens the cell's recording: schemas and
-/// message counts per topic.
+/// Foxglove's Python `mcap` reader opens the Foxglove JSON form of the
+/// cell's recording: schemas and message counts per topic.
 const MCAP_CHECK: &str = r#"
 import json, sys
 from collections import Counter
@@ -434,7 +443,7 @@ fn an_independent_mcap_reader_opens_the_cell_recording() {
     }
     let (cell, schedule) = short_cell(4);
     let path = std::env::temp_dir().join(format!("recell-cell-py-{}.mcap", std::process::id()));
-    let run = simulate(&cell, &schedule, &SimOptions::default(), Some(&path)).unwrap();
+    let run = simulate(&cell, &schedule, &SimOptions::default(), Some((&path, RecordingForm::FoxgloveJson))).unwrap();
     let out = std::process::Command::new("python3").arg("-c").arg(MCAP_CHECK).arg(&path).output().unwrap();
     std::fs::remove_file(&path).ok();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -446,6 +455,114 @@ fn an_independent_mcap_reader_opens_the_cell_recording() {
     assert_eq!(v["counts"]["/cell/event"].as_u64().unwrap() as usize, run.log.events.len());
     assert_eq!(v["counts"]["/cell/metrics"], 1);
     assert!(v["counts"]["/cell/scene"].as_u64().unwrap() > 0);
+}
+
+/// The ROS 2 form read by two independent readers: `mcap-ros2-support`
+/// decodes every message from its `ros2msg` schema (CDR), and `rosbags`
+/// opens the bag directory from its `metadata.yaml` and reads every message.
+const ROS2_CHECK: &str = r#"
+import json, sys
+from collections import Counter
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.rosbag2 import Reader
+bag, file = sys.argv[1], sys.argv[2]
+out = {"counts": Counter(), "types": {}, "frames": set(), "statuses": {}, "namespaces": set()}
+with open(file, "rb") as f:
+    reader = make_reader(f, decoder_factories=[DecoderFactory()])
+    assert reader.get_header().profile == "ros2", reader.get_header().profile
+    for schema, channel, message, msg in reader.iter_decoded_messages():
+        assert schema.encoding == "ros2msg" and channel.message_encoding == "cdr"
+        assert "offered_qos_profiles" in channel.metadata, channel.metadata
+        out["counts"][channel.topic] += 1
+        out["types"][channel.topic] = schema.name
+        if channel.topic in ("/tf", "/tf_static"):
+            for t in msg.transforms:
+                out["frames"].add(t.header.frame_id + ">" + t.child_frame_id)
+        elif channel.topic == "/diagnostics":
+            for s in msg.status:
+                out["statuses"][s.name] = max(out["statuses"].get(s.name, 0), s.level)
+                if s.level == 2 and s.name == "recell: SSM supervisor":
+                    out["stop_message"] = s.message
+        elif channel.topic == "/recell/safety_markers":
+            for m in msg.markers:
+                out["namespaces"].add(m.ns)
+        elif schema.name == "std_msgs/msg/String":
+            json.loads(msg.data)
+with Reader(bag) as r:
+    out["rosbags_metadata_count"] = r.message_count
+    out["rosbags_read"] = sum(1 for _ in r.messages())
+    out["rosbags_topics"] = {c.topic: c.msgtype for c in r.connections}
+out["frames"] = sorted(out["frames"])
+out["namespaces"] = sorted(out["namespaces"])
+print(json.dumps(out))
+"#;
+
+#[test]
+fn ros2_readers_decode_every_message_of_the_cell_bag() {
+    if !recell_testkit::python_module_or_skip("mcap_ros2.decoder")
+        || !recell_testkit::python_module_or_skip("rosbags.rosbag2")
+    {
+        return;
+    }
+    let (cell, schedule, log) = baseline(6);
+    let dir = std::env::temp_dir().join(format!("recell-cell-bag-{}", std::process::id()));
+    std::fs::remove_dir_all(&dir).ok();
+    let bag = dir.join("cell");
+    // A skeleton dropout during the robot's first task stops it: the reason goes to /diagnostics.
+    let from = robot_tasks(&log)[0].start_s + 5.0;
+    let options = SimOptions {
+        faults: Faults { skeleton_dropouts: vec![[from, from + 3.0]], ..Faults::default() },
+        ..SimOptions::default()
+    };
+    let run = simulate(&cell, &schedule, &options, Some((&bag, RecordingForm::Ros2))).unwrap();
+    let file = bag.join("cell_0.mcap");
+    let out = std::process::Command::new("python3").arg("-c").arg(ROS2_CHECK).arg(&bag).arg(&file).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let counts = v["counts"].as_object().unwrap();
+    let total: u64 = counts.values().map(|c| c.as_u64().unwrap()).sum();
+    // Everything the recorder wrote, decoded by one reader and read by the other.
+    let ours = recell_io::recording::read_recording(&bag).unwrap();
+    assert_eq!(total as usize, ours.len());
+    assert_eq!(v["rosbags_read"].as_u64(), Some(total));
+    assert_eq!(v["rosbags_metadata_count"].as_u64(), Some(total));
+    assert_eq!(v["types"]["/tf"], "tf2_msgs/msg/TFMessage");
+    assert_eq!(v["rosbags_topics"]["/diagnostics"], "diagnostic_msgs/msg/DiagnosticArray");
+    assert_eq!(v["types"]["/recell/safety_markers"], "visualization_msgs/msg/MarkerArray");
+    assert_eq!(counts["/cell/sample"].as_u64().unwrap() as usize, run.log.samples.len());
+    assert_eq!(counts["/cell/event"].as_u64().unwrap() as usize, run.log.events.len());
+    assert_eq!(counts["/tf_static"], 1);
+    // The frames: the robot's chain, the fixed frames and the operator's capsules.
+    let frames: Vec<&str> = v["frames"].as_array().unwrap().iter().map(|f| f.as_str().unwrap()).collect();
+    for f in [
+        "world>base_link",
+        "base_link>arm_link0",
+        "arm_link0>arm_link1",
+        "arm_link6>arm_link7",
+        "arm_link7>tcp",
+        "base_link>marker_camera",
+        "world>pack",
+        "world>kinect_0",
+        "world>operator_torso",
+        "world>operator_forearm_left",
+    ] {
+        assert!(frames.contains(&f), "{f} not in {frames:?}");
+    }
+    let ns: Vec<&str> = v["namespaces"].as_array().unwrap().iter().map(|f| f.as_str().unwrap()).collect();
+    for n in ["robot_spheres", "operator_capsules", "ssm_protective_distance", "ssm_verdict"] {
+        assert!(ns.contains(&n), "{n} not in {ns:?}");
+    }
+    // The stop and its reason.
+    let stop = run.log.events.iter().find(|e| e.name() == "protective_stop").expect("the dropout stops the robot");
+    assert_eq!(v["statuses"]["recell: SSM supervisor"], 2, "{}", v["statuses"]);
+    let message = v["stop_message"].as_str().unwrap_or_default();
+    let reason = match &stop.kind {
+        recell_cell::EventKind::ProtectiveStop { reason, .. } => reason.clone(),
+        _ => unreachable!(),
+    };
+    assert!(message.contains(&reason), "{message} lacks {reason}");
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
@@ -581,7 +698,7 @@ fn a_recording_cut_short_is_read_up_to_its_last_whole_record_and_the_report_says
     let dir = std::env::temp_dir().join(format!("recell-cell-cut-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("run.mcap");
-    let run = simulate(&cell, &schedule, &SimOptions::default(), Some(&path)).unwrap();
+    let run = simulate(&cell, &schedule, &SimOptions::default(), Some((&path, RecordingForm::Ros2))).unwrap();
     let bytes = std::fs::read(&path).unwrap();
     let cut = dir.join("cut.mcap");
     std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();

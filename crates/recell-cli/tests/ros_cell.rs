@@ -74,6 +74,22 @@ fn the_cell_runs_over_ros2_with_cyclonedds() {
     assert!(peer["silent"].as_u64().unwrap() > 0 && peer["silent_moving"].as_u64().unwrap() == 0, "{peer}");
     assert_eq!(peer["jump_moving"].as_u64().unwrap(), 0, "{peer}");
     assert!(stats["stale_stops"].as_u64().unwrap() > 0, "{stats}");
+    // What ROS tools see: the robot's frames, the fixed frames (transient
+    // local), the markers, and the stop with its reason in /diagnostics.
+    let has = |key: &str, item: &str| peer[key].as_array().unwrap().iter().any(|f| f == item);
+    for f in ["world>base_link", "arm_link0>arm_link1", "arm_link7>tcp", "world>operator_torso"] {
+        assert!(has("frames", f), "{f} not on /tf: {peer}");
+    }
+    for f in ["base_link>arm_link0", "base_link>marker_camera", "world>pack"] {
+        assert!(has("static_frames", f), "{f} not on /tf_static: {peer}");
+    }
+    for n in ["robot_spheres", "operator_capsules", "ssm_verdict"] {
+        assert!(has("namespaces", n), "{n} not among the markers: {peer}");
+    }
+    assert_eq!(peer["levels"]["recell: input watchdog"], 2, "the dropout and the silence are stale inputs: {peer}");
+    assert_eq!(peer["levels"]["recell: SSM supervisor"], 2, "{peer}");
+    let stop = peer["stop_messages"][0].as_str().unwrap_or_default();
+    assert!(stop.contains("protective stop") && stop.contains("StaleOperator"), "{stop}");
     // The recording replays and shows why the robot stopped.
     let log = recell_cell::log::CellLog::from_recording(&recording).unwrap();
     assert!(!log.samples.is_empty());

@@ -211,7 +211,13 @@ impl<W: Write + Seek> Recorder<W> {
         Ok(())
     }
 
-    fn write_json(&mut self, channel_id: u16, topic: &str, t_s: f64, value: &impl Serialize) -> Result<(), RecordingError> {
+    fn write_json(
+        &mut self,
+        channel_id: u16,
+        topic: &str,
+        t_s: f64,
+        value: &impl Serialize,
+    ) -> Result<(), RecordingError> {
         self.buffer.clear();
         serde_json::to_writer(&mut self.buffer, value)
             .map_err(|source| RecordingError::Json { topic: topic.into(), source })?;
@@ -355,7 +361,8 @@ pub fn read_recording_checked(path: &Path) -> Result<Recording, RecordingError> 
         let files = crate::rosbag::bag_files(path)?;
         let mut all = Recording { messages: Vec::new(), truncated: None };
         for file in files {
-            let bytes = std::fs::read(&file).map_err(|source| RecordingError::Io { path: file.display().to_string(), source })?;
+            let bytes = std::fs::read(&file)
+                .map_err(|source| RecordingError::Io { path: file.display().to_string(), source })?;
             let r = parse_recording(&bytes, &file.display().to_string())?;
             all.messages.extend(r.messages);
             if all.truncated.is_none() {
@@ -396,7 +403,9 @@ pub fn parse_recording(bytes: &[u8], name: &str) -> Result<Recording, RecordingE
             Ok(MessageReadEvent::Message(m)) => {
                 let topic = m.channel.topic.clone();
                 let schema = m.channel.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default();
-                let at = |why: String| fail(format!("message {} on {topic} at {:.3} s: {why}", out.len(), m.log_time as f64 * 1e-9));
+                let at = |why: String| {
+                    fail(format!("message {} on {topic} at {:.3} s: {why}", out.len(), m.log_time as f64 * 1e-9))
+                };
                 let (value, data) = match m.channel.message_encoding.as_str() {
                     "cdr" if schema == "std_msgs/msg/String" => {
                         let text = cdr_string(&m.data).ok_or_else(|| at("not a CDR std_msgs/msg/String".into()))?;

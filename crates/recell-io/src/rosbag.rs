@@ -58,7 +58,8 @@ const INFINITE: (u64, u64) = (9_223_372_036, 854_775_807);
 fn qos_list(profiles: &[Qos], indent: usize) -> String {
     let pad = " ".repeat(indent);
     let mut out = String::new();
-    let duration = |name: &str| format!("{pad}  {name}:\n{pad}    sec: {}\n{pad}    nsec: {}\n", INFINITE.0, INFINITE.1);
+    let duration =
+        |name: &str| format!("{pad}  {name}:\n{pad}    sec: {}\n{pad}    nsec: {}\n", INFINITE.0, INFINITE.1);
     for q in profiles {
         let _ = write!(
             out,

@@ -112,7 +112,12 @@ definition!(
 definition!(POSE_ARRAY, "geometry_msgs" / "PoseArray", [HEADER, POSE], "std_msgs/Header header\nPose[] poses\n");
 definition!(TWIST, "geometry_msgs" / "Twist", [VECTOR3], "Vector3 linear\nVector3 angular\n");
 definition!(TWIST_STAMPED, "geometry_msgs" / "TwistStamped", [HEADER, TWIST], "std_msgs/Header header\nTwist twist\n");
-definition!(TRANSFORM, "geometry_msgs" / "Transform", [VECTOR3, QUATERNION], "Vector3 translation\nQuaternion rotation\n");
+definition!(
+    TRANSFORM,
+    "geometry_msgs" / "Transform",
+    [VECTOR3, QUATERNION],
+    "Vector3 translation\nQuaternion rotation\n"
+);
 definition!(
     TRANSFORM_STAMPED,
     "geometry_msgs" / "TransformStamped",

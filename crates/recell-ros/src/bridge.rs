@@ -540,6 +540,11 @@ impl RosBridge {
         accepted
     }
 
+    /// The node, for a driver's own publishers (the cell's outputs).
+    pub fn node_mut(&mut self) -> &mut Node {
+        &mut self._node
+    }
+
     /// The latest valid inputs, for the consumer to empty its queues.
     pub fn inputs_mut(&mut self) -> &mut Inputs {
         &mut self.inputs

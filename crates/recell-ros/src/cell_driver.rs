@@ -18,8 +18,9 @@ use std::sync::mpsc;
 use std::time::Instant;
 
 use nalgebra::{Isometry3, Point3};
-use recell_cell::log::{CellLog, CellRecorder};
+use recell_cell::log::{CellLog, CellRecorder, RecordingForm};
 use recell_cell::replan::PlanReply;
+use recell_cell::ros_outputs::{RosOutputs, tf_static};
 use recell_cell::runtime::{CameraImage, CellInput, OperatorInterface, OperatorReport, RuntimeOptions, Stamped};
 use recell_cell::{Cell, CellMetrics, CellRuntime, Event, RobotPhase};
 use recell_core::skeleton::{JOINT_COUNT, SkeletonFrame, TrackingState};
@@ -31,6 +32,7 @@ use thiserror::Error;
 
 use crate::bridge::{BridgeConfig, BridgeError, Commands, Freshness, Inputs, LoopStats, RosBridge, run_loop};
 use crate::msg::{Header, Twist, Vector3};
+use crate::outputs::{OutputPublishers, shift, shift_outputs};
 
 /// Why the cell could not run over ROS 2.
 #[derive(Debug, Error)]
@@ -125,12 +127,19 @@ fn camera_index(frame_id: &str, kinects: usize) -> usize {
     frame_id.strip_prefix("kinect_").and_then(|i| i.parse::<usize>().ok()).filter(|i| *i < kinects).unwrap_or(kinects)
 }
 
-/// Runs the cell's `schedule` on ROS 2 until `stop` is raised. Writes the recording to
-/// `recording` when given; `on_event` sees every event as it happens.
+/// How often the cell's state goes out on `/tf`, `/diagnostics` and the
+/// safety markers, Hz.
+pub const OUTPUT_RATE_HZ: f64 = 10.0;
+
+/// Runs the cell's `schedule` on ROS 2 until `stop` is raised. Writes the
+/// recording (path and form) to `recording` when given; `on_event` sees
+/// every event as it happens. Publishes the cell's state
+/// ([`crate::outputs`]) at [`OUTPUT_RATE_HZ`], stamped on the wall clock's
+/// epoch (on the simulator's clock with `use_sim_time`).
 pub fn run_cell(
     cell: &Cell,
     schedule: &Schedule,
-    recording: Option<&Path>,
+    recording: Option<(&Path, RecordingForm)>,
     stop: &AtomicBool,
     mut on_event: impl FnMut(&Event),
 ) -> Result<RosRunReport, DriverError> {
@@ -143,10 +152,24 @@ pub fn run_cell(
     let kinects = cell.file.kinects.len();
     options.settings = serde_json::json!({ "cell": cell.file, "source": cell.source, "mode": "ros" });
     let mut runtime = CellRuntime::new(cell, schedule, options)?;
-    if let Some(path) = recording {
+    if let Some((path, form)) = recording {
         let log = runtime.log();
-        runtime.record_to(CellRecorder::create(path, &log.settings, &log.scene, &log.planned)?);
+        let tf_static = tf_static(cell, 0.0);
+        runtime.record_to(CellRecorder::create(path, form, &log.settings, &log.scene, &log.planned, &tf_static)?);
     }
+    // The runtime's clock starts at zero; ROS tools want the epoch's.
+    let epoch_offset_ns = if sim_time {
+        0
+    } else {
+        std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos() as i64)
+    };
+    let mut publishers = OutputPublishers::new(bridge.node_mut(), OUTPUT_RATE_HZ)?;
+    let mut fixed = tf_static(cell, 0.0);
+    for t in &mut fixed.transforms {
+        shift(&mut t.header.stamp, epoch_offset_ns);
+    }
+    publishers.publish_static(fixed)?;
+    let mut output_error: Option<BridgeError> = None;
     let arm_joints = runtime.agent().chain().dof() + usize::from(cell.file.robot.lock_joint > 0);
     let start = Instant::now();
     let wall_s = |at: Instant| at.saturating_duration_since(start).as_secs_f64();
@@ -237,6 +260,13 @@ pub fn run_cell(
             };
             let out = runtime.tick(&input);
             reply = None;
+            if publishers.due(now) {
+                let mut outputs = RosOutputs::of(&runtime.state());
+                shift_outputs(&mut outputs, epoch_offset_ns);
+                if let Err(e) = publishers.publish(outputs, now) {
+                    output_error.get_or_insert(e);
+                }
+            }
             if out.plan_request
                 && solving.is_none()
                 && let Some(request) = runtime.plan_request()
@@ -272,6 +302,9 @@ pub fn run_cell(
             })
         },
     )?;
+    if let Some(e) = output_error {
+        return Err(e.into());
+    }
     let phase = runtime.agent().phase;
     let status = runtime.agent().status();
     let run = runtime.finish()?;

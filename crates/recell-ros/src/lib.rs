@@ -19,6 +19,7 @@
 
 pub mod bridge;
 pub mod cell_driver;
+pub mod outputs;
 pub mod world_driver;
 
 /// The message types, from the leaf crate the recorder shares.

@@ -9,7 +9,7 @@ use anyhow::Context;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use recell_cell::cell::{Cell, CellError, GazeSection};
-use recell_cell::log::{CellLog, CellMetrics};
+use recell_cell::log::{CellLog, CellMetrics, RecordingForm};
 use recell_cell::sweep::{CellSweepReport, SweepRanges, sweep};
 use recell_cell::{Faults, SimOptions, plan, simulate};
 use recell_io::plot::{ChartSpec, Series, histogram};
@@ -33,21 +33,50 @@ pub fn load_cell(path: Option<&Path>) -> anyhow::Result<Cell> {
     }
 }
 
+/// The form of a recording (`--record-format`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum RecordFormat {
+    /// ROS 2 as rosbag2 writes it: a bag directory (or one `.mcap` file),
+    /// CDR messages with `ros2msg` schemas; `ros2 bag play`, Foxglove and
+    /// the Python readers open it.
+    #[default]
+    Ros2,
+    /// Foxglove schemas and JSON channels in one MCAP file.
+    Foxglove,
+}
+
+impl RecordFormat {
+    /// The recorder's form.
+    pub fn form(self) -> RecordingForm {
+        match self {
+            RecordFormat::Ros2 => RecordingForm::Ros2,
+            RecordFormat::Foxglove => RecordingForm::FoxgloveJson,
+        }
+    }
+}
+
 /// What a simulated cell run wrote.
 pub struct CellRunFiles {
     /// The metrics.
     pub metrics: CellMetrics,
     /// The HTML report.
     pub report: PathBuf,
-    /// The MCAP recording.
+    /// The recording: the bag directory `run` (ROS 2) or `run.mcap` (Foxglove JSON).
     pub recording: PathBuf,
     /// Plots (SVG).
     pub plots: Vec<PathBuf>,
 }
 
-/// Plans and simulates a cell, writes `run.mcap`, `report.html` and the
-/// plots into `dir`.
-pub fn run_cell(cell: &Cell, options: &SimOptions, dir: &Path, out: &Output) -> anyhow::Result<CellRunFiles> {
+/// Plans and simulates a cell, writes the recording (the bag directory
+/// `run`, or `run.mcap` in the Foxglove form), `report.html` and the plots
+/// into `dir`. A bag an earlier run left in `dir/run` is replaced.
+pub fn run_cell(
+    cell: &Cell,
+    options: &SimOptions,
+    format: RecordFormat,
+    dir: &Path,
+    out: &Output,
+) -> anyhow::Result<CellRunFiles> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     out.status("cell: planning the disassembly");
     let schedule = plan(cell);
@@ -56,8 +85,20 @@ pub fn run_cell(cell: &Cell, options: &SimOptions, dir: &Path, out: &Output) -> 
         schedule.makespan_s,
         cell.instance.tasks.len()
     ));
-    let recording = dir.join("run.mcap");
-    let run = simulate(cell, &schedule, options, Some(&recording))
+    let recording = match format {
+        RecordFormat::Ros2 => {
+            let bag = dir.join("run");
+            for old in ["metadata.yaml", "run_0.mcap"] {
+                let file = bag.join(old);
+                if file.exists() {
+                    std::fs::remove_file(&file).with_context(|| format!("removing the earlier {}", file.display()))?;
+                }
+            }
+            bag
+        }
+        RecordFormat::Foxglove => dir.join("run.mcap"),
+    };
+    let run = simulate(cell, &schedule, options, Some((&recording, format.form())))
         .with_context(|| format!("simulating the cell (recording {})", recording.display()))?;
     let report = dir.join("report.html");
     recell_io::report::write_html(&report, &run.log.report())
@@ -173,7 +214,8 @@ pub fn run_text(files: &CellRunFiles) -> String {
 /// Arguments of `recell replay`.
 #[derive(Debug, Args)]
 pub struct ReplayArgs {
-    /// The recording (`run.mcap` of a cell run).
+    /// The recording: a bag directory (`run` of a cell run) or an MCAP
+    /// file, ROS 2 or Foxglove JSON.
     pub recording: PathBuf,
     /// Folder for the rebuilt report and plots.
     #[arg(long)]

@@ -27,9 +27,13 @@ pub struct RosArgs {
     /// Stop after this many seconds of wall time (default: until SIGINT/SIGTERM).
     #[arg(long)]
     pub duration: Option<f64>,
-    /// Record the run to this MCAP file.
+    /// Record the run: a rosbag2 bag directory, or one MCAP file when the
+    /// name ends in `.mcap`.
     #[arg(long)]
     pub record: Option<PathBuf>,
+    /// The recording's form: `ros2` (rosbag2) or `foxglove` (Foxglove JSON in one MCAP file).
+    #[arg(long, value_enum, default_value_t)]
+    pub record_format: super::cell::RecordFormat,
     /// Only the first N tasks of the plan.
     #[arg(long)]
     pub tasks: Option<usize>,
@@ -62,13 +66,14 @@ pub fn run(args: RosArgs, out: &Output) -> anyhow::Result<()> {
         });
     }
     let schedule = plan(&cell);
-    let report = run_cell(&cell, &schedule, args.record.as_deref(), &stop, |e| {
-        eprintln!("ros: {:9.3} s {} {} {}", e.t_s, e.name(), e.task.as_deref().unwrap_or(""), e.kind);
-    })
-    .map_err(|e| match e {
-        DriverError::Config { .. } | DriverError::Setup(_) => bad_input(e.to_string()),
-        other => anyhow::Error::new(other).context("the ROS 2 control loop"),
-    })?;
+    let report =
+        run_cell(&cell, &schedule, args.record.as_deref().map(|p| (p, args.record_format.form())), &stop, |e| {
+            eprintln!("ros: {:9.3} s {} {} {}", e.t_s, e.name(), e.task.as_deref().unwrap_or(""), e.kind);
+        })
+        .map_err(|e| match e {
+            DriverError::Config { .. } | DriverError::Setup(_) => bad_input(e.to_string()),
+            other => anyhow::Error::new(other).context("the ROS 2 control loop"),
+        })?;
     let m = &report.metrics;
     let doc = json!({
         "published": report.stats.published,

@@ -4,6 +4,9 @@ integrates the /cmd_vel it receives and publishes its pose
 (PoseWithCovarianceStamped on /robot_pose), an FR3 that publishes its joint
 states and integrates the arm commands, and a body tracker publishing a
 standing operator as a PoseArray of the 25 Kinect joints on /skeleton.
+It also reads what recell publishes for ROS tools: /tf, /tf_static
+(transient local, read after the fact), /diagnostics and
+/recell/safety_markers.
 
 The script injects faults on a time line (seconds after recell is
 discovered): the skeleton stops between DROP_FROM and DROP_TO, the pose
@@ -25,7 +28,9 @@ from dataclasses import dataclass, field  # noqa: E402
 
 from cyclonedds.domain import DomainParticipant  # noqa: E402
 from cyclonedds.idl import IdlStruct  # noqa: E402
-from cyclonedds.idl.types import sequence  # noqa: E402
+from cyclonedds.idl.types import float32, int32, sequence, uint8, uint32  # noqa: E402
+from cyclonedds.qos import Policy, Qos  # noqa: E402
+from cyclonedds.util import duration  # noqa: E402
 from cyclonedds.pub import DataWriter  # noqa: E402
 from cyclonedds.sub import DataReader  # noqa: E402
 from cyclonedds.topic import Topic  # noqa: E402
@@ -35,6 +40,152 @@ from cyclonedds.topic import Topic  # noqa: E402
 class PoseArray(IdlStruct, typename="geometry_msgs::msg::dds_::PoseArray_"):
     header: Header = field(default_factory=Header)
     poses: sequence[Pose] = field(default_factory=list)
+
+
+@dataclass
+class Vector3(IdlStruct, typename="geometry_msgs::msg::dds_::Vector3_"):
+    x: float = 0.0
+    y: float = 0.0
+    z: float = 0.0
+
+
+@dataclass
+class Transform(IdlStruct, typename="geometry_msgs::msg::dds_::Transform_"):
+    translation: Vector3 = field(default_factory=Vector3)
+    rotation: Quaternion = field(default_factory=Quaternion)
+
+
+@dataclass
+class TransformStamped(IdlStruct, typename="geometry_msgs::msg::dds_::TransformStamped_"):
+    header: Header = field(default_factory=Header)
+    child_frame_id: str = ""
+    transform: Transform = field(default_factory=Transform)
+
+
+@dataclass
+class TFMessage(IdlStruct, typename="tf2_msgs::msg::dds_::TFMessage_"):
+    transforms: sequence[TransformStamped] = field(default_factory=list)
+
+
+@dataclass
+class KeyValue(IdlStruct, typename="diagnostic_msgs::msg::dds_::KeyValue_"):
+    key: str = ""
+    value: str = ""
+
+
+@dataclass
+class DiagnosticStatus(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticStatus_"):
+    level: uint8 = 0
+    name: str = ""
+    message: str = ""
+    hardware_id: str = ""
+    values: sequence[KeyValue] = field(default_factory=list)
+
+
+@dataclass
+class DiagnosticArray(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticArray_"):
+    header: Header = field(default_factory=Header)
+    status: sequence[DiagnosticStatus] = field(default_factory=list)
+
+
+@dataclass
+class ColorRGBA(IdlStruct, typename="std_msgs::msg::dds_::ColorRGBA_"):
+    r: float32 = 0.0
+    g: float32 = 0.0
+    b: float32 = 0.0
+    a: float32 = 0.0
+
+
+@dataclass
+class Duration(IdlStruct, typename="builtin_interfaces::msg::dds_::Duration_"):
+    sec: int32 = 0
+    nanosec: uint32 = 0
+
+
+@dataclass
+class CompressedImage(IdlStruct, typename="sensor_msgs::msg::dds_::CompressedImage_"):
+    header: Header = field(default_factory=Header)
+    format: str = ""
+    data: sequence[uint8] = field(default_factory=list)
+
+
+@dataclass
+class UVCoordinate(IdlStruct, typename="visualization_msgs::msg::dds_::UVCoordinate_"):
+    u: float32 = 0.0
+    v: float32 = 0.0
+
+
+@dataclass
+class MeshFile(IdlStruct, typename="visualization_msgs::msg::dds_::MeshFile_"):
+    filename: str = ""
+    data: sequence[uint8] = field(default_factory=list)
+
+
+@dataclass
+class Marker(IdlStruct, typename="visualization_msgs::msg::dds_::Marker_"):
+    header: Header = field(default_factory=Header)
+    ns: str = ""
+    id: int32 = 0
+    type: int32 = 0
+    action: int32 = 0
+    pose: Pose = field(default_factory=Pose)
+    scale: Vector3 = field(default_factory=Vector3)
+    color: ColorRGBA = field(default_factory=ColorRGBA)
+    lifetime: Duration = field(default_factory=Duration)
+    frame_locked: bool = False
+    points: sequence[Point] = field(default_factory=list)
+    colors: sequence[ColorRGBA] = field(default_factory=list)
+    texture_resource: str = ""
+    texture: CompressedImage = field(default_factory=CompressedImage)
+    uv_coordinates: sequence[UVCoordinate] = field(default_factory=list)
+    text: str = ""
+    mesh_resource: str = ""
+    mesh_file: MeshFile = field(default_factory=MeshFile)
+    mesh_use_embedded_materials: bool = False
+
+
+@dataclass
+class MarkerArray(IdlStruct, typename="visualization_msgs::msg::dds_::MarkerArray_"):
+    markers: sequence[Marker] = field(default_factory=list)
+
+
+class Outputs:
+    """What recell publishes for ROS tools, as read here."""
+
+    def __init__(self, dp, qos):
+        self.tf = DataReader(dp, Topic(dp, "rt/tf", TFMessage), qos=qos)
+        latched = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(1),
+                      Policy.Durability.TransientLocal)
+        self.tf_static = DataReader(dp, Topic(dp, "rt/tf_static", TFMessage), qos=latched)
+        self.diagnostics = DataReader(dp, Topic(dp, "rt/diagnostics", DiagnosticArray), qos=qos)
+        self.markers = DataReader(dp, Topic(dp, "rt/recell/safety_markers", MarkerArray), qos=qos)
+        self.frames, self.static_frames, self.namespaces = set(), set(), set()
+        self.levels, self.stop_messages = {}, []
+        self.counts = {"tf": 0, "diagnostics": 0, "markers": 0}
+
+    def read(self):
+        for m in self.tf.take(N=50):
+            if isinstance(m, TFMessage):
+                self.counts["tf"] += 1
+                self.frames.update(t.header.frame_id + ">" + t.child_frame_id for t in m.transforms)
+        for m in self.tf_static.take(N=5):
+            if isinstance(m, TFMessage):
+                self.static_frames.update(t.header.frame_id + ">" + t.child_frame_id for t in m.transforms)
+        for m in self.diagnostics.take(N=50):
+            if isinstance(m, DiagnosticArray):
+                self.counts["diagnostics"] += 1
+                for st in m.status:
+                    self.levels[st.name] = max(self.levels.get(st.name, 0), st.level)
+                    if st.level == 2 and st.name == "recell: SSM supervisor" and len(self.stop_messages) < 5:
+                        self.stop_messages.append(st.message)
+        for m in self.markers.take(N=50):
+            if isinstance(m, MarkerArray):
+                self.counts["markers"] += 1
+                self.namespaces.update(mk.ns for mk in m.markers)
+
+    def json(self):
+        return {"output_counts": self.counts, "frames": sorted(self.frames), "static_frames": sorted(self.static_frames),
+                "namespaces": sorted(self.namespaces), "levels": self.levels, "stop_messages": self.stop_messages}
 
 
 DROP_FROM, DROP_TO = 1.5, 3.0
@@ -58,6 +209,7 @@ def main():
     skel_w = DataWriter(dp, Topic(dp, "rt/skeleton", PoseArray), qos=qos)
     cmd_r = DataReader(dp, Topic(dp, "rt/cmd_vel", Twist), qos=qos)
     arm_r = DataReader(dp, Topic(dp, "rt/arm_velocity_controller/commands", Float64MultiArray), qos=qos)
+    outputs = Outputs(dp, qos)
     if not wait_matched([pose_w, skel_w], [cmd_r], 30.0):
         return 1
 
@@ -84,6 +236,7 @@ def main():
                      else "dropout" if DROP_FROM + 0.4 <= t < DROP_TO else "normal" if t < DROP_FROM else None)
             if phase:
                 phases[phase].append((t, v, w))
+        outputs.read()
         for a in arm_r.take(N=50):
             if isinstance(a, Float64MultiArray) and len(a.data) == 7:
                 arm_commands += 1
@@ -111,7 +264,9 @@ def main():
 
     def moving(cmds):
         return sum(1 for _, v, w in cmds if abs(v) > 1e-6 or abs(w) > 1e-6)
+    outputs.read()
     print(json.dumps({
+        **outputs.json(),
         "travelled_m": math.hypot(x, y - 1.25),
         "final_pose": [x, y, th],
         "normal": len(phases["normal"]), "normal_moving": moving(phases["normal"]),

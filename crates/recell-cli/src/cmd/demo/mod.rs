@@ -40,6 +40,10 @@ pub struct DemoArgs {
     /// Only the whole cell, not the legs of the parts.
     #[arg(long)]
     pub cell_only: bool,
+    /// The recording's form: `ros2` (a rosbag2 bag directory `run`) or
+    /// `foxglove` (Foxglove JSON in `run.mcap`).
+    #[arg(long, value_enum, default_value_t)]
+    pub record_format: super::cell::RecordFormat,
 }
 
 /// What one leg of the demo produced.
@@ -61,7 +65,7 @@ pub fn run(args: DemoArgs, out: &Output) -> anyhow::Result<()> {
         faults: super::cell::parse_faults(&args.fault)?,
         ..recell_cell::SimOptions::default()
     };
-    let files = super::cell::run_cell(&cell, &options, &args.out, out)?;
+    let files = super::cell::run_cell(&cell, &options, args.record_format, &args.out, out)?;
     let mut doc = match super::cell::run_json(&files) {
         Value::Object(m) => m,
         _ => Map::new(),
