@@ -262,13 +262,14 @@ pub fn diagnostics(state: &CellState) -> DiagnosticArray {
         hardware_id: hardware_id.clone(),
         values: vec![kv("repulsion_ratio", format!("{:.3}", state.repulsion_ratio))],
     };
-    let operator_stale = !(state.operator_age_s <= state.max_operator_age_s);
-    let (level, message) = match (state.stale_inputs, operator_stale) {
+    // An operator never seen is infinitely old: stale.
+    let operator_fresh = state.operator_age_s <= state.max_operator_age_s;
+    let (level, message) = match (state.stale_inputs, operator_fresh) {
         (Some(inputs), _) => (DiagnosticStatus::ERROR, format!("holding: {inputs} missing or too old")),
-        (None, true) => {
+        (None, false) => {
             (DiagnosticStatus::ERROR, "operator skeleton missing or too old: the supervisors stop the robot".into())
         }
-        (None, false) => (DiagnosticStatus::OK, "inputs fresh".into()),
+        (None, true) => (DiagnosticStatus::OK, "inputs fresh".into()),
     };
     let watchdog = DiagnosticStatus {
         level,
