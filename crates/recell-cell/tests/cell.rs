@@ -496,12 +496,10 @@ print(json.dumps(out))
 "#;
 
 #[test]
+#[ignore = "needs the Python packages mcap-ros2-support and rosbags; .ci/run runs it (cargo test -- --ignored)"]
 fn ros2_readers_decode_every_message_of_the_cell_bag() {
-    if !recell_testkit::python_module_or_skip("mcap_ros2.decoder")
-        || !recell_testkit::python_module_or_skip("rosbags.rosbag2")
-    {
-        return;
-    }
+    recell_testkit::require_python_module("mcap_ros2.decoder");
+    recell_testkit::require_python_module("rosbags.rosbag2");
     let (cell, schedule, log) = baseline(6);
     let dir = std::env::temp_dir().join(format!("recell-cell-bag-{}", std::process::id()));
     std::fs::remove_dir_all(&dir).ok();

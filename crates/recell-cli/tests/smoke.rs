@@ -232,10 +232,10 @@ fn demo_cell_and_its_replay_tell_the_same_run() {
     assert_eq!(demo["tasks_done"], demo["tasks_total"]);
     assert_eq!(demo["contacts"], 0);
     assert!(f(&demo["executed_makespan_s"]) >= f(&demo["planned_makespan_s"]) * 0.9, "{demo}");
-    for file in ["report.html", "run.mcap", "cell_gantt.svg", "cell_separation.svg"] {
+    for file in ["report.html", "run/metadata.yaml", "run/run_0.mcap", "cell_gantt.svg", "cell_separation.svg"] {
         assert!(dir.join("demo").join(file).exists(), "{file} not written");
     }
-    let replay = json(&dir, &["replay", "demo/run.mcap", "--out", "replay"]);
+    let replay = json(&dir, &["replay", "demo/run", "--out", "replay"]);
     assert_eq!(replay["complete"], true);
     assert_eq!(replay["tasks"], demo["tasks_total"]);
     assert_eq!(replay["metrics"]["executed_makespan_s"], demo["metrics"]["executed_makespan_s"]);
