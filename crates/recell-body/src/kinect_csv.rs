@@ -28,6 +28,7 @@
 use std::collections::BTreeMap;
 
 use nalgebra::Point3;
+use recell_core::limits::{POSITION_M, RATE_HZ, Range, show};
 use recell_core::skeleton::{JOINT_COUNT, JointId, SkeletonFrame, TrackingState};
 use serde::Deserialize;
 
@@ -63,6 +64,9 @@ pub struct CsvMapping {
     pub names: BTreeMap<String, String>,
 }
 
+/// Scales of the time and position columns (units per second, per metre).
+const SCALE: Range = Range::above(0.0, 1e6, "");
+
 fn one() -> f64 {
     1.0
 }
@@ -83,12 +87,12 @@ impl CsvMapping {
                 return Err(bad(format!("`{field}` = \"{template}\" has no {{joint}}")));
             }
         }
-        for (field, v) in
-            [("time_scale_s", m.time_scale_s), ("rate_hz", m.rate_hz), ("position_scale_m", m.position_scale_m)]
-        {
-            if !(v > 0.0 && v.is_finite()) {
-                return Err(bad(format!("`{field}` = {v} must be positive")));
-            }
+        for (field, v, range) in [
+            ("time_scale_s", m.time_scale_s, SCALE),
+            ("rate_hz", m.rate_hz, RATE_HZ),
+            ("position_scale_m", m.position_scale_m, SCALE),
+        ] {
+            range.check(&format!("`{field}`"), v).map_err(|e| bad(e.to_string()))?;
         }
         let known: Vec<&str> = JointId::ALL.iter().map(|j| j.name()).collect();
         if let Some(unknown) = m.names.keys().find(|k| !known.contains(&k.as_str())) {
@@ -152,6 +156,9 @@ pub fn read_csv(text: &str, source_name: &str, mapping: &CsvMapping) -> Result<B
         let (starts_frame, t) = match time {
             Some(i) => {
                 let t = number(i)? * mapping.time_scale_s;
+                if !t.is_finite() {
+                    return Err(error(line, format!("column `{}`: the time overflows: {} s", &header[i], show(t))));
+                }
                 match frame_time {
                     Some(prev) if t < prev => {
                         return Err(error(
@@ -181,7 +188,13 @@ pub fn read_csv(text: &str, source_name: &str, mapping: &CsvMapping) -> Result<B
                 continue;
             }
             let [x, y, z] = columns.xyz;
-            skeleton.joints[j] = Point3::new(number(x)?, number(y)?, number(z)?) * mapping.position_scale_m;
+            let p = Point3::new(number(x)?, number(y)?, number(z)?) * mapping.position_scale_m;
+            for (k, i) in columns.xyz.into_iter().enumerate() {
+                POSITION_M
+                    .check(&format!("column `{}` (scaled to metres)", &header[i]), p[k])
+                    .map_err(|e| error(line, e.to_string()))?;
+            }
+            skeleton.joints[j] = p;
             skeleton.states[j] = match columns.state {
                 None => TrackingState::Tracked,
                 Some(i) => parse_state(cell(i)).ok_or_else(|| {

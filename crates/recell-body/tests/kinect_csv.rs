@@ -142,3 +142,38 @@ fn malformed_files_and_mappings_are_refused_with_line_and_column() {
         assert!(matches!(e, BodyError::BadMapping { .. }) && e.to_string().contains(needle), "{e}");
     }
 }
+
+#[test]
+fn scales_and_values_that_overflow_are_refused_not_read_as_inf() {
+    // Regression (found with the recell-fuzz `kinect-csv` oracle): a position
+    // of 1e300 scaled by 1e10 was read as an infinite joint, and a time of
+    // 1e300 ms by 1e10 as an infinite time, with no error.
+    let base = "x = \"{joint}_X\"\ny = \"{joint}_Y\"\nz = \"{joint}_Z\"\ntime = \"Time\"\nbody = \"BodyId\"\nstate = \"{joint}_State\"\n[names]\nSpineBase = \"SPINE_BASE\"\n";
+    for (extra, needle) in [
+        ("position_scale_m = 1e10\n", "`position_scale_m` = 1e10: expected a finite number in (0, 1000000]"),
+        ("time_scale_s = 1e-320\n", ""),
+        ("rate_hz = 1e308\n", "`rate_hz` = 1e308: expected a finite number in (0, 100000] Hz"),
+    ] {
+        let r = CsvMapping::parse(&format!("{extra}{base}"), "m.toml");
+        if needle.is_empty() {
+            assert!(r.is_ok());
+        } else {
+            let e = r.unwrap_err().to_string();
+            assert!(e.starts_with("m.toml") && e.contains(needle), "{e}");
+        }
+    }
+    let mapping = CsvMapping::parse(&format!("position_scale_m = 1000\ntime_scale_s = 1e6\n{base}"), "m.toml").unwrap();
+    let text = csv_text(&[(Some(33), 1, 0.0), (Some(61), 1, 0.01)], true, true);
+    let lines: Vec<&str> = text.lines().collect();
+    let far = lines[2].replacen(",2.5000,", ",1e300,", 1);
+    let e = read_csv(&format!("{}\n{}\n{far}\n", lines[0], lines[1]), "take.csv", &mapping).unwrap_err().to_string();
+    assert!(
+        e.contains(
+            "line 3: column `SPINE_BASE_Z` (scaled to metres) = 1e303: expected a finite number in [-10000, 10000] m"
+        ),
+        "{e}"
+    );
+    let late = lines[2].replacen("61,", "1e305,", 1);
+    let e = read_csv(&format!("{}\n{}\n{late}\n", lines[0], lines[1]), "take.csv", &mapping).unwrap_err().to_string();
+    assert!(e.contains("line 3: column `Time`: the time overflows: inf s"), "{e}");
+}

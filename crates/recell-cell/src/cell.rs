@@ -736,12 +736,11 @@ impl Cell {
         }
 
         let markers = if file.markers == "bundled" {
-            MarkerMap::from_toml_str(BUNDLED_MARKERS)
+            MarkerMap::from_toml_str(BUNDLED_MARKERS).map_err(|e| field("markers", e.to_string()))?
         } else {
-            let (text, _) = read("markers", &file.markers)?;
-            MarkerMap::from_toml_str(&text)
-        }
-        .map_err(|e| field("markers", e.to_string()))?;
+            let (text, path) = read("markers", &file.markers)?;
+            MarkerMap::from_toml_str(&text).map_err(|e| field("markers", format!("{path}: {e}")))?
+        };
         let camera = if file.robot.camera.model == "bundled" {
             CameraModel::from_toml_str(BUNDLED_CAMERA)
         } else {

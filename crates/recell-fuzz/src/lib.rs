@@ -104,17 +104,22 @@ pub fn fuzz(target: &Target, budget: &Budget) -> Report {
     let mut report = Report { target: target.name.to_string(), ..Report::default() };
     let start = Instant::now();
     let mut k = 0u64;
+    // One buffer for every case: no allocation per case in the harness itself.
+    let mut input = Vec::with_capacity(mutate::MAX_LEN);
     while k < budget.cases {
         if k.is_multiple_of(64) && budget.time.is_some_and(|t| start.elapsed() >= t) {
             break;
         }
-        let input = match target.seeds.get(k as usize) {
-            Some(seed) => seed.clone(),
+        match target.seeds.get(k as usize) {
+            Some(seed) => {
+                input.clear();
+                input.extend_from_slice(seed);
+            }
             None => {
                 let seed = &target.seeds[rng.random_range(0..target.seeds.len())];
-                mutate::mutate(&mut rng, seed, target.format)
+                mutate::mutate_into(&mut rng, seed, target.format, &mut input);
             }
-        };
+        }
         let t0 = Instant::now();
         let outcome = run_one(target, &input);
         let took = t0.elapsed();
@@ -131,7 +136,7 @@ pub fn fuzz(target: &Target, budget: &Budget) -> Report {
             Err(message) => {
                 report.crash_count += 1;
                 if report.crashes.len() < 16 {
-                    report.crashes.push(Crash { input, message });
+                    report.crashes.push(Crash { input: input.clone(), message });
                 }
             }
         }

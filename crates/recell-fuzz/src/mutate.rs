@@ -23,8 +23,13 @@ pub enum Format {
     Mcap,
     /// A CDR payload (u32 sequence and string lengths, f64 values).
     Cdr,
-    /// A zip container (XLSX): bytes only.
-    Zip,
+    /// An XLSX workbook: its XML parts are mutated as text inside the zip
+    /// container, which is rebuilt (deflated or stored); or the container's bytes.
+    Xlsx,
+    /// YAML text (OpenCV `FileStorage` files).
+    Yaml,
+    /// JSON text.
+    Json,
 }
 
 /// Largest input a mutation may produce, bytes.
@@ -94,19 +99,76 @@ const TOKENS: &[&[u8]] = &[
 
 /// One mutated case made from `seed` (one to four mutations stacked).
 pub fn mutate(rng: &mut impl Rng, seed: &[u8], format: Format) -> Vec<u8> {
-    let mut data = seed.to_vec();
+    let mut data = Vec::new();
+    mutate_into(rng, seed, format, &mut data);
+    data
+}
+
+/// [`mutate`] into `data`, whose allocation is reused from case to case.
+pub fn mutate_into(rng: &mut impl Rng, seed: &[u8], format: Format, data: &mut Vec<u8>) {
+    data.clear();
+    data.extend_from_slice(seed);
     for _ in 0..rng.random_range(1..=4) {
         match format {
-            Format::Toml | Format::Csv | Format::Xml => text_mutation(rng, &mut data, format),
-            Format::Png if rng.random_bool(0.7) => png_mutation(rng, &mut data),
-            Format::Jpeg if rng.random_bool(0.6) => jpeg_mutation(rng, &mut data),
-            Format::Mcap if rng.random_bool(0.7) => mcap_mutation(rng, &mut data),
-            Format::Cdr if rng.random_bool(0.7) => cdr_mutation(rng, &mut data),
-            _ => byte_mutation(rng, &mut data),
+            Format::Toml | Format::Csv | Format::Xml | Format::Yaml | Format::Json => text_mutation(rng, data, format),
+            Format::Png if rng.random_bool(0.7) => png_mutation(rng, data),
+            Format::Jpeg if rng.random_bool(0.6) => jpeg_mutation(rng, data),
+            Format::Mcap if rng.random_bool(0.7) => mcap_mutation(rng, data),
+            Format::Cdr if rng.random_bool(0.7) => cdr_mutation(rng, data),
+            Format::Xlsx if rng.random_bool(0.8) => xlsx_mutation(rng, data),
+            _ => byte_mutation(rng, data),
         }
         data.truncate(MAX_LEN);
     }
-    data
+}
+
+/// XLSX: one XML part (the sheet and the shared strings most often) gets a
+/// text mutation, and the container is rebuilt around it, deflated or
+/// stored, so that the spreadsheet reader sees well-formed zip around bad
+/// cells, rows, references and strings.
+fn xlsx_mutation(rng: &mut impl Rng, data: &mut Vec<u8>) {
+    use std::io::{Read, Write};
+    let read = |data: &[u8]| -> Option<Vec<(String, Vec<u8>)>> {
+        let mut archive = zip::ZipArchive::new(std::io::Cursor::new(data)).ok()?;
+        let mut parts = Vec::with_capacity(archive.len());
+        for i in 0..archive.len() {
+            let mut entry = archive.by_index(i).ok()?;
+            let name = entry.name().to_string();
+            let mut bytes = Vec::new();
+            (&mut entry).take(MAX_LEN as u64).read_to_end(&mut bytes).ok()?;
+            parts.push((name, bytes));
+        }
+        Some(parts)
+    };
+    let Some(mut parts) = read(data) else { return byte_mutation(rng, data) };
+    let xml: Vec<usize> =
+        (0..parts.len()).filter(|&i| parts[i].0.ends_with(".xml") || parts[i].0.ends_with(".rels")).collect();
+    let cells: Vec<usize> = xml
+        .iter()
+        .copied()
+        .filter(|&i| parts[i].0.contains("sheet1") || parts[i].0.contains("sharedStrings"))
+        .collect();
+    let pick = if !cells.is_empty() && rng.random_bool(0.7) { cells.choose(rng) } else { xml.choose(rng) };
+    let Some(&k) = pick else { return byte_mutation(rng, data) };
+    text_mutation(rng, &mut parts[k].1, Format::Xml);
+    // Mostly stored: deflating every case would cost more than reading it.
+    let options = if rng.random_bool(0.2) {
+        zip::write::SimpleFileOptions::default()
+            .compression_method(zip::CompressionMethod::Deflated)
+            .compression_level(Some(1))
+    } else {
+        zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Stored)
+    };
+    let mut out = zip::ZipWriter::new(std::io::Cursor::new(Vec::with_capacity(data.len() * 2)));
+    for (name, bytes) in &parts {
+        if out.start_file(name.as_str(), options).is_err() || out.write_all(bytes).is_err() {
+            return byte_mutation(rng, data);
+        }
+    }
+    match out.finish() {
+        Ok(c) => *data = c.into_inner(),
+        Err(_) => byte_mutation(rng, data),
+    }
 }
 
 /// Spans of number-like tokens (`-1.5e3`, `42`, `nan`, `inf`).
@@ -160,9 +222,12 @@ fn splice(data: &mut Vec<u8>, (a, b): (usize, usize), with: &[u8]) {
 }
 
 fn text_mutation(rng: &mut impl Rng, data: &mut Vec<u8>, format: Format) {
-    let numbers = number_spans(data);
-    let lines = line_spans(data);
-    match rng.random_range(0..12) {
+    // The kind first, so that the spans are only found when it needs them
+    // (finding them is a pass over the whole input).
+    let kind = rng.random_range(0..12);
+    let numbers = if kind <= 3 { number_spans(data) } else { Vec::new() };
+    let lines = if matches!(kind, 4..=6 | 10 | 11) { line_spans(data) } else { Vec::new() };
+    match kind {
         // A number becomes an extreme.
         0..=2 if !numbers.is_empty() => {
             let span = *numbers.choose(rng).unwrap_or(&(0, 0));

@@ -96,7 +96,7 @@ pub fn all() -> Vec<Target> {
         },
         Target {
             name: "task-xlsx",
-            format: Format::Zip,
+            format: Format::Xlsx,
             seeds: vec![TASKS_XLSX.to_vec()],
             run: |b| {
                 recell_plan::io::table_from_spreadsheet_bytes("fuzz-tasks.xlsx", b.to_vec()).is_ok_and(|t| instance(&t))
@@ -139,7 +139,7 @@ pub fn all() -> Vec<Target> {
         Target {
             name: "openface-csv",
             format: Format::Csv,
-            seeds: vec![openface_csv()],
+            seeds: openface_csvs(),
             run: |b| {
                 recell_gaze::read_all(Cursor::new(b), "fuzz-openface.csv", &recell_gaze::ReaderConfig::default())
                     .is_ok_and(|r| !r.samples.is_empty())
@@ -217,7 +217,214 @@ pub fn all() -> Vec<Target> {
             },
         },
         Target { name: "cdr", format: Format::Cdr, seeds: cdr_seeds(), run: cdr_case },
+        Target {
+            name: "opencv-dict-yaml",
+            format: Format::Yaml,
+            seeds: vec![DICT_3X3_YML.as_bytes().to_vec(), DICT_4X4_YML.as_bytes().to_vec()],
+            run: |b| {
+                // `--dict FILE.yml`: the dictionary, then a marker drawn with it.
+                text(b).and_then(|t| recell_vision::dictionary::Dictionary::from_opencv_yaml(t, "fuzz").ok()).is_some_and(
+                    |d| {
+                        let last = d.len().saturating_sub(1) as u32;
+                        recell_vision::render::marker_image(&d, last, 64, 1).is_ok()
+                    },
+                )
+            },
+        },
+        Target {
+            name: "opencv-params-yaml",
+            format: Format::Yaml,
+            seeds: vec![PARAMS_DEFAULT_YML.as_bytes().to_vec(), ARUCO_DETECTOR_YML.as_bytes().to_vec()],
+            run: |b| {
+                // `--params FILE.yml`: the mapped parameters, then a detector built with them.
+                text(b).and_then(|t| recell_vision::opencv_params::from_opencv_yaml(t).ok()).is_some_and(|p| {
+                    recell_vision::Detector::new(recell_vision::DictionaryName::Dict4x4_50, p.params).is_ok()
+                })
+            },
+        },
+        Target {
+            name: "board-toml",
+            format: Format::Toml,
+            seeds: vec![
+                CHARUCO_TOML.as_bytes().to_vec(),
+                CHARUCO_LEGACY_TOML.as_bytes().to_vec(),
+                b"type = \"grid\"\ncolumns = 3\nrows = 2\nmarker_length = 0.04\nmarker_separation = 0.01\ndictionary = \"4x4_50\"\nfirst_id = 5\n".to_vec(),
+            ],
+            run: |b| {
+                // `--board FILE`: the board with a predefined dictionary, laid out and drawn small.
+                text(b).and_then(|t| recell_vision::board::BoardSpec::from_toml_str(t).ok()).is_some_and(|spec| {
+                    let Ok(name) = spec.dictionary.parse::<recell_vision::DictionaryName>() else { return false };
+                    recell_vision::board::Board::new(spec, std::sync::Arc::new(name.dictionary().clone()))
+                        .is_ok_and(|board| board.image(160, 160, 4, 1).is_ok())
+                })
+            },
+        },
+        Target {
+            name: "kinect-csv",
+            format: Format::Csv,
+            seeds: vec![kinect_csv()],
+            run: |b| {
+                text(b).is_some_and(|t| {
+                    let mapping = kinect_mapping();
+                    let r = recell_body::kinect_csv::read_csv(t, "fuzz-kinect.csv", &mapping);
+                    r.is_ok_and(|r| all_finite(&r))
+                })
+            },
+        },
+        Target {
+            name: "kinect-mapping-toml",
+            format: Format::Toml,
+            seeds: vec![KINECT_MAPPING.as_bytes().to_vec()],
+            run: |b| {
+                static CSV: OnceLock<String> = OnceLock::new();
+                let csv = CSV.get_or_init(|| String::from_utf8(kinect_csv()).expect("UTF-8"));
+                text(b)
+                    .and_then(|t| recell_body::kinect_csv::CsvMapping::parse(t, "fuzz-mapping.toml").ok())
+                    .is_some_and(|m| {
+                        recell_body::kinect_csv::read_csv(csv, "kinect.csv", &m).is_ok_and(|r| all_finite(&r))
+                    })
+            },
+        },
+        Target {
+            name: "ntu-skeleton",
+            format: Format::Csv,
+            seeds: vec![ntu_text()],
+            run: |b| {
+                text(b).is_some_and(|t| {
+                    recell_body::read_ntu(t, "fuzz.skeleton", recell_body::NTU_FRAME_RATE_HZ)
+                        .is_ok_and(|r| all_finite(&r))
+                })
+            },
+        },
+        Target {
+            name: "azure-json",
+            format: Format::Json,
+            seeds: vec![azure_json()],
+            run: |b| {
+                text(b).is_some_and(|t| {
+                    recell_body::azure_json::read_azure_json(t, "fuzz-azure.json").is_ok_and(|r| all_finite(&r))
+                })
+            },
+        },
     ]
+}
+
+const DICT_3X3_YML: &str = include_str!("../../recell-vision/tests/data/opencv_files/dict_3x3_6.yml");
+const DICT_4X4_YML: &str = include_str!("../../recell-vision/tests/data/opencv_files/dict_4x4_40.yml");
+const PARAMS_DEFAULT_YML: &str =
+    include_str!("../../recell-vision/tests/data/opencv_files/detector_params_default.yml");
+const ARUCO_DETECTOR_YML: &str = include_str!("../../recell-vision/tests/data/opencv_files/aruco_detector.yml");
+const CHARUCO_TOML: &str = include_str!("../../recell-vision/tests/data/opencv_files/charuco_5x7.toml");
+const CHARUCO_LEGACY_TOML: &str = include_str!("../../recell-vision/tests/data/opencv_files/charuco_4x6_legacy.toml");
+
+/// A body reader's oracle: what it accepted holds finite times and joints
+/// (an infinite value read with no error is a wrong answer, reported as a crash).
+fn all_finite(r: &recell_body::BodyRecording) -> bool {
+    for b in &r.bodies {
+        let s = &b.skeleton;
+        assert!(
+            s.time_s.is_finite() && s.joints.iter().all(|p| p.coords.iter().all(|v| v.is_finite())),
+            "accepted a non-finite time or joint: body {} frame {}",
+            b.body_id,
+            b.frame_index
+        );
+    }
+    true
+}
+
+/// The Kinect V2 CSV mapping of the seeds (as `recell-body`'s tests write it).
+const KINECT_MAPPING: &str = "time = \"Time\"\ntime_scale_s = 0.001\nbody = \"BodyId\"\nx = \"{joint}_X\"\ny = \"{joint}_Y\"\nz = \"{joint}_Z\"\nstate = \"{joint}_State\"\n[names]\nSpineBase = \"SPINE_BASE\"\n";
+
+fn kinect_mapping() -> recell_body::kinect_csv::CsvMapping {
+    static MAPPING: OnceLock<recell_body::kinect_csv::CsvMapping> = OnceLock::new();
+    MAPPING
+        .get_or_init(|| {
+            recell_body::kinect_csv::CsvMapping::parse(KINECT_MAPPING, "kinect.toml").expect("mapping parses")
+        })
+        .clone()
+}
+
+/// Two people under shared timestamps (ms), a missing joint, an inferred one.
+fn kinect_csv() -> Vec<u8> {
+    use recell_core::skeleton::JointId;
+    let name = |j: JointId| if j == JointId::SpineBase { "SPINE_BASE" } else { j.name() };
+    let mut header = vec!["Time".to_string(), "BodyId".to_string()];
+    for j in JointId::ALL {
+        for axis in ["X", "Y", "Z"] {
+            header.push(format!("{}_{axis}", name(j)));
+        }
+        header.push(format!("{}_State", name(j)));
+    }
+    let mut s = header.join(",") + "\n";
+    for (t, body) in [(33, 1), (33, 2), (66, 1), (100, 1), (100, 2)] {
+        let mut row = vec![t.to_string(), body.to_string()];
+        for j in JointId::ALL {
+            let missing = t == 66 && j == JointId::FootLeft;
+            for v in [0.01 * j.index() as f64 + 0.7 * body as f64, 1.0 - 0.05 * j.index() as f64, 2.5] {
+                row.push(if missing { String::new() } else { format!("{v:.4}") });
+            }
+            let state = if missing {
+                "NotTracked"
+            } else if j == JointId::WristRight {
+                "Inferred"
+            } else {
+                "Tracked"
+            };
+            row.push(state.into());
+        }
+        s += &(row.join(",") + "\n");
+    }
+    s.into_bytes()
+}
+
+/// An NTU RGB+D `.skeleton` file: three frames, two people in the second.
+fn ntu_text() -> Vec<u8> {
+    use recell_core::skeleton::JOINT_COUNT;
+    let mut s = String::from("3\n");
+    for f in 0..3 {
+        let ids: &[u64] =
+            if f == 1 { &[72_057_594_037_931_101, 72_057_594_037_931_345] } else { &[72_057_594_037_931_101] };
+        s += &format!("{}\n", ids.len());
+        for (k, id) in ids.iter().enumerate() {
+            s += &format!("{id} 0 1 1 1 1 0 0.0127 -0.0391 2\n{JOINT_COUNT}\n");
+            for j in 0..JOINT_COUNT {
+                let (x, y, z) = (k as f64 * 0.9 - 0.4 + 0.01 * j as f64, 0.8 - 0.06 * j as f64, 2.6 + 0.01 * f as f64);
+                s += &format!("{x:.7} {y:.7} {z:.7} 260.1 190.2 1003.4 580.6 0.12 -0.03 0.98 0.01 {}\n", 1 + j % 2);
+            }
+        }
+    }
+    s.into_bytes()
+}
+
+/// Azure Kinect offline-processor JSON: two frames, two bodies in the second.
+fn azure_json() -> Vec<u8> {
+    use recell_core::skeleton::AZURE_JOINT_COUNT;
+    let body = |id: u64| {
+        let pos: Vec<String> = (0..AZURE_JOINT_COUNT)
+            .map(|j| {
+                format!(
+                    "[{:.3},{:.3},{:.3}]",
+                    -350.0 + 700.0 * id as f64 + 7.0 * j as f64,
+                    600.0 - 45.0 * j as f64,
+                    2200.0
+                )
+            })
+            .collect();
+        let conf: Vec<&str> = (0..AZURE_JOINT_COUNT).map(|j| if j == 8 { "1" } else { "2" }).collect();
+        format!(
+            "{{\"body_id\":{id},\"joint_positions\":[{}],\"joint_orientations\":[{}],\"joint_confidence\":[{}]}}",
+            pos.join(","),
+            vec!["[0.71,-0.02,0.70,0.01]"; AZURE_JOINT_COUNT].join(","),
+            conf.join(",")
+        )
+    };
+    format!(
+        "{{\"frames\":[\n{{\"bodies\":[{}],\"frame_id\":0,\"num_bodies\":1,\"timestamp_usec\":2366}},\n{{\"bodies\":[{},{}],\"frame_id\":1,\"num_bodies\":2,\"timestamp_usec\":35699}}\n],\"k4abt_sdk_version\":\"1.1.2\",\"start_offset_usec\":0}}\n",
+        body(1),
+        body(1),
+        body(2)
+    )
+    .into_bytes()
 }
 
 fn instance(table: &recell_plan::io::TaskTable) -> bool {
@@ -262,13 +469,27 @@ fn skeleton_csv() -> Vec<u8> {
     recell_core::skeleton::write_csv(&frames).into_bytes()
 }
 
-fn openface_csv() -> Vec<u8> {
-    let config = recell_gaze::synth::SynthConfig::dissertation_loop();
-    let mut out = Vec::new();
-    let _ = recell_gaze::synth::write_session(&config, &mut out);
-    // A few rows are enough to reach every column's check.
-    let text = String::from_utf8_lossy(&out);
-    text.lines().take(8).flat_map(|l| l.bytes().chain(std::iter::once(b'\n'))).collect()
+/// OpenFace files with the artefacts of real ones: all columns; gaze only
+/// with a spaced header; two faces with constant garbage on a lost face.
+fn openface_csvs() -> Vec<Vec<u8>> {
+    use recell_gaze::synth::{Artefacts, SynthConfig, write_session};
+    let full = SynthConfig::dissertation_loop();
+    let mut gaze_only = SynthConfig::dissertation_loop();
+    gaze_only.spaced_header = true;
+    gaze_only.artefacts = Artefacts { pose: false, aus: false, eye_landmarks: false, ..Artefacts::default() };
+    let mut garbage = SynthConfig::dissertation_loop();
+    garbage.artefacts =
+        Artefacts { eye_landmarks: false, garbage_start_s: 0.05, second_face: true, ..Artefacts::default() };
+    [full, gaze_only, garbage]
+        .iter()
+        .map(|config| {
+            let mut out = Vec::new();
+            let _ = write_session(config, &mut out);
+            // A few rows are enough to reach every column's check.
+            let text = String::from_utf8_lossy(&out);
+            text.lines().take(10).flat_map(|l| l.bytes().chain(std::iter::once(b'\n'))).collect()
+        })
+        .collect()
 }
 
 fn calibration_csvs() -> Vec<Vec<u8>> {

@@ -176,8 +176,14 @@ pub fn region_scatter(
 ) -> Result<(), PlotError> {
     let x_range = padded_if_bad(x_range);
     let y_range = padded_if_bad(y_range);
+    // The region is clipped to the axes; one that is not a plottable range is not drawn.
+    let region_ok = [region.x.0, region.x.1, region.y.0, region.y.1].into_iter().all(plottable);
+    let clip = |v: f64, r: (f64, f64)| v.clamp(r.0, r.1);
     let dropped = points.iter().filter(|p| !plottable_point(&(p.x, p.y))).count();
-    let title = title_with_dropped(spec.title, dropped);
+    let mut title = title_with_dropped(spec.title, dropped);
+    if !region_ok {
+        title += " (region out of range: left out)";
+    }
     let root = SVGBackend::new(path, spec.size).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(path, e))?;
     let mut chart = ChartBuilder::on(&root)
@@ -195,11 +201,12 @@ pub fn region_scatter(
         .draw()
         .map_err(|e| err(path, e))?;
     let green = PALETTE[2];
+    let corners = [
+        (clip(region.x.0, x_range), clip(region.y.0, y_range)),
+        (clip(region.x.1, x_range), clip(region.y.1, y_range)),
+    ];
     chart
-        .draw_series(std::iter::once(Rectangle::new(
-            [(region.x.0, region.y.0), (region.x.1, region.y.1)],
-            green.mix(0.2).filled(),
-        )))
+        .draw_series(region_ok.then(|| Rectangle::new(corners, green.mix(0.2).filled())))
         .map_err(|e| err(path, e))?
         .label(region.name.clone())
         .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 16, y + 5)], green.mix(0.4).filled()));
@@ -263,6 +270,62 @@ mod tests {
             .unwrap();
         let svg = std::fs::read_to_string(&path).unwrap();
         assert!(svg.contains("automate") && svg.contains("D1"));
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    const EXTREMES: [f64; 5] = [1e308, -1e308, f64::NAN, f64::INFINITY, f64::NEG_INFINITY];
+
+    #[test]
+    fn gantt_bars_with_extreme_times_are_left_out_and_counted() {
+        let dir = std::env::temp_dir().join(format!("recell-gantt-x-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("gantt.svg");
+        let cats = vec![GanttCategory { name: "work".into(), color: (213, 94, 0) }];
+        let bar = |start, end, label: &str| GanttBar { start, end, category: 0, label: label.into() };
+        let mut bars = vec![bar(0.0, 40.0, "D1")];
+        bars.extend(EXTREMES.iter().map(|&v| bar(0.0, v, "end")));
+        bars.extend(EXTREMES.iter().map(|&v| bar(v, 10.0, "start")));
+        let rows = vec![GanttRow { name: "robot".into(), bars }];
+        gantt_chart(&path, &ChartSpec::new("Gantt", "t [s]", ""), &cats, &rows).unwrap();
+        let svg = std::fs::read_to_string(&path).unwrap();
+        // 1e308 as a start is after the end: refused like the others.
+        assert!(svg.contains("Gantt (10 values not finite or beyond ±1e12 left out)"), "{svg}");
+        assert!(svg.contains("D1") && !svg.contains(">end<") && !svg.contains(">start<"));
+        // Only extreme bars: an empty chart with the note, not an error.
+        let rows = vec![GanttRow { name: "robot".into(), bars: vec![bar(f64::NAN, 1e308, "x")] }];
+        gantt_chart(&path, &ChartSpec::new("Gantt", "t [s]", ""), &cats, &rows).unwrap();
+        assert!(std::fs::read_to_string(&path).unwrap().contains("(1 value not finite"));
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn scatter_points_ranges_and_regions_with_extreme_values_are_left_out() {
+        let dir = std::env::temp_dir().join(format!("recell-scatter-x-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("scatter.svg");
+        let mut pts = vec![LabelledPoint { x: 90.0, y: 40.0, label: "D1".into() }];
+        for &v in &EXTREMES {
+            pts.push(LabelledPoint { x: v, y: 0.0, label: "bad".into() });
+            pts.push(LabelledPoint { x: 0.0, y: v, label: "bad".into() });
+        }
+        let region = Region { x: (0.0, 1e308), y: (f64::NEG_INFINITY, 100.0), name: "automate".into() };
+        for (xr, yr) in [((-100.0, 100.0), (-100.0, 100.0)), ((-1e308, 1e308), (f64::NAN, f64::INFINITY))] {
+            region_scatter(&path, &ChartSpec::new("NA-TAA", "TAA", "NA"), xr, yr, &region, &pts).unwrap();
+            let svg = std::fs::read_to_string(&path).unwrap();
+            assert!(
+                svg.contains("NA-TAA (10 values not finite or beyond ±1e12 left out) (region out of range: left out)")
+            );
+            assert!(!svg.contains(">bad<"), "{svg}");
+        }
+        region_scatter(&path, &ChartSpec::new("NA-TAA", "TAA", "NA"), (-100.0, 100.0), (-100.0, 100.0), &region, &pts)
+            .unwrap();
+        assert!(std::fs::read_to_string(&path).unwrap().contains(">D1<"));
+        // A region past the axes is clipped to them, not left out.
+        let region = Region { x: (0.0, 1e9), y: (0.0, 1e9), name: "automate".into() };
+        region_scatter(&path, &ChartSpec::new("NA-TAA", "TAA", "NA"), (-100.0, 100.0), (-100.0, 100.0), &region, &pts)
+            .unwrap();
+        let svg = std::fs::read_to_string(&path).unwrap();
+        assert!(!svg.contains("region out of range") && svg.contains("automate"));
         std::fs::remove_dir_all(&dir).ok();
     }
 }

@@ -244,6 +244,25 @@ mod tests {
     }
 
     #[test]
+    fn histograms_of_extreme_values_leave_them_out_and_say_so() {
+        let dir = std::env::temp_dir().join(format!("recell-hist-x-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("h.svg");
+        let extremes = [1e308, -1e308, f64::NAN, f64::INFINITY, f64::NEG_INFINITY];
+        let mut values = vec![1.0, 2.0, 2.5, 3.0];
+        values.extend(extremes);
+        histogram(&path, &ChartSpec::new("Errors", "e", "n"), &values, 3).unwrap();
+        let svg = std::fs::read_to_string(&path).unwrap();
+        assert!(svg.contains("Errors (5 values not finite or beyond ±1e12 left out)"), "{svg}");
+        // The axis spans the kept values only: 1 … 3, not ±1e308.
+        assert!(svg.contains(">1.0<") || svg.contains(">1<"), "{svg}");
+        assert!(!svg.contains("e308"), "{svg}");
+        histogram(&path, &ChartSpec::new("Errors", "e", "n"), &extremes, 3).unwrap();
+        assert!(std::fs::read_to_string(&path).unwrap().contains("Errors (5 values"));
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
     fn writes_svg_with_labels() {
         let dir = std::env::temp_dir().join(format!("recell-plot-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();

@@ -9,6 +9,16 @@
 //! on `<body data-selftest=…>` whether the scene followed, and any script
 //! error in `<pre id="errors">`: a headless browser can check it
 //! (`tests/report_chromium.rs`).
+//!
+//! Every string of the report (task ids, agents, labels, zone names, status
+//! and event texts, marker columns) can come from an input file, so none is
+//! ever parsed as markup: the title is HTML-escaped, the JSON block has
+//! `<`, `>` and `&` as `\u003c`, `\u003e`, `\u0026` (no `</script>` or
+//! `<!--` can end or change the script element), and the page's script puts
+//! strings into the document with `textContent` and `setAttribute` only.
+//! Numbers that are not finite or beyond ±10¹² are left out before the JSON
+//! is written (JSON has no NaN, and the drawing needs finite ranges), and the
+//! summary says how many.
 
 use std::path::Path;
 
@@ -136,16 +146,20 @@ const NS="http://www.w3.org/2000/svg";
 function el(tag,attrs,parent){const e=document.createElementNS(NS,tag);for(const k in attrs)e.setAttribute(k,attrs[k]);if(parent)parent.appendChild(e);return e;}
 function txt(s,x,y,parent,size){const t=el("text",{x:x,y:y,"font-size":size||11},parent);t.textContent=s;return t;}
 const COLORS={shared:"#d55e00",unshared:"#0072b2",travel:"#999999",stop:"#cc0000",tool:"#e69f00"};
+// Loops, not a spread into Math.max: a long array overflows the call stack.
+function lo(a,d){let m=Infinity;for(const v of a)if(v<m)m=v;return m===Infinity?d:m;}
+function hi(a,d){let m=-Infinity;for(const v of a)if(v>m)m=v;return m===-Infinity?d:m;}
+function colour(c){return Object.prototype.hasOwnProperty.call(COLORS,c)?COLORS[c]:"#56b4e9";}
 function drawSummary(){const t=document.getElementById("summary");for(const [k,v] of D.summary){const r=t.insertRow();r.insertCell().textContent=k;r.insertCell().textContent=v;}}
 function drawGantt(){
  const svg=document.getElementById("gantt");const bars=D.gantt;if(!bars.length){txt("no schedule",10,20,svg);return;}
  const rows=[];for(const b of bars){const key=b.agent+" ("+b.schedule+")";if(!rows.includes(key))rows.push(key);}
- rows.sort();const tmax=Math.max(...bars.map(b=>b.end_s))||1;const x0=170,w=950,h=22;
+ rows.sort();const tmax=hi(bars.map(b=>b.end_s),1)||1;const x0=170,w=950,h=22;
  svg.setAttribute("height",rows.length*(h+6)+40);
  rows.forEach((r,i)=>txt(r,4,20+i*(h+6)+15,svg));
  for(const b of bars){const i=rows.indexOf(b.agent+" ("+b.schedule+")");
   const x=x0+w*b.start_s/tmax,wd=Math.max(1,w*(b.end_s-b.start_s)/tmax);
-  const r=el("rect",{x:x,y:20+i*(h+6),width:wd,height:h,fill:COLORS[b.category]||"#56b4e9",stroke:"#fff"},svg);
+  const r=el("rect",{x:x,y:20+i*(h+6),width:wd,height:h,fill:colour(b.category),stroke:"#fff"},svg);
   const tt=el("title",{},r);tt.textContent=b.task+" "+b.start_s.toFixed(1)+"–"+b.end_s.toFixed(1)+" s ("+b.category+")";
   if(wd>24)txt(b.task,x+2,20+i*(h+6)+15,svg,10);}
  const ax=20+rows.length*(h+6)+14;for(let k=0;k<=10;k++){txt((tmax*k/10).toFixed(0)+" s",x0+w*k/10-10,ax,svg,10);}
@@ -154,8 +168,8 @@ let view=null;
 function bounds(){let xs=[],ys=[];for(const p of D.scene)for(const q of p.points){xs.push(q[0]);ys.push(q[1]);}
  for(const f of D.frames){xs.push(f.base[0]);ys.push(f.base[1]);for(const o of f.operator){xs.push(o[0]);ys.push(o[1]);}}
  if(!xs.length){xs=[0,1];ys=[0,1];}
- const pad=0.3+Math.max(0,...D.frames.map(f=>f.arm_reach_m));
- const x0=Math.min(...xs)-pad,x1=Math.max(...xs)+pad,y0=Math.min(...ys)-pad,y1=Math.max(...ys)+pad;
+ const pad=0.3+Math.max(0,hi(D.frames.map(f=>f.arm_reach_m),0));
+ const x0=lo(xs,0)-pad,x1=hi(xs,1)+pad,y0=lo(ys,0)-pad,y1=hi(ys,1)+pad;
  const s=Math.min(780/(x1-x0),540/(y1-y0));return {s:s,x0:x0,y1:y1};}
 function P(x,y){return [10+(x-view.x0)*view.s,10+(view.y1-y)*view.s];}
 function drawTop(){const svg=document.getElementById("top");view=bounds();
@@ -184,7 +198,7 @@ function drawTop(){const svg=document.getElementById("top");view=bounds();
 function drawPlots(){const div=document.getElementById("plots");const PAL=["#0072b2","#d55e00","#009e73","#cc79a7","#e69f00"];
  for(const p of D.plots){const svg=el("svg",{width:1150,height:240},div);txt(p.title+" ["+p.unit+"]",60,16,svg,13);
   let ts=[],vs=[];for(const [,pts] of p.series)for(const q of pts){ts.push(q[0]);vs.push(q[1]);}
-  if(!ts.length)continue;const t0=Math.min(...ts),t1=Math.max(...ts)||1,v0=Math.min(0,...vs),v1=Math.max(...vs)||1;
+  if(!ts.length)continue;const t0=lo(ts,0),t1=hi(ts,1)||1,v0=Math.min(0,lo(vs,0)),v1=hi(vs,1)||1;
   const X=t=>60+1060*(t-t0)/((t1-t0)||1),Y=v=>220-190*(v-v0)/((v1-v0)||1);
   const dec=Math.min(6,Math.max(0,2-Math.floor(Math.log10(Math.max(1e-12,v1-v0)))));
   for(let k=0;k<=4;k++){const v=v0+(v1-v0)*k/4;txt(v.toFixed(dec),4,Y(v)+4,svg,10);el("line",{x1:60,x2:1120,y1:Y(v),y2:Y(v),stroke:"#eee"},svg);}
@@ -205,14 +219,80 @@ if(location.hash==="#selftest"){const s=document.getElementById("slider");const 
 </script></body></html>
 "##;
 
+/// `s` as HTML text or a quoted attribute value: no tag, entity or quote.
 fn escape_html(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&#39;"),
+            c => out.push(c),
+        }
+    }
+    out
 }
 
-/// The report as one HTML document.
+/// JSON for the inside of a `<script>` element: `<`, `>` and `&` only occur
+/// inside JSON strings, where `\u003c`, `\u003e`, `\u0026` mean the same, so
+/// the text holds no `</script>`, `<!--` or `<script` the HTML parser would act on.
+fn script_safe_json(value: &impl Serialize) -> Result<String, serde_json::Error> {
+    let json = serde_json::to_string(value)?;
+    let mut out = String::with_capacity(json.len());
+    for c in json.chars() {
+        match c {
+            '<' => out.push_str("\\u003c"),
+            '>' => out.push_str("\\u003e"),
+            '&' => out.push_str("\\u0026"),
+            c => out.push(c),
+        }
+    }
+    Ok(out)
+}
+
+/// The report with every number that cannot be drawn (not finite, or beyond
+/// ±10¹² as in [`crate::plot::plottable`]) left out — whole bars and frames,
+/// single points — and how many values were left out.
+fn drawable_report(report: &RunReport) -> (RunReport, usize) {
+    use crate::plot::plottable;
+    let mut r = report.clone();
+    let mut dropped = 0;
+    let mut keep = |ok: bool| {
+        dropped += usize::from(!ok);
+        ok
+    };
+    r.gantt.retain(|b| keep(plottable(b.start_s) && plottable(b.end_s)));
+    for p in &mut r.scene {
+        p.points.retain(|q| keep(q.iter().all(|v| plottable(*v))));
+    }
+    r.frames.retain(|f| {
+        keep(plottable(f.t) && plottable(f.arm_reach_m) && f.base.iter().chain(&f.tcp).all(|v| plottable(*v)))
+    });
+    for f in &mut r.frames {
+        f.operator.retain(|q| keep(q.iter().all(|v| plottable(*v))));
+        f.operator_capsules.retain(|c| keep(c.iter().all(|v| plottable(*v))));
+    }
+    for p in &mut r.plots {
+        for (_, pts) in &mut p.series {
+            pts.retain(|q| keep(q.iter().all(|v| plottable(*v))));
+        }
+    }
+    if dropped > 0 {
+        r.summary.push((
+            "left out of this report".into(),
+            format!("{dropped} values not finite or beyond ±1e12 (bars, frames or points)"),
+        ));
+    }
+    (r, dropped)
+}
+
+/// The report as one HTML document. Strings are escaped for their context
+/// and numbers that cannot be drawn are left out (the summary says how many).
 pub fn render_html(report: &RunReport) -> Result<String, serde_json::Error> {
-    // `</` inside the JSON block would end the script element early.
-    let data = serde_json::to_string(report)?.replace("</", "<\\/");
+    let (drawable, _) = drawable_report(report);
+    let data = script_safe_json(&drawable)?;
     Ok(TEMPLATE.replace("__TITLE__", &escape_html(&report.title)).replace("__DATA__", &data))
 }
 
@@ -226,7 +306,7 @@ pub fn write_html(path: &Path, report: &RunReport) -> std::io::Result<()> {
 pub fn read_html(html: &str) -> Option<RunReport> {
     let start = html.find("<script type=\"application/json\" id=\"data\">")? + 42;
     let end = start + html[start..].find("</script>")?;
-    serde_json::from_str(&html[start..end].replace("<\\/", "</")).ok()
+    serde_json::from_str(&html[start..end]).ok()
 }
 
 /// A small report with every section filled, for tests and examples.
@@ -235,8 +315,48 @@ pub fn sample_report() -> RunReport {
     tests_support::sample()
 }
 
+/// [`sample_report`] with input strings that try to inject markup or break
+/// the page (`</script>`, `<!--<script>`, quotes, `__proto__`) in every
+/// place a string from a file reaches, and values that cannot be drawn
+/// (NaN, ±inf, ±1e308) in bars, frames, points and plots: 9 values.
+#[doc(hidden)]
+pub fn hostile_sample_report() -> RunReport {
+    tests_support::hostile()
+}
+
 mod tests_support {
     use super::*;
+
+    /// A string that ends the script element, opens a new one that marks the
+    /// page, and starts a comment that would swallow the page's own script.
+    pub const EVIL: &str = "</script><script>document.body.dataset.injected='1'</script><!--<script>\"'&amp;<img src=x onerror=\"document.body.dataset.injected=2\">";
+
+    pub fn hostile() -> RunReport {
+        let mut r = sample();
+        r.title = EVIL.into();
+        r.summary.push((EVIL.into(), EVIL.into()));
+        r.gantt[0].task = EVIL.into();
+        r.gantt[0].agent = format!("robot\"><img src=x onerror=\"document.body.dataset.injected=3\">{EVIL}");
+        r.gantt[1].category = "__proto__".into();
+        r.gantt.push(GanttBar { end_s: f64::INFINITY, ..r.gantt[0].clone() });
+        r.gantt.push(GanttBar { start_s: f64::NAN, ..r.gantt[0].clone() });
+        r.scene[0].label = EVIL.into();
+        r.scene[0].color = "red\" onload=\"document.body.dataset.injected=4".into();
+        r.scene[0].points.push([1e308, 0.0]);
+        r.frames[3].status = EVIL.into();
+        r.frames[5].base[0] = f64::NAN;
+        r.frames[6].t = f64::INFINITY;
+        r.frames[7].tcp[1] = -1e308;
+        r.frames[8].operator.push([f64::NEG_INFINITY, 0.0]);
+        r.plots[0].title = EVIL.into();
+        r.plots[0].unit = EVIL.into();
+        r.plots[0].series[0].0 = EVIL.into();
+        r.plots[0].series[0].1[2][1] = 1e308;
+        r.plots[0].series[1].1[4][0] = f64::NAN;
+        r.markers = vec![serde_json::json!({"id": EVIL, EVIL: 1, "error_m": 1e300})];
+        r.settings = serde_json::json!({"zone": EVIL, EVIL: [EVIL]});
+        r
+    }
 
     pub fn sample() -> RunReport {
         let frames = (0..50)
@@ -313,5 +433,50 @@ mod tests {
         assert!(html.contains("Test run &lt;/script&gt; &amp; co"));
         let back = read_html(&html).unwrap();
         assert_eq!(back, r);
+    }
+
+    fn data_block(html: &str) -> &str {
+        let start = html.find("<script type=\"application/json\" id=\"data\">").unwrap() + 42;
+        &html[start..start + html[start..].find("</script>").unwrap()]
+    }
+
+    #[test]
+    fn strings_from_input_cannot_reach_the_page_as_markup() {
+        let r = hostile();
+        let html = render_html(&r).unwrap();
+        // The template's three script elements and nothing else.
+        assert_eq!(html.matches("<script").count(), 3, "{html}");
+        assert_eq!(html.matches("</script>").count(), 3);
+        assert!(!html.contains("<img") && !html.contains("<!--"));
+        let data = data_block(&html);
+        assert!(!data.contains(['<', '>', '&']), "{data}");
+        // The title, in <title> and <h1>, as text.
+        assert_eq!(html.matches("&lt;/script&gt;&lt;script&gt;document.body.dataset.injected=&#39;1&#39;").count(), 2);
+        // Every string survives unchanged in the data.
+        let back = read_html(&html).unwrap();
+        assert_eq!(back.gantt[0].task, tests_support::EVIL);
+        assert_eq!(back.frames[3].status, tests_support::EVIL);
+        assert_eq!(back.settings, r.settings);
+        assert_eq!(back.markers, r.markers);
+    }
+
+    #[test]
+    fn values_that_cannot_be_drawn_are_left_out_and_counted() {
+        let r = hostile();
+        let (d, dropped) = drawable_report(&r);
+        // Two bars, one scene point, three frames, one operator point, two plot points.
+        assert_eq!(dropped, 9);
+        assert_eq!(d.gantt.len(), 2);
+        assert_eq!(d.frames.len(), r.frames.len() - 3);
+        assert_eq!(d.scene[0].points.len(), 4);
+        assert_eq!(d.plots[0].series[0].1.len(), 49);
+        assert_eq!(d.plots[0].series[1].1.len(), 49);
+        let html = render_html(&r).unwrap();
+        assert!(!data_block(&html).contains("null"), "non-finite numbers became null");
+        let back = read_html(&html).unwrap();
+        assert_eq!(back, d);
+        assert!(back.summary.iter().any(|(k, v)| k == "left out of this report" && v.starts_with("9 values")));
+        // A report with nothing to leave out says nothing about it.
+        assert_eq!(drawable_report(&sample()), (sample(), 0));
     }
 }

@@ -32,3 +32,37 @@ fn report_renders_and_slider_moves_the_scene() {
     assert!(dom.contains("id=\"base\""));
     assert!(dom.contains("<polyline"));
 }
+
+/// A report whose strings try to inject markup (`</script><script>…`,
+/// `<!--<script>`, quoted attributes, `<img onerror>`) and whose numbers
+/// include NaN, ±inf and ±1e308: the page draws without script errors,
+/// nothing injected runs, the strings show as text, and the values that
+/// cannot be drawn are left out and counted.
+#[test]
+fn hostile_strings_and_extreme_values_neither_inject_nor_break_the_page() {
+    let Some(browser) = recell_testkit::chromium() else {
+        recell_testkit::skip("no Chromium found (apt-get install chromium); .ci/run installs it");
+        return;
+    };
+    let dir = std::env::temp_dir().join(format!("recell-report-hostile-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("report.html");
+    write_html(&path, &recell_io::report::hostile_sample_report()).unwrap();
+    let url = format!("file://{}#selftest", path.display());
+    let dom = recell_testkit::dump_dom(browser, &url, &dir.join("profile"));
+    std::fs::remove_dir_all(&dir).ok();
+    let dom = dom.expect("chromium failed");
+    assert_eq!(recell_testkit::script_errors(&dom), "", "script errors in the page");
+    let body = dom.split("<body").nth(1).and_then(|s| s.split('>').next()).unwrap_or("");
+    assert!(!body.contains("data-injected"), "injected script ran: <body{body}>");
+    assert!(!dom.contains("<img"), "an injected element is in the page");
+    assert!(dom.contains("data-selftest=\"pass\""), "<body{body}>");
+    // 50 frames, three with values that cannot be drawn.
+    assert!(dom.contains("data-frames=\"47\""), "<body{body}>");
+    // The hostile strings are text: in the summary table, the Gantt tooltip, the settings.
+    assert!(dom.contains(
+        "&lt;/script&gt;&lt;script&gt;document.body.dataset.injected='1'&lt;/script&gt;&lt;!--&lt;script&gt;"
+    ));
+    assert!(dom.contains("left out of this report") && dom.contains("9 values not finite"));
+    assert!(dom.matches("<rect").count() >= 2 && dom.contains("<polyline"));
+}

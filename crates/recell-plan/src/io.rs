@@ -306,6 +306,7 @@ fn table_from_xlsx_bytes(source: &str, bytes: Vec<u8>) -> Result<TaskTable, Plan
         field: None,
         message,
     };
+    let bytes = defused_zip(&source, &bytes)?;
     let mut wb: Xlsx<_> = Xlsx::new(std::io::Cursor::new(bytes))
         .map_err(|e| PlanError::Io { path: source.clone(), message: format!("cannot open spreadsheet: {e}") })?;
     let name = wb.sheet_names().first().cloned().ok_or_else(|| parse("no worksheet".into(), None))?;
@@ -350,6 +351,72 @@ fn table_from_xlsx_bytes(source: &str, bytes: Vec<u8>) -> Result<TaskTable, Plan
     let header: Vec<String> = rows.next().map(|r| r.iter().map(Cell::text).collect()).unwrap_or_default();
     let data: Vec<Vec<Cell>> = rows.collect();
     located_rows(&source, &header, &data, first_row as usize + 2)
+}
+
+/// The most entries the zip container of a spreadsheet task table may hold.
+pub const MAX_ZIP_ENTRIES: usize = 10_000;
+
+/// The most bytes the entries of a spreadsheet task table may inflate to,
+/// all together (256 MiB: a task table at its row and column bounds is far
+/// smaller).
+pub const MAX_ZIP_INFLATED_BYTES: u64 = 256 << 20;
+
+/// A spreadsheet's zip container checked against zip bombs and repacked
+/// without compression, so that the spreadsheet reader inflates nothing: the
+/// entry count and the declared uncompressed sizes are checked before
+/// anything is inflated ([`MAX_ZIP_ENTRIES`], [`MAX_ZIP_INFLATED_BYTES`]),
+/// and each entry is inflated through a reader that stops one byte past its
+/// declared size, so an entry that lies about its size is refused after at
+/// most that many bytes.
+fn defused_zip(source: &str, bytes: &[u8]) -> Result<Vec<u8>, PlanError> {
+    use std::io::{Read, Write};
+    let bad = |message: String| PlanError::Parse { source_name: source.to_string(), row: None, field: None, message };
+    let mut archive = zip::ZipArchive::new(std::io::Cursor::new(bytes))
+        .map_err(|e| bad(format!("cannot open spreadsheet: not a valid zip container: {e}")))?;
+    if archive.len() > MAX_ZIP_ENTRIES {
+        return Err(bad(format!(
+            "the zip container holds {} entries; a spreadsheet task table may hold at most {MAX_ZIP_ENTRIES}",
+            archive.len()
+        )));
+    }
+    let mut declared_total = 0u64;
+    for i in 0..archive.len() {
+        let entry = archive.by_index_raw(i).map_err(|e| bad(format!("cannot read zip entry {i}: {e}")))?;
+        declared_total = declared_total.saturating_add(entry.size());
+        if declared_total > MAX_ZIP_INFLATED_BYTES {
+            return Err(bad(format!(
+                "the zip container declares more than {MAX_ZIP_INFLATED_BYTES} bytes (256 MiB) uncompressed \
+                 (entry '{}' alone {} bytes): the bound for a spreadsheet task table",
+                entry.name(),
+                entry.size()
+            )));
+        }
+    }
+    let mut out = zip::ZipWriter::new(std::io::Cursor::new(Vec::with_capacity(bytes.len())));
+    let stored = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Stored);
+    let mut data = Vec::new();
+    for i in 0..archive.len() {
+        let mut entry = archive.by_index(i).map_err(|e| bad(format!("cannot read zip entry {i}: {e}")))?;
+        let (name, declared) = (entry.name().to_string(), entry.size());
+        if entry.is_dir() {
+            out.add_directory(name.as_str(), stored).map_err(|e| bad(format!("zip entry '{name}': {e}")))?;
+            continue;
+        }
+        data.clear();
+        (&mut entry)
+            .take(declared + 1)
+            .read_to_end(&mut data)
+            .map_err(|e| bad(format!("zip entry '{name}': cannot inflate: {e}")))?;
+        if data.len() as u64 > declared {
+            return Err(bad(format!(
+                "zip entry '{name}' inflates to more than the {declared} bytes it declares: refused (a zip bomb?)"
+            )));
+        }
+        out.start_file(name.as_str(), stored)
+            .and_then(|()| out.write_all(&data).map_err(zip::result::ZipError::from))
+            .map_err(|e| bad(format!("zip entry '{name}': {e}")))?;
+    }
+    out.finish().map(std::io::Cursor::into_inner).map_err(|e| bad(format!("cannot repack the zip container: {e}")))
 }
 
 /// A text file's contents; bytes that are not UTF-8 are a parse error

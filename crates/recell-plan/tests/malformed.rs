@@ -188,3 +188,73 @@ fn unknown_format_and_missing_file() {
     // The bundled data itself is fine.
     assert_eq!(bolt_tasks().len(), 46);
 }
+
+mod zip_bombs {
+    //! Zip bombs in an XLSX task table: built here, each refused before more
+    //! than its bound is inflated, naming the file and the bound.
+
+    use std::io::Write;
+
+    use recell_plan::io::{MAX_ZIP_ENTRIES, table_from_spreadsheet_bytes};
+    use zip::write::SimpleFileOptions;
+
+    const SHEET: &str = "xl/worksheets/sheet1.xml";
+
+    /// A zip with one deflated entry `name` holding `data`.
+    fn one_entry_zip(name: &str, data: &[u8]) -> Vec<u8> {
+        let mut w = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+        let deflated = SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+        w.start_file(name, deflated).unwrap();
+        w.write_all(data).unwrap();
+        w.finish().unwrap().into_inner()
+    }
+
+    /// Sets the uncompressed size the local header and the central directory
+    /// of the (only) entry declare.
+    fn declare_size(zip: &mut [u8], size: u32) {
+        let find = |sig: &[u8]| zip.windows(4).position(|w| w == sig).unwrap();
+        let local = find(b"PK\x03\x04");
+        zip[local + 22..local + 26].copy_from_slice(&size.to_le_bytes());
+        let central = find(b"PK\x01\x02");
+        zip[central + 24..central + 28].copy_from_slice(&size.to_le_bytes());
+    }
+
+    fn refused(bytes: Vec<u8>) -> String {
+        table_from_spreadsheet_bytes("bomb.xlsx", bytes).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn an_entry_that_inflates_past_its_declared_size_is_refused_after_that_size() {
+        // 16 MiB of zeros deflate to about 16 KB; the entry declares 1000 bytes.
+        let zeros = vec![0u8; 16 << 20];
+        let mut bomb = one_entry_zip(SHEET, &zeros);
+        assert!(bomb.len() < 100_000, "{} bytes", bomb.len());
+        declare_size(&mut bomb, 1000);
+        let e = refused(bomb);
+        assert!(e.starts_with("bomb.xlsx: "), "{e}");
+        assert!(e.contains(&format!("zip entry '{SHEET}' inflates to more than the 1000 bytes it declares")), "{e}");
+    }
+
+    #[test]
+    fn declared_sizes_beyond_the_bound_are_refused_before_inflating() {
+        let mut bomb = one_entry_zip(SHEET, b"<worksheet/>");
+        // 3 GiB declared: refused from the central directory alone.
+        declare_size(&mut bomb, 3 << 30);
+        let e = refused(bomb);
+        assert!(e.starts_with("bomb.xlsx: "), "{e}");
+        assert!(e.contains("declares more than 268435456 bytes (256 MiB) uncompressed"), "{e}");
+        assert!(e.contains(&format!("entry '{SHEET}' alone 3221225472 bytes")), "{e}");
+    }
+
+    #[test]
+    fn too_many_entries_are_refused() {
+        let mut w = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+        let stored = SimpleFileOptions::default().compression_method(zip::CompressionMethod::Stored);
+        for k in 0..=MAX_ZIP_ENTRIES {
+            w.start_file(format!("e{k}"), stored).unwrap();
+        }
+        let e = refused(w.finish().unwrap().into_inner());
+        assert!(e.starts_with("bomb.xlsx: "), "{e}");
+        assert!(e.contains("holds 10001 entries; a spreadsheet task table may hold at most 10000"), "{e}");
+    }
+}

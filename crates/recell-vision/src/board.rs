@@ -25,6 +25,7 @@
 use std::sync::Arc;
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use recell_core::limits::{Range, check_count};
 use serde::Deserialize;
 
 use crate::detect::Detection;
@@ -89,12 +90,18 @@ fn invalid(field: &str, reason: impl Into<String>) -> VisionError {
     VisionError::InvalidField { field: field.into(), reason: reason.into() }
 }
 
+/// A board's lengths (markers, squares, separations), m: up to 10 m.
+pub const BOARD_LENGTH_M: Range = Range::above(0.0, 10.0, "m");
+
+/// The most columns, and the most rows, of a board.
+pub const MAX_BOARD_SIDE: u64 = 1000;
+
+/// The most squares (ChArUco) or markers (grid) of a board: more than any
+/// dictionary holds markers, and a bound on the work of laying it out.
+pub const MAX_BOARD_CELLS: u64 = 10_000;
+
 fn positive(field: &str, v: f64) -> Result<f64, VisionError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(v)
-    } else {
-        Err(invalid(field, format!("{v}: must be a positive length in metres")))
-    }
+    BOARD_LENGTH_M.check(field, v).map_err(|e| invalid(field, e.to_string()))
 }
 
 impl BoardSpec {
@@ -113,9 +120,9 @@ impl BoardSpec {
                 }
                 let separation =
                     f.marker_separation.ok_or_else(|| invalid("marker_separation", "missing (grid board)"))?;
-                if !(separation.is_finite() && separation >= 0.0) {
-                    return Err(invalid("marker_separation", format!("{separation}: must be 0 or more metres")));
-                }
+                Range::closed(0.0, 10.0, "m")
+                    .check("marker_separation", separation)
+                    .map_err(|e| invalid("marker_separation", e.to_string()))?;
                 BoardKind::Grid { separation }
             }
             "charuco" => {
@@ -145,6 +152,11 @@ impl BoardSpec {
         if f.columns == 0 || f.rows == 0 {
             return Err(invalid("columns", "columns and rows must be at least 1"));
         }
+        for (field, n) in [("columns", f.columns), ("rows", f.rows)] {
+            check_count(field, n as u64, 1, MAX_BOARD_SIDE, None).map_err(|e| invalid(field, e.to_string()))?;
+        }
+        check_count("columns × rows", (f.columns * f.rows) as u64, 1, MAX_BOARD_CELLS, None)
+            .map_err(|e| invalid("columns", e.to_string()))?;
         Ok(Self {
             kind,
             columns: f.columns,
@@ -503,6 +515,29 @@ fn marker_top_lefts(spec: &BoardSpec) -> Vec<[f64; 2]> {
 mod tests {
     use super::*;
     use crate::DictionaryName;
+
+    #[test]
+    fn huge_boards_and_lengths_are_refused_before_anything_is_laid_out() {
+        // Regression (found reading the fuzz targets): columns = rows = 10⁹
+        // laid out 5 × 10¹⁷ squares in `Board::new` before the dictionary
+        // check; 2⁶³ − 1 overflowed the product.
+        let grid = |c: &str, r: &str| {
+            format!(
+                "type = \"grid\"\ncolumns = {c}\nrows = {r}\nmarker_length = 0.04\nmarker_separation = 0.01\ndictionary = \"4x4_50\"\n"
+            )
+        };
+        let e = BoardSpec::from_toml_str(&grid("1000000000", "1000000000")).unwrap_err().to_string();
+        assert!(e.contains("columns = 1000000000: expected a count in [1, 1000]"), "{e}");
+        let e = BoardSpec::from_toml_str(&grid("3", "9223372036854775807")).unwrap_err().to_string();
+        assert!(e.contains("rows = 9223372036854775807"), "{e}");
+        let e = BoardSpec::from_toml_str(&grid("200", "200")).unwrap_err().to_string();
+        assert!(e.contains("columns × rows = 40000: expected a count in [1, 10000]"), "{e}");
+        let e = BoardSpec::from_toml_str(&grid("3", "2").replace("0.04", "1e308")).unwrap_err().to_string();
+        assert!(e.contains("marker_length = 1e308: expected a finite number in (0, 10] m"), "{e}");
+        let e = BoardSpec::from_toml_str(&grid("3", "2").replace("0.01", "-inf")).unwrap_err().to_string();
+        assert!(e.contains("marker_separation = -inf"), "{e}");
+        assert!(BoardSpec::from_toml_str(&grid("100", "100")).is_ok());
+    }
 
     fn board(text: &str) -> Board {
         let spec = BoardSpec::from_toml_str(text).unwrap();

@@ -251,7 +251,8 @@ impl Dictionary {
     /// Unlike OpenCV, which reads whatever it is given, it refuses a bit
     /// string of the wrong length or with characters other than 0 and 1, a
     /// missing marker, a `marker_N` beyond `nmarkers`, two markers that are
-    /// equal in some rotation, `markersize` outside 3..8 and no markers;
+    /// equal in some rotation, `markersize` outside 3..8, and no markers or
+    /// more than [`MAX_DICTIONARY_MARKERS`] (the file is read in linear time);
     /// each error names the line and the field. `name` names the result
     /// when the file gives none.
     pub fn from_opencv_yaml(text: &str, name: &str) -> Result<Self, VisionError> {
@@ -260,8 +261,14 @@ impl Dictionary {
             [Entry { key, value: Node::Map(inner), .. }] => (inner.as_slice(), key.as_str()),
             _ => (top.as_slice(), name),
         };
+        // Each key once, first occurrence: lookups in constant time, so the
+        // file is read in time linear in its size.
+        let mut by_key: std::collections::HashMap<&str, &Entry> = std::collections::HashMap::with_capacity(fields.len());
+        for e in fields {
+            by_key.entry(e.key.as_str()).or_insert(e);
+        }
         let required = |key: &str| {
-            opencv_yaml::get(fields, key).ok_or_else(|| VisionError::FileField {
+            by_key.get(key).copied().ok_or_else(|| VisionError::FileField {
                 line: 0,
                 field: key.into(),
                 reason: "missing (not an OpenCV dictionary file?)".into(),
@@ -275,13 +282,19 @@ impl Dictionary {
                 format!("{count}: a dictionary needs at least one marker"),
             ));
         }
+        if count > MAX_DICTIONARY_MARKERS as i64 {
+            return Err(opencv_yaml::field_error(
+                count_entry,
+                format!("{count}: more than the {MAX_DICTIONARY_MARKERS} markers a dictionary file may hold"),
+            ));
+        }
         let size_entry = required("markersize")?;
         let size = opencv_yaml::as_int(size_entry)?;
         if !(3..=8).contains(&size) {
             return Err(opencv_yaml::field_error(size_entry, format!("{size} bits per side, expected 3 to 8")));
         }
         let size = size as usize;
-        let max_correction_bits = match opencv_yaml::get(fields, "maxCorrectionBits") {
+        let max_correction_bits = match by_key.get("maxCorrectionBits").copied() {
             Some(e) => {
                 let v = opencv_yaml::as_int(e)?;
                 if v < 0 || v as usize > size * size {
@@ -292,6 +305,8 @@ impl Dictionary {
             None => 0,
         };
         let mut codes = Vec::with_capacity(count as usize);
+        // Every code seen, in each of its four turns: the first marker with it.
+        let mut seen: std::collections::HashMap<u64, (usize, u8)> = std::collections::HashMap::new();
         for id in 0..count {
             let key = format!("marker_{id}");
             let entry = required(&key)?;
@@ -311,15 +326,23 @@ impl Dictionary {
                 };
                 code = (code << 1) | bit;
             }
-            if let Some((other, turns)) = duplicate_of(&codes, code, size) {
+            if let Some(&(other, turns)) = seen.get(&code) {
                 return Err(opencv_yaml::field_error(entry, format!("is marker_{other} {}", turned(turns))));
+            }
+            // `code` turned by `turns` is this marker: it equals a later code
+            // read as this one turned back by the same amount.
+            let mut r = code;
+            for turns in 0..4u8 {
+                seen.entry(r).or_insert((codes.len(), (4 - turns) % 4));
+                r = rotate_code(r, size);
             }
             codes.push(code);
         }
-        for (i, e) in fields.iter().enumerate() {
+        let mut keys = std::collections::HashSet::with_capacity(fields.len());
+        for e in fields {
             let known = matches!(e.key.as_str(), "nmarkers" | "markersize" | "maxCorrectionBits");
             let marker = e.key.strip_prefix("marker_").map(str::parse::<i64>);
-            if (known || matches!(marker, Some(Ok(_)))) && fields[..i].iter().any(|f| f.key == e.key) {
+            if !keys.insert(e.key.as_str()) && (known || matches!(marker, Some(Ok(_)))) {
                 return Err(opencv_yaml::field_error(e, "given twice".into()));
             }
             match marker {
@@ -352,6 +375,11 @@ impl Dictionary {
         out
     }
 }
+
+/// The most markers a dictionary file may hold: more than any of OpenCV's
+/// predefined dictionaries (1024 at most), and a bound on the work of
+/// checking that no two are equal in some rotation.
+pub const MAX_DICTIONARY_MARKERS: usize = 4096;
 
 /// The first of `earlier` that `code` equals in some rotation: (index, quarter turns).
 fn duplicate_of(earlier: &[u64], code: u64, n: usize) -> Option<(usize, u8)> {

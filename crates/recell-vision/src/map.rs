@@ -11,6 +11,7 @@
 //! id = 0
 //! xyz = [-0.60, -0.45, -0.50]    # battery_from_marker translation, metres
 //! rpy_deg = [90.0, 0.0, 0.0]     # roll, pitch, yaw (URDF convention), degrees
+//! # or quat_xyzw = [0.7071, 0.0, 0.0, 0.7071], or rotation = [[1,0,0],[0,0,-1],[0,1,0]]
 //!
 //! [[objects]]
 //! name = "bolt-3"
@@ -18,8 +19,9 @@
 //! rpy_deg = [0.0, 0.0, 0.0]      # optional
 //! ```
 
-use nalgebra::{Isometry3, Point3};
+use nalgebra::{Isometry3, Matrix3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use recell_core::frames::from_xyz_rpy;
+use recell_core::limits::{POSITION_M, Range, show};
 use serde::Deserialize;
 
 use crate::detect::Detection;
@@ -27,33 +29,26 @@ use crate::dictionary::DictionaryName;
 use crate::pose::{marker_corners, refine_pose, reprojection_rms, solve_square};
 use crate::{CameraModel, VisionError};
 
-/// A pose as written in the TOML files: translation in metres and
-/// roll-pitch-yaw in degrees (URDF convention).
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PoseSpec {
-    /// Translation, metres.
-    pub xyz: [f64; 3],
-    /// Roll, pitch, yaw in degrees.
-    #[serde(default)]
-    pub rpy_deg: [f64; 3],
-}
+/// Roll, pitch and yaw of a map pose, degrees: one turn either way.
+pub const MAP_ANGLE_DEG: Range = Range::closed(-360.0, 360.0, "°");
 
-impl PoseSpec {
-    /// The transform, checking that every number is finite.
-    pub fn to_isometry(&self, field: &str) -> Result<Isometry3<f64>, VisionError> {
-        if !self.xyz.iter().chain(&self.rpy_deg).all(|v| v.is_finite()) {
-            return Err(VisionError::InvalidField { field: field.into(), reason: "pose values must be finite".into() });
-        }
-        Ok(from_xyz_rpy(self.xyz, self.rpy_deg.map(f64::to_radians)))
-    }
-}
+/// The side of a marker's black square, m: from 1 mm to 10 m.
+pub const MARKER_SIDE_M: Range = Range::closed(1e-3, 10.0, "m");
+
+/// How far a quaternion's norm may be from 1 (it is then normalised), and
+/// how far `RᵀR` may be from the identity, element by element, for a
+/// rotation matrix (it is then made orthonormal): numbers written with four
+/// decimals stay well inside.
+pub const ROTATION_TOLERANCE: f64 = 1e-3;
+
+/// A value with the byte span it was read from.
+type At<T> = toml::Spanned<T>;
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct MapFile {
     dictionary: String,
-    marker_size: Option<f64>,
+    marker_size: Option<At<f64>>,
     #[serde(default)]
     markers: Vec<MarkerEntry>,
     #[serde(default)]
@@ -63,20 +58,117 @@ struct MapFile {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct MarkerEntry {
-    id: u32,
-    size: Option<f64>,
-    xyz: [f64; 3],
-    #[serde(default)]
-    rpy_deg: [f64; 3],
+    id: At<u32>,
+    size: Option<At<f64>>,
+    xyz: At<[f64; 3]>,
+    rpy_deg: Option<At<[f64; 3]>>,
+    quat_xyzw: Option<At<[f64; 4]>>,
+    rotation: Option<At<[[f64; 3]; 3]>>,
 }
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct ObjectEntry {
-    name: String,
-    xyz: [f64; 3],
-    #[serde(default)]
-    rpy_deg: [f64; 3],
+    name: At<String>,
+    xyz: At<[f64; 3]>,
+    rpy_deg: Option<At<[f64; 3]>>,
+    quat_xyzw: Option<At<[f64; 4]>>,
+    rotation: Option<At<[[f64; 3]; 3]>>,
+}
+
+/// A pose as the map file writes it: a translation and at most one of three
+/// rotations (none: the identity).
+struct PoseEntry<'a> {
+    xyz: &'a At<[f64; 3]>,
+    /// Roll, pitch, yaw in degrees (URDF convention).
+    rpy_deg: Option<&'a At<[f64; 3]>>,
+    /// A unit quaternion `[x, y, z, w]`.
+    quat_xyzw: Option<&'a At<[f64; 4]>>,
+    /// A rotation matrix, row by row.
+    rotation: Option<&'a At<[[f64; 3]; 3]>>,
+}
+
+/// 1-based line of a byte offset.
+fn line_of(text: &str, offset: usize) -> usize {
+    text.as_bytes()[..offset.min(text.len())].iter().filter(|&&c| c == b'\n').count() + 1
+}
+
+/// An error naming the field of a map entry and its line.
+fn invalid_at(text: &str, field: &str, span: std::ops::Range<usize>, reason: impl Into<String>) -> VisionError {
+    VisionError::InvalidField { field: format!("{field} (line {})", line_of(text, span.start)), reason: reason.into() }
+}
+
+impl PoseEntry<'_> {
+    /// The transform: the translation within [`POSITION_M`]; the rotation
+    /// from roll-pitch-yaw within [`MAP_ANGLE_DEG`], from a quaternion whose
+    /// norm is 1 within [`ROTATION_TOLERANCE`] (normalised), or from a matrix
+    /// orthonormal within it with determinant +1 (made orthonormal).
+    fn to_isometry(&self, text: &str, field: &str) -> Result<Isometry3<f64>, VisionError> {
+        let at = |name: &str, span: std::ops::Range<usize>, reason: String| {
+            invalid_at(text, &format!("{field}.{name}"), span, reason)
+        };
+        let xyz = *self.xyz.get_ref();
+        POSITION_M.check_all("xyz", &xyz).map_err(|e| at("xyz", self.xyz.span(), e.to_string()))?;
+        let given = [self.rpy_deg.is_some(), self.quat_xyzw.is_some(), self.rotation.is_some()];
+        if given.iter().filter(|g| **g).count() > 1 {
+            return Err(at(
+                "rpy_deg",
+                self.xyz.span(),
+                "give one rotation: rpy_deg, quat_xyzw or rotation, not several".into(),
+            ));
+        }
+        let rotation = if let Some(rpy) = self.rpy_deg {
+            let v = *rpy.get_ref();
+            MAP_ANGLE_DEG.check_all("rpy_deg", &v).map_err(|e| at("rpy_deg", rpy.span(), e.to_string()))?;
+            from_xyz_rpy([0.0; 3], v.map(f64::to_radians)).rotation
+        } else if let Some(q) = self.quat_xyzw {
+            let [x, y, z, w] = *q.get_ref();
+            Range::closed(-1.0 - ROTATION_TOLERANCE, 1.0 + ROTATION_TOLERANCE, "")
+                .check_all("quat_xyzw", q.get_ref())
+                .map_err(|e| at("quat_xyzw", q.span(), e.to_string()))?;
+            let quat = Quaternion::new(w, x, y, z);
+            let norm = quat.norm();
+            if (norm - 1.0).abs() > ROTATION_TOLERANCE {
+                return Err(at(
+                    "quat_xyzw",
+                    q.span(),
+                    format!("the quaternion's norm is {}: expected 1 within {ROTATION_TOLERANCE}", show(norm)),
+                ));
+            }
+            UnitQuaternion::from_quaternion(quat)
+        } else if let Some(r) = self.rotation {
+            let rows = r.get_ref();
+            for (k, row) in rows.iter().enumerate() {
+                Range::closed(-1.0 - ROTATION_TOLERANCE, 1.0 + ROTATION_TOLERANCE, "")
+                    .check_all(&format!("rotation[{k}]"), row)
+                    .map_err(|e| at("rotation", r.span(), e.to_string()))?;
+            }
+            let m = Matrix3::from_fn(|i, j| rows[i][j]);
+            let off = (m.transpose() * m - Matrix3::identity()).abs().max();
+            if off > ROTATION_TOLERANCE {
+                return Err(at(
+                    "rotation",
+                    r.span(),
+                    format!(
+                        "not orthonormal: RᵀR differs from the identity by {} (tolerance {ROTATION_TOLERANCE})",
+                        show(off)
+                    ),
+                ));
+            }
+            let det = m.determinant();
+            if det <= 0.0 {
+                return Err(at(
+                    "rotation",
+                    r.span(),
+                    format!("determinant {}: a rotation has +1 (this one mirrors)", show(det)),
+                ));
+            }
+            UnitQuaternion::from_matrix(&m)
+        } else {
+            UnitQuaternion::identity()
+        };
+        Ok(Isometry3::from_parts(Translation3::from(Vector3::from(xyz)), rotation))
+    }
 }
 
 /// A marker of the map.
@@ -111,45 +203,81 @@ pub struct MarkerMap {
 }
 
 impl MarkerMap {
-    /// Parses and checks a map file.
+    /// Parses and checks a map file: every error names the field and its
+    /// line (the caller adds the file's name).
     pub fn from_toml_str(text: &str) -> Result<Self, VisionError> {
         let file: MapFile =
             toml::from_str(text).map_err(|e| VisionError::Parse { what: "marker map", reason: e.to_string() })?;
         let dictionary: DictionaryName = file.dictionary.parse()?;
         let count = dictionary.dictionary().len();
-        let mut markers = Vec::with_capacity(file.markers.len());
+        if let Some(side) = &file.marker_size {
+            MARKER_SIDE_M
+                .check("marker_size", *side.get_ref())
+                .map_err(|e| invalid_at(text, "marker_size", side.span(), e.to_string()))?;
+        }
+        let mut markers: Vec<MapMarker> = Vec::with_capacity(file.markers.len());
         for (i, m) in file.markers.iter().enumerate() {
             let field = format!("markers[{i}]");
-            if m.id as usize >= count {
-                return Err(VisionError::InvalidField {
-                    field,
-                    reason: format!("id {} is not in {dictionary} (0..{count})", m.id),
-                });
+            let id = *m.id.get_ref();
+            if id as usize >= count {
+                return Err(invalid_at(
+                    text,
+                    &format!("{field}.id"),
+                    m.id.span(),
+                    format!("id {id} is not in {dictionary} (0..{count})"),
+                ));
             }
-            if markers.iter().any(|k: &MapMarker| k.id == m.id) {
-                return Err(VisionError::InvalidField { field, reason: format!("id {} appears twice", m.id) });
+            if let Some(k) = markers.iter().position(|k| k.id == id) {
+                return Err(invalid_at(
+                    text,
+                    &format!("{field}.id"),
+                    m.id.span(),
+                    format!("id {id} appears twice (markers[{k}] has it too)"),
+                ));
             }
-            let side = m.size.or(file.marker_size).ok_or_else(|| VisionError::InvalidField {
-                field: format!("{field}.size"),
-                reason: "no size and no marker_size default".into(),
-            })?;
-            if !(side.is_finite() && side > 0.0) {
-                return Err(VisionError::InvalidField {
-                    field: format!("{field}.size"),
-                    reason: format!("{side} must be a positive length in metres"),
-                });
+            let side = match (&m.size, &file.marker_size) {
+                (Some(s), _) => MARKER_SIDE_M
+                    .check("size", *s.get_ref())
+                    .map_err(|e| invalid_at(text, &format!("{field}.size"), s.span(), e.to_string()))?,
+                (None, Some(s)) => *s.get_ref(),
+                (None, None) => {
+                    return Err(invalid_at(
+                        text,
+                        &format!("{field}.size"),
+                        m.id.span(),
+                        "no size and no marker_size default",
+                    ));
+                }
+            };
+            let pose = PoseEntry {
+                xyz: &m.xyz,
+                rpy_deg: m.rpy_deg.as_ref(),
+                quat_xyzw: m.quat_xyzw.as_ref(),
+                rotation: m.rotation.as_ref(),
             }
-            let pose = PoseSpec { xyz: m.xyz, rpy_deg: m.rpy_deg }.to_isometry(&field)?;
-            markers.push(MapMarker { id: m.id, side, battery_from_marker: pose });
+            .to_isometry(text, &field)?;
+            markers.push(MapMarker { id, side, battery_from_marker: pose });
         }
-        let mut objects = Vec::with_capacity(file.objects.len());
+        let mut objects: Vec<MapObject> = Vec::with_capacity(file.objects.len());
         for (i, o) in file.objects.iter().enumerate() {
             let field = format!("objects[{i}]");
-            if objects.iter().any(|k: &MapObject| k.name == o.name) {
-                return Err(VisionError::InvalidField { field, reason: format!("name '{}' appears twice", o.name) });
+            let name = o.name.get_ref();
+            if let Some(k) = objects.iter().position(|k| &k.name == name) {
+                return Err(invalid_at(
+                    text,
+                    &format!("{field}.name"),
+                    o.name.span(),
+                    format!("name '{name}' appears twice (objects[{k}] has it too)"),
+                ));
             }
-            let pose = PoseSpec { xyz: o.xyz, rpy_deg: o.rpy_deg }.to_isometry(&field)?;
-            objects.push(MapObject { name: o.name.clone(), battery_from_object: pose });
+            let pose = PoseEntry {
+                xyz: &o.xyz,
+                rpy_deg: o.rpy_deg.as_ref(),
+                quat_xyzw: o.quat_xyzw.as_ref(),
+                rotation: o.rotation.as_ref(),
+            }
+            .to_isometry(text, &field)?;
+            objects.push(MapObject { name: name.clone(), battery_from_object: pose });
         }
         if markers.is_empty() {
             return Err(VisionError::InvalidField { field: "markers".into(), reason: "the map has no markers".into() });
@@ -310,4 +438,87 @@ pub fn estimate_markers_pose(
         outliers: out_ids,
         rms_px,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const HEAD: &str = "dictionary = \"6x6_100\"\nmarker_size = 0.067\n";
+
+    /// A map with one good marker (line 4-6) and then `entry` (from line 8).
+    fn map(entry: &str) -> Result<MarkerMap, VisionError> {
+        MarkerMap::from_toml_str(&format!("{HEAD}\n[[markers]]\nid = 0\nxyz = [0.0, 1.0, 0.0]\n\n{entry}"))
+    }
+
+    fn refused(entry: &str) -> String {
+        map(entry).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn rotations_in_each_representation_give_the_same_pose() {
+        let rpy = map("[[markers]]\nid = 1\nxyz = [0.2, 1.0, 0.0]\nrpy_deg = [90.0, 0.0, 0.0]\n").unwrap();
+        let quat = map("[[markers]]\nid = 1\nxyz = [0.2, 1.0, 0.0]\nquat_xyzw = [0.7071, 0.0, 0.0, 0.7071]\n").unwrap();
+        let rot =
+            map("[[markers]]\nid = 1\nxyz = [0.2, 1.0, 0.0]\nrotation = [[1, 0, 0], [0, 0, -1], [0, 1, 0]]\n").unwrap();
+        let want = rpy.markers[1].battery_from_marker;
+        for other in [&quat, &rot] {
+            let got = other.markers[1].battery_from_marker;
+            assert!(got.rotation.angle_to(&want.rotation) < 1e-4, "{got} vs {want}");
+            assert_eq!(got.translation, want.translation);
+        }
+        // The quaternion, 1e-5 off unit norm, was normalised.
+        assert!((quat.markers[1].battery_from_marker.rotation.norm() - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bad_rotations_are_refused_naming_field_and_line() {
+        let e = refused("[[markers]]\nid = 1\nxyz = [0, 0, 0]\nquat_xyzw = [0.5, 0.0, 0.0, 0.5]\n");
+        assert!(e.contains("markers[1].quat_xyzw (line 11)") && e.contains("norm is 0.7071"), "{e}");
+        assert!(e.contains("expected 1 within 0.001"), "{e}");
+        let e = refused("[[markers]]\nid = 1\nxyz = [0, 0, 0]\nquat_xyzw = [0.0, 0.0, 0.0, 0.0]\n");
+        assert!(e.contains("norm is 0:"), "{e}");
+        let e = refused("[[markers]]\nid = 1\nxyz = [0, 0, 0]\nquat_xyzw = [0.0, nan, 0.0, 1.0]\n");
+        assert!(e.contains("quat_xyzw (line 11)") && e.contains("quat_xyzw[1] = NaN"), "{e}");
+        // A shear, a mirror, and values out of any rotation's range.
+        let e = refused("[[markers]]\nid = 1\nxyz = [0, 0, 0]\nrotation = [[1, 0.1, 0], [0, 1, 0], [0, 0, 1]]\n");
+        assert!(e.contains("markers[1].rotation (line 11)") && e.contains("not orthonormal"), "{e}");
+        let e = refused("[[markers]]\nid = 1\nxyz = [0, 0, 0]\nrotation = [[1, 0, 0], [0, 1, 0], [0, 0, -1]]\n");
+        assert!(e.contains("determinant -1") && e.contains("mirrors"), "{e}");
+        let e = refused("[[markers]]\nid = 1\nxyz = [0, 0, 0]\nrotation = [[1e308, 0, 0], [0, 1, 0], [0, 0, 1]]\n");
+        assert!(e.contains("rotation[0][0] = 1e308"), "{e}");
+        let e = refused("[[markers]]\nid = 1\nxyz = [0, 0, 0]\nrpy_deg = [0, 1e308, 0]\n");
+        assert!(e.contains("markers[1].rpy_deg (line 11)") && e.contains("[-360, 360] °"), "{e}");
+        let e = refused("[[markers]]\nid = 1\nxyz = [0, 0, 0]\nrpy_deg = [0, 0, 0]\nquat_xyzw = [0, 0, 0, 1]\n");
+        assert!(e.contains("give one rotation"), "{e}");
+    }
+
+    #[test]
+    fn positions_sizes_and_ids_are_checked_naming_field_and_line() {
+        let e = refused("[[markers]]\nid = 1\nxyz = [0, -1e308, 0]\n");
+        assert!(e.contains("markers[1].xyz (line 10)") && e.contains("xyz[1] = -1e308"), "{e}");
+        assert!(e.contains("[-10000, 10000] m"), "{e}");
+        let e = refused("[[markers]]\nid = 1\nsize = 1e-9\nxyz = [0, 0, 0]\n");
+        assert!(e.contains("markers[1].size (line 10)") && e.contains("[0.001, 10] m"), "{e}");
+        let e = refused("[[markers]]\nid = 1\nsize = 50\nxyz = [0, 0, 0]\n");
+        assert!(e.contains("markers[1].size") && e.contains("50"), "{e}");
+        let e = refused("[[markers]]\nid = 0\nxyz = [0.2, 1.0, 0.0]\n");
+        assert!(
+            e.contains("markers[1].id (line 9)") && e.contains("id 0 appears twice (markers[0] has it too)"),
+            "{e}"
+        );
+        let e = refused("[[markers]]\nid = 100\nxyz = [0.2, 1.0, 0.0]\n");
+        assert!(e.contains("markers[1].id (line 9)") && e.contains("not in"), "{e}");
+        let e =
+            refused("[[objects]]\nname = \"bolt\"\nxyz = [0, 0, 0]\n[[objects]]\nname = \"bolt\"\nxyz = [0, 0, inf]\n");
+        assert!(e.contains("objects[1].name (line 12)") && e.contains("appears twice"), "{e}");
+        let e = refused("[[objects]]\nname = \"bolt\"\nxyz = [0, 0, inf]\n");
+        assert!(e.contains("objects[0].xyz (line 10)") && e.contains("inf"), "{e}");
+        let e = MarkerMap::from_toml_str(
+            "dictionary = \"6x6_100\"\nmarker_size = -0.067\n[[markers]]\nid = 0\nxyz = [0, 0, 0]\n",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("marker_size (line 2)") && e.contains("-0.067"), "{e}");
+    }
 }

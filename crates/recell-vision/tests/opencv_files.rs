@@ -174,6 +174,23 @@ fn each_malformed_dictionary_is_refused_naming_the_field() {
 }
 
 #[test]
+fn huge_marker_counts_are_refused_and_big_files_read_in_linear_time() {
+    // Regression (recell-fuzz `opencv-dict-yaml`): nmarkers = 507154226942507
+    // reserved 4 PB before the first marker was read (an abort).
+    let e = Dictionary::from_opencv_yaml(&edited(3, "nmarkers: 507154226942507"), "t").unwrap_err().to_string();
+    assert!(e.contains("line 3: nmarkers: 507154226942507: more than the 4096 markers"), "{e}");
+    // 4096 distinct 8×8 markers: each key and each code is looked up once.
+    let mut text = String::from("%YAML:1.0\n---\nnmarkers: 4096\nmarkersize: 8\nmaxCorrectionBits: 0\n");
+    for id in 0..4096u64 {
+        let code = id.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
+        let bits: String = (0..64).map(|k| if (code >> (63 - k)) & 1 == 1 { '1' } else { '0' }).collect();
+        text += &format!("marker_{id}: \"{bits}\"\n");
+    }
+    let d = Dictionary::from_opencv_yaml(&text, "big").unwrap();
+    assert_eq!(d.len(), 4096);
+}
+
+#[test]
 fn a_marker_equal_to_another_turned_is_refused() {
     // marker_1 is marker_0 read a quarter turn round.
     let d = dictionary("dict_3x3_6.yml");
