@@ -150,7 +150,7 @@ fn scales_and_values_that_overflow_are_refused_not_read_as_inf() {
     // 1e300 ms by 1e10 as an infinite time, with no error.
     let base = "x = \"{joint}_X\"\ny = \"{joint}_Y\"\nz = \"{joint}_Z\"\ntime = \"Time\"\nbody = \"BodyId\"\nstate = \"{joint}_State\"\n[names]\nSpineBase = \"SPINE_BASE\"\n";
     for (extra, needle) in [
-        ("position_scale_m = 1e10\n", "`position_scale_m` = 1e10: expected a finite number in (0, 1000000]"),
+        ("position_scale_m = 1e10\n", "`position_scale_m` = 10000000000: expected a finite number in (0, 1000000]"),
         ("time_scale_s = 1e-320\n", ""),
         ("rate_hz = 1e308\n", "`rate_hz` = 1e308: expected a finite number in (0, 100000] Hz"),
     ] {

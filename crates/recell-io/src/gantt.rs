@@ -290,7 +290,7 @@ mod tests {
         let svg = std::fs::read_to_string(&path).unwrap();
         // 1e308 as a start is after the end: refused like the others.
         assert!(svg.contains("Gantt (10 values not finite or beyond ±1e12 left out)"), "{svg}");
-        assert!(svg.contains("D1") && !svg.contains(">end<") && !svg.contains(">start<"));
+        assert!(svg.contains("D1") && !svg.contains("\nend\n") && !svg.contains("\nstart\n"));
         // Only extreme bars: an empty chart with the note, not an error.
         let rows = vec![GanttRow { name: "robot".into(), bars: vec![bar(f64::NAN, 1e308, "x")] }];
         gantt_chart(&path, &ChartSpec::new("Gantt", "t [s]", ""), &cats, &rows).unwrap();
@@ -315,11 +315,11 @@ mod tests {
             assert!(
                 svg.contains("NA-TAA (10 values not finite or beyond ±1e12 left out) (region out of range: left out)")
             );
-            assert!(!svg.contains(">bad<"), "{svg}");
+            assert!(!svg.contains("\nbad\n"), "{svg}");
         }
         region_scatter(&path, &ChartSpec::new("NA-TAA", "TAA", "NA"), (-100.0, 100.0), (-100.0, 100.0), &region, &pts)
             .unwrap();
-        assert!(std::fs::read_to_string(&path).unwrap().contains(">D1<"));
+        assert!(std::fs::read_to_string(&path).unwrap().contains("\nD1\n"));
         // A region past the axes is clipped to them, not left out.
         let region = Region { x: (0.0, 1e9), y: (0.0, 1e9), name: "automate".into() };
         region_scatter(&path, &ChartSpec::new("NA-TAA", "TAA", "NA"), (-100.0, 100.0), (-100.0, 100.0), &region, &pts)

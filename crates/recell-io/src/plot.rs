@@ -254,8 +254,8 @@ mod tests {
         histogram(&path, &ChartSpec::new("Errors", "e", "n"), &values, 3).unwrap();
         let svg = std::fs::read_to_string(&path).unwrap();
         assert!(svg.contains("Errors (5 values not finite or beyond ±1e12 left out)"), "{svg}");
-        // The axis spans the kept values only: 1 … 3, not ±1e308.
-        assert!(svg.contains(">1.0<") || svg.contains(">1<"), "{svg}");
+        // The x axis spans the kept values only, 1 … 3 (the counts reach 2.2), not ±1e308.
+        assert!(svg.contains("\n3.0\n"), "{svg}");
         assert!(!svg.contains("e308"), "{svg}");
         histogram(&path, &ChartSpec::new("Errors", "e", "n"), &extremes, 3).unwrap();
         assert!(std::fs::read_to_string(&path).unwrap().contains("Errors (5 values"));

@@ -419,7 +419,7 @@ mod tests_support {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use tests_support::sample;
+    use tests_support::{hostile, sample};
 
     #[test]
     fn html_is_self_contained_and_round_trips() {

@@ -212,10 +212,10 @@ mod zip_bombs {
     /// Sets the uncompressed size the local header and the central directory
     /// of the (only) entry declare.
     fn declare_size(zip: &mut [u8], size: u32) {
-        let find = |sig: &[u8]| zip.windows(4).position(|w| w == sig).unwrap();
-        let local = find(b"PK\x03\x04");
+        let find = |zip: &[u8], sig: &[u8]| zip.windows(4).position(|w| w == sig).unwrap();
+        let local = find(zip, b"PK\x03\x04");
         zip[local + 22..local + 26].copy_from_slice(&size.to_le_bytes());
-        let central = find(b"PK\x01\x02");
+        let central = find(zip, b"PK\x01\x02");
         zip[central + 24..central + 28].copy_from_slice(&size.to_le_bytes());
     }
 

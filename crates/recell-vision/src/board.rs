@@ -582,7 +582,7 @@ mod tests {
             (format!("type = \"grid\"\nmarker_separation = 0.01\ncolor = 1\n{ok}"), "unknown field `color`"),
             (
                 ok.replace("0.03", "-1").replace("columns", "type = \"grid\"\nmarker_separation = 0.0\ncolumns"),
-                "marker_length: -1",
+                "marker_length = -1: expected a finite number in (0, 10] m",
             ),
         ] {
             let e = BoardSpec::from_toml_str(&text).unwrap_err().to_string();
