@@ -174,3 +174,28 @@ fn blank_png() -> Vec<u8> {
         .unwrap();
     out
 }
+
+#[test]
+fn xlsx_zip_bomb_is_refused_naming_the_file_and_the_bound() {
+    // 16 MiB of zeros deflated to 16 KB; the entry declares 1000 bytes.
+    let p = case("task-xlsx-zip-bomb-16MiB-declares-1000-bytes.xlsx");
+    refused(
+        &["plan", "--tasks", s(&p), "--runs", "10"],
+        &["task-xlsx-zip-bomb-16MiB-declares-1000-bytes.xlsx", "inflates to more than the 1000 bytes it declares"],
+    );
+}
+
+#[test]
+fn marker_map_with_a_bad_quaternion_is_refused_naming_file_line_and_field() {
+    let map = temp(
+        "bad_map.toml",
+        b"dictionary = \"6x6_100\"\nmarker_size = 0.067\n\n[[markers]]\nid = 0\nxyz = [0, 0, 0]\nquat_xyzw = [0.5, 0, 0, 0.5]\n",
+    );
+    let cam = Path::new(env!("CARGO_MANIFEST_DIR")).join("../recell-vision/data/realsense_d435_1280x720.toml");
+    let he = temp("he.toml", b"[base_from_camera]\nxyz = [0.4, -0.1, 0.6]\nrpy_deg = [-120, 0, -90]\n");
+    let img = temp("blank.png", &blank_png());
+    refused(
+        &["locate", "--map", s(&map), "--camera", s(&cam), "--hand-eye", s(&he), s(&img)],
+        &["bad_map.toml", "markers[0].quat_xyzw (line 7)", "norm is 0.7071", "within 0.001"],
+    );
+}

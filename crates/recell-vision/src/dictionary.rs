@@ -263,7 +263,8 @@ impl Dictionary {
         };
         // Each key once, first occurrence: lookups in constant time, so the
         // file is read in time linear in its size.
-        let mut by_key: std::collections::HashMap<&str, &Entry> = std::collections::HashMap::with_capacity(fields.len());
+        let mut by_key: std::collections::HashMap<&str, &Entry> =
+            std::collections::HashMap::with_capacity(fields.len());
         for e in fields {
             by_key.entry(e.key.as_str()).or_insert(e);
         }
