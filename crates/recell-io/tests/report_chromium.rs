@@ -37,11 +37,9 @@ fn report_renders_and_slider_moves_the_scene() {
 /// nothing injected runs, the strings show as text, and the values that
 /// cannot be drawn are left out and counted.
 #[test]
+#[ignore = "needs Chromium; .ci/run runs it (cargo test -- --ignored)"]
 fn hostile_strings_and_extreme_values_neither_inject_nor_break_the_page() {
-    let Some(browser) = recell_testkit::chromium() else {
-        recell_testkit::skip("no Chromium found (apt-get install chromium); .ci/run installs it");
-        return;
-    };
+    let browser = recell_testkit::require_chromium();
     let dir = std::env::temp_dir().join(format!("recell-report-hostile-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("report.html");
