@@ -386,9 +386,43 @@ impl Default for SimSection {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RosSection {
-    /// Interfaces DDS binds to (loopback unless named here).
+    /// Interfaces DDS binds to (loopback unless named here), by address:
+    /// every DDS socket hears only datagrams arriving on these.
     #[serde(default = "loopback")]
     pub interfaces: Vec<String>,
+    /// Hosts heard off loopback, by IPv4 address (empty: any host on
+    /// `interfaces`). A source-address check: it stops other hosts and
+    /// misconfigured nodes, not a host that forges its source address.
+    #[serde(default)]
+    pub peers: Vec<String>,
+    /// The interface profile of the arm's driver.
+    #[serde(default)]
+    pub arm: ArmDriver,
+    /// The arm driver's velocity controller, commanded on
+    /// `/<arm_controller>/commands` (empty: the profile's:
+    /// `forward_velocity_controller` for `ur` and `franka`,
+    /// `arm_velocity_controller` for `recell`).
+    #[serde(default)]
+    pub arm_controller: String,
+    /// Prefix of the driver's joint names (`ur_robot_driver`'s `tf_prefix`,
+    /// franka's arm prefix); empty: none.
+    #[serde(default)]
+    pub joint_prefix: String,
+    /// The interface profile of the mobile base's velocity command.
+    #[serde(default)]
+    pub base: BaseDriver,
+    /// The base's frame, in the header of stamped velocity commands.
+    #[serde(default = "default_base_frame")]
+    pub base_frame: String,
+    /// Topic overrides (empty: the profile's): the arm's joint states in.
+    #[serde(default)]
+    pub joint_states_topic: String,
+    /// Topic override: the arm's velocity command out.
+    #[serde(default)]
+    pub arm_command_topic: String,
+    /// Topic override: the base's velocity command out.
+    #[serde(default)]
+    pub cmd_vel_topic: String,
     /// DDS domain.
     #[serde(default)]
     pub domain_id: u16,
@@ -442,6 +476,37 @@ pub struct RosSection {
 fn loopback() -> Vec<String> {
     vec!["127.0.0.1".into()]
 }
+fn default_base_frame() -> String {
+    "base_link".into()
+}
+
+/// Which driver runs the arm, and so which topics, types and joint names
+/// recell speaks to it (`[ros] arm`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ArmDriver {
+    /// recell's own names: the arm's joints in chain order, positionally.
+    #[default]
+    Recell,
+    /// Universal Robots' `ur_robot_driver` (ros2_control): joints by name,
+    /// and its robot and safety modes must say running and normal.
+    Ur,
+    /// Franka's `franka_ros2` (ros2_control) with a joint-group velocity
+    /// controller: joints by name.
+    Franka,
+}
+
+/// How the mobile base takes velocity commands (`[ros] base`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BaseDriver {
+    /// `geometry_msgs/Twist` on `/cmd_vel` (Nav2 up to Iron, most bases).
+    #[default]
+    Twist,
+    /// `geometry_msgs/TwistStamped` on `/cmd_vel`, as Nav2 on Jazzy sends it.
+    #[serde(rename = "nav2-jazzy")]
+    Nav2Jazzy,
+}
 fn default_ros_rate() -> f64 {
     100.0
 }
@@ -465,6 +530,15 @@ impl Default for RosSection {
     fn default() -> Self {
         Self {
             interfaces: loopback(),
+            peers: Vec::new(),
+            arm: ArmDriver::default(),
+            arm_controller: String::new(),
+            joint_prefix: String::new(),
+            base: BaseDriver::default(),
+            base_frame: default_base_frame(),
+            joint_states_topic: String::new(),
+            arm_command_topic: String::new(),
+            cmd_vel_topic: String::new(),
             domain_id: 0,
             rate_hz: default_ros_rate(),
             max_input_age_s: default_ros_age(),
@@ -1061,6 +1135,9 @@ fn check_file(f: &CellFile, field: &FieldErr) -> Result<(), CellError> {
         ("ros.operator_start_topic", &f.ros.operator_start_topic),
         ("ros.operator_next_topic", &f.ros.operator_next_topic),
         ("ros.camera_trigger_topic", &f.ros.camera_trigger_topic),
+        ("ros.joint_states_topic", &f.ros.joint_states_topic),
+        ("ros.arm_command_topic", &f.ros.arm_command_topic),
+        ("ros.cmd_vel_topic", &f.ros.cmd_vel_topic),
     ] {
         let absolute = topic.starts_with('/') && topic.len() > 1 && !topic.contains(char::is_whitespace);
         if !topic.is_empty() && !absolute {
@@ -1070,6 +1147,24 @@ fn check_file(f: &CellFile, field: &FieldErr) -> Result<(), CellError> {
     for (i, a) in f.ros.interfaces.iter().enumerate() {
         if a.parse::<std::net::IpAddr>().is_err() {
             return Err(field(&format!("ros.interfaces[{i}]"), format!("'{a}' is not an IP address")));
+        }
+    }
+    if f.ros.interfaces.is_empty() {
+        return Err(field("ros.interfaces", "names no interface (loopback is \"127.0.0.1\")".into()));
+    }
+    for (i, a) in f.ros.peers.iter().enumerate() {
+        if a.parse::<std::net::Ipv4Addr>().is_err() {
+            return Err(field(&format!("ros.peers[{i}]"), format!("'{a}' is not an IPv4 address")));
+        }
+    }
+    let name_ok = |n: &str| n.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+    for (name, value) in [
+        ("ros.arm_controller", &f.ros.arm_controller),
+        ("ros.joint_prefix", &f.ros.joint_prefix),
+        ("ros.base_frame", &f.ros.base_frame),
+    ] {
+        if !name_ok(value) {
+            return Err(field(name, format!("'{value}' is not a ROS name (letters, digits and _)")));
         }
     }
     Ok(())

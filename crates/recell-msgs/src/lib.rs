@@ -12,6 +12,9 @@ use serde::de::{SeqAccess, Visitor};
 use serde::ser::SerializeTuple;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
+pub mod drivers;
+pub use drivers::{RobotMode, SafetyMode};
+
 /// `builtin_interfaces/Time`.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Time {

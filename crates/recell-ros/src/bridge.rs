@@ -6,7 +6,6 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use ros2_client::dds::rustdds::DomainParticipantBuilder;
 use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token};
 use ros2_client::dds::{Context, Node, Publisher, Subscription};
 use ros2_client::qos::{Durability, History, WhenFull};
@@ -15,7 +14,8 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::msg::{
-    Clock, Float64MultiArray, Image, JointState, PoseArray, PoseWithCovarianceStamped, StringMessage, Time, Twist,
+    Clock, Float64MultiArray, Header, Image, JointState, PoseArray, PoseWithCovarianceStamped, RobotMode, SafetyMode,
+    StringMessage, Time, Twist, TwistStamped,
 };
 
 /// The bridge could not be set up or could not send.
@@ -76,6 +76,13 @@ pub struct Topics {
     /// The time of each finished tick out, `rosgraph_msgs/Clock` (empty:
     /// none); a simulator in lockstep waits for it.
     pub tick: String,
+    /// The arm driver's robot mode in, `ur_dashboard_msgs/RobotMode`
+    /// (empty: none). When set, the arm moves only while it is `RUNNING`.
+    pub robot_mode: String,
+    /// The arm driver's safety mode in, `ur_dashboard_msgs/SafetyMode`
+    /// (empty: none). When set, the arm moves only while it is `NORMAL` or
+    /// `REDUCED`.
+    pub safety_mode: String,
 }
 
 impl Default for Topics {
@@ -94,6 +101,8 @@ impl Default for Topics {
             clock: String::new(),
             camera_trigger: String::new(),
             tick: String::new(),
+            robot_mode: String::new(),
+            safety_mode: String::new(),
         }
     }
 }
@@ -104,8 +113,12 @@ impl Default for Topics {
 pub struct BridgeConfig {
     /// DDS domain (ROS_DOMAIN_ID).
     pub domain_id: u16,
-    /// Interfaces DDS may use, by address. Default: loopback only.
+    /// Interfaces DDS may use, by address. Default: loopback only. Every
+    /// DDS socket hears only these (see [`crate::net`]).
     pub networks: Vec<IpAddr>,
+    /// Hosts heard off loopback, by IPv4 source address (empty: any host on
+    /// `networks`).
+    pub peers: Vec<Ipv4Addr>,
     /// Node name.
     pub node_name: String,
     /// Node namespace.
@@ -122,6 +135,13 @@ pub struct BridgeConfig {
     pub max_report_bytes: usize,
     /// Operator reports kept; later ones are dropped with a log line.
     pub max_reports: usize,
+    /// The arm's joints as its driver names them, in chain order: joint
+    /// states are taken by name and reordered (empty: by position).
+    pub arm_joint_names: Vec<String>,
+    /// Base commands as `geometry_msgs/TwistStamped` (Nav2 on Jazzy).
+    pub cmd_vel_stamped: bool,
+    /// The base's frame, in stamped base commands.
+    pub base_frame: String,
 }
 
 impl Default for BridgeConfig {
@@ -129,6 +149,7 @@ impl Default for BridgeConfig {
         Self {
             domain_id: 0,
             networks: vec![IpAddr::V4(Ipv4Addr::LOCALHOST)],
+            peers: Vec::new(),
             node_name: "recell".into(),
             namespace: "/".into(),
             topics: Topics::default(),
@@ -138,7 +159,19 @@ impl Default for BridgeConfig {
             max_image_bytes: 1920 * 1080 * 4,
             max_report_bytes: 256,
             max_reports: 4096,
+            arm_joint_names: Vec::new(),
+            cmd_vel_stamped: false,
+            base_frame: "base_link".into(),
         }
+    }
+}
+
+impl BridgeConfig {
+    /// A DDS participant on this domain that hears only `networks` and
+    /// `peers` ([`crate::net::participant`]).
+    pub fn participant(&self) -> Result<ros2_client::dds::rustdds::DomainParticipant, BridgeError> {
+        let filter = crate::net::WireFilter::new(&self.networks, &self.peers)?;
+        crate::net::participant(self.domain_id, &self.networks, &filter)
     }
 }
 
@@ -185,6 +218,10 @@ pub struct Inputs {
     pub operator_reports: Vec<Stamped<String>>,
     /// Every operator start report so far, in arrival order.
     pub operator_starts: Vec<Stamped<String>>,
+    /// The arm driver's latest robot mode (only with a robot mode topic).
+    pub robot_mode: Option<Stamped<RobotMode>>,
+    /// The arm driver's latest safety mode (only with a safety mode topic).
+    pub safety_mode: Option<Stamped<SafetyMode>>,
 }
 
 /// What the controller asks the robot to do.
@@ -271,8 +308,12 @@ pub struct RosBridge {
     /// The operator task and next task last announced and when.
     announced: Option<(String, Instant)>,
     announced_next: Option<(String, Instant)>,
-    cmd_vel_pub: Publisher<Twist>,
+    cmd_vel_pub: CmdVelPublisher,
     arm_pub: Publisher<Float64MultiArray>,
+    robot_mode_sub: Option<Subscription<RobotMode>>,
+    safety_mode_sub: Option<Subscription<SafetyMode>>,
+    /// Why the arm driver holds the robot, as last logged.
+    driver_stop: Option<String>,
     inputs: Inputs,
     rejected: u64,
     last_rejection: Option<String>,
@@ -286,11 +327,7 @@ impl RosBridge {
     /// profile camera drivers publish with; it also matches reliable
     /// publishers).
     pub fn new(config: BridgeConfig) -> Result<Self, BridgeError> {
-        let participant = DomainParticipantBuilder::new(config.domain_id)
-            .with_only_networks(config.networks.iter().copied())
-            .build()
-            .map_err(setup)?;
-        let context = Context::from_domain_participant(participant).map_err(setup)?;
+        let context = Context::from_domain_participant(config.participant()?).map_err(setup)?;
         let node_name = NodeName::new(&config.namespace, &config.node_name)
             .map_err(|e| BridgeError::Name { name: config.node_name.clone(), reason: format!("{e:?}") })?;
         let mut node = context.new_node(node_name, NodeOptions::new().enable_rosout(false)).map_err(setup)?;
@@ -312,8 +349,9 @@ impl RosBridge {
         let skeleton_topic = node
             .create_topic(&topic_name(&t.skeleton)?, MessageTypeName::new("geometry_msgs", "PoseArray"), &qos)
             .map_err(setup)?;
+        let cmd_type = if config.cmd_vel_stamped { "TwistStamped" } else { "Twist" };
         let cmd_topic = node
-            .create_topic(&topic_name(&t.cmd_vel)?, MessageTypeName::new("geometry_msgs", "Twist"), &qos)
+            .create_topic(&topic_name(&t.cmd_vel)?, MessageTypeName::new("geometry_msgs", cmd_type), &qos)
             .map_err(setup)?;
         let arm_topic = node
             .create_topic(&topic_name(&t.arm_command)?, MessageTypeName::new("std_msgs", "Float64MultiArray"), &qos)
@@ -362,8 +400,13 @@ impl RosBridge {
             .map(|topic| node.create_publisher(&topic, None))
             .transpose()
             .map_err(setup)?;
-        let cmd_vel_pub = node.create_publisher(&cmd_topic, None).map_err(setup)?;
+        let cmd_vel_pub = if config.cmd_vel_stamped {
+            CmdVelPublisher::Stamped(node.create_publisher(&cmd_topic, None).map_err(setup)?)
+        } else {
+            CmdVelPublisher::Plain(node.create_publisher(&cmd_topic, None).map_err(setup)?)
+        };
         let arm_pub = node.create_publisher(&arm_topic, None).map_err(setup)?;
+        let (robot_mode_sub, safety_mode_sub) = driver_mode_subscriptions(&mut node, t)?;
         Ok(Self {
             config,
             _node: node,
@@ -382,6 +425,9 @@ impl RosBridge {
             announced_next: None,
             cmd_vel_pub,
             arm_pub,
+            robot_mode_sub,
+            safety_mode_sub,
+            driver_stop: None,
             inputs: Inputs::default(),
             rejected: 0,
             last_rejection: None,
@@ -463,8 +509,14 @@ impl RosBridge {
                     } else if !m.position.iter().chain(&m.velocity).all(|v| v.is_finite()) {
                         self.reject(&topic, "non-finite joint value".into());
                     } else {
-                        self.inputs.joint_state = Some(Stamped { message: m, received: Instant::now() });
-                        accepted += 1;
+                        let mut m = m;
+                        match self.by_name(&mut m) {
+                            Ok(()) => {
+                                self.inputs.joint_state = Some(Stamped { message: m, received: Instant::now() });
+                                accepted += 1;
+                            }
+                            Err(why) => self.reject(&topic, why),
+                        }
                     }
                 }
                 Ok(None) => break,
@@ -523,6 +575,7 @@ impl RosBridge {
         }
         accepted += self.take_reports(false);
         accepted += self.take_reports(true);
+        accepted += self.take_driver_modes();
         while let Some(sub) = &self.clock_sub {
             let taken = sub.take();
             match taken {
@@ -603,10 +656,16 @@ impl RosBridge {
             safe = Commands::zero(commands.arm_joint_velocities.len());
             &safe
         };
-        self.cmd_vel_pub.publish(commands.base).map_err(|e| BridgeError::Publish {
-            topic: self.config.topics.cmd_vel.clone(),
-            reason: format!("{e:?}"),
-        })?;
+        let sent = match &self.cmd_vel_pub {
+            CmdVelPublisher::Plain(p) => p.publish(commands.base).map_err(|e| format!("{e:?}")),
+            CmdVelPublisher::Stamped(p) => p
+                .publish(TwistStamped {
+                    header: Header { stamp: wall_stamp(), frame_id: self.config.base_frame.clone() },
+                    twist: commands.base,
+                })
+                .map_err(|e| format!("{e:?}")),
+        };
+        sent.map_err(|reason| BridgeError::Publish { topic: self.config.topics.cmd_vel.clone(), reason })?;
         if !commands.arm_joint_velocities.is_empty() {
             let msg = Float64MultiArray { data: commands.arm_joint_velocities.clone(), ..Default::default() };
             self.arm_pub.publish(msg).map_err(|e| BridgeError::Publish {
@@ -625,12 +684,134 @@ impl RosBridge {
         Ok(())
     }
 
+    /// Takes joint states by the driver's names when the profile names the
+    /// arm's joints ([`crate::profile::joints_by_name`]).
+    fn by_name(&self, m: &mut JointState) -> Result<(), String> {
+        if self.config.arm_joint_names.is_empty() {
+            return Ok(());
+        }
+        crate::profile::joints_by_name(&self.config.arm_joint_names, m)
+    }
+
+    /// Takes the arm driver's robot and safety modes. Returns how many arrived.
+    fn take_driver_modes(&mut self) -> usize {
+        let mut accepted = 0;
+        while let Some(sub) = &self.robot_mode_sub {
+            match sub.take() {
+                Ok(Some((m, _))) => {
+                    self.inputs.robot_mode = Some(Stamped { message: m, received: Instant::now() });
+                    accepted += 1;
+                }
+                Ok(None) => break,
+                Err(e) => {
+                    let topic = self.config.topics.robot_mode.clone();
+                    self.reject(&topic, format!("malformed: {e:?}"));
+                }
+            }
+        }
+        while let Some(sub) = &self.safety_mode_sub {
+            match sub.take() {
+                Ok(Some((m, _))) => {
+                    self.inputs.safety_mode = Some(Stamped { message: m, received: Instant::now() });
+                    accepted += 1;
+                }
+                Ok(None) => break,
+                Err(e) => {
+                    let topic = self.config.topics.safety_mode.clone();
+                    self.reject(&topic, format!("malformed: {e:?}"));
+                }
+            }
+        }
+        accepted
+    }
+
+    /// Why the arm's driver does not let the robot move, if it does not: its
+    /// robot mode is not `RUNNING` or its safety mode is neither `NORMAL` nor
+    /// `REDUCED`, or either has not arrived (only with mode topics). The
+    /// driver publishes them on change (latched), so the latest holds until
+    /// the next; a driver that dies stops its joint states, which stops the
+    /// robot as stale input.
+    pub fn driver_fault(&self) -> Option<String> {
+        let t = &self.config.topics;
+        if !t.robot_mode.is_empty() {
+            match &self.inputs.robot_mode {
+                None => return Some(format!("no robot mode yet on {}", t.robot_mode)),
+                Some(m) if m.message.mode != RobotMode::RUNNING => {
+                    return Some(format!("robot mode {} on {}", m.message.name(), t.robot_mode));
+                }
+                Some(_) => {}
+            }
+        }
+        if !t.safety_mode.is_empty() {
+            match &self.inputs.safety_mode {
+                None => return Some(format!("no safety mode yet on {}", t.safety_mode)),
+                Some(m) if ![SafetyMode::NORMAL, SafetyMode::REDUCED].contains(&m.message.mode) => {
+                    return Some(format!("safety mode {} on {}", m.message.name(), t.safety_mode));
+                }
+                Some(_) => {}
+            }
+        }
+        None
+    }
+
+    /// Logs a change of the arm driver's verdict; returns whether it holds the robot.
+    fn driver_holds(&mut self) -> bool {
+        let fault = self.driver_fault();
+        if fault != self.driver_stop {
+            match &fault {
+                Some(why) => eprintln!("recell-ros: protective stop: {why}"),
+                None => eprintln!("recell-ros: the arm's driver reports running and normal again"),
+            }
+            self.driver_stop = fault;
+        }
+        self.driver_stop.is_some()
+    }
+
+    /// The reason the arm's driver holds the robot now, as last logged.
+    pub fn driver_stop(&self) -> Option<&str> {
+        self.driver_stop.as_deref()
+    }
+
     /// Acknowledges the tick of time `t` (after its commands).
     fn acknowledge(&self, t: Time) -> Result<(), BridgeError> {
         let Some(p) = &self.tick_pub else { return Ok(()) };
         p.publish(Clock { clock: t })
             .map_err(|e| BridgeError::Publish { topic: self.config.topics.tick.clone(), reason: format!("{e:?}") })
     }
+}
+
+/// The base command's publisher: plain or stamped twists.
+enum CmdVelPublisher {
+    Plain(Publisher<Twist>),
+    Stamped(Publisher<TwistStamped>),
+}
+
+/// The wall-clock time, for stamped commands.
+fn wall_stamp() -> Time {
+    let since_epoch = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
+    Time { sec: since_epoch.as_secs().min(i32::MAX as u64) as i32, nanosec: since_epoch.subsec_nanos() }
+}
+
+/// The subscriptions to the arm driver's robot and safety modes (when their
+/// topics are set): reliable and transient local, keep-last 1, so that the
+/// latched mode the driver published before recell started arrives.
+fn driver_mode_subscriptions(
+    node: &mut Node,
+    t: &Topics,
+) -> Result<(Option<Subscription<RobotMode>>, Option<Subscription<SafetyMode>>), BridgeError> {
+    let latched = QosProfile::publisher_default()
+        .reliability_reliable(WhenFull::DEFAULT)
+        .durability(Durability::TransientLocal)
+        .history(History::KeepLast { depth: 1 });
+    let robot = optional_topic(node, &t.robot_mode, ("ur_dashboard_msgs", "RobotMode"), &latched)?
+        .map(|topic| node.create_subscription(&topic, None))
+        .transpose()
+        .map_err(setup)?;
+    let safety = optional_topic(node, &t.safety_mode, ("ur_dashboard_msgs", "SafetyMode"), &latched)?
+        .map(|topic| node.create_subscription(&topic, None))
+        .transpose()
+        .map_err(setup)?;
+    Ok((robot, safety))
 }
 
 /// Which inputs must be fresh for the controller to run, and how fresh.
@@ -672,6 +853,9 @@ pub struct LoopStats {
     pub controller_stops: u64,
     /// Messages dropped by validation.
     pub rejected: u64,
+    /// Of the published, zero commands because the arm's driver was not
+    /// running normally ([`RosBridge::driver_fault`]).
+    pub driver_stops: u64,
 }
 
 /// Installs SIGINT and SIGTERM handlers that raise the returned flag.
@@ -724,6 +908,12 @@ where
     if let Some(sub) = bridge.clock_sub.as_mut() {
         registry.register(sub, Token(6), Interest::READABLE).map_err(setup)?;
     }
+    if let Some(sub) = bridge.robot_mode_sub.as_mut() {
+        registry.register(sub, Token(7), Interest::READABLE).map_err(setup)?;
+    }
+    if let Some(sub) = bridge.safety_mode_sub.as_mut() {
+        registry.register(sub, Token(8), Interest::READABLE).map_err(setup)?;
+    }
     let mut events = Events::with_capacity(16);
     let mut stats = LoopStats::default();
     let zero = Commands::zero(arm_joints);
@@ -765,6 +955,9 @@ where
         }
         let command = if !freshness.holds(&bridge.inputs, now) {
             stats.stale_stops += 1;
+            zero.clone()
+        } else if bridge.driver_holds() {
+            stats.driver_stops += 1;
             zero.clone()
         } else {
             match controller(&mut bridge.inputs, now) {

@@ -72,7 +72,18 @@ pub fn bridge_config(cell: &Cell) -> Result<BridgeConfig, DriverError> {
             })
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let mut config = BridgeConfig { domain_id: r.domain_id, networks, ..BridgeConfig::default() };
+    let peers = r
+        .peers
+        .iter()
+        .map(|a| {
+            a.parse().map_err(|_| DriverError::Config {
+                field: "ros.peers",
+                message: format!("'{a}' is not an IPv4 address"),
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut config = BridgeConfig { domain_id: r.domain_id, networks, peers, ..BridgeConfig::default() };
+    crate::profile::apply(&mut config, r, &cell.file.robot.arm)?;
     let t = &mut config.topics;
     t.camera_image = r.camera_topic.clone();
     t.camera_trigger = r.camera_trigger_topic.clone();
@@ -114,6 +125,8 @@ pub struct RosRunReport {
     pub status: String,
     /// Wall time of the run, s.
     pub wall_time_s: f64,
+    /// Why the arm's driver held the robot at the end, if it did.
+    pub driver_stop: Option<String>,
     /// The log (events, tasks, detections; samples).
     #[serde(skip)]
     pub log: CellLog,
@@ -275,7 +288,15 @@ pub fn run_cell(
     let phase = runtime.agent().phase;
     let status = runtime.agent().status();
     let run = runtime.finish()?;
-    Ok(RosRunReport { stats, metrics: run.metrics, phase, status, wall_time_s: wall_s(Instant::now()), log: run.log })
+    Ok(RosRunReport {
+        stats,
+        metrics: run.metrics,
+        phase,
+        status,
+        wall_time_s: wall_s(Instant::now()),
+        driver_stop: bridge.driver_stop().map(str::to_string),
+        log: run.log,
+    })
 }
 
 #[cfg(test)]

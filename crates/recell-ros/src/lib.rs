@@ -19,6 +19,8 @@
 
 pub mod bridge;
 pub mod cell_driver;
+pub mod net;
+pub mod profile;
 pub mod world_driver;
 
 /// The message types, from the leaf crate the recorder shares.

@@ -17,7 +17,6 @@ use recell_cell::runtime::{CellOutput, OperatorDisplay, OperatorReport};
 use recell_cell::sim_world::SimWorld;
 use recell_cell::{SimOptions, executive::report_id};
 use recell_nav::Pose2;
-use ros2_client::dds::rustdds::DomainParticipantBuilder;
 use ros2_client::dds::{Context, Node, Publisher, Subscription};
 use ros2_client::qos::{Durability, History, WhenFull};
 use ros2_client::{MessageTypeName, NodeName, NodeOptions, QosProfile};
@@ -114,11 +113,7 @@ impl WorldNode {
     }
 
     fn new(config: BridgeConfig) -> Result<Self, BridgeError> {
-        let participant = DomainParticipantBuilder::new(config.domain_id)
-            .with_only_networks(config.networks.iter().copied())
-            .build()
-            .map_err(setup)?;
-        let context = Context::from_domain_participant(participant).map_err(setup)?;
+        let context = Context::from_domain_participant(config.participant()?).map_err(setup)?;
         let name = NodeName::new("/", "recell_world")
             .map_err(|e| BridgeError::Name { name: "recell_world".into(), reason: format!("{e:?}") })?;
         let mut node = context.new_node(name, NodeOptions::new().enable_rosout(false)).map_err(setup)?;

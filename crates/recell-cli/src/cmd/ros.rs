@@ -75,6 +75,8 @@ pub fn run(args: RosArgs, out: &Output) -> anyhow::Result<()> {
         "stale_stops": m.stale_ticks,
         "controller_stops": report.stats.controller_stops,
         "rejected": report.stats.rejected,
+        "driver_stops": report.stats.driver_stops,
+        "driver_stop": report.driver_stop,
         "protective_stops": m.protective_stops,
         "tasks_done": m.tasks_done,
         "localisations": m.localisations,
