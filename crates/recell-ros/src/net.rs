@@ -224,6 +224,47 @@ fn restrict_socket(fd: i32, filter: &WireFilter) -> Result<bool, BridgeError> {
     Ok(true)
 }
 
+/// What the kernel says of one of this process's UDP sockets.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct UdpSocketState {
+    /// File descriptor.
+    pub fd: i32,
+    /// The device it is bound to (`SO_BINDTODEVICE`), if any.
+    pub device: Option<String>,
+    /// Instructions of its attached socket filter (0: none).
+    pub filter_len: usize,
+}
+
+/// Every UDP socket of this process, with its device binding and filter,
+/// as the kernel reports them (to check [`participant`]'s work).
+pub fn udp_sockets() -> Result<Vec<UdpSocketState>, BridgeError> {
+    let mut states = Vec::new();
+    for (_, fd) in open_sockets()? {
+        if sockopt_int(fd, libc::SO_TYPE) != Some(libc::SOCK_DGRAM)
+            || !matches!(sockopt_int(fd, libc::SO_DOMAIN), Some(libc::AF_INET | libc::AF_INET6))
+        {
+            continue;
+        }
+        let mut name = [0u8; libc::IFNAMSIZ];
+        let mut len = name.len() as libc::socklen_t;
+        // SAFETY: name and len are valid buffers for the call.
+        let r = unsafe {
+            libc::getsockopt(fd, libc::SOL_SOCKET, libc::SO_BINDTODEVICE, name.as_mut_ptr().cast(), &mut len)
+        };
+        let device = (r == 0 && len > 0)
+            .then(|| String::from_utf8_lossy(&name[..len as usize]).trim_end_matches('\0').to_string())
+            .filter(|d| !d.is_empty());
+        // With a zero length, SO_GET_FILTER reports the program's length.
+        let mut filter_len: libc::socklen_t = 0;
+        // SAFETY: a null buffer with length 0 only asks for the length.
+        let r = unsafe {
+            libc::getsockopt(fd, libc::SOL_SOCKET, libc::SO_GET_FILTER, std::ptr::null_mut(), &mut filter_len)
+        };
+        states.push(UdpSocketState { fd, device, filter_len: if r == 0 { filter_len as usize } else { 0 } });
+    }
+    Ok(states)
+}
+
 /// A DDS participant on `domain_id`, multicast and advertised on
 /// `networks`, whose sockets hear only `filter`'s interfaces and peers.
 /// Fails when it cannot apply the filter: then the bridge does not start.

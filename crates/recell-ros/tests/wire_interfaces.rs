@@ -34,7 +34,7 @@ fn run_case(config: BridgeConfig, duration_s: f64) -> (usize, bool) {
          </General><Discovery><Peers><Peer address=\"{HERE}\"/></Peers></Discovery></Domain></CycloneDDS>"
     );
     let setup = format!(
-        "i=0; while ! ip link show vb >/dev/null 2>&1; do sleep 0.02; i=$((i+1)); [ $i -gt 250 ] && exit 3; done; \
+        "i=0; while ! ip link show vb >/dev/null 2>&1; do sleep 0.02; i=$((i+1)); [ $i -gt 250 ] && echo 'no vb' >&2 && exit 3; done; \
          ip link set lo up && ip addr add {PEER}/24 dev vb && ip link set vb up && \
          ip route add 224.0.0.0/4 dev vb && exec python3 \"$0\""
     );
@@ -47,6 +47,13 @@ fn run_case(config: BridgeConfig, duration_s: f64) -> (usize, bool) {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
+    // Move the veth's far end only once the peer is in its own namespace.
+    let ours = std::fs::read_link("/proc/self/ns/net").unwrap();
+    let theirs = format!("/proc/{}/ns/net", peer.id());
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while std::fs::read_link(&theirs).is_ok_and(|ns| ns == ours) && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(5));
+    }
     ip(&format!("link add va type veth peer name vb netns {}", peer.id()));
     ip(&format!("addr add {HERE}/24 dev va"));
     ip("link set va up");
@@ -83,6 +90,18 @@ fn a_peer_on_another_network_is_heard_only_when_configured() {
         return;
     }
     let loopback = IpAddr::V4(Ipv4Addr::LOCALHOST);
+    // Every UDP socket the bridge opened is bound to loopback and filtered,
+    // as the kernel reports them.
+    {
+        let bridge = RosBridge::new(BridgeConfig::default()).expect("bridge");
+        let program = recell_ros::net::WireFilter::new(&[loopback], &[]).unwrap().program(true).len();
+        let sockets = recell_ros::net::udp_sockets().unwrap();
+        assert!(sockets.len() >= 4, "{sockets:?}");
+        for s in &sockets {
+            assert_eq!((s.device.as_deref(), s.filter_len), (Some("lo"), program), "{sockets:?}");
+        }
+        drop(bridge);
+    }
     // Default: loopback only. Nothing of the peer gets in.
     let (poses, matched) = run_case(BridgeConfig::default(), 2.5);
     assert_eq!((poses, matched), (0, false), "the peer on the other network was heard with the default settings");
