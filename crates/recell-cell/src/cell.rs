@@ -1222,4 +1222,23 @@ mod tests {
         assert!(e.to_string().contains("line 2") && e.to_string().contains("UTF-8"), "{e}");
         std::fs::remove_file(&p).ok();
     }
+
+    #[test]
+    fn ros_profiles_and_peers_are_checked_with_their_field() {
+        let e = refused("peers = []", "peers = [\"10.0.0.300\"]");
+        assert!(e.contains("ros.peers[0]"), "{e}");
+        let e = refused("interfaces = [\"127.0.0.1\"]", "interfaces = []");
+        assert!(e.contains("ros.interfaces"), "{e}");
+        let e = refused("arm = \"recell\"", "arm = \"kuka\"");
+        assert!(e.contains("kuka") && e.contains("franka"), "{e}");
+        let e = refused("base = \"twist\"", "base = \"twist\"\narm_controller = \"my controller\"");
+        assert!(e.contains("ros.arm_controller"), "{e}");
+        let text = BUNDLED_CELL.replacen("arm = \"recell\"", "arm = \"ur\"", 1).replacen(
+            "base = \"twist\"",
+            "base = \"nav2-jazzy\"",
+            1,
+        );
+        let cell = Cell::from_toml_str(&text, "cell.toml", None).unwrap();
+        assert_eq!((cell.file.ros.arm, cell.file.ros.base), (ArmDriver::Ur, BaseDriver::Nav2Jazzy));
+    }
 }

@@ -11,7 +11,10 @@
 //! (`std_msgs/Float64MultiArray`, as a ros2_control velocity controller takes
 //! them).
 //!
-//! The bridge binds to the loopback interface unless told otherwise, drops
+//! Interface profiles ([`profile`]) speak the real drivers' topics and joint
+//! names (Universal Robots, Franka, Nav2 on Jazzy). Every DDS socket hears
+//! only the configured interfaces, loopback unless told otherwise, and
+//! optionally only listed peers ([`net`]). The bridge drops
 //! oversized or malformed messages with a log line, and its control loop
 //! sends zero velocities when an input is stale, when the controller asks
 //! to stop, and on shutdown (SIGINT/SIGTERM).

@@ -174,7 +174,8 @@ fn sockopt_int(fd: i32, option: libc::c_int) -> Option<libc::c_int> {
     let mut value: libc::c_int = 0;
     let mut len = std::mem::size_of::<libc::c_int>() as libc::socklen_t;
     // SAFETY: value and len are valid for the call; fd may be stale (then -1).
-    let r = unsafe { libc::getsockopt(fd, libc::SOL_SOCKET, option, (&mut value as *mut libc::c_int).cast(), &mut len) };
+    let r =
+        unsafe { libc::getsockopt(fd, libc::SOL_SOCKET, option, (&mut value as *mut libc::c_int).cast(), &mut len) };
     (r == 0).then_some(value)
 }
 
@@ -218,7 +219,10 @@ fn restrict_socket(fd: i32, filter: &WireFilter) -> Result<bool, BridgeError> {
             // The filter already holds; without the binding sends may still
             // leave on another interface (RustDDS only sends to the peers it
             // discovered, which the filter confines to these interfaces).
-            eprintln!("ros: SO_BINDTODEVICE {device}: {} (the socket filter still applies)", std::io::Error::last_os_error());
+            eprintln!(
+                "ros: SO_BINDTODEVICE {device}: {} (the socket filter still applies)",
+                std::io::Error::last_os_error()
+            );
         }
     }
     Ok(true)

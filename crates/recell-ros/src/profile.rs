@@ -147,9 +147,10 @@ mod tests {
         let names = joint_names(ArmDriver::Ur, "ur5e", "").unwrap();
         assert_eq!(names.len(), 6);
         let shuffled = ["wrist_3_joint", "finger", "elbow_joint", "shoulder_pan_joint", "wrist_1_joint"];
-        let mut m = state(&[&shuffled[..], &["shoulder_lift_joint", "wrist_2_joint"]].concat(), &[
-            6.0, 99.0, 3.0, 1.0, 4.0, 2.0, 5.0,
-        ]);
+        let mut m = state(
+            &[&shuffled[..], &["shoulder_lift_joint", "wrist_2_joint"]].concat(),
+            &[6.0, 99.0, 3.0, 1.0, 4.0, 2.0, 5.0],
+        );
         joints_by_name(&names, &mut m).unwrap();
         assert_eq!(m.position, [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]);
         assert_eq!(m.name, names);

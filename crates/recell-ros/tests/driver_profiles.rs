@@ -28,7 +28,12 @@ const CYCLONE_LO: &str = "<CycloneDDS><Domain><General><Interfaces><NetworkInter
 /// joints) against the peer in `profile`; the controller echoes the arm's
 /// joint positions, in chain order, as its joint velocities. Returns the
 /// peer's report, the loop's stats and the bridge.
-fn run(ros: &RosSection, arm_model: &str, joints: usize, profile: &[(&str, &str)]) -> (serde_json::Value, recell_ros::LoopStats, RosBridge) {
+fn run(
+    ros: &RosSection,
+    arm_model: &str,
+    joints: usize,
+    profile: &[(&str, &str)],
+) -> (serde_json::Value, recell_ros::LoopStats, RosBridge) {
     let mut config = BridgeConfig::default();
     recell_ros::profile::apply(&mut config, ros, arm_model).expect("profile");
     let mut bridge = RosBridge::new(config).expect("bridge");
@@ -49,7 +54,12 @@ fn run(ros: &RosSection, arm_model: &str, joints: usize, profile: &[(&str, &str)
         (stats, bridge)
     });
     let peer = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/py/driver_peer.py");
-    let out = Command::new("python3").arg(&peer).envs(profile.iter().copied()).env("CYCLONEDDS_URI", CYCLONE_LO).output().unwrap();
+    let out = Command::new("python3")
+        .arg(&peer)
+        .envs(profile.iter().copied())
+        .env("CYCLONEDDS_URI", CYCLONE_LO)
+        .output()
+        .unwrap();
     stop.store(true, Ordering::Relaxed);
     let (stats, bridge) = looper.join().unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);

@@ -75,7 +75,13 @@ fn run_case(config: BridgeConfig, duration_s: f64) -> (usize, bool) {
     assert!(report["written"].as_u64().unwrap() > 20, "{report}");
     // The veth pair went with the peer's namespace; wait until its name is free.
     let gone = Instant::now() + Duration::from_secs(5);
-    while Command::new("ip").args(["link", "show", "va"]).stderr(Stdio::null()).stdout(Stdio::null()).status().unwrap().success()
+    while Command::new("ip")
+        .args(["link", "show", "va"])
+        .stderr(Stdio::null())
+        .stdout(Stdio::null())
+        .status()
+        .unwrap()
+        .success()
         && Instant::now() < gone
     {
         std::thread::sleep(Duration::from_millis(20));
@@ -85,8 +91,10 @@ fn run_case(config: BridgeConfig, duration_s: f64) -> (usize, bool) {
 
 #[test]
 fn a_peer_on_another_network_is_heard_only_when_configured() {
-    if !recell_testkit::in_loopback_netns("a_peer_on_another_network_is_heard_only_when_configured", "cyclonedds.domain")
-    {
+    if !recell_testkit::in_loopback_netns(
+        "a_peer_on_another_network_is_heard_only_when_configured",
+        "cyclonedds.domain",
+    ) {
         return;
     }
     let loopback = IpAddr::V4(Ipv4Addr::LOCALHOST);
