@@ -13,7 +13,9 @@ use serde::ser::SerializeTuple;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 pub mod definitions;
+pub mod drivers;
 pub use definitions::MsgDefinition;
+pub use drivers::{RobotMode, SafetyMode};
 
 /// `builtin_interfaces/Time`.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
