@@ -92,7 +92,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut numbers = args.iter().filter(|a| !a.starts_with("--"));
     let samples: usize = numbers.next().map_or(Ok(3000), |s| s.parse())?;
     let rate_hz: f64 = numbers.next().map_or(Ok(500.0), |s| s.parse())?;
-    if samples < 1 || !(rate_hz > 0.0) {
+    if samples < 1 || rate_hz.is_nan() || rate_hz <= 0.0 {
         return Err("SAMPLES must be at least 1 and RATE_HZ positive".into());
     }
     let mut bridge = RosBridge::new(BridgeConfig::default())?;

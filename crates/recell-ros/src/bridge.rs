@@ -797,13 +797,14 @@ fn wall_stamp() -> Time {
     Time { sec: since_epoch.as_secs().min(i32::MAX as u64) as i32, nanosec: since_epoch.subsec_nanos() }
 }
 
+/// The arm driver's robot-mode and safety-mode subscriptions, each present
+/// when its topic is set.
+type DriverModeSubscriptions = (Option<Subscription<RobotMode>>, Option<Subscription<SafetyMode>>);
+
 /// The subscriptions to the arm driver's robot and safety modes (when their
 /// topics are set): reliable and transient local, keep-last 1, so that the
 /// latched mode the driver published before recell started arrives.
-fn driver_mode_subscriptions(
-    node: &mut Node,
-    t: &Topics,
-) -> Result<(Option<Subscription<RobotMode>>, Option<Subscription<SafetyMode>>), BridgeError> {
+fn driver_mode_subscriptions(node: &mut Node, t: &Topics) -> Result<DriverModeSubscriptions, BridgeError> {
     let latched = QosProfile::publisher_default()
         .reliability_reliable(WhenFull::DEFAULT)
         .durability(Durability::TransientLocal)

@@ -19,6 +19,11 @@
 //!
 //! Linux only (the filters are Linux's); elsewhere the bridge refuses to
 //! start unless DDS may use every interface.
+//!
+//! The one unsafe code outside the test allocator: `setsockopt`,
+//! `getsockopt` and `bind` calls on sockets RustDDS owns, which have no safe
+//! wrapper (their descriptors come from `/proc/self/fd`).
+#![allow(unsafe_code)]
 
 use std::collections::BTreeSet;
 use std::net::{IpAddr, Ipv4Addr};

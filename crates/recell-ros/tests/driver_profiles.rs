@@ -8,9 +8,9 @@
 //! gets zeros until the driver's robot and safety modes say running and
 //! normal, and again after a protective stop, with the reason.
 //!
-//! Each runs in a network namespace it creates (loopback only). Skipped
-//! with a message where `cyclonedds` is not installed (`.ci/run` installs
-//! it) or a namespace cannot be created.
+//! Each runs in a network namespace it creates (loopback only). Ignored by
+//! default: they need `cyclonedds` and a namespace, which `.ci/run` provides
+//! before it runs the ignored tests.
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -74,6 +74,7 @@ fn count(report: &serde_json::Value, phase: &str, what: &str) -> u64 {
 }
 
 #[test]
+#[ignore = "needs the Python package cyclonedds and a network namespace; .ci/run runs it (cargo test -- --ignored)"]
 fn ur_driver_profile_with_cyclonedds() {
     if !recell_testkit::in_loopback_netns("ur_driver_profile_with_cyclonedds", "cyclonedds.domain") {
         return;
@@ -102,6 +103,7 @@ fn ur_driver_profile_with_cyclonedds() {
 }
 
 #[test]
+#[ignore = "needs the Python package cyclonedds and a network namespace; .ci/run runs it (cargo test -- --ignored)"]
 fn franka_driver_profile_with_cyclonedds() {
     if !recell_testkit::in_loopback_netns("franka_driver_profile_with_cyclonedds", "cyclonedds.domain") {
         return;

@@ -6,7 +6,7 @@
 //! its discovery); with the veth's address among `networks` it is heard;
 //! with an allow-list of peers only a listed source is.
 //!
-//! Skipped with a message where `cyclonedds` is not installed (`.ci/run`
+//! Ignored by default where `cyclonedds` is not installed (`.ci/run`
 //! installs it) or a network namespace cannot be created.
 
 use std::net::{IpAddr, Ipv4Addr};
@@ -90,6 +90,7 @@ fn run_case(config: BridgeConfig, duration_s: f64) -> (usize, bool) {
 }
 
 #[test]
+#[ignore = "needs the Python package cyclonedds and a network namespace; .ci/run runs it (cargo test -- --ignored)"]
 fn a_peer_on_another_network_is_heard_only_when_configured() {
     if !recell_testkit::in_loopback_netns(
         "a_peer_on_another_network_is_heard_only_when_configured",
