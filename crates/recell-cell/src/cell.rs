@@ -320,7 +320,7 @@ impl Default for SafetySection {
 
 /// The gaze cue (section 4.1.1's aim): where the operator looks tells where
 /// the operator will work next.
-#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GazeSection {
     /// Use the cue.

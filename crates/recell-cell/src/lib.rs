@@ -27,6 +27,6 @@ pub use cell::{Cell, CellError, CellFile};
 pub use error::{LocaliseError, ReportError, RunError, SetupError, TaskStartError};
 pub use executive::{Dispatcher, HumanByPlan, HumanByReports, Perception, RobotAgent, RobotCommand, RobotPhase};
 pub use log::CellLog;
-pub use run::{Faults, PoseJump, SimOptions, plan, simulate};
+pub use run::{Behaviours, Faults, Intrusion, PoseJump, SimOptions, SuddenReach, plan, simulate};
 pub use runtime::{CellInput, CellOutput, CellRun, CellRuntime, OperatorInterface, OperatorReport, RuntimeOptions};
 pub use types::{CellMetrics, CellSample, Event, EventKind, Localisation};

@@ -46,6 +46,9 @@ pub struct SimOperator {
     pub speed_m_s: f64,
     /// Current activity.
     pub activity: Activity,
+    /// A reach beyond the plan (a sudden reach towards the robot) that
+    /// replaces the current activity's arm motion while it lasts.
+    pub sudden: Option<ReachMotion>,
     path: Vec<Point2<f64>>,
     corners: Vec<Point2<f64>>,
     table_center: Point2<f64>,
@@ -66,6 +69,7 @@ impl SimOperator {
             facing_rad: std::f64::consts::FRAC_PI_2,
             speed_m_s,
             activity: Activity::Standing,
+            sudden: None,
             path: Vec::with_capacity(corners.len() + 1),
             corners,
             table_center,
@@ -211,9 +215,34 @@ impl SimOperator {
         }
     }
 
+    /// Starts a sudden reach at `now_s` towards `target` (the hand goes as
+    /// far as the arm does), extending in `extend_s`, held `hold_s`.
+    pub fn reach_suddenly(&mut self, target: Point3<f64>, now_s: f64, extend_s: f64, hold_s: f64) {
+        let d = Point2::new(target.x, target.y) - self.position;
+        let facing_deg = if d.norm() > 1e-9 { d.y.atan2(d.x).to_degrees() } else { self.facing_rad.to_degrees() };
+        self.sudden = Some(ReachMotion {
+            spine_base_m: [self.position.x, self.position.y, SPINE_BASE_HEIGHT_M],
+            facing_deg,
+            arm: Side::Right,
+            target_m: [target.x, target.y, target.z],
+            start_s: now_s,
+            extend_s,
+            hold_s,
+            retract_s: extend_s,
+        });
+    }
+
     /// The true skeleton at `t` (world frame).
     pub fn skeleton_at(&self, t: f64) -> SkeletonFrame {
-        self.reach_at(t).skeleton_at(t)
+        match self.sudden {
+            Some(r) if t >= r.start_s && t <= r.end_s() => {
+                // The body moves on (a walk goes on); the arm reaches.
+                let mut r = r;
+                r.spine_base_m = [self.position.x, self.position.y, SPINE_BASE_HEIGHT_M];
+                r.skeleton_at(t)
+            }
+            _ => self.reach_at(t).skeleton_at(t),
+        }
     }
 }
 
@@ -270,5 +299,19 @@ mod tests {
         assert!((out - target).norm() < (rest - target).norm() - 0.2);
         assert!((out_again - out).norm() < 1e-9);
         assert!((rest_again - rest).norm() < 0.05);
+    }
+
+    #[test]
+    fn a_sudden_reach_points_the_hand_at_the_robot_and_ends() {
+        let mut o = op();
+        let tool = Point3::new(0.6, -0.5, 1.1);
+        o.reach_suddenly(tool, 5.0, 0.3, 1.0);
+        let hand =
+            |o: &SimOperator, t: f64| o.skeleton_at(t).joints[recell_core::skeleton::JointId::HandTipRight.index()];
+        let before = hand(&o, 4.9);
+        let out = hand(&o, 5.6);
+        let after = hand(&o, 7.0);
+        assert!((out - tool).norm() < (before - tool).norm() - 0.3, "{out} {before}");
+        assert!((after - before).norm() < 1e-9);
     }
 }

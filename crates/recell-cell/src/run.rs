@@ -53,6 +53,41 @@ pub struct Faults {
     pub base_commands_unread: Vec<Window>,
 }
 
+/// The operator leaves what they do, walks into the robot's zone (next to
+/// the base), stays, and goes back to their work (a behaviour of the
+/// simulated world; the robot only sees it through the Kinects).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Intrusion {
+    /// When the operator sets off, s.
+    pub at_s: f64,
+    /// How long they stay by the robot, s.
+    pub duration_s: f64,
+}
+
+/// The operator suddenly reaches towards the arm's tool (where it is when
+/// the reach starts), as far as their arm goes, and withdraws.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SuddenReach {
+    /// When the reach starts, s.
+    pub at_s: f64,
+    /// Time to extend (and to withdraw), s.
+    pub extend_s: f64,
+    /// Time held extended, s.
+    pub hold_s: f64,
+}
+
+/// The operator's behaviours beyond the plan, injected into a simulated run.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Behaviours {
+    /// Walks into the robot's zone, in time order.
+    pub intrusions: Vec<Intrusion>,
+    /// Sudden reaches towards the arm, in time order.
+    pub sudden_reaches: Vec<SuddenReach>,
+}
+
 /// Whether `t` falls in one of the windows.
 pub(crate) fn inside(windows: &[Window], t: f64) -> bool {
     windows.iter().any(|w| t >= w[0] && t < w[1])
@@ -66,6 +101,8 @@ pub struct SimOptions {
     pub seed: Option<u64>,
     /// Faults.
     pub faults: Faults,
+    /// The operator's behaviours beyond the plan.
+    pub behaviours: Behaviours,
     /// The gaze cue, replacing the cell's (None: the cell's).
     pub gaze: Option<GazeSection>,
     /// The operator's work takes this factor of the planned durations.
@@ -86,6 +123,7 @@ impl Default for SimOptions {
         Self {
             seed: None,
             faults: Faults::default(),
+            behaviours: Behaviours::default(),
             gaze: None,
             operator_work_scale: 1.0,
             operator_speed_scale: 1.0,

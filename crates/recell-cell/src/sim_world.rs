@@ -50,6 +50,29 @@ enum HumanPhase {
     Done,
 }
 
+/// Where an intrusion of the operator into the robot's zone is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum IntrusionPhase {
+    /// Walking to the robot.
+    Going,
+    /// Standing by it until then, s.
+    Staying { until_s: f64 },
+    /// Walking back to the interrupted work.
+    Returning,
+}
+
+/// An intrusion under way: its phase, what the operator was doing, since when.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct ActiveIntrusion {
+    phase: IntrusionPhase,
+    duration_s: f64,
+    resume: HumanPhase,
+    paused_at_s: f64,
+}
+
+/// How far from the base's edge an intruding operator stands, m.
+const INTRUSION_STANDOFF_M: f64 = 0.25;
+
 /// The simulated world (see the module's documentation).
 pub struct SimWorld<'c> {
     cell: &'c Cell,
@@ -90,6 +113,10 @@ pub struct SimWorld<'c> {
     gaze: Option<GazeSection>,
     gaze_misread: Vec<Option<usize>>,
     gazed_zone: Option<usize>,
+    // Behaviours beyond the plan: the next of each to start, the intrusion under way.
+    next_intrusion: usize,
+    intrusion: Option<ActiveIntrusion>,
+    next_reach: usize,
     // This tick's sensed values.
     base_pose: Option<Stamped<Pose2>>,
 }
@@ -189,6 +216,9 @@ impl<'c> SimWorld<'c> {
             gaze,
             gaze_misread,
             gazed_zone: None,
+            next_intrusion: 0,
+            intrusion: None,
+            next_reach: 0,
             base_pose: None,
         };
         // The sensors run for a while before t = 0 so that the streams are
@@ -237,6 +267,14 @@ impl<'c> SimWorld<'c> {
         let t = self.t_s;
         let dt = self.dt_s;
         self.operator.step(dt);
+        if let Some(r) = self.options.behaviours.sudden_reaches.get(self.next_reach).copied()
+            && t >= r.at_s
+        {
+            self.next_reach += 1;
+            if let Some(tool) = self.tool_in_world() {
+                self.operator.reach_suddenly(tool, t, r.extend_s, r.hold_s);
+            }
+        }
         let truth = self.operator.skeleton_at(t);
         let dropout = inside(&self.options.faults.skeleton_dropouts, t);
         self.frames.clear();
@@ -374,6 +412,82 @@ impl<'c> SimWorld<'c> {
         Ok(())
     }
 
+    /// Where the arm's tool is in the world now (None if its kinematics fail).
+    fn tool_in_world(&mut self) -> Option<Point3<f64>> {
+        let mut k = 0;
+        for (i, v) in self.q.iter().enumerate() {
+            if i + 1 != self.locked_joint {
+                self.q_free[k] = *v;
+                k += 1;
+            }
+        }
+        forward_kinematics(&self.chain, &mut self.data, &self.q_free).ok()?;
+        let world_from_arm = world_from_base(&self.base.pose) * self.cell.base_from_arm();
+        Some(world_from_arm * self.data.base_from_tcp() * Point3::origin())
+    }
+
+    /// Runs the intrusion into the robot's zone (starting it when due):
+    /// true while one is under way, and the operator then does nothing else.
+    fn intrusion_step(&mut self, t: f64) -> bool {
+        if self.intrusion.is_none() {
+            let Some(i) = self.options.behaviours.intrusions.get(self.next_intrusion).copied() else {
+                return false;
+            };
+            if t < i.at_s || self.human == HumanPhase::Done {
+                return false;
+            }
+            self.next_intrusion += 1;
+            let base = self.base.pose.position;
+            let away = self.operator.position - base;
+            let dir = if away.norm() > 1e-6 { away.normalize() } else { nalgebra::Vector2::x() };
+            self.operator.walk_to(base + dir * (self.base.model.radius_m + INTRUSION_STANDOFF_M));
+            self.intrusion = Some(ActiveIntrusion {
+                phase: IntrusionPhase::Going,
+                duration_s: i.duration_s,
+                resume: self.human,
+                paused_at_s: t,
+            });
+        }
+        let Some(mut active) = self.intrusion else { return false };
+        match active.phase {
+            IntrusionPhase::Going if self.operator.arrived() => {
+                let base = self.base.pose.position;
+                self.operator.face(&base);
+                active.phase = IntrusionPhase::Staying { until_s: t + active.duration_s };
+            }
+            IntrusionPhase::Staying { until_s } if t >= until_s => match active.resume {
+                HumanPhase::Work { task, .. } => {
+                    self.walk_to_spot(task);
+                    active.phase = IntrusionPhase::Returning;
+                }
+                other => {
+                    if matches!(other, HumanPhase::ToolWalk { .. } | HumanPhase::ToolChange { .. }) {
+                        // The tool change was cut short: it starts again.
+                        self.human_tool = None;
+                    }
+                    self.human = HumanPhase::Select;
+                    self.intrusion = None;
+                    return false;
+                }
+            },
+            IntrusionPhase::Returning if self.operator.arrived() => {
+                if let HumanPhase::Work { task, until_s } = active.resume {
+                    let cell = self.cell;
+                    let zone = cell.instance.tasks[task].zone;
+                    let target =
+                        cell.world_from_pack() * cell.zones[zone].operator_target_in_pack.unwrap_or(Point3::origin());
+                    self.operator.start_work(target, t, cell.file.operator.reach_period_s);
+                    self.human = HumanPhase::Work { task, until_s: until_s + (t - active.paused_at_s) };
+                }
+                self.intrusion = None;
+                return false;
+            }
+            _ => {}
+        }
+        self.intrusion = Some(active);
+        true
+    }
+
     /// The marker camera's image now, with the arm's links and the operator
     /// hiding the markers they cover.
     fn capture(&mut self, t: f64) -> Result<(), RunError> {
@@ -407,6 +521,9 @@ impl<'c> SimWorld<'c> {
         let inst = &cell.instance;
         let o = &cell.file.operator;
         let display = self.display;
+        if self.intrusion_step(t) {
+            return;
+        }
         loop {
             // A new plan may change the operator's next task on the way.
             if let HumanPhase::ToolWalk { task }

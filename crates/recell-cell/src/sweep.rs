@@ -1,20 +1,60 @@
 //! Monte Carlo over the whole cell: operator timing and walking speed,
-//! skeleton noise and latency, and the gaze cue on or off. Each sample is a
-//! complete simulated run of the plan; the report gives collisions with a
-//! confidence interval, protective stops and cycle times as distributions.
+//! skeleton noise and latency, the gaze cue on or off, and the fault and
+//! behaviour campaigns of [`CAMPAIGN_KEYS`]. Each sample is a complete
+//! simulated run of the plan; the report gives contacts with exact
+//! (Clopper–Pearson) bounds, protective stops with their causes and per
+//! hour of cell time, separations and cycle times as distributions.
+//!
+//! Sample `i` is drawn from a stream seeded by the sweep's seed and `i`
+//! alone ([`recell_campaign::sample_seed`]), so a sweep split into shards
+//! draws the same samples however it is split.
+
+use std::collections::BTreeMap;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
+use recell_campaign::sample_seed;
+use recell_campaign::stats::{Histogram, RateBounds, clopper_pearson};
 use recell_plan::Schedule;
 use serde::{Deserialize, Serialize};
 
 use crate::cell::{Cell, GazeSection};
 use crate::error::RunError;
-use crate::run::{SimOptions, simulate};
+use crate::run::{Intrusion, PoseJump, SimOptions, SuddenReach, simulate};
+use crate::types::{EventKind, RobotPart};
+
+/// The fault and behaviour keys a cell sweep may vary (times in simulated
+/// seconds from the start of the cycle; a window or behaviour with zero
+/// length does not happen):
+/// - `skeleton_dropout_at_s`, `skeleton_dropout_s`: no skeleton frame
+///   reaches the robot in that window;
+/// - `marker_loss_at_s`, `marker_loss_s`: the marker camera sees no marker;
+/// - `pose_jump_at_s`, `pose_jump_m`, `pose_jump_s`: the base pose estimate
+///   jumps sideways (x and y by `pose_jump_m`/√2 each) for that long;
+/// - `cmd_unread_at_s`, `cmd_unread_s`: nobody reads the base's commands;
+/// - `intrude_at_s`, `intrude_s`: the operator leaves what they do, walks
+///   into the robot's zone (next to the base) and stays that long;
+/// - `reach_at_s`, `reach_extend_s`: the operator suddenly reaches towards
+///   the arm's tool, extending in `reach_extend_s` (held 1 s).
+pub const CAMPAIGN_KEYS: [&str; 13] = [
+    "skeleton_dropout_at_s",
+    "skeleton_dropout_s",
+    "marker_loss_at_s",
+    "marker_loss_s",
+    "pose_jump_at_s",
+    "pose_jump_m",
+    "pose_jump_s",
+    "cmd_unread_at_s",
+    "cmd_unread_s",
+    "intrude_at_s",
+    "intrude_s",
+    "reach_at_s",
+    "reach_extend_s",
+];
 
 /// The ranges sampled uniformly.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SweepRanges {
     /// Factor on the operator's planned work durations.
@@ -25,6 +65,9 @@ pub struct SweepRanges {
     pub skeleton_noise_m: [f64; 2],
     /// Extra skeleton latency, s.
     pub skeleton_extra_latency_s: [f64; 2],
+    /// Fault and behaviour ranges by [`CAMPAIGN_KEYS`] key.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub campaign: BTreeMap<String, [f64; 2]>,
 }
 
 impl Default for SweepRanges {
@@ -34,6 +77,7 @@ impl Default for SweepRanges {
             operator_speed_scale: [0.7, 1.3],
             skeleton_noise_m: [0.005, 0.03],
             skeleton_extra_latency_s: [0.0, 0.03],
+            campaign: BTreeMap::new(),
         }
     }
 }
@@ -67,6 +111,23 @@ pub struct SweepSample {
     pub completed: bool,
     /// Gaze reorders.
     pub gaze_reorders: usize,
+    /// Drawn fault and behaviour values by key.
+    #[serde(default)]
+    pub campaign: BTreeMap<String, f64>,
+    /// Every protective stop with its cause.
+    #[serde(default)]
+    pub stops: Vec<StopRecord>,
+}
+
+/// One protective stop of a cell run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StopRecord {
+    /// When, s.
+    pub t_s: f64,
+    /// `base` or `arm`.
+    pub part: String,
+    /// The supervisor's reason.
+    pub cause: String,
 }
 
 /// Quantiles of a distribution.
@@ -136,6 +197,16 @@ pub struct SweepArm {
     pub executed_makespan_s: Quantiles,
     /// Runs that did not complete the plan.
     pub incomplete: usize,
+    /// Runs with a contact, with Clopper–Pearson bounds at 95 %.
+    pub contact: RateBounds,
+    /// Cell time in all (the runs' cycle times), h.
+    pub cell_time_h: f64,
+    /// Protective stops per hour of cell time.
+    pub stops_per_hour: f64,
+    /// Stops by part and cause (`arm: separation`, …).
+    pub stops_by_cause: BTreeMap<String, usize>,
+    /// Histogram of the smallest separation per run (20 bins), m.
+    pub min_separation_histogram: Histogram,
 }
 
 /// The sweep's result.
@@ -157,6 +228,12 @@ fn arm(samples: &[&SweepSample], gaze: bool) -> SweepArm {
     let runs = samples.len();
     let with_contact = samples.iter().filter(|s| s.contacts > 0).count();
     let f = |g: &dyn Fn(&SweepSample) -> f64| Quantiles::of(&samples.iter().map(|s| g(s)).collect::<Vec<_>>());
+    let mut by_cause = BTreeMap::new();
+    for st in samples.iter().flat_map(|s| &s.stops) {
+        *by_cause.entry(format!("{}: {}", st.part, st.cause)).or_insert(0) += 1;
+    }
+    let stops: usize = samples.iter().map(|s| s.protective_stops).sum();
+    let hours = samples.iter().map(|s| s.executed_makespan_s).filter(|t| t.is_finite()).sum::<f64>() / 3600.0;
     SweepArm {
         gaze,
         runs,
@@ -168,6 +245,194 @@ fn arm(samples: &[&SweepSample], gaze: bool) -> SweepArm {
         min_separation_m: f(&|s| s.min_separation_m),
         executed_makespan_s: f(&|s| s.executed_makespan_s),
         incomplete: samples.iter().filter(|s| !s.completed).count(),
+        contact: clopper_pearson(with_contact, runs, 0.95),
+        cell_time_h: hours,
+        stops_per_hour: if hours > 0.0 { stops as f64 / hours } else { 0.0 },
+        stops_by_cause: by_cause,
+        min_separation_histogram: Histogram::of(&samples.iter().map(|s| s.min_separation_m).collect::<Vec<_>>(), 20),
+    }
+}
+
+/// A cell sweep's definition: what draws sample `i` and runs it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CellSweep {
+    /// The ranges.
+    pub ranges: SweepRanges,
+    /// Draws in the sweep (each run twice when `gaze` is given).
+    pub draws: usize,
+    /// The sweep's seed.
+    pub seed: u64,
+    /// The gaze cue compared (None: off only).
+    pub gaze: Option<GazeSection>,
+}
+
+/// One draw's values: the four classic ranges, then the campaign's keys.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Draw {
+    /// Seed of the run's noise.
+    pub seed: u64,
+    /// Operator work factor.
+    pub operator_work_scale: f64,
+    /// Walking speed factor.
+    pub operator_speed_scale: f64,
+    /// Skeleton noise, m.
+    pub skeleton_noise_m: f64,
+    /// Extra latency, s.
+    pub skeleton_extra_latency_s: f64,
+    /// Campaign values by key.
+    pub campaign: BTreeMap<String, f64>,
+}
+
+impl CellSweep {
+    /// Runs per draw (2 when the gaze cue is compared).
+    pub fn per_draw(&self) -> usize {
+        if self.gaze.is_some() { 2 } else { 1 }
+    }
+
+    /// Runs in the sweep: the samples of its result file.
+    pub fn runs(&self) -> usize {
+        self.draws * self.per_draw()
+    }
+
+    /// Draw `d`: a function of the seed and `d` alone.
+    pub fn draw(&self, d: usize) -> Draw {
+        let mut rng = ChaCha8Rng::seed_from_u64(sample_seed(self.seed, d as u64));
+        let uniform = |rng: &mut ChaCha8Rng, r: [f64; 2]| if r[1] > r[0] { rng.random_range(r[0]..r[1]) } else { r[0] };
+        let r = &self.ranges;
+        Draw {
+            seed: rng.random::<u64>(),
+            operator_work_scale: uniform(&mut rng, r.operator_work_scale),
+            operator_speed_scale: uniform(&mut rng, r.operator_speed_scale),
+            skeleton_noise_m: uniform(&mut rng, r.skeleton_noise_m),
+            skeleton_extra_latency_s: uniform(&mut rng, r.skeleton_extra_latency_s),
+            campaign: r.campaign.iter().map(|(k, range)| (k.clone(), uniform(&mut rng, *range))).collect(),
+        }
+    }
+
+    /// Runs run `j` of the sweep (draw `j / per_draw`, gaze on for odd `j`
+    /// when compared).
+    pub fn run(&self, cell: &Cell, schedule: &Schedule, j: usize) -> Result<SweepSample, RunError> {
+        let per = self.per_draw();
+        let draw = self.draw(j / per);
+        let gaze = if j % per == 1 { self.gaze.map(|g| GazeSection { enabled: true, ..g }) } else { None };
+        run_draw(cell, schedule, &draw, gaze)
+    }
+
+    /// Runs `range` of the sweep's runs in parallel, in order.
+    pub fn run_range(
+        &self,
+        cell: &Cell,
+        schedule: &Schedule,
+        range: std::ops::Range<usize>,
+        progress: &(dyn Fn() + Sync),
+    ) -> Result<Vec<SweepSample>, RunError> {
+        range
+            .into_par_iter()
+            .map(|j| {
+                let s = self.run(cell, schedule, j);
+                progress();
+                s
+            })
+            .collect()
+    }
+}
+
+/// The options of one run of a draw: the draw's factors, faults and
+/// behaviours (see [`CAMPAIGN_KEYS`]).
+pub fn draw_options(draw: &Draw, gaze: Option<GazeSection>) -> SimOptions {
+    let mut options = SimOptions {
+        seed: Some(draw.seed),
+        operator_work_scale: draw.operator_work_scale,
+        operator_speed_scale: draw.operator_speed_scale,
+        skeleton_noise_m: Some(draw.skeleton_noise_m),
+        keep_samples: false,
+        gaze: Some(gaze.unwrap_or(GazeSection {
+            enabled: false,
+            lead_s: 0.0,
+            accuracy: 1.0,
+            lookahead: 1,
+            avoid_radius_m: 0.0,
+        })),
+        ..SimOptions::default()
+    };
+    let c = |k: &str| draw.campaign.get(k).copied().unwrap_or(0.0);
+    let f = &mut options.faults;
+    f.skeleton_extra_latency_s = draw.skeleton_extra_latency_s;
+    let window = |at: &str, len: &str| (c(len) > 0.0).then(|| [c(at), c(at) + c(len)]);
+    f.skeleton_dropouts.extend(window("skeleton_dropout_at_s", "skeleton_dropout_s"));
+    f.marker_loss.extend(window("marker_loss_at_s", "marker_loss_s"));
+    f.base_commands_unread.extend(window("cmd_unread_at_s", "cmd_unread_s"));
+    if c("pose_jump_m") != 0.0 && c("pose_jump_s") > 0.0 {
+        let d = c("pose_jump_m") / std::f64::consts::SQRT_2;
+        f.pose_jumps.push(PoseJump { t_s: c("pose_jump_at_s"), dx_m: d, dy_m: d, duration_s: c("pose_jump_s") });
+    }
+    let b = &mut options.behaviours;
+    if c("intrude_s") > 0.0 {
+        b.intrusions.push(Intrusion { at_s: c("intrude_at_s"), duration_s: c("intrude_s") });
+    }
+    if draw.campaign.contains_key("reach_at_s") {
+        let extend_s = draw.campaign.get("reach_extend_s").copied().unwrap_or(0.4).max(0.05);
+        b.sudden_reaches.push(SuddenReach { at_s: c("reach_at_s"), extend_s, hold_s: 1.0 });
+    }
+    options
+}
+
+/// Runs one draw (with the gaze cue when given).
+pub fn run_draw(
+    cell: &Cell,
+    schedule: &Schedule,
+    draw: &Draw,
+    gaze: Option<GazeSection>,
+) -> Result<SweepSample, RunError> {
+    let options = draw_options(draw, gaze);
+    let run = simulate(cell, schedule, &options, None)?;
+    let m = run.metrics;
+    let stops = run
+        .log
+        .events
+        .iter()
+        .filter_map(|e| match &e.kind {
+            EventKind::ProtectiveStop { part, reason, .. } => Some(StopRecord {
+                t_s: e.t_s,
+                part: match part {
+                    RobotPart::Base => "base".into(),
+                    RobotPart::Arm => "arm".into(),
+                },
+                cause: reason.clone(),
+            }),
+            _ => None,
+        })
+        .collect();
+    Ok(SweepSample {
+        seed: draw.seed,
+        operator_work_scale: draw.operator_work_scale,
+        operator_speed_scale: draw.operator_speed_scale,
+        skeleton_noise_m: draw.skeleton_noise_m,
+        skeleton_extra_latency_s: draw.skeleton_extra_latency_s,
+        gaze: gaze.is_some(),
+        contacts: m.contacts,
+        protective_stops: m.protective_stops,
+        stop_time_s: m.stop_time_s,
+        min_separation_m: m.min_separation_m,
+        executed_makespan_s: m.executed_makespan_s,
+        completed: m.completed,
+        gaze_reorders: m.gaze_reorders,
+        campaign: draw.campaign.clone(),
+        stops,
+    })
+}
+
+/// The summary of a sweep's runs (in run order): a function of the rows
+/// alone, so merged shards give what one run gives.
+pub fn summarise(planned_makespan_s: f64, sweep: &CellSweep, samples: Vec<SweepSample>) -> CellSweepReport {
+    let off: Vec<&SweepSample> = samples.iter().filter(|s| !s.gaze).collect();
+    let on: Vec<&SweepSample> = samples.iter().filter(|s| s.gaze).collect();
+    CellSweepReport {
+        planned_makespan_s,
+        ranges: sweep.ranges.clone(),
+        without_gaze: arm(&off, false),
+        with_gaze: sweep.gaze.map(|_| arm(&on, true)),
+        samples,
     }
 }
 
@@ -182,69 +447,7 @@ pub fn sweep(
     gaze: Option<GazeSection>,
     progress: &(dyn Fn() + Sync),
 ) -> Result<CellSweepReport, RunError> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let draw = |rng: &mut ChaCha8Rng, r: [f64; 2]| if r[1] > r[0] { rng.random_range(r[0]..r[1]) } else { r[0] };
-    let mut jobs = Vec::new();
-    for _ in 0..samples {
-        let s = rng.random::<u64>();
-        let d = (
-            draw(&mut rng, ranges.operator_work_scale),
-            draw(&mut rng, ranges.operator_speed_scale),
-            draw(&mut rng, ranges.skeleton_noise_m),
-            draw(&mut rng, ranges.skeleton_extra_latency_s),
-        );
-        jobs.push((s, d, None));
-        if let Some(g) = gaze {
-            jobs.push((s, d, Some(GazeSection { enabled: true, ..g })));
-        }
-    }
-    let outcomes: Vec<Result<SweepSample, RunError>> = jobs
-        .par_iter()
-        .map(|(s, d, g)| {
-            let mut options = SimOptions {
-                seed: Some(*s),
-                operator_work_scale: d.0,
-                operator_speed_scale: d.1,
-                skeleton_noise_m: Some(d.2),
-                keep_samples: false,
-                gaze: Some(g.unwrap_or(GazeSection {
-                    enabled: false,
-                    lead_s: 0.0,
-                    accuracy: 1.0,
-                    lookahead: 1,
-                    avoid_radius_m: 0.0,
-                })),
-                ..SimOptions::default()
-            };
-            options.faults.skeleton_extra_latency_s = d.3;
-            let run = simulate(cell, schedule, &options, None);
-            progress();
-            let m = run?.metrics;
-            Ok(SweepSample {
-                seed: *s,
-                operator_work_scale: d.0,
-                operator_speed_scale: d.1,
-                skeleton_noise_m: d.2,
-                skeleton_extra_latency_s: d.3,
-                gaze: g.is_some(),
-                contacts: m.contacts,
-                protective_stops: m.protective_stops,
-                stop_time_s: m.stop_time_s,
-                min_separation_m: m.min_separation_m,
-                executed_makespan_s: m.executed_makespan_s,
-                completed: m.completed,
-                gaze_reorders: m.gaze_reorders,
-            })
-        })
-        .collect();
-    let samples: Vec<SweepSample> = outcomes.into_iter().collect::<Result<_, _>>()?;
-    let off: Vec<&SweepSample> = samples.iter().filter(|s| !s.gaze).collect();
-    let on: Vec<&SweepSample> = samples.iter().filter(|s| s.gaze).collect();
-    Ok(CellSweepReport {
-        planned_makespan_s: schedule.makespan_s,
-        ranges: *ranges,
-        without_gaze: arm(&off, false),
-        with_gaze: gaze.map(|_| arm(&on, true)),
-        samples,
-    })
+    let def = CellSweep { ranges: ranges.clone(), draws: samples, seed, gaze };
+    let runs = def.run_range(cell, schedule, 0..def.runs(), progress)?;
+    Ok(summarise(schedule.makespan_s, &def, runs))
 }

@@ -37,6 +37,9 @@ enum Command {
     /// Monte Carlo sweep of a base scenario (collision rate, clearance quantiles),
     /// or of the whole cell with `recell sweep cell` / `cell:FILE.toml`.
     Sweep(cmd::sweep::SweepArgs),
+    /// Search the varied parameters for the worst case (cross-entropy
+    /// method) instead of sampling them; writes the scenario that replays it.
+    Falsify(cmd::falsify::FalsifyArgs),
     /// Rebuild the report and plots of a cell run from its MCAP recording alone.
     Replay(cmd::cell::ReplayArgs),
     /// Run the cell's executive on real robots over ROS 2 (no ROS installation needed).
@@ -79,11 +82,8 @@ fn main() -> ExitCode {
         Command::Demo(args) => cmd::demo::run(args, &out),
         Command::Field(args) => cmd::field::run(args, &out),
         Command::Sim(args) => cmd::sim::run(args, &out),
-        Command::Sweep(args) if args.scenario == "cell" || args.scenario.starts_with("cell:") => {
-            let file = args.scenario.strip_prefix("cell:").map(std::path::Path::new);
-            cmd::cell::sweep_cell(file, &args.vary, &args.set, args.samples, args.seed, args.out.as_deref(), &out)
-        }
         Command::Sweep(args) => cmd::sweep::run(args, &out),
+        Command::Falsify(args) => cmd::falsify::run(args, &out),
         Command::Replay(args) => cmd::cell::replay(args, &out),
         #[cfg(feature = "ros")]
         Command::Ros(args) => cmd::ros::run(args, &out),

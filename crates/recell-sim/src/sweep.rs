@@ -4,13 +4,13 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::scenario::{Scenario, ScenarioError, Source, parse_value, set_value};
 use crate::world::{RunOptions, World};
 
 /// One varied parameter: a dotted key drawn uniformly in `[lo, hi]`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Vary {
     /// Dotted key, as for `--set`.
     pub key: String,
@@ -36,13 +36,14 @@ impl Vary {
 }
 
 /// The outcome of one sample.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SampleOutcome {
     /// Seed of the sample.
     pub seed: u64,
     /// Drawn values, in the order of the varied keys.
     pub values: Vec<f64>,
-    /// Smallest footprint clearance, m.
+    /// Smallest footprint clearance, m (∞ with nothing around).
+    #[serde(with = "recell_campaign::float")]
     pub min_clearance_m: f64,
     /// Whether the footprints overlapped.
     pub collided: bool,
@@ -142,13 +143,129 @@ fn drawn_value(x: f64) -> toml::Value {
     }
 }
 
-/// The scenario of one sample: the base overrides, then the drawn values.
-fn sample_scenario(tree: &toml::Table, vary: &[Vary], values: &[f64], name: &str) -> Result<Scenario, ScenarioError> {
+/// The tree of one sample: the base overrides, then the drawn values.
+pub(crate) fn sample_scenario_tree(
+    tree: &toml::Table,
+    vary: &[Vary],
+    values: &[f64],
+) -> Result<toml::Table, ScenarioError> {
     let mut t = tree.clone();
     for (v, x) in vary.iter().zip(values) {
         set_value(&mut t, &v.key, drawn_value(*x))?;
     }
-    Scenario::from_tree(t, name)
+    Ok(t)
+}
+
+/// The scenario of one sample: the base overrides, then the drawn values.
+fn sample_scenario(tree: &toml::Table, vary: &[Vary], values: &[f64], name: &str) -> Result<Scenario, ScenarioError> {
+    Scenario::from_tree(sample_scenario_tree(tree, vary, values)?, name)
+}
+
+/// Min, 5, 25, 50, 75, 95 % and max of the values (linear interpolation;
+/// NaN when empty).
+pub(crate) fn quantiles7(values: &[f64]) -> [f64; 7] {
+    let mut v: Vec<f64> = values.iter().copied().filter(|x| !x.is_nan()).collect();
+    v.sort_by(f64::total_cmp);
+    [0.0, 0.05, 0.25, 0.5, 0.75, 0.95, 1.0].map(|q| quantile(&v, q))
+}
+
+/// A sweep ready to run: the scenario's tree with the fixed overrides, the
+/// varied keys (checked once), and what the summary needs of the scenario.
+#[derive(Debug, Clone)]
+pub struct Prepared {
+    tree: toml::Table,
+    vary: Vec<Vary>,
+    source_name: String,
+    dir: Option<std::path::PathBuf>,
+    /// The scenario's own name.
+    pub scenario: String,
+    /// Whether its supervisor is on.
+    pub supervisor_enabled: bool,
+    /// The scenario with the fixed overrides alone (what a sample without
+    /// varied keys runs).
+    base: Scenario,
+}
+
+impl Prepared {
+    /// Applies `overrides` to `source` and checks every varied key once.
+    pub fn new(source: &Source, overrides: &[String], vary: &[Vary]) -> Result<Self, ScenarioError> {
+        let tree = source.tree(overrides)?;
+        let first = vary.iter().map(|v| v.lo).collect::<Vec<_>>();
+        let checked = sample_scenario(&tree, vary, &first, &source.name)?;
+        let base = Scenario::from_tree(tree.clone(), &source.name)?;
+        Ok(Self {
+            tree,
+            vary: vary.to_vec(),
+            source_name: source.name.clone(),
+            dir: source.dir.clone(),
+            scenario: checked.name,
+            supervisor_enabled: checked.supervisor.enabled,
+            base,
+        })
+    }
+
+    /// The varied keys.
+    pub fn vary(&self) -> &[Vary] {
+        &self.vary
+    }
+
+    /// The seed and the drawn values of sample `i` of a sweep seeded with
+    /// `seed`: seed `seed + i`, values drawn uniformly from a stream of that
+    /// seed alone, so any shard draws the same sample.
+    pub fn draw(&self, seed: u64, i: usize) -> (u64, Vec<f64>) {
+        let s = seed.wrapping_add(i as u64);
+        let mut rng = ChaCha8Rng::seed_from_u64(s ^ 0x5eed_5eed);
+        let values = self.vary.iter().map(|v| if v.hi > v.lo { rng.random_range(v.lo..=v.hi) } else { v.lo }).collect();
+        (s, values)
+    }
+
+    /// The scenario of one sample with the varied keys at `values`.
+    pub fn scenario_at(&self, values: &[f64]) -> Result<Scenario, ScenarioError> {
+        if self.vary.is_empty() {
+            return Ok(self.base.clone());
+        }
+        sample_scenario(&self.tree, &self.vary, values, &self.source_name)
+    }
+
+    /// Runs one sample: the varied keys at `values`, noise seeded with `seed`.
+    pub fn run_at(&self, seed: u64, values: Vec<f64>) -> Result<SampleOutcome, ScenarioError> {
+        let scenario = self.scenario_at(&values)?;
+        let m = World::new(scenario, self.dir.as_deref())?.run(RunOptions { seed, record: false }).metrics;
+        Ok(SampleOutcome {
+            seed,
+            values,
+            min_clearance_m: m.min_clearance_m,
+            collided: m.clearance_violated,
+            reached_goal: m.reached_goal,
+            time_to_goal_s: m.time_to_goal_s,
+            protective_stops: m.protective_stops,
+            contact_while_approaching: m.contact_while_approaching,
+        })
+    }
+
+    /// Runs the samples `range` of a sweep seeded with `seed` in parallel,
+    /// in index order; `on_done` is called after each run.
+    pub fn run_samples(
+        &self,
+        seed: u64,
+        range: std::ops::Range<usize>,
+        on_done: &(dyn Fn() + Sync),
+    ) -> Result<Vec<SampleOutcome>, ScenarioError> {
+        range
+            .into_par_iter()
+            .map(|i| {
+                let (s, values) = self.draw(seed, i);
+                let o = self.run_at(s, values);
+                on_done();
+                o
+            })
+            .collect()
+    }
+
+    /// The summary of the outcomes of a sweep, in index order.
+    pub fn summarise(&self, outcomes: Vec<SampleOutcome>) -> SweepReport {
+        summarise(&self.scenario, self.supervisor_enabled, &self.vary, outcomes)
+    }
 }
 
 /// Runs `samples` runs of `source` with `overrides` and `vary`, seeds
@@ -161,34 +278,14 @@ pub fn sweep(
     seed: u64,
     on_done: &(dyn Fn() + Sync),
 ) -> Result<SweepReport, ScenarioError> {
-    let tree = source.tree(overrides)?;
-    // Check every key once before going parallel.
-    let first = vary.iter().map(|v| v.lo).collect::<Vec<_>>();
-    let checked = sample_scenario(&tree, vary, &first, &source.name)?;
-    let dir = source.dir.clone();
-    let outcomes: Result<Vec<SampleOutcome>, ScenarioError> = (0..samples)
-        .into_par_iter()
-        .map(|i| {
-            let s = seed.wrapping_add(i as u64);
-            let mut rng = ChaCha8Rng::seed_from_u64(s ^ 0x5eed_5eed);
-            let values: Vec<f64> =
-                vary.iter().map(|v| if v.hi > v.lo { rng.random_range(v.lo..=v.hi) } else { v.lo }).collect();
-            let scenario = sample_scenario(&tree, vary, &values, &source.name)?;
-            let m = World::new(scenario, dir.as_deref())?.run(RunOptions { seed: s, record: false }).metrics;
-            on_done();
-            Ok(SampleOutcome {
-                seed: s,
-                values,
-                min_clearance_m: m.min_clearance_m,
-                collided: m.clearance_violated,
-                reached_goal: m.reached_goal,
-                time_to_goal_s: m.time_to_goal_s,
-                protective_stops: m.protective_stops,
-                contact_while_approaching: m.contact_while_approaching,
-            })
-        })
-        .collect();
-    let outcomes = outcomes?;
+    let prepared = Prepared::new(source, overrides, vary)?;
+    let outcomes = prepared.run_samples(seed, 0..samples, on_done)?;
+    Ok(prepared.summarise(outcomes))
+}
+
+/// The summary of a sweep's outcomes (in index order): a function of the
+/// rows alone, so merged shards give what one run gives.
+pub fn summarise(scenario: &str, supervisor_enabled: bool, vary: &[Vary], outcomes: Vec<SampleOutcome>) -> SweepReport {
     let n = outcomes.len();
     let k = outcomes.iter().filter(|o| o.collided).count();
     let mut clear: Vec<f64> = outcomes.iter().map(|o| o.min_clearance_m).collect();
@@ -200,18 +297,18 @@ pub fn sweep(
     let approach = outcomes.iter().filter(|o| o.contact_while_approaching).count();
     let stops: usize = outcomes.iter().map(|o| o.protective_stops).sum();
     let rate = |k: usize| if n > 0 { k as f64 / n as f64 } else { 0.0 };
-    Ok(SweepReport {
-        scenario: checked.name,
+    SweepReport {
+        scenario: scenario.into(),
         samples: n,
         vary: vary.to_vec(),
-        collision_rate: if n > 0 { k as f64 / n as f64 } else { 0.0 },
+        collision_rate: rate(k),
         collision_rate_ci95: wilson95(k, n),
-        reached_rate: if n > 0 { outcomes.iter().filter(|o| o.reached_goal).count() as f64 / n as f64 } else { 0.0 },
+        reached_rate: rate(outcomes.iter().filter(|o| o.reached_goal).count()),
         clearance_quantiles_m: qs,
         approach_contact_rate: rate(approach),
         approach_contact_rate_ci95: wilson95(approach, n),
         protective_stops: StopStatistics {
-            supervisor_enabled: checked.supervisor.enabled,
+            supervisor_enabled,
             mean: rate(stops),
             max: outcomes.iter().map(|o| o.protective_stops).max().unwrap_or(0),
             runs_with_stops_rate: rate(outcomes.iter().filter(|o| o.protective_stops > 0).count()),
@@ -226,7 +323,7 @@ pub fn sweep(
         },
         time_to_goal_quantiles_s: levels.map(|q| quantile(&times, q)),
         outcomes,
-    })
+    }
 }
 
 #[cfg(test)]

@@ -1,18 +1,15 @@
 //! The whole cell from the command line: the simulated run behind `recell
-//! demo`, `recell replay` (a report from a recording alone) and the
-//! whole-cell `recell sweep cell`.
+//! demo` and `recell replay` (a report from a recording alone); the
+//! whole-cell sweep is in [`super::sweep_cell`].
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use anyhow::Context;
 use clap::Args;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use recell_cell::cell::{Cell, CellError, GazeSection};
+use recell_cell::cell::{Cell, CellError};
 use recell_cell::log::{CellLog, CellMetrics};
-use recell_cell::sweep::{CellSweepReport, SweepRanges, sweep};
 use recell_cell::{Faults, SimOptions, plan, simulate};
-use recell_io::plot::{ChartSpec, Series, histogram};
+use recell_io::plot::{ChartSpec, Series};
 use serde_json::{Value, json};
 
 use crate::output::{Output, bad_input};
@@ -216,145 +213,6 @@ pub fn replay(args: ReplayArgs, out: &Output) -> anyhow::Result<()> {
             report.display()
         )
     })
-}
-
-/// `recell sweep cell[:FILE]`: Monte Carlo over the whole cell. `--vary`
-/// keys: `operator_work_scale`, `operator_speed_scale`, `skeleton_noise_m`,
-/// `skeleton_extra_latency_s`; `--set` keys: `tasks=N` (first N tasks),
-/// `gaze=compare` (each draw with and without the gaze cue).
-pub fn sweep_cell(
-    file: Option<&Path>,
-    vary: &[String],
-    set: &[String],
-    samples: usize,
-    seed: u64,
-    dir: Option<&Path>,
-    out: &Output,
-) -> anyhow::Result<()> {
-    if samples == 0 {
-        return Err(bad_input("--samples: expected at least 1"));
-    }
-    let mut cell = load_cell(file)?;
-    let mut ranges = SweepRanges::default();
-    for v in vary {
-        let (key, range) = v.split_once('=').ok_or_else(|| bad_input(format!("--vary {v}: expected KEY=LO..HI")))?;
-        let (lo, hi) = range.split_once("..").ok_or_else(|| bad_input(format!("--vary {v}: expected KEY=LO..HI")))?;
-        let parse = |s: &str| {
-            s.trim()
-                .parse::<f64>()
-                .ok()
-                .filter(|x| x.is_finite())
-                .ok_or_else(|| bad_input(format!("--vary {v}: '{s}' is not a number")))
-        };
-        let r = [parse(lo)?, parse(hi)?];
-        if r[0] > r[1] || r[0] < 0.0 {
-            return Err(bad_input(format!("--vary {v}: expected 0 <= LO <= HI")));
-        }
-        match key {
-            "operator_work_scale" => ranges.operator_work_scale = r,
-            "operator_speed_scale" => ranges.operator_speed_scale = r,
-            "skeleton_noise_m" => ranges.skeleton_noise_m = r,
-            "skeleton_extra_latency_s" => ranges.skeleton_extra_latency_s = r,
-            other => {
-                return Err(bad_input(format!(
-                    "--vary {other}: unknown key (operator_work_scale, operator_speed_scale, skeleton_noise_m, skeleton_extra_latency_s)"
-                )));
-            }
-        }
-    }
-    if ranges.operator_speed_scale[0] <= 0.0 {
-        return Err(bad_input("--vary operator_speed_scale: the walking speed factor must be positive"));
-    }
-    let mut compare_gaze = false;
-    for s in set {
-        match s.split_once('=') {
-            Some(("tasks", n)) => {
-                let n: usize = n.parse().map_err(|_| bad_input(format!("--set {s}: expected a task count")))?;
-                cell = cell.with_first_tasks(n).map_err(cell_error)?;
-            }
-            Some(("gaze", "compare")) => compare_gaze = true,
-            Some(("gaze", "off")) => compare_gaze = false,
-            _ => return Err(bad_input(format!("--set {s}: expected tasks=N or gaze=compare|off"))),
-        }
-    }
-    let gaze = compare_gaze.then(|| {
-        cell.file.gaze.unwrap_or(GazeSection {
-            enabled: true,
-            lead_s: 10.0,
-            accuracy: 0.8,
-            lookahead: 3,
-            avoid_radius_m: 0.5,
-        })
-    });
-    let schedule = plan(&cell);
-    let runs = samples * if gaze.is_some() { 2 } else { 1 };
-    let bar = ProgressBar::new(runs as u64);
-    if !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
-        bar.set_draw_target(ProgressDrawTarget::hidden());
-    }
-    bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} cell runs, eta {eta}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    let done = AtomicU64::new(0);
-    let report = sweep(&cell, &schedule, &ranges, samples, seed, gaze, &|| {
-        done.fetch_add(1, Ordering::Relaxed);
-        bar.inc(1);
-    })?;
-    bar.finish_and_clear();
-    if let Some(d) = dir {
-        write_sweep_files(&report, d)?;
-    }
-    out.emit(&report, || sweep_text(&report))
-}
-
-fn write_sweep_files(report: &CellSweepReport, dir: &Path) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    let csv = dir.join("cell_sweep.csv");
-    let mut w = csv::Writer::from_path(&csv).with_context(|| format!("writing {}", csv.display()))?;
-    for s in &report.samples {
-        w.serialize(s).with_context(|| format!("writing {}", csv.display()))?;
-    }
-    w.flush()?;
-    for (name, f) in [
-        ("makespan", (|s: &recell_cell::sweep::SweepSample| s.executed_makespan_s) as fn(&_) -> f64),
-        ("stops", |s| s.protective_stops as f64),
-        ("separation", |s| s.min_separation_m),
-    ] {
-        let path = dir.join(format!("cell_sweep_{name}.svg"));
-        let values: Vec<f64> = report.samples.iter().filter(|s| !s.gaze).map(f).collect();
-        let title = format!("Whole-cell sweep: {name} (gaze cue off)");
-        histogram(&path, &ChartSpec::new(&title, name, "runs"), &values, 20)
-            .with_context(|| format!("writing {}", path.display()))?;
-    }
-    Ok(())
-}
-
-fn sweep_text(r: &CellSweepReport) -> String {
-    let arm = |a: &recell_cell::sweep::SweepArm| {
-        format!(
-            "  gaze cue {}: {} runs, collisions {:.1} % (95 % CI {:.1}–{:.1} %), protective stops median {:.0} (p95 {:.0}), \
-             stopped median {:.1} s, min separation p05 {:.3} m, cycle time median {:.0} s (p95 {:.0} s){}\n",
-            if a.gaze { "on " } else { "off" },
-            a.runs,
-            100.0 * a.collision_rate,
-            100.0 * a.collision_rate_ci95[0],
-            100.0 * a.collision_rate_ci95[1],
-            a.protective_stops.p50,
-            a.protective_stops.p95,
-            a.stop_time_s.p50,
-            a.min_separation_m.p05,
-            a.executed_makespan_s.p50,
-            a.executed_makespan_s.p95,
-            if a.incomplete > 0 { format!(", {} incomplete", a.incomplete) } else { String::new() }
-        )
-    };
-    let mut s = format!("Whole-cell sweep (planned cycle time {:.0} s)\n", r.planned_makespan_s);
-    s += &arm(&r.without_gaze);
-    if let Some(g) = &r.with_gaze {
-        s += &arm(g);
-    }
-    s
 }
 
 /// Parses `--fault` specs into [`Faults`]: `skeleton-dropout=FROM..TO`,

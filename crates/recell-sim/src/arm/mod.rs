@@ -8,6 +8,7 @@ pub mod operator;
 pub mod recorded;
 pub mod run;
 pub mod scenario;
+pub mod sweep;
 
 pub use recorded::{RecordedPeople, RecordingFit};
 pub use run::{ArmMetrics, ArmRun, ArmRunError, ArmSample, Contact, ContactKind, RecordingStats, run, run_recorded};

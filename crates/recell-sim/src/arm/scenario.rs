@@ -232,6 +232,15 @@ impl ArmScenario {
         Ok(s)
     }
 
+    /// Deserialises and validates a TOML tree.
+    pub fn from_tree(tree: toml::Table, source_name: &str) -> Result<Self, ScenarioError> {
+        let s: ArmScenario = toml::Value::Table(tree).try_into().map_err(|e: toml::de::Error| {
+            ScenarioError::Parse { source_name: source_name.into(), message: e.to_string() }
+        })?;
+        s.validate(source_name)?;
+        Ok(s)
+    }
+
     /// A bundled scenario by name.
     pub fn bundled(name: &str) -> Result<Self, ScenarioError> {
         let src = bundled_source(name).ok_or_else(|| ScenarioError::Unknown(name.into()))?;

@@ -40,6 +40,21 @@ pub struct DemoArgs {
     /// Only the whole cell, not the legs of the parts.
     #[arg(long)]
     pub cell_only: bool,
+    /// A case file of `recell falsify` (`cell_worst.json`: the run's
+    /// options, faults and behaviours, and the tasks): replays that run.
+    #[arg(long)]
+    pub case: Option<PathBuf>,
+}
+
+/// A whole-cell case file: the options of one run and the part of the plan it ran.
+#[derive(Debug, serde::Deserialize)]
+struct CaseFile {
+    /// The cell file (None: the bundled cell or `--cell`).
+    cell: Option<PathBuf>,
+    /// Only the first N tasks.
+    tasks: Option<usize>,
+    /// The run's options.
+    options: recell_cell::SimOptions,
 }
 
 /// What one leg of the demo produced.
@@ -55,11 +70,33 @@ pub struct Leg {
 /// Runs every leg in order and prints their summaries (or one JSON document).
 pub fn run(args: DemoArgs, out: &Output) -> anyhow::Result<()> {
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
-    let cell = super::cell::load_cell(args.cell.as_deref())?;
-    let options = recell_cell::SimOptions {
-        seed: args.seed,
-        faults: super::cell::parse_faults(&args.fault)?,
-        ..recell_cell::SimOptions::default()
+    let case: Option<CaseFile> = match &args.case {
+        Some(path) => {
+            let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+            Some(
+                serde_json::from_str(&text)
+                    .map_err(|e| crate::output::bad_input(format!("{}: {e}", path.display())))?,
+            )
+        }
+        None => None,
+    };
+    let cell_file = args.cell.as_deref().or(case.as_ref().and_then(|c| c.cell.as_deref()));
+    let mut cell = super::cell::load_cell(cell_file)?;
+    let options = match case {
+        Some(c) => {
+            if let Some(n) = c.tasks {
+                cell = cell.with_first_tasks(n).map_err(super::cell::cell_error)?;
+            }
+            let mut o = c.options;
+            o.keep_samples = true;
+            o.seed = args.seed.or(o.seed);
+            o
+        }
+        None => recell_cell::SimOptions {
+            seed: args.seed,
+            faults: super::cell::parse_faults(&args.fault)?,
+            ..recell_cell::SimOptions::default()
+        },
     };
     let files = super::cell::run_cell(&cell, &options, &args.out, out)?;
     let mut doc = match super::cell::run_json(&files) {

@@ -1,0 +1,187 @@
+//! The cross-entropy method over a box, minimising a score (the run's
+//! smallest separation: a contact scores at or below zero).
+//!
+//! Why CEM and not CMA-ES: the budgets are small (tens to a few hundred
+//! runs), the runs come in parallel batches (one batch is one sharded
+//! sweep), the parameters are few (≤ 10) and bounded, and the score is
+//! noisy (each run has its own sensor noise). CEM's update — a Gaussian
+//! per parameter refitted to the best runs so far — needs no step-size or
+//! covariance learning to work with batches of ten, is insensitive to the
+//! score's scale, and is the method rare-event simulation built for
+//! exactly this search (Rubinstein and Kroese, *The Cross-Entropy Method*,
+//! 2004). CMA-ES learns correlations between parameters but needs more
+//! evaluations than these budgets allow to do so.
+//!
+//! The first batch is uniform over the box (the search starts as random
+//! sampling does); each later batch is drawn from per-parameter Gaussians
+//! fitted to the elite (the best `elite_fraction` of every run so far),
+//! smoothed with the previous fit and clamped to the box.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use serde::{Deserialize, Serialize};
+
+/// Settings of a search.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CemOptions {
+    /// Runs in all.
+    pub budget: usize,
+    /// Runs per batch.
+    pub batch: usize,
+    /// Fraction of the runs so far that the next fit uses.
+    pub elite_fraction: f64,
+    /// Weight of the new fit against the previous one (1: no smoothing).
+    pub smoothing: f64,
+    /// Smallest standard deviation, as a fraction of the parameter's range.
+    pub min_std_fraction: f64,
+    /// Seed of the draws.
+    pub seed: u64,
+}
+
+impl Default for CemOptions {
+    fn default() -> Self {
+        Self { budget: 100, batch: 10, elite_fraction: 0.2, smoothing: 0.7, min_std_fraction: 0.02, seed: 0 }
+    }
+}
+
+/// One evaluated point.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Evaluated {
+    /// Which batch, 0-based.
+    pub batch: usize,
+    /// The parameters.
+    pub point: Vec<f64>,
+    /// The score (lower is worse for the robot).
+    pub score: f64,
+}
+
+/// The search's record.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Search {
+    /// Every run in order.
+    pub evaluated: Vec<Evaluated>,
+    /// Index in `evaluated` of the lowest score.
+    pub best: usize,
+    /// Mean of the sampling distribution after each batch.
+    pub means: Vec<Vec<f64>>,
+    /// Its standard deviations after each batch.
+    pub stds: Vec<Vec<f64>>,
+}
+
+impl Search {
+    /// The lowest score and its point.
+    pub fn worst_case(&self) -> &Evaluated {
+        &self.evaluated[self.best]
+    }
+}
+
+/// Minimises `evaluate` over the box `bounds` (`[lo, hi]` per parameter).
+/// `evaluate` gets one batch of points and returns their scores in order;
+/// a NaN score counts as the best possible (the run says nothing).
+pub fn minimise<E>(
+    bounds: &[[f64; 2]],
+    options: &CemOptions,
+    mut evaluate: impl FnMut(usize, &[Vec<f64>]) -> Result<Vec<f64>, E>,
+) -> Result<Search, E> {
+    let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
+    let dims = bounds.len();
+    let mut mean: Vec<f64> = bounds.iter().map(|b| 0.5 * (b[0] + b[1])).collect();
+    let mut std: Vec<f64> = bounds.iter().map(|b| 0.5 * (b[1] - b[0])).collect();
+    let floor: Vec<f64> = bounds.iter().map(|b| options.min_std_fraction * (b[1] - b[0])).collect();
+    let batch = options.batch.max(1);
+    let mut evaluated: Vec<Evaluated> = Vec::with_capacity(options.budget);
+    let (mut means, mut stds) = (Vec::new(), Vec::new());
+    let mut b = 0;
+    while evaluated.len() < options.budget {
+        let n = batch.min(options.budget - evaluated.len());
+        let points: Vec<Vec<f64>> = (0..n)
+            .map(|_| {
+                (0..dims)
+                    .map(|d| {
+                        let [lo, hi] = bounds[d];
+                        if hi <= lo {
+                            lo
+                        } else if b == 0 {
+                            rng.random_range(lo..=hi)
+                        } else {
+                            let z: f64 = StandardNormal.sample(&mut rng);
+                            (mean[d] + std[d] * z).clamp(lo, hi)
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        let scores = evaluate(b, &points)?;
+        for (point, score) in points.into_iter().zip(scores) {
+            evaluated.push(Evaluated { batch: b, point, score: if score.is_nan() { f64::INFINITY } else { score } });
+        }
+        // Refit to the elite of every run so far.
+        let mut order: Vec<usize> = (0..evaluated.len()).collect();
+        order.sort_by(|&i, &j| evaluated[i].score.total_cmp(&evaluated[j].score).then(i.cmp(&j)));
+        let elite = ((options.elite_fraction * evaluated.len() as f64).ceil() as usize).clamp(1, evaluated.len());
+        let elite = &order[..elite];
+        for d in 0..dims {
+            let m = elite.iter().map(|&i| evaluated[i].point[d]).sum::<f64>() / elite.len() as f64;
+            let v = elite.iter().map(|&i| (evaluated[i].point[d] - m).powi(2)).sum::<f64>() / elite.len() as f64;
+            let a = options.smoothing;
+            mean[d] = a * m + (1.0 - a) * mean[d];
+            std[d] = (a * v.sqrt() + (1.0 - a) * std[d]).max(floor[d]);
+        }
+        means.push(mean.clone());
+        stds.push(std.clone());
+        b += 1;
+    }
+    let best = (0..evaluated.len())
+        .min_by(|&i, &j| evaluated[i].score.total_cmp(&evaluated[j].score).then(i.cmp(&j)))
+        .unwrap_or(0);
+    Ok(Search { evaluated, best, means, stds })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A narrow pit in a flat landscape, as a rare bad case is: random
+    /// sampling with ten times the runs seldom lands in it, the search
+    /// does.
+    fn pit(p: &[f64]) -> f64 {
+        let d2: f64 = p.iter().zip([0.71, 0.23, 0.55]).map(|(x, c)| (x - c) * (x - c)).sum();
+        0.3 + 0.2 * (p[0] - 0.3).abs() - (-d2 / 0.01).exp()
+    }
+
+    #[test]
+    fn search_beats_ten_times_the_random_runs() {
+        let bounds = [[0.0, 1.0]; 3];
+        let mut wins = 0;
+        for seed in 0..10 {
+            let options = CemOptions { budget: 60, batch: 10, seed, ..CemOptions::default() };
+            let s = minimise(&bounds, &options, |_, pts| Ok::<_, ()>(pts.iter().map(|p| pit(p)).collect())).unwrap();
+            assert_eq!(s.evaluated.len(), 60);
+            let mut rng = ChaCha8Rng::seed_from_u64(1000 + seed);
+            let random = (0..600)
+                .map(|_| pit(&[rng.random::<f64>(), rng.random::<f64>(), rng.random::<f64>()]))
+                .fold(f64::INFINITY, f64::min);
+            if s.worst_case().score <= random {
+                wins += 1;
+            }
+        }
+        assert!(wins >= 8, "the search beat random sampling in {wins} of 10");
+    }
+
+    #[test]
+    fn points_stay_in_the_box_and_nan_scores_do_not_win() {
+        let bounds = [[-1.0, 1.0], [2.0, 2.0]];
+        let options = CemOptions { budget: 25, batch: 10, ..CemOptions::default() };
+        let s = minimise(&bounds, &options, |b, pts| {
+            Ok::<_, ()>(pts.iter().enumerate().map(|(k, p)| if b == 0 && k == 0 { f64::NAN } else { p[0] }).collect())
+        })
+        .unwrap();
+        assert_eq!(s.evaluated.len(), 25);
+        assert_eq!(s.means.len(), 3);
+        assert!(s.evaluated.iter().all(|e| (-1.0..=1.0).contains(&e.point[0]) && e.point[1] == 2.0));
+        assert!(s.worst_case().score.is_finite() && s.worst_case().score < -0.5);
+        let e = minimise(&bounds, &options, |_, _| Err::<Vec<f64>, _>("boom")).unwrap_err();
+        assert_eq!(e, "boom");
+    }
+}

@@ -1,0 +1,348 @@
+//! `recell falsify`: search the varied parameters (operator behaviours,
+//! faults, any scenario key) for the smallest separation with the
+//! cross-entropy method ([`recell_campaign::cem`]) instead of sampling
+//! them. Each batch runs through the same per-sample engine as the sharded
+//! sweeps; `--compare-random N` also runs the first N samples of the sweep
+//! with the same seed and reports whether the search did at least as badly
+//! for the robot. The worst case is written as a file that replays it.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Context;
+use clap::Args;
+use rayon::prelude::*;
+use recell_campaign::cem::{CemOptions, Search, minimise};
+use recell_campaign::sample_seed;
+use recell_cell::sweep::{CellSweep, Draw, draw_options, run_draw};
+use recell_io::plot::{ChartSpec, Series, line_chart};
+use recell_sim::sweep::{Prepared, Vary};
+use recell_sim::{ScenarioError, Source};
+use serde::Serialize;
+use serde_json::json;
+
+use super::sim::scenario_error;
+use super::sweep::is_arm;
+use crate::output::{Output, bad_input};
+
+/// Arguments of `recell falsify`.
+#[derive(Debug, Args)]
+pub struct FalsifyArgs {
+    /// Bundled scenario name or file (base or arm), `cell` or `cell:FILE.toml`.
+    pub scenario: String,
+    /// A searched key and its range, `key=lo..hi` (repeatable), as for `recell sweep`.
+    #[arg(long, value_name = "KEY=LO..HI")]
+    pub vary: Vec<String>,
+    /// Fixed overrides applied first, repeatable (as for `recell sweep`).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Runs of the search in all.
+    #[arg(long, default_value_t = 40)]
+    pub budget: usize,
+    /// Runs per batch (one batch is evaluated in parallel).
+    #[arg(long, default_value_t = 10)]
+    pub batch: usize,
+    /// Fraction of the runs so far that each refit uses.
+    #[arg(long, default_value_t = 0.2)]
+    pub elite: f64,
+    /// Seed of the search (and of the random samples it is compared with).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Also run the first N random samples of the sweep with this seed.
+    #[arg(long, value_name = "N")]
+    pub compare_random: Option<usize>,
+    /// Worker threads (default: one per core).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Folder for the worst case's replay file, its recording (cell) and the search plot.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// One run's parameters and score.
+#[derive(Debug, Clone, Serialize)]
+struct Case {
+    seed: u64,
+    values: Vec<f64>,
+    score_m: f64,
+}
+
+/// What is searched: a base or arm scenario, or the cell.
+enum Target {
+    Base(Prepared),
+    Arm(recell_sim::arm::sweep::ArmPrepared),
+    Cell(Box<recell_cell::cell::Cell>, recell_plan::Schedule, super::sweep_cell::CellSweepDef),
+}
+
+impl Target {
+    fn keys(&self) -> Vec<(String, [f64; 2])> {
+        let of = |v: &[Vary]| v.iter().map(|v| (v.key.clone(), [v.lo, v.hi])).collect();
+        match self {
+            Target::Base(p) => of(p.vary()),
+            Target::Arm(p) => of(p.vary()),
+            Target::Cell(_, _, def) => {
+                let r = &def.sweep.ranges;
+                let mut k = vec![
+                    ("operator_work_scale".to_string(), r.operator_work_scale),
+                    ("operator_speed_scale".to_string(), r.operator_speed_scale),
+                    ("skeleton_noise_m".to_string(), r.skeleton_noise_m),
+                    ("skeleton_extra_latency_s".to_string(), r.skeleton_extra_latency_s),
+                ];
+                k.extend(r.campaign.iter().map(|(a, b)| (a.clone(), *b)));
+                k
+            }
+        }
+    }
+
+    fn cell_draw(def: &super::sweep_cell::CellSweepDef, seed: u64, values: &[f64]) -> Draw {
+        let keys: Vec<&String> = def.sweep.ranges.campaign.keys().collect();
+        Draw {
+            seed,
+            operator_work_scale: values[0],
+            operator_speed_scale: values[1],
+            skeleton_noise_m: values[2],
+            skeleton_extra_latency_s: values[3],
+            campaign: keys.iter().zip(&values[4..]).map(|(k, v)| ((*k).clone(), *v)).collect(),
+        }
+    }
+
+    /// The score of one run: its smallest separation, and at most zero when
+    /// it had a contact.
+    fn score(&self, seed: u64, values: &[f64]) -> anyhow::Result<f64> {
+        Ok(match self {
+            Target::Base(p) => p.run_at(seed, values.to_vec()).map_err(scenario_error)?.min_clearance_m,
+            Target::Arm(p) => {
+                let o = p.run_at(seed, values.to_vec()).map_err(scenario_error)?;
+                if o.contact { o.min_separation_m.min(0.0) } else { o.min_separation_m }
+            }
+            Target::Cell(cell, schedule, def) => {
+                let s = run_draw(cell, schedule, &Self::cell_draw(def, seed, values), None)?;
+                if s.contacts > 0 { s.min_separation_m.min(0.0) } else { s.min_separation_m }
+            }
+        })
+    }
+
+    /// The seed and values of random sample `i` of the sweep with `seed`
+    /// (what `recell sweep` with that seed draws).
+    fn random(&self, seed: u64, i: usize) -> (u64, Vec<f64>) {
+        match self {
+            Target::Base(p) => p.draw(seed, i),
+            Target::Arm(p) => p.draw(seed, i),
+            Target::Cell(_, _, def) => {
+                let sweep = CellSweep { seed, ..def.sweep.clone() };
+                let d = sweep.draw(i);
+                let mut v =
+                    vec![d.operator_work_scale, d.operator_speed_scale, d.skeleton_noise_m, d.skeleton_extra_latency_s];
+                v.extend(d.campaign.values());
+                (d.seed, v)
+            }
+        }
+    }
+}
+
+/// Runs `recell falsify`.
+pub fn run(args: FalsifyArgs, out: &Output) -> anyhow::Result<()> {
+    if args.budget == 0 || args.batch == 0 {
+        return Err(bad_input("--budget and --batch: expected at least 1"));
+    }
+    if !(args.elite > 0.0 && args.elite <= 1.0) {
+        return Err(bad_input("--elite: expected a fraction in (0, 1]"));
+    }
+    super::sweep::set_threads(args.threads)?;
+    let vary =
+        || -> anyhow::Result<Vec<Vary>> { args.vary.iter().map(|v| Vary::parse(v).map_err(scenario_error)).collect() };
+    let target = if args.scenario == "cell" || args.scenario.starts_with("cell:") {
+        let (cell, def) = super::sweep_cell::parse(&args.scenario, &args.vary, &args.set, 0, args.seed)?;
+        let schedule = recell_cell::plan(&cell);
+        Target::Cell(Box::new(cell), schedule, def)
+    } else if is_arm(&args.scenario) {
+        let source = super::sweep_arm::arm_source(&args.scenario)?;
+        Target::Arm(recell_sim::arm::sweep::ArmPrepared::new(&source, &args.set, &vary()?).map_err(scenario_error)?)
+    } else {
+        let source = Source::find(&args.scenario).map_err(scenario_error)?;
+        Target::Base(Prepared::new(&source, &args.set, &vary()?).map_err(scenario_error)?)
+    };
+    let keys = target.keys();
+    if keys.iter().all(|(_, r)| r[1] <= r[0]) {
+        return Err(bad_input("nothing to search: give --vary KEY=LO..HI with LO < HI"));
+    }
+    let bounds: Vec<[f64; 2]> = keys.iter().map(|(_, r)| *r).collect();
+    let options = CemOptions {
+        budget: args.budget,
+        batch: args.batch,
+        elite_fraction: args.elite,
+        seed: args.seed,
+        ..CemOptions::default()
+    };
+    let total = args.budget + args.compare_random.unwrap_or(0);
+    let bar = super::progress::Ticker::new(total as u64, "runs", 1);
+    let started = Instant::now();
+    // Each search run's noise has its own seed, derived like a sweep sample's.
+    let search_seed = |b: usize, k: usize| sample_seed(args.seed ^ 0xfa15_1f1e, (b * args.batch + k) as u64);
+    let search: Search = minimise(&bounds, &options, |b, points| {
+        points
+            .par_iter()
+            .enumerate()
+            .map(|(k, p)| {
+                let s = target.score(search_seed(b, k), p);
+                bar.tick();
+                s
+            })
+            .collect::<anyhow::Result<Vec<f64>>>()
+    })?;
+    let random: Vec<Case> = (0..args.compare_random.unwrap_or(0))
+        .into_par_iter()
+        .map(|i| {
+            let (seed, values) = target.random(args.seed, i);
+            let score_m = target.score(seed, &values)?;
+            bar.tick();
+            Ok(Case { seed, values, score_m })
+        })
+        .collect::<anyhow::Result<_>>()?;
+    bar.finish();
+    let secs = started.elapsed().as_secs_f64();
+    let w = search.worst_case();
+    let worst = Case {
+        seed: search_seed(w.batch, search.best - w.batch * args.batch),
+        values: w.point.clone(),
+        score_m: w.score,
+    };
+    let random_worst = random.iter().min_by(|a, b| a.score_m.total_cmp(&b.score_m));
+    let mut doc = json!({
+        "scenario": args.scenario,
+        "keys": keys.iter().map(|(k, r)| json!({"key": k, "lo": r[0], "hi": r[1]})).collect::<Vec<_>>(),
+        "budget": args.budget,
+        "batch": args.batch,
+        "seed": args.seed,
+        "worst": worst,
+        "contact": worst.score_m <= 0.0,
+        "batch_best_m": (0..search.means.len()).map(|b| search.evaluated.iter().filter(|e| e.batch == b).map(|e| e.score).fold(f64::INFINITY, f64::min)).collect::<Vec<_>>(),
+        "wall_s": secs,
+    });
+    if let Some(rw) = random_worst {
+        doc["random"] = json!({"runs": random.len(), "worst": rw});
+        doc["search_at_least_as_bad"] = json!(worst.score_m <= rw.score_m);
+    }
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        let mut files = write_worst(&target, &args, &worst, dir, out)?;
+        files.push(plot_search(dir, &args.scenario, &search, &random)?);
+        doc["files"] = json!(files);
+    }
+    out.emit(&doc, || {
+        let mut t = format!(
+            "{}: cross-entropy search, {} runs in batches of {} ({:.1} s)\n  worst case: min separation {:.4} m{} at ",
+            args.scenario,
+            args.budget,
+            args.batch,
+            secs,
+            worst.score_m,
+            if worst.score_m <= 0.0 { " (contact)" } else { "" }
+        );
+        let at: Vec<String> = keys.iter().zip(&worst.values).map(|((k, _), v)| format!("{k}={v:.4}")).collect();
+        t += &format!("{} (seed {})\n", at.join(", "), worst.seed);
+        if let Some(rw) = random_worst {
+            t += &format!(
+                "  random sampling, {} runs: worst {:.4} m; the search found {} with {:.0} % of the runs\n",
+                random.len(),
+                rw.score_m,
+                if worst.score_m <= rw.score_m { "a case at least as bad" } else { "a milder worst case" },
+                100.0 * args.budget as f64 / random.len() as f64
+            );
+        }
+        if let Some(files) = doc.get("files").and_then(|f| f.as_array()) {
+            for f in files {
+                t += &format!("  wrote {}\n", f.as_str().unwrap_or_default());
+            }
+        }
+        t
+    })
+}
+
+/// Writes the file that replays the worst case (and, for the cell, runs it
+/// with its recording and report).
+fn write_worst(
+    target: &Target,
+    args: &FalsifyArgs,
+    worst: &Case,
+    dir: &Path,
+    out: &Output,
+) -> anyhow::Result<Vec<String>> {
+    let stem = args.scenario.rsplit('/').next().unwrap_or("scenario").trim_end_matches(".toml").replace(':', "_");
+    let header = |file: &Path| {
+        format!(
+            "# The worst case `recell falsify {}` found (seed {}): min separation {:.4} m.\n# Replay: recell sim {} --seed {}\n",
+            args.scenario,
+            args.seed,
+            worst.score_m,
+            file.display(),
+            worst.seed
+        )
+    };
+    let toml_err = |e: toml::ser::Error| anyhow::anyhow!("writing the worst case: {e}");
+    match target {
+        Target::Base(p) => {
+            let s = p.scenario_at(&worst.values).map_err(scenario_error)?;
+            let path = dir.join(format!("{stem}_worst.toml"));
+            let text = header(&path) + &toml::to_string(&s).map_err(toml_err)?;
+            std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+            Ok(vec![path.display().to_string()])
+        }
+        Target::Arm(p) => {
+            let s = p.scenario_at(&worst.values).map_err(|e: ScenarioError| scenario_error(e))?;
+            let path = dir.join(format!("{stem}_worst.toml"));
+            let text = header(&path) + &toml::to_string(&s).map_err(toml_err)?;
+            std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+            Ok(vec![path.display().to_string()])
+        }
+        Target::Cell(cell, _, def) => {
+            let options = draw_options(&Target::cell_draw(def, worst.seed, &worst.values), None);
+            let case = json!({
+                "about": format!("the worst case `recell falsify {}` found: min separation {:.4} m; replay: recell demo --cell-only --case FILE", args.scenario, worst.score_m),
+                "cell": def.cell,
+                "tasks": def.tasks,
+                "options": options,
+            });
+            let path = dir.join("cell_worst.json");
+            std::fs::write(&path, serde_json::to_string_pretty(&case)?)
+                .with_context(|| format!("writing {}", path.display()))?;
+            let run_dir = dir.join("cell_worst");
+            let files = super::cell::run_cell(cell, &options, &run_dir, out)?;
+            Ok(vec![path.display().to_string(), files.recording.display().to_string()])
+        }
+    }
+}
+
+/// The search's scores run by run, with the best so far, beside random sampling's.
+fn plot_search(dir: &Path, name: &str, search: &Search, random: &[Case]) -> anyhow::Result<String> {
+    let stem = name.rsplit('/').next().unwrap_or("scenario").trim_end_matches(".toml").replace(':', "_");
+    let path = dir.join(format!("{stem}_falsify.svg"));
+    let mut best = f64::INFINITY;
+    let runs: Vec<(f64, f64)> = search.evaluated.iter().enumerate().map(|(i, e)| ((i + 1) as f64, e.score)).collect();
+    let best_line: Vec<(f64, f64)> = search
+        .evaluated
+        .iter()
+        .enumerate()
+        .map(|(i, e)| {
+            best = best.min(e.score);
+            ((i + 1) as f64, best)
+        })
+        .collect();
+    let mut series = vec![Series::scatter("search runs", runs), Series::line("search: worst so far", best_line)];
+    if !random.is_empty() {
+        let mut b = f64::INFINITY;
+        let line: Vec<(f64, f64)> = random
+            .iter()
+            .enumerate()
+            .map(|(i, c)| {
+                b = b.min(c.score_m);
+                ((i + 1) as f64, b)
+            })
+            .collect();
+        series.push(Series::line("random sampling: worst so far", line));
+    }
+    let title = format!("{name}: smallest separation found");
+    line_chart(&path, &ChartSpec::new(&title, "runs", "min separation [m]"), &series)
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(path.display().to_string())
+}
