@@ -71,7 +71,7 @@ struct ActiveIntrusion {
 }
 
 /// How far from the base's edge an intruding operator stands, m.
-const INTRUSION_STANDOFF_M: f64 = 0.25;
+const INTRUSION_STANDOFF_M: f64 = 0.6;
 
 /// The simulated world (see the module's documentation).
 pub struct SimWorld<'c> {

@@ -1,0 +1,186 @@
+//! Safety evidence at scale, through the `recell` binary: a sweep split
+//! into shards and merged gives the summary of one run to the bit (base,
+//! arm and whole-cell sweeps, with faults and behaviours), `merge` refuses
+//! incomplete or mixed shards, and the cross-entropy search finds a case at
+//! least as bad as ten times as many random samples, whose file replays it.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+fn recell(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_recell")).args(args).output().expect("recell runs")
+}
+
+fn ok_json(args: &[&str]) -> Value {
+    let out = recell(args);
+    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).expect("one JSON document")
+}
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("recell-campaign-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// The summary without what depends on how and where it ran.
+fn summary(mut doc: Value) -> String {
+    for k in ["wall_s", "runs_per_s", "shard", "result", "files"] {
+        doc.as_object_mut().unwrap().remove(k);
+    }
+    serde_json::to_string(&doc).unwrap()
+}
+
+/// Runs `sweep` whole and as four shards, merges the shards, and checks
+/// that both summaries are the same text (every number to the bit).
+fn whole_equals_merged(name: &str, sweep: &[&str]) -> Value {
+    let d = dir(name);
+    let whole = d.join("whole.json");
+    let mut args = vec!["sweep"];
+    args.extend(sweep);
+    args.extend(["--json", "--result", s(&whole)]);
+    let one = ok_json(&args);
+    let mut files = Vec::new();
+    for k in 1..=4 {
+        let f = d.join(format!("shard{k}.json"));
+        let shard = format!("{k}/4");
+        let mut a = vec!["sweep"];
+        a.extend(sweep);
+        a.extend(["--json", "--shard", &shard, "--result", s(&f)]);
+        ok_json(&a);
+        files.push(f);
+    }
+    let mut m = vec!["sweep", "merge", "--json"];
+    // Shards in any order.
+    m.extend(files.iter().rev().map(|f| s(f)));
+    let merged = ok_json(&m);
+    assert_eq!(summary(one.clone()), summary(merged), "{name}");
+    // An incomplete set is refused, naming the missing samples.
+    let out = recell(&["sweep", "merge", s(&files[0]), s(&files[2])]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("samples are in no file"), "{err}");
+    std::fs::remove_dir_all(&d).ok();
+    one
+}
+
+#[test]
+fn base_sweep_shards_merge_into_the_whole_sweep() {
+    let doc = whole_equals_merged(
+        "base",
+        &["tiago-person-1", "--samples", "203", "--seed", "9", "--vary", "people.0.walk.speed_m_s=0.4..1.2"],
+    );
+    assert_eq!(doc["samples"], 203);
+}
+
+#[test]
+fn arm_fault_campaign_shards_merge_into_the_whole_campaign() {
+    let doc = whole_equals_merged(
+        "arm",
+        &[
+            "franka-exp-4",
+            "--samples",
+            "5",
+            "--seed",
+            "2",
+            "--vary",
+            "operator.start_s=4..8",
+            "--vary",
+            "fault.dropout_at_s=5..9",
+            "--vary",
+            "fault.dropout_s=0.2..1.0",
+        ],
+    );
+    assert_eq!(doc["contact"]["runs"], 5);
+    // Each dropout of the operator stream shows as a stop for stale data
+    // or the run kept its distance otherwise; every stop has a cause.
+    let causes = doc["stops_by_cause"].as_object().unwrap();
+    assert!(
+        causes.keys().all(|k| ["separation", "stale_operator", "non_finite", "joint_limit"].contains(&k.as_str())),
+        "{causes:?}"
+    );
+    assert_eq!(causes.values().map(|v| v.as_u64().unwrap()).sum::<u64>(), doc["protective_stops"].as_u64().unwrap());
+}
+
+#[test]
+fn cell_campaign_shards_merge_into_the_whole_campaign() {
+    let doc = whole_equals_merged(
+        "cell",
+        &[
+            "cell",
+            "--set",
+            "tasks=3",
+            "--samples",
+            "4",
+            "--seed",
+            "1",
+            "--vary",
+            "skeleton_dropout_at_s=20..200",
+            "--vary",
+            "skeleton_dropout_s=0..3",
+            "--vary",
+            "intrude_at_s=50..300",
+            "--vary",
+            "intrude_s=5..20",
+        ],
+    );
+    let arm = &doc["without_gaze"];
+    assert_eq!(arm["runs"], 4);
+    assert!(arm["cell_time_h"].as_f64().unwrap() > 4.0 * 400.0 / 3600.0, "{arm}");
+    let with: Vec<&Value> = doc["samples"].as_array().unwrap().iter().collect();
+    assert!(with.iter().all(|s| s["campaign"].as_object().unwrap().len() == 4));
+    // The same draws without the faults and behaviours (the classic values
+    // come first in each sample's stream): the intruding operator comes
+    // closer to the robot in every run.
+    let plain = ok_json(&["sweep", "cell", "--set", "tasks=3", "--samples", "4", "--seed", "1", "--json"]);
+    for (a, b) in with.iter().zip(plain["samples"].as_array().unwrap()) {
+        assert_eq!(a["operator_work_scale"], b["operator_work_scale"]);
+        let (near, far) = (a["min_separation_m"].as_f64().unwrap(), b["min_separation_m"].as_f64().unwrap());
+        assert!(near < far - 0.05, "with the intrusion {near} m, without {far} m");
+    }
+}
+
+#[test]
+fn the_search_beats_ten_times_the_random_samples_and_its_file_replays_it() {
+    let d = dir("falsify");
+    let doc = ok_json(&[
+        "falsify",
+        "tiago-person-1",
+        "--vary",
+        "people.0.walk.speed_m_s=0.4..1.4",
+        "--vary",
+        "people.0.walk.start.1=-0.5..0.5",
+        "--vary",
+        "people.0.walk.heading_deg=150..210",
+        "--vary",
+        "sensors.people.latency_s=0..0.3",
+        "--budget",
+        "40",
+        "--batch",
+        "10",
+        "--compare-random",
+        "400",
+        "--seed",
+        "1",
+        "--json",
+        "--out",
+        s(&d),
+    ]);
+    let worst = doc["worst"]["score_m"].as_f64().unwrap();
+    let random = doc["random"]["worst"]["score_m"].as_f64().unwrap();
+    assert_eq!(doc["random"]["runs"], 400);
+    assert!(worst <= random, "search {worst} vs random {random}");
+    assert_eq!(doc["search_at_least_as_bad"], true);
+    // The written scenario replays the worst case with its seed.
+    let file = d.join("tiago-person-1_worst.toml");
+    let seed = doc["worst"]["seed"].as_u64().unwrap().to_string();
+    let replay = ok_json(&["sim", s(&file), "--seed", &seed, "--json"]);
+    assert_eq!(replay["min_clearance_m"].as_f64().unwrap(), worst);
+    std::fs::remove_dir_all(&d).ok();
+}
