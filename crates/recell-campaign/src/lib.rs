@@ -21,5 +21,5 @@ pub mod result;
 pub mod shard;
 pub mod stats;
 
-pub use result::{MergeError, ResultFile, Row, merge};
+pub use result::{MergeError, ResultFile, Row, merge, merge_partial};
 pub use shard::{Shard, sample_seed};

@@ -175,6 +175,21 @@ impl Header {
 pub fn merge<R: Serialize + DeserializeOwned>(
     files: Vec<(String, ResultFile<R>)>,
 ) -> Result<ResultFile<R>, MergeError> {
+    merge_rows(files, false).map(|(f, _)| f)
+}
+
+/// [`merge`] of the shards done so far of a sweep still running: the rows
+/// there are, and how many samples are in no file yet.
+pub fn merge_partial<R: Serialize + DeserializeOwned>(
+    files: Vec<(String, ResultFile<R>)>,
+) -> Result<(ResultFile<R>, usize), MergeError> {
+    merge_rows(files, true)
+}
+
+fn merge_rows<R: Serialize + DeserializeOwned>(
+    files: Vec<(String, ResultFile<R>)>,
+    partial: bool,
+) -> Result<(ResultFile<R>, usize), MergeError> {
     let mut files = files.into_iter();
     let (first_name, first) = files.next().ok_or(MergeError::Empty)?;
     let mut owner: Vec<Option<usize>> = vec![None; first.samples];
@@ -215,7 +230,7 @@ pub fn merge<R: Serialize + DeserializeOwned>(
         take(names.len() - 1, &names, f.rows)?;
     }
     let missing: Vec<usize> = (0..samples).filter(|i| owner[*i].is_none()).collect();
-    if !missing.is_empty() {
+    if !missing.is_empty() && !partial {
         let mut ranges = Vec::new();
         let mut start = missing[0];
         for w in missing.windows(2) {
@@ -229,7 +244,7 @@ pub fn merge<R: Serialize + DeserializeOwned>(
         return Err(MergeError::Missing { count: missing.len(), total: samples, ranges: ranges.join(", ") });
     }
     rows.sort_by_key(|r| r.index);
-    Ok(ResultFile { format, version, kind, sweep, samples, shard: Shard::WHOLE, rows })
+    Ok((ResultFile { format, version, kind, sweep, samples, shard: Shard::WHOLE, rows }, missing.len()))
 }
 
 #[cfg(test)]
@@ -260,6 +275,8 @@ mod tests {
         let e = merge(vec![a.clone()]).unwrap_err().to_string();
         assert!(e.contains("5 of 10") && e.contains("5..10"), "{e}");
         assert!(matches!(merge::<f64>(vec![]), Err(MergeError::Empty)));
+        let (part, missing) = merge_partial(vec![a]).unwrap();
+        assert_eq!((part.rows.len(), missing), (5, 5));
     }
 
     #[test]

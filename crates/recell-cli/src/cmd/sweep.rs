@@ -52,6 +52,10 @@ pub struct SweepArgs {
     /// Worker threads (default: one per core).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// With `merge`: summarise the shards there are of a sweep not yet
+    /// complete (the summary says how many samples are missing).
+    #[arg(long)]
+    pub partial: bool,
     /// Folder for the plots (SVG) and the samples (CSV).
     #[arg(long)]
     pub out: Option<PathBuf>,

@@ -2,7 +2,7 @@
 //! result files, exactly the one a single run of the whole sweep prints.
 
 use recell_campaign::result::Header;
-use recell_campaign::{ResultFile, Shard, merge};
+use recell_campaign::{ResultFile, Shard, merge_partial};
 use recell_sim::arm::sweep::ArmOutcome;
 use recell_sim::sweep::SampleOutcome;
 use serde::Serialize;
@@ -13,14 +13,25 @@ use super::sweep_arm::ArmSweepDef;
 use super::sweep_cell::CellSweepDef;
 use crate::output::{Output, bad_input};
 
-/// Reads and merges the files as rows of `R`, with the sweep's definition.
+/// Reads and merges the files as rows of `R`, with the sweep's definition
+/// (with `--partial`, a sweep's samples may be missing: they are counted).
 fn merged<R: Serialize + DeserializeOwned, D: DeserializeOwned>(args: &SweepArgs) -> anyhow::Result<(D, Vec<R>)> {
     let mut files = Vec::new();
     for path in &args.files {
         let f = ResultFile::<R>::read(path).map_err(|e| bad_input(e.to_string()))?;
         files.push((path.display().to_string(), f));
     }
-    let whole = merge(files).map_err(|e| bad_input(e.to_string()))?;
+    let (whole, missing) = if args.partial {
+        merge_partial(files).map_err(|e| bad_input(e.to_string()))?
+    } else {
+        (recell_campaign::merge(files).map_err(|e| bad_input(e.to_string()))?, 0)
+    };
+    if missing > 0 {
+        eprintln!(
+            "partial merge: {missing} of {} samples are in no file yet; the summary covers the rest",
+            whole.samples
+        );
+    }
     let def: D = serde_json::from_value(whole.sweep)
         .map_err(|e| bad_input(format!("{}: the sweep's definition does not read: {e}", args.files[0].display())))?;
     Ok((def, whole.rows.into_iter().map(|r| r.outcome).collect()))
