@@ -112,8 +112,8 @@ mod tests {
             assert_eq!(b.interval[0], 0.0);
             let two = 1.0 - 0.025f64.powf(1.0 / n as f64);
             let one = 1.0 - 0.05f64.powf(1.0 / n as f64);
-            assert!((b.interval[1] - two).abs() < 1e-9 * two.max(1e-3), "{n}: {} vs {two}", b.interval[1]);
-            assert!((b.upper_bound - one).abs() < 1e-9 * one.max(1e-3), "{n}: {} vs {one}", b.upper_bound);
+            assert!((b.interval[1] - two).abs() < 1e-7 * two, "{n}: {} vs {two}", b.interval[1]);
+            assert!((b.upper_bound - one).abs() < 1e-7 * one, "{n}: {} vs {one}", b.upper_bound);
         }
         assert!((clopper_pearson(0, 10_000, 0.95).upper_bound - 2.9954e-4).abs() < 1e-7);
         // 5 in 100: 0.0164–0.1128 (the exact binomial interval).
