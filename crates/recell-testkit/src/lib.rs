@@ -110,7 +110,6 @@ const NETNS_CHILD_ENV: &str = "RECELL_TESTKIT_NETNS_CHILD";
 /// with a SKIPPED message when the Python module `python_module` is missing
 /// or no namespace can be created.
 pub fn in_loopback_netns(test: &str, python_module: &str) -> bool {
-    use std::process::Command;
     if std::env::var_os(NETNS_CHILD_ENV).is_some() {
         return true;
     }
