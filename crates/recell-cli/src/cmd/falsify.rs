@@ -69,8 +69,8 @@ struct Case {
 
 /// What is searched: a base or arm scenario, or the cell.
 enum Target {
-    Base(Prepared),
-    Arm(recell_sim::arm::sweep::ArmPrepared),
+    Base(Box<Prepared>),
+    Arm(Box<recell_sim::arm::sweep::ArmPrepared>),
     Cell(Box<recell_cell::cell::Cell>, recell_plan::Schedule, super::sweep_cell::CellSweepDef),
 }
 
@@ -157,10 +157,12 @@ pub fn run(args: FalsifyArgs, out: &Output) -> anyhow::Result<()> {
         Target::Cell(Box::new(cell), schedule, def)
     } else if is_arm(&args.scenario) {
         let source = super::sweep_arm::arm_source(&args.scenario)?;
-        Target::Arm(recell_sim::arm::sweep::ArmPrepared::new(&source, &args.set, &vary()?).map_err(scenario_error)?)
+        Target::Arm(Box::new(
+            recell_sim::arm::sweep::ArmPrepared::new(&source, &args.set, &vary()?).map_err(scenario_error)?,
+        ))
     } else {
         let source = Source::find(&args.scenario).map_err(scenario_error)?;
-        Target::Base(Prepared::new(&source, &args.set, &vary()?).map_err(scenario_error)?)
+        Target::Base(Box::new(Prepared::new(&source, &args.set, &vary()?).map_err(scenario_error)?))
     };
     let keys = target.keys();
     if keys.iter().all(|(_, r)| r[1] <= r[0]) {
