@@ -71,7 +71,7 @@ struct Case {
 enum Target {
     Base(Box<Prepared>),
     Arm(Box<recell_sim::arm::sweep::ArmPrepared>),
-    Cell(Box<recell_cell::cell::Cell>, recell_plan::Schedule, super::sweep_cell::CellSweepDef),
+    Cell(Box<recell_cell::cell::Cell>, Box<recell_plan::Schedule>, Box<super::sweep_cell::CellSweepDef>),
 }
 
 impl Target {
@@ -154,7 +154,7 @@ pub fn run(args: FalsifyArgs, out: &Output) -> anyhow::Result<()> {
     let target = if args.scenario == "cell" || args.scenario.starts_with("cell:") {
         let (cell, def) = super::sweep_cell::parse(&args.scenario, &args.vary, &args.set, 0, args.seed)?;
         let schedule = recell_cell::plan(&cell);
-        Target::Cell(Box::new(cell), schedule, def)
+        Target::Cell(Box::new(cell), Box::new(schedule), Box::new(def))
     } else if is_arm(&args.scenario) {
         let source = super::sweep_arm::arm_source(&args.scenario)?;
         Target::Arm(Box::new(
