@@ -5,7 +5,7 @@
 //! run beside it. Install it in a test binary and read [`allocations`]
 //! before and after the code that must not allocate:
 //!
-//! ```ignore
+//! ```text
 //! #[global_allocator]
 //! static GLOBAL: recell_testkit::CountingAllocator = recell_testkit::CountingAllocator;
 //!
