@@ -32,6 +32,7 @@
 //! syntax error, the line and column.
 
 use nalgebra::Point3;
+use recell_core::limits::POSITION_M;
 use recell_core::skeleton::{AZURE_JOINT_COUNT, from_azure_kinect};
 use serde_json::Value;
 
@@ -138,9 +139,14 @@ pub fn read_azure_json(text: &str, source_name: &str) -> Result<BodyRecording, B
                 let jpath = format!("{ppath}[{j}]");
                 let xyz = array_of(source_name, p, &jpath, 3)?;
                 for (k, v) in xyz.iter().enumerate() {
-                    joints_m[j][k] = v.as_f64().filter(|v| v.is_finite()).ok_or_else(|| {
-                        at(source_name, &format!("{jpath}[{k}]"), format!("`{v}` is not a finite number"))
-                    })? * 1e-3;
+                    let kpath = format!("{jpath}[{k}]");
+                    let mm = v
+                        .as_f64()
+                        .filter(|v| v.is_finite())
+                        .ok_or_else(|| at(source_name, &kpath, format!("`{v}` is not a finite number")))?;
+                    joints_m[j][k] = POSITION_M
+                        .check("the position in metres", mm * 1e-3)
+                        .map_err(|e| at(source_name, &kpath, e.to_string()))?;
                 }
             }
             let mut confidence = [2u8; AZURE_JOINT_COUNT];

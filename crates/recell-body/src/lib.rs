@@ -34,6 +34,7 @@ pub mod guard;
 pub mod kinect_csv;
 
 use nalgebra::Point3;
+use recell_core::limits::POSITION_M;
 use recell_core::skeleton::{JOINT_COUNT, SkeletonFrame, TrackingState};
 use thiserror::Error;
 
@@ -205,6 +206,11 @@ pub fn read_ntu(text: &str, source_name: &str, rate_hz: f64) -> Result<BodyRecor
                     .then(|| TrackingState::from_code(code as u8))
                     .flatten()
                     .ok_or_else(|| lines.error(line, format!("joint {j}: tracking state {code} is not 0, 1 or 2")))?;
+                for (k, axis) in ["x", "y", "z"].into_iter().enumerate() {
+                    POSITION_M
+                        .check(&format!("joint {j} {axis}"), v[k])
+                        .map_err(|e| lines.error(line, e.to_string()))?;
+                }
                 skeleton.joints[j] = Point3::new(v[0], v[1], v[2]);
                 skeleton.states[j] = state;
             }

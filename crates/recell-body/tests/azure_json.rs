@@ -129,6 +129,13 @@ fn malformed_files_are_refused_with_the_json_path_named() {
     let y = format!("{:.6}", joint_mm(1, (2366 + 2 * 33_333) as f64 * 1e-6, 1)[1]);
     let broken = good.replace(&frame2, &frame2.replacen(&y, "\"n/a\"", 1));
     refused(&broken, "frames[2].bodies[0].joint_positions[1][1]", "not a finite number");
+    // Finite but 1e197 m away: refused with the position contract.
+    let far = good.replace(&frame2, &frame2.replacen(&y, "1e200", 1));
+    refused(
+        &far,
+        "frames[2].bodies[0].joint_positions[1][1]",
+        "= 1e197: expected a finite number in [-10000, 10000] m",
+    );
     let nan = good.replace(&frame2, &frame2.replacen(&y, "NaN", 1));
     assert!(read_azure_json(&nan, "bad.json").unwrap_err().to_string().contains("line 6"));
     // 31 joints.

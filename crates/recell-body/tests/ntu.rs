@@ -92,6 +92,12 @@ fn malformed_files_are_refused_with_the_line_named() {
     error_line(&with(7, "0.1 0.2 0.3 1 1 1 1 1 0 0 0"), 8, "joint 3: 11 values, 12 expected");
     error_line(&with(7, "0.1 0.2 nan 1 1 1 1 1 0 0 0 2"), 8, "value 3 `nan`");
     error_line(&with(7, "0.1 0.2 0.3 1 1 1 1 1 0 0 0 3"), 8, "tracking state 3");
+    // Finite but far outside any room: the position contract, with its range.
+    error_line(
+        &with(7, "0.1 -1e300 0.3 1 1 1 1 1 0 0 0 2"),
+        8,
+        "joint 3 y = -1e300: expected a finite number in [-10000, 10000] m",
+    );
     // Cut off in the middle of a body, and content after the last frame.
     let cut: String = lines[..20].join("\n");
     error_line(&cut, 21, "the file ends where joint 16 was expected");
