@@ -6,6 +6,8 @@
 //! its top-left pixel (stopping when the first step would repeat), visually clockwise in
 //! image coordinates, and simplified with Douglas–Peucker.
 
+use std::ops::Range;
+
 /// A horizontal run of dark pixels `[x0, x1)` on row `y`.
 #[derive(Debug, Clone, Copy)]
 struct Run {
@@ -74,6 +76,52 @@ fn skip_while_byte(row: &[u8], mut x: usize, value: u8) -> usize {
     x
 }
 
+/// Joins each run of the row starting at `row_start` with the runs of the
+/// previous row (`prev`) that touch it: sharing a column (4-connectivity) or
+/// also at a corner (`diagonal`, 8-connectivity). Both rows are sorted by x.
+fn merge_rows(runs: &[Run], parent: &mut [u32], prev: Range<usize>, row_start: usize, diagonal: bool) {
+    // With diagonal contact a run ending at column x1 - 1 touches one that
+    // starts at x1: the ends compare with `<` instead of `<=`.
+    let slack = u32::from(diagonal);
+    let mut p = prev.start;
+    for c in row_start..runs.len() {
+        let cur = runs[c];
+        while p < prev.end && runs[p].x1 + slack <= cur.x0 {
+            p += 1;
+        }
+        let mut q = p;
+        while q < prev.end && runs[q].x0 < cur.x1 + slack {
+            union(parent, q as u32, c as u32);
+            q += 1;
+        }
+    }
+}
+
+/// Each component's bounding box, at its root's index (the smallest index
+/// of its runs, so already initialised when its later runs come), with the
+/// first run's first pixel as `start`. `joined(root, i)` is called for
+/// every run `i` merged into another root.
+fn component_boxes(runs: &[Run], parent: &mut [u32], boxes: &mut Vec<Component>, mut joined: impl FnMut(usize, usize)) {
+    boxes.clear();
+    boxes.extend(runs.iter().map(|r| Component {
+        min_x: r.x0,
+        max_x: r.x1 - 1,
+        min_y: r.y,
+        max_y: r.y,
+        start: (r.x0 as i32, r.y as i32),
+    }));
+    for (i, &r) in runs.iter().enumerate() {
+        let root = find(parent, i as u32) as usize;
+        if root != i {
+            let b = &mut boxes[root];
+            b.min_x = b.min_x.min(r.x0);
+            b.max_x = b.max_x.max(r.x1 - 1);
+            b.max_y = b.max_y.max(r.y);
+            joined(root, i);
+        }
+    }
+}
+
 /// Finds the 8-connected dark components whose bounding box's larger side is
 /// within `[min_extent, max_extent]` pixels.
 /// `dark` holds 0 (light) or 1 (dark) per pixel.
@@ -105,41 +153,11 @@ pub(crate) fn components(
             runs.push(Run { y: y as u32, x0: x0 as u32, x1: x as u32 });
             parent.push((runs.len() - 1) as u32);
         }
-        // Merge with the previous row's runs that touch (8-connectivity).
-        let mut p = prev.start;
-        for c in row_start..runs.len() {
-            let cur = runs[c];
-            while p < prev.end && runs[p].x1 < cur.x0 {
-                p += 1;
-            }
-            let mut q = p;
-            while q < prev.end && runs[q].x0 <= cur.x1 {
-                union(parent, q as u32, c as u32);
-                q += 1;
-            }
-        }
+        merge_rows(runs, parent, prev, row_start, true);
         prev = row_start..runs.len();
     }
-    // Each run's own box, then merged into its root (the smallest index of
-    // its component, so already initialised when its later runs come).
     let boxes = &mut buffers.boxes;
-    boxes.clear();
-    boxes.extend(runs.iter().map(|r| Component {
-        min_x: r.x0,
-        max_x: r.x1 - 1,
-        min_y: r.y,
-        max_y: r.y,
-        start: (r.x0 as i32, r.y as i32),
-    }));
-    for (i, &r) in runs.iter().enumerate() {
-        let root = find(parent, i as u32) as usize;
-        if root != i {
-            let b = &mut boxes[root];
-            b.min_x = b.min_x.min(r.x0);
-            b.max_x = b.max_x.max(r.x1 - 1);
-            b.max_y = b.max_y.max(r.y);
-        }
-    }
+    component_boxes(runs, parent, boxes, |_, _| {});
     out.clear();
     out.extend(boxes.iter().enumerate().filter(|&(i, _)| parent[i] == i as u32).map(|(_, b)| *b).filter(|b| {
         let extent = (b.max_x - b.min_x + 1).max(b.max_y - b.min_y + 1);
@@ -188,40 +206,11 @@ pub(crate) fn holes(
             parent.push(g as u32);
             open.push(y == 0 || y + 1 == height as u32 || r.x0 == 0 || r.x1 == width as u32);
         }
-        // Merge with the previous row's gaps that share a column (4-connectivity).
-        let mut p = prev.start;
-        for c in row_start..gaps.len() {
-            let cur = gaps[c];
-            while p < prev.end && gaps[p].x1 <= cur.x0 {
-                p += 1;
-            }
-            let mut q = p;
-            while q < prev.end && gaps[q].x0 < cur.x1 {
-                union(parent, q as u32, c as u32);
-                q += 1;
-            }
-        }
+        merge_rows(gaps, parent, prev, row_start, false);
         prev = row_start..gaps.len();
     }
     let boxes = &mut buffers.boxes;
-    boxes.clear();
-    boxes.extend(gaps.iter().map(|r| Component {
-        min_x: r.x0,
-        max_x: r.x1 - 1,
-        min_y: r.y,
-        max_y: r.y,
-        start: (r.x0 as i32, r.y as i32),
-    }));
-    for (i, &r) in gaps.iter().enumerate() {
-        let root = find(parent, i as u32) as usize;
-        if root != i {
-            let b = &mut boxes[root];
-            b.min_x = b.min_x.min(r.x0);
-            b.max_x = b.max_x.max(r.x1 - 1);
-            b.max_y = b.max_y.max(r.y);
-            open[root] |= open[i];
-        }
-    }
+    component_boxes(gaps, parent, boxes, |root, i| open[root] |= open[i]);
     out.clear();
     out.extend(boxes.iter().enumerate().filter(|&(i, _)| parent[i] == i as u32 && !open[i]).map(|(_, b)| *b).filter(
         |b| {
