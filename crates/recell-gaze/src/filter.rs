@@ -12,6 +12,7 @@ use nalgebra::Vector2;
 use serde::Serialize;
 
 use crate::GazeError;
+use crate::saccade::{SaccadeReset, SaccadeResetParams};
 
 /// Largest moving-mean window.
 pub const MAX_WINDOW: usize = 64;
@@ -135,7 +136,10 @@ impl OneEuro {
 
 /// Which filter to apply, as the CLI spells it:
 /// `none`, `mean:N`, `one-euro:MIN_CUTOFF,BETA` (derivative cutoff 1 Hz, as
-/// in the paper) or `one-euro:MIN_CUTOFF,BETA,D_CUTOFF`.
+/// in the paper), `one-euro:MIN_CUTOFF,BETA,D_CUTOFF`, or
+/// `saccade-reset:K,L` / `saccade-reset:K,L,W` (threshold K robust
+/// standard deviations from the mean of the fixation's last L samples; the
+/// output moves the fraction W, default 1, towards a jump candidate).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum FilterSpec {
@@ -164,6 +168,15 @@ pub enum FilterSpec {
         /// Cutoff of the speed estimate, Hz.
         d_cutoff_hz: f64,
     },
+    /// Saccade-reset filter ([`crate::saccade`]).
+    SaccadeReset {
+        /// Jump threshold, robust standard deviations.
+        threshold_sigma: f64,
+        /// Samples of the local level jumps are tested against.
+        local_samples: usize,
+        /// Fraction of the way the output moves towards a jump candidate.
+        follow_fraction: f64,
+    },
 }
 
 impl FilterSpec {
@@ -173,7 +186,7 @@ impl FilterSpec {
         match *self {
             Self::OneEuro { min_cutoff_hz, beta } => Some((min_cutoff_hz, beta, 1.0)),
             Self::OneEuroWithDCutoff { min_cutoff_hz, beta, d_cutoff_hz } => Some((min_cutoff_hz, beta, d_cutoff_hz)),
-            Self::None | Self::Mean { .. } => None,
+            Self::None | Self::Mean { .. } | Self::SaccadeReset { .. } => None,
         }
     }
 }
@@ -186,6 +199,12 @@ impl fmt::Display for FilterSpec {
             Self::OneEuro { min_cutoff_hz, beta } => write!(f, "one-euro:{min_cutoff_hz},{beta}"),
             Self::OneEuroWithDCutoff { min_cutoff_hz, beta, d_cutoff_hz } => {
                 write!(f, "one-euro:{min_cutoff_hz},{beta},{d_cutoff_hz}")
+            }
+            Self::SaccadeReset { threshold_sigma, local_samples, follow_fraction } if *follow_fraction == 1.0 => {
+                write!(f, "saccade-reset:{threshold_sigma},{local_samples}")
+            }
+            Self::SaccadeReset { threshold_sigma, local_samples, follow_fraction } => {
+                write!(f, "saccade-reset:{threshold_sigma},{local_samples},{follow_fraction}")
             }
         }
     }
@@ -228,7 +247,27 @@ impl FromStr for FilterSpec {
                 }
                 Ok(Self::OneEuroWithDCutoff { min_cutoff_hz, beta, d_cutoff_hz })
             }
-            _ => Err(bad("expected none, mean:N or one-euro:MIN_CUTOFF,BETA")),
+            "saccade-reset" => {
+                let parts: Vec<&str> = args.split(',').map(str::trim).collect();
+                let follow_fraction = match parts[..] {
+                    [_, _] => 1.0,
+                    [_, _, w] => w.parse().map_err(|_| bad("W is not a number"))?,
+                    _ => return Err(bad("expected saccade-reset:K,L or saccade-reset:K,L,W")),
+                };
+                if !(0.0..=1.0).contains(&follow_fraction) {
+                    return Err(bad("W must be in [0, 1]"));
+                }
+                let threshold_sigma: f64 = parts[0].parse().map_err(|_| bad("K is not a number"))?;
+                if !(threshold_sigma > 0.0 && threshold_sigma.is_finite()) {
+                    return Err(bad("K must be positive (robust standard deviations)"));
+                }
+                let local_samples: usize = parts[1].parse().map_err(|_| bad("L is not a whole number"))?;
+                if local_samples == 0 || local_samples > crate::saccade::MAX_LOCAL {
+                    return Err(bad(&format!("L must be in 1..={}", crate::saccade::MAX_LOCAL)));
+                }
+                Ok(Self::SaccadeReset { threshold_sigma, local_samples, follow_fraction })
+            }
+            _ => Err(bad("expected none, mean:N, one-euro:MIN_CUTOFF,BETA or saccade-reset:K")),
         }
     }
 }
@@ -242,6 +281,8 @@ pub enum GazeFilter {
     Mean(Box<MovingMean>),
     /// One Euro.
     OneEuro(OneEuro),
+    /// Saccade-reset (boxed: its residual rings are large).
+    SaccadeReset(Box<SaccadeReset>),
 }
 
 impl GazeFilter {
@@ -254,6 +295,14 @@ impl GazeFilter {
                 let (min_cutoff_hz, beta, d_cutoff_hz) = spec.one_euro_parameters().unwrap_or((1.0, 0.0, 1.0));
                 Self::OneEuro(OneEuro::new(OneEuroParams { min_cutoff_hz, beta, d_cutoff_hz, reset_gap_s })?)
             }
+            FilterSpec::SaccadeReset { threshold_sigma, local_samples, follow_fraction } => {
+                Self::SaccadeReset(Box::new(SaccadeReset::new(SaccadeResetParams {
+                    threshold_sigma,
+                    local_samples,
+                    follow_fraction,
+                    reset_gap_s,
+                })?))
+            }
         })
     }
 
@@ -263,6 +312,7 @@ impl GazeFilter {
             Self::None => x,
             Self::Mean(f) => f.filter(t, x),
             Self::OneEuro(f) => f.filter(t, x),
+            Self::SaccadeReset(f) => f.filter(t, x),
         }
     }
 }
@@ -447,7 +497,15 @@ mod tests {
 
     #[test]
     fn specs_parse_and_print() {
-        for s in ["none", "mean:5", "mean:10", "one-euro:0.8,2.5", "one-euro:0.8,2.5,0.1"] {
+        for s in [
+            "none",
+            "mean:5",
+            "mean:10",
+            "one-euro:0.8,2.5",
+            "one-euro:0.8,2.5,0.1",
+            "saccade-reset:3.5,4",
+            "saccade-reset:2,1,0.9",
+        ] {
             assert_eq!(s.parse::<FilterSpec>().unwrap().to_string(), s);
         }
         assert_eq!(
@@ -471,6 +529,15 @@ mod tests {
             "one-euro:1,2,3,4",
             "kalman",
             "mean:65",
+            "saccade-reset",
+            "saccade-reset:0",
+            "saccade-reset:x",
+            "saccade-reset:3",
+            "saccade-reset:3,0",
+            "saccade-reset:3,17",
+            "saccade-reset:3,4,wait",
+            "saccade-reset:3,4,1.5",
+            "saccade-reset:3,4,0.5,1",
         ] {
             assert!(bad.parse::<FilterSpec>().is_err(), "{bad}");
         }

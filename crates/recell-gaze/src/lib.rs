@@ -8,6 +8,8 @@
 //! - [`target`]: from a sample to the gaze point on the work plane in the
 //!   robot base frame (gaze ray and camera calibration, or the angle mapping).
 //! - [`filter`]: moving mean and One Euro filter on the timestamped stream.
+//! - [`saccade`]: the saccade-reset filter (a growing mean restarted at
+//!   each detected saccade).
 //! - [`fixation`]: the arm follows fixations (I-DT), not samples.
 //! - [`controller`]: the gaze-following UR5 controller (`step` allocates nothing).
 //! - [`sim`]: a simulated UR5; [`synth`]: a synthetic operator writing
@@ -22,6 +24,7 @@ pub mod eval;
 pub mod filter;
 pub mod fixation;
 pub mod openface;
+pub mod saccade;
 pub mod sim;
 pub mod synth;
 pub mod target;
@@ -32,6 +35,7 @@ pub use controller::{FollowerConfig, FollowerOutput, GazeFollower, GazeInput, Mo
 pub use error::GazeError;
 pub use filter::{FilterSpec, GazeFilter, MovingMean, OneEuro, OneEuroParams};
 pub use fixation::{FixationConfig, FixationHold};
+pub use saccade::{SaccadeCounts, SaccadeEvent, SaccadeReset, SaccadeResetParams};
 pub use openface::{
     ColumnSet, Columns, FaceChoice, GazeSample, HeadPose, ReadResult, ReaderConfig, SkipCounts, TailReader, read_all,
 };

@@ -14,7 +14,7 @@ fn hot_paths_allocate_nothing() {
     let chain = recell_kin::ur5().with_tool(recell_kin::catalog::rg2_tool());
     let mut follower = GazeFollower::new(chain.clone(), FollowerConfig::default()).unwrap();
     let mut arm = SimUr5::new(&chain, ur5_home_q());
-    let mut filters: Vec<GazeFilter> = ["none", "mean:5", "mean:10", "one-euro:1,0.1"]
+    let mut filters: Vec<GazeFilter> = ["none", "mean:5", "mean:10", "one-euro:1,0.1", "saccade-reset:3,4", "saccade-reset:3,4,0"]
         .iter()
         .map(|s| GazeFilter::new(s.parse::<FilterSpec>().unwrap(), 1.0).unwrap())
         .collect();
@@ -36,7 +36,10 @@ fn hot_paths_allocate_nothing() {
         let out = follower.step(arm.q(), input, 1.0 / 125.0);
         arm.step(&out.qdot, 1.0 / 125.0);
         for f in &mut filters {
-            f.filter(k as f64 * 0.04, Vector2::new(0.1 * k as f64, 0.2));
+            // A staircase with a little deterministic scatter: rests, jumps
+            // and outliers for the saccade-reset filter.
+            let scatter = 0.003 * ((k * 7919) % 11) as f64 + if k % 97 == 0 { 0.3 } else { 0.0 };
+            f.filter(k as f64 * 0.04, Vector2::new(0.1 * (k / 50) as f64 + scatter, 0.2));
         }
         assert!(matches!(columns.parse_row(row, &reader), RowOutcome::Sample(_)));
     }

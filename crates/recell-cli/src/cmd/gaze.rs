@@ -84,8 +84,9 @@ pub struct FollowArgs {
     /// first row that passes the success and confidence gates.
     #[arg(long)]
     pub face_id: Option<u32>,
-    /// Blink removal: auto (AU45 when the file has it, else the gaze's
-    /// downward excursion), au45, gaze or off.
+    /// Blink removal: auto (AU45 when the file has it, and the gaze's
+    /// downward excursion), au45, au45-else-gaze (AU45 alone when present,
+    /// no delay), gaze or off.
     #[arg(long, value_enum, default_value = "auto")]
     pub blinks: BlinkArg,
     /// Follow fixations (an I-DT classifier between the filter and the arm:
@@ -117,6 +118,8 @@ pub enum BlinkArg {
     Auto,
     /// AU45 only.
     Au45,
+    /// AU45 alone when present (no delay), else the gaze.
+    Au45ElseGaze,
     /// The gaze's downward excursion only.
     Gaze,
     /// None.
@@ -128,6 +131,7 @@ impl From<BlinkArg> for BlinkSource {
         match b {
             BlinkArg::Auto => Self::Auto,
             BlinkArg::Au45 => Self::ActionUnit,
+            BlinkArg::Au45ElseGaze => Self::ActionUnitElseGaze,
             BlinkArg::Gaze => Self::Gaze,
             BlinkArg::Off => Self::Off,
         }
