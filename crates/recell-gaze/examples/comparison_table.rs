@@ -1,6 +1,7 @@
 //! Prints the filter comparison of docs/gaze.md: per case, every filter of
 //! the comparison (the arm following every filtered sample) and the raw
-//! gaze and the 5-sample mean with the arm following fixations, averaged
+//! gaze, the 5-sample mean and the saccade-reset filter with the arm
+//! following fixations, averaged
 //! over the bundled sessions (seeds 1–8) or `seeds=A..B`; then the demo's
 //! one session (the dissertation loop, seed 1, mean:5).
 //!
@@ -8,7 +9,7 @@
 
 use recell_gaze::eval::{
     COMPARISON_SEEDS, RunConfig, compare, comparison_cases, comparison_filters_for, evaluate, run_replay,
-    synthetic_sessions,
+    synthetic_sessions, tuned_saccade_reset,
 };
 use recell_gaze::synth::SynthConfig;
 use recell_gaze::{FilterSpec, FixationConfig, GazeFollower};
@@ -32,13 +33,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         let samples = compare(&chain, &case.synth, &case.run, &comparison_filters_for(case.name), seeds.clone())?;
         let fixations = RunConfig { fixations: Some(FixationConfig::default()), ..case.run };
-        let held = compare(
-            &chain,
-            &case.synth,
-            &fixations,
-            &[FilterSpec::None, FilterSpec::Mean { window: 5 }],
-            seeds.clone(),
-        )?;
+        let mut followed = vec![FilterSpec::None, FilterSpec::Mean { window: 5 }];
+        followed.extend(tuned_saccade_reset(case.name));
+        let held = compare(&chain, &case.synth, &fixations, &followed, seeds.clone())?;
         let mean5_lag = samples.iter().find(|r| r.filter == "mean:5").map_or(f64::NAN, |r| r.lag_s);
         let rows = samples.iter().map(|r| (r, "")).chain(held.iter().map(|r| (r, " + fixations")));
         for (k, (r, suffix)) in rows.enumerate() {

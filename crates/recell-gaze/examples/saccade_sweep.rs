@@ -82,14 +82,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
             (lag, jitter)
         };
-        println!("case {index}: {} (seeds {seeds:?}): mean:5 lag {m5_lag:.3} s, jitter {:.1} mm", case.name, m5_jitter * 1e3);
+        println!(
+            "case {index}: {} (seeds {seeds:?}): mean:5 lag {m5_lag:.3} s, jitter {:.1} mm",
+            case.name,
+            m5_jitter * 1e3
+        );
         for &source in &gates {
             let (raw_lag, raw_jitter) = score(FilterSpec::None, source)?;
-            println!(
-                "  blinks {source:?}: none lag ×{:.2}, jitter ×{:.2}",
-                raw_lag / m5_lag,
-                raw_jitter / m5_jitter
-            );
+            println!("  blinks {source:?}: none lag ×{:.2}, jitter ×{:.2}", raw_lag / m5_lag, raw_jitter / m5_jitter);
             for (follow_fraction, local_samples) in follows.iter().flat_map(|&w| locals.iter().map(move |&l| (w, l))) {
                 for &threshold_sigma in &thresholds {
                     let filter = FilterSpec::SaccadeReset { threshold_sigma, local_samples, follow_fraction };

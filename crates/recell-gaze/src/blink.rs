@@ -43,10 +43,6 @@ pub enum BlinkSource {
     Auto,
     /// AU45 only (samples without it pass).
     ActionUnit,
-    /// AU45 alone on the samples that have it (no sample is delayed), the
-    /// gaze's excursion on those without: for a filter that rejects the
-    /// short excursions AU45 misses itself (the saccade-reset filter).
-    ActionUnitElseGaze,
     /// The gaze's downward excursion only.
     Gaze,
     /// No blink removal.
@@ -129,8 +125,7 @@ impl BlinkGate {
             BlinkSource::Off => emit(sample),
             BlinkSource::ActionUnit => self.push_au(sample, &mut emit),
             BlinkSource::Gaze => self.push_gaze(sample, &mut emit),
-            BlinkSource::Auto | BlinkSource::ActionUnitElseGaze if !has_au => self.push_gaze(sample, &mut emit),
-            BlinkSource::ActionUnitElseGaze => self.push_au(sample, &mut emit),
+            BlinkSource::Auto if !has_au => self.push_gaze(sample, &mut emit),
             BlinkSource::Auto => {
                 let mut open = None;
                 self.push_au(sample, &mut |s: &GazeSample| open = Some(*s));
@@ -293,22 +288,6 @@ mod tests {
         let out = run(&mut gate, &samples);
         assert_eq!(out.len(), 17);
         assert_eq!(gate.counts(), BlinkCounts { blinks: 1, samples_dropped: 3, samples_delayed: 0 });
-        // AU45 first: the same drops without the gaze rule's hold, which a
-        // file without AU45 still gets.
-        let mut first = BlinkGate::new(BlinkConfig { source: BlinkSource::ActionUnitElseGaze, ..BlinkConfig::default() });
-        assert_eq!(run(&mut first, &samples).len(), 17);
-        let down: Vec<GazeSample> =
-            (0..20).map(|k| sample(k as f64 * 0.04, 0.0, if k >= 5 { 14.0 } else { 10.0 }, Some(0.1))).collect();
-        let mut first = BlinkGate::new(BlinkConfig { source: BlinkSource::ActionUnitElseGaze, ..BlinkConfig::default() });
-        let mut arrivals = Vec::new();
-        for s in &down {
-            first.push(s, |p| arrivals.push((p.timestamp_s, s.timestamp_s)));
-        }
-        assert!(arrivals.iter().all(|(t, now)| t == now), "a downward move with AU45 open passes at once");
-        let bare: Vec<GazeSample> = down.iter().map(|s| GazeSample { au45_intensity: None, ..*s }).collect();
-        let mut first = BlinkGate::new(BlinkConfig { source: BlinkSource::ActionUnitElseGaze, ..BlinkConfig::default() });
-        run(&mut first, &bare);
-        assert!(first.counts().samples_delayed > 0, "without AU45 the gaze rule holds it");
         // Off passes everything.
         let mut off = BlinkGate::new(BlinkConfig { source: BlinkSource::Off, ..BlinkConfig::default() });
         assert_eq!(run(&mut off, &samples).len(), 20);

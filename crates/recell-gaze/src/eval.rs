@@ -688,11 +688,32 @@ pub fn tuned_one_euro(case_name: &str) -> Option<[FilterSpec; 2]> {
     })
 }
 
-/// The filters compared in one case: raw, the dissertation's means and the
-/// case's two [`tuned_one_euro`] settings.
+/// The saccade-reset setting ([`crate::saccade`]) of a comparison case's
+/// rate, chosen by `examples/saccade_sweep.rs` on seeds 101–132 of the
+/// OpenFace-like case of that rate (grid K 3.5–5, L 2 and 4, W 0.85–1):
+/// the setting farthest inside the goal, i.e. with the largest of the
+/// smaller of its two margins (⅓ minus its lag as a fraction of the
+/// 5-sample mean's, 1 minus its jitter as a fraction of the mean's).
+/// `None` for a case name not in [`comparison_cases`].
+pub fn tuned_saccade_reset(case_name: &str) -> Option<FilterSpec> {
+    let spec = |threshold_sigma, local_samples, follow_fraction| FilterSpec::SaccadeReset {
+        threshold_sigma,
+        local_samples,
+        follow_fraction,
+    };
+    Some(match case_name {
+        CASE_LOOP_OPENFACE | CASE_LOOP_STEADY => spec(4.5, 4, 0.95),
+        CASE_OPENFACE_OPENFACE | CASE_OPENFACE_STEADY => spec(3.5, 2, 0.9),
+        _ => return None,
+    })
+}
+
+/// The filters compared in one case: raw, the dissertation's means, the
+/// case's two [`tuned_one_euro`] settings and its [`tuned_saccade_reset`].
 pub fn comparison_filters_for(case_name: &str) -> Vec<FilterSpec> {
     let mut filters = comparison_filters()[..3].to_vec();
     filters.extend(tuned_one_euro(case_name).into_iter().flatten());
+    filters.extend(tuned_saccade_reset(case_name));
     filters
 }
 

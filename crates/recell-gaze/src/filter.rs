@@ -267,7 +267,7 @@ impl FromStr for FilterSpec {
                 }
                 Ok(Self::SaccadeReset { threshold_sigma, local_samples, follow_fraction })
             }
-            _ => Err(bad("expected none, mean:N, one-euro:MIN_CUTOFF,BETA or saccade-reset:K")),
+            _ => Err(bad("expected none, mean:N, one-euro:MIN_CUTOFF,BETA or saccade-reset:K,L")),
         }
     }
 }

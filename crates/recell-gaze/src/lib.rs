@@ -35,9 +35,9 @@ pub use controller::{FollowerConfig, FollowerOutput, GazeFollower, GazeInput, Mo
 pub use error::GazeError;
 pub use filter::{FilterSpec, GazeFilter, MovingMean, OneEuro, OneEuroParams};
 pub use fixation::{FixationConfig, FixationHold};
-pub use saccade::{SaccadeCounts, SaccadeEvent, SaccadeReset, SaccadeResetParams};
 pub use openface::{
     ColumnSet, Columns, FaceChoice, GazeSample, HeadPose, ReadResult, ReaderConfig, SkipCounts, TailReader, read_all,
 };
+pub use saccade::{SaccadeCounts, SaccadeEvent, SaccadeReset, SaccadeResetParams};
 pub use sim::SimUr5;
 pub use target::{AngleMapping, GazeRayMapping, GazeTarget, LinearAngleMapping, SetupGeometry};

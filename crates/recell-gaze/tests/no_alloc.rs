@@ -14,10 +14,11 @@ fn hot_paths_allocate_nothing() {
     let chain = recell_kin::ur5().with_tool(recell_kin::catalog::rg2_tool());
     let mut follower = GazeFollower::new(chain.clone(), FollowerConfig::default()).unwrap();
     let mut arm = SimUr5::new(&chain, ur5_home_q());
-    let mut filters: Vec<GazeFilter> = ["none", "mean:5", "mean:10", "one-euro:1,0.1", "saccade-reset:3,4", "saccade-reset:3,4,0"]
-        .iter()
-        .map(|s| GazeFilter::new(s.parse::<FilterSpec>().unwrap(), 1.0).unwrap())
-        .collect();
+    let mut filters: Vec<GazeFilter> =
+        ["none", "mean:5", "mean:10", "one-euro:1,0.1", "saccade-reset:3,4", "saccade-reset:3,4,0"]
+            .iter()
+            .map(|s| GazeFilter::new(s.parse::<FilterSpec>().unwrap(), 1.0).unwrap())
+            .collect();
     let header = "frame,face_id,timestamp,confidence,success,gaze_0_x,gaze_0_y,gaze_0_z,gaze_1_x,gaze_1_y,\
                   gaze_1_z,gaze_angle_x,gaze_angle_y,pose_Tx,pose_Ty,pose_Tz,pose_Rx,pose_Ry,pose_Rz";
     let columns = Columns::parse(header, 1).unwrap();

@@ -48,7 +48,7 @@ pub struct FollowArgs {
     #[arg(long)]
     pub live: bool,
     /// Filter: none, mean:N, one-euro:MIN_CUTOFF,BETA (derivative cutoff
-    /// 1 Hz) or one-euro:MIN_CUTOFF,BETA,D_CUTOFF.
+    /// 1 Hz), one-euro:MIN_CUTOFF,BETA,D_CUTOFF or saccade-reset:K,L[,W].
     #[arg(long, default_value = "none")]
     pub filter: String,
     /// Gaze to target: `plane` (the gaze ray on the bench, 4.3.4) or
@@ -84,9 +84,8 @@ pub struct FollowArgs {
     /// first row that passes the success and confidence gates.
     #[arg(long)]
     pub face_id: Option<u32>,
-    /// Blink removal: auto (AU45 when the file has it, and the gaze's
-    /// downward excursion), au45, au45-else-gaze (AU45 alone when present,
-    /// no delay), gaze or off.
+    /// Blink removal: auto (AU45 when the file has it, else the gaze's
+    /// downward excursion), au45, gaze or off.
     #[arg(long, value_enum, default_value = "auto")]
     pub blinks: BlinkArg,
     /// Follow fixations (an I-DT classifier between the filter and the arm:
@@ -118,8 +117,6 @@ pub enum BlinkArg {
     Auto,
     /// AU45 only.
     Au45,
-    /// AU45 alone when present (no delay), else the gaze.
-    Au45ElseGaze,
     /// The gaze's downward excursion only.
     Gaze,
     /// None.
@@ -131,7 +128,6 @@ impl From<BlinkArg> for BlinkSource {
         match b {
             BlinkArg::Auto => Self::Auto,
             BlinkArg::Au45 => Self::ActionUnit,
-            BlinkArg::Au45ElseGaze => Self::ActionUnitElseGaze,
             BlinkArg::Gaze => Self::Gaze,
             BlinkArg::Off => Self::Off,
         }

@@ -69,6 +69,11 @@ pub fn run(dir: &Path, out: &Output) -> anyhow::Result<Leg> {
                     .filter(|r| r.filter.starts_with("one-euro"))
                     .map(|r| (r.lag_s, r.jitter_rest_m * 1e3))
                     .collect();
+                let saccade: Vec<(f64, f64)> = rows
+                    .iter()
+                    .filter(|r| r.filter.starts_with("saccade-reset"))
+                    .map(|r| (r.lag_s, r.jitter_rest_m * 1e3))
+                    .collect();
                 let noise = name.split(", ").nth(1).unwrap_or(name);
                 // The target: a third of the 5-sample mean's lag, at most its jitter.
                 let target: Vec<(f64, f64)> = rows
@@ -81,6 +86,7 @@ pub fn run(dir: &Path, out: &Output) -> anyhow::Result<Leg> {
                     .collect();
                 series.push(Series::line(format!("raw, mean 5, mean 10 ({noise})"), means));
                 series.push(Series::scatter(format!("One Euro ({noise})"), euro));
+                series.push(Series::scatter(format!("saccade-reset ({noise})"), saccade));
                 series.push(Series::line(format!("goal: ≤ mean 5 jitter, ≤ ⅓ its lag ({noise})"), target));
             }
             let rate = if i == 1 { "dissertation" } else { "openface" };
