@@ -37,7 +37,7 @@ fn against_mean5(case: &ComparisonCase) -> (f64, f64) {
         .collect();
     let ratios = (q[1].0 / q[0].0, q[1].1 / q[0].1);
     eprintln!(
-        "{}: {tuned}: lag ×{:.3}, jitter ×{:.3} (mean:5 {:.3} s, {:.1} mm)",
+        "{}: {tuned}: lag ×{:.4}, jitter ×{:.4} (mean:5 {:.3} s, {:.1} mm)",
         case.name,
         ratios.0,
         ratios.1,
