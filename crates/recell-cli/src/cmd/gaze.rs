@@ -48,7 +48,7 @@ pub struct FollowArgs {
     #[arg(long)]
     pub live: bool,
     /// Filter: none, mean:N, one-euro:MIN_CUTOFF,BETA (derivative cutoff
-    /// 1 Hz) or one-euro:MIN_CUTOFF,BETA,D_CUTOFF.
+    /// 1 Hz), one-euro:MIN_CUTOFF,BETA,D_CUTOFF or saccade-reset:K,L[,W].
     #[arg(long, default_value = "none")]
     pub filter: String,
     /// Gaze to target: `plane` (the gaze ray on the bench, 4.3.4) or
