@@ -215,7 +215,7 @@ impl Replanner {
             ReplanCause::OperatorPace { ratio } => ratio,
             _ => self.pace,
         };
-        let robot_committed = match agent.phase {
+        let robot_committed = match agent.phase() {
             RobotPhase::Arm { .. } => None,
             _ => agent.current_task(),
         };

@@ -352,8 +352,7 @@ impl<'c> CellRuntime<'c> {
     pub fn new(cell: &'c Cell, schedule: &Schedule, options: RuntimeOptions) -> Result<Self, SetupError> {
         let f = &cell.file;
         let q_home = cell.arm_home()?;
-        let mut agent = RobotAgent::new(cell, &q_home)?;
-        agent.set_gaze(options.gaze.or(f.gaze));
+        let agent = RobotAgent::with_gaze(cell, &q_home, options.gaze.or(f.gaze))?;
         let detector = Detector::new(cell.markers.dictionary, DetectorParams::default())
             .map_err(|e| SetupError::field("markers.dictionary", e))?;
         let human = match options.operator {
@@ -658,7 +657,7 @@ impl<'c> CellRuntime<'c> {
             self.localise_asked = Some((task, t));
             camera_trigger = true;
         }
-        if let RobotPhase::Localise { task, attempts, .. } = self.agent.phase {
+        if let RobotPhase::Localise { task, attempts, .. } = self.agent.phase() {
             self.replanner.localisation_attempts(task, attempts);
         }
         let events = self.agent.take_events();
@@ -694,7 +693,7 @@ impl<'c> CellRuntime<'c> {
         } else {
             self.metrics.stale_ticks += 1;
         }
-        out.done = self.dispatch.all_done() && self.agent.phase == RobotPhase::Done;
+        out.done = self.dispatch.all_done() && self.agent.phase() == RobotPhase::Done;
 
         // Metrics and the log.
         if cmd.verdict == Verdict::ProtectiveStop {

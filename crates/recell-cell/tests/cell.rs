@@ -305,8 +305,7 @@ fn the_gaze_cue_takes_the_robot_task_away_from_the_zone_the_operator_looks_at() 
     q.remove(cell.file.robot.lock_joint - 1);
     let operator = recell_core::skeleton::OperatorCapsules::none(0.0);
     let first_task = |gaze: Option<recell_cell::cell::GazeSection>, gazed: Option<usize>| {
-        let mut agent = recell_cell::RobotAgent::new(&cell, &q).unwrap();
-        agent.set_gaze(gaze);
+        let mut agent = recell_cell::RobotAgent::with_gaze(&cell, &q, gaze).unwrap();
         let mut dispatch = recell_cell::Dispatcher::new(inst, &schedule);
         let planned_first = dispatch.remaining(robot_kind)[0];
         let p = recell_cell::Perception {

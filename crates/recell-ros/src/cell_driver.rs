@@ -318,7 +318,7 @@ pub fn run_cell(
     if let Some(e) = output_error {
         return Err(e.into());
     }
-    let phase = runtime.agent().phase;
+    let phase = runtime.agent().phase();
     let status = runtime.agent().status();
     let run = runtime.finish()?;
     Ok(RosRunReport {

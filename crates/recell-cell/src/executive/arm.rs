@@ -27,18 +27,19 @@ pub fn arm_model(cell: &Cell) -> Result<(Chain, SphereModel), SetupError> {
     .map_err(|e| SetupError::field("robot.spheres", e))?;
     Ok((chain, spheres))
 }
+
 impl RobotAgent {
     pub(super) fn start_arm(&mut self, task: usize, pose: &Pose2, q: &[f64]) -> Result<(), TaskStartError> {
         let arm_error = |e: &dyn std::fmt::Display| TaskStartError::Arm(e.to_string());
-        let loc = self.localisation.ok_or(TaskStartError::NotLocalised)?;
-        let target = self.cell_params.targets_in_pack[self.task_zone[task]].ok_or(TaskStartError::NoTarget)?;
-        let arm_from_base = self.cell_params.base_from_arm.inverse();
+        let loc = self.state.localisation.ok_or(TaskStartError::NotLocalised)?;
+        let target = self.config.targets_in_pack[self.config.task_zone[task]].ok_or(TaskStartError::NoTarget)?;
+        let arm_from_base = self.config.base_from_arm.inverse();
         let mut above = arm_from_base * loc.base_from_pack * target;
-        above.z += self.cell_params.task.hover_m;
-        forward_kinematics(&self.chain, &mut self.data, q).map_err(|e| arm_error(&e))?;
-        let home = self.data.base_from_tcp();
-        let t = &self.cell_params.task;
-        let work_s = (self.task_duration_s[task] - t.approach_s - t.lift_s - t.return_s).max(1.0);
+        above.z += self.config.task.hover_m;
+        forward_kinematics(&self.config.chain, &mut self.state.data, q).map_err(|e| arm_error(&e))?;
+        let home = self.state.data.base_from_tcp();
+        let t = &self.config.task;
+        let work_s = (self.config.task_duration_s[task] - t.approach_s - t.lift_s - t.return_s).max(1.0);
         let params = TaskCycleParams {
             above_bolt_m: [above.x, above.y, above.z],
             approach_s: t.approach_s,
@@ -49,16 +50,16 @@ impl RobotAgent {
             position_tolerance_m: 0.01,
         };
         let cycle = TaskCycle::new(params, home).map_err(|e| arm_error(&e))?;
-        let world_from_arm = world_from_base(pose) * self.cell_params.base_from_arm;
+        let world_from_arm = world_from_base(pose) * self.config.base_from_arm;
         let ctl = ArmController::new(
-            self.chain.clone(),
-            self.spheres.clone(),
-            self.cell_params.control,
+            self.config.chain.clone(),
+            self.config.spheres.clone(),
+            self.config.control,
             world_from_arm,
             None,
         )
         .map_err(|e| arm_error(&e))?;
-        self.arm = Some((ctl, cycle));
+        self.state.arm = Some((ctl, cycle));
         Ok(())
     }
 }

@@ -46,20 +46,21 @@ pub fn base_operator_distance(pose: &Pose2, radius_m: f64, op: &OperatorCapsules
     }
     best
 }
+
 impl RobotAgent {
     pub(super) fn track_operator(&mut self, op: &OperatorCapsules) {
-        if op.time_s > self.last_operator_time_s {
+        if op.time_s > self.state.last_operator_time_s {
             if let Some(c) = operator_center(op) {
-                if let Some(prev) = self.last_operator_center {
-                    let dt = op.time_s - self.last_operator_time_s;
+                if let Some(prev) = self.state.last_operator_center {
+                    let dt = op.time_s - self.state.last_operator_time_s;
                     if dt > 1e-6 && dt < 0.5 {
                         let v = (c - prev).norm() / dt;
-                        self.operator_speed_m_s = 0.7 * self.operator_speed_m_s + 0.3 * v;
+                        self.state.operator_speed_m_s = 0.7 * self.state.operator_speed_m_s + 0.3 * v;
                     }
                 }
-                self.last_operator_center = Some(c);
+                self.state.last_operator_center = Some(c);
             }
-            self.last_operator_time_s = op.time_s;
+            self.state.last_operator_time_s = op.time_s;
         }
     }
 
@@ -67,35 +68,31 @@ impl RobotAgent {
     /// commands. Returns whether the base may move.
     pub(super) fn base_may_move(&mut self, p: &Perception, now_s: f64, dt: f64) -> bool {
         let Some(pose) = p.base_pose else {
-            self.last_pose = None;
+            self.state.last_pose = None;
             return false;
         };
-        if let Some((t0, before)) = self.last_pose {
+        if let Some((t0, before)) = self.state.last_pose {
             let elapsed = (now_s - t0).max(dt);
             let moved = (pose.position - before.position).norm();
-            let possible = self.cell_params.v_max_m_s * elapsed + 0.05;
-            if moved > possible.max(self.cell_params.pose_jump_m) {
-                self.jump_hold_until_s = now_s + self.cell_params.pose_jump_hold_s;
+            let possible = self.config.v_max_m_s * elapsed + 0.05;
+            if moved > possible.max(self.config.pose_jump_m) {
+                self.state.jump_hold_until_s = now_s + self.config.pose_jump_hold_s;
                 self.event(
                     now_s,
-                    EventKind::PoseJump {
-                        moved_m: moved,
-                        elapsed_s: elapsed,
-                        hold_s: self.cell_params.pose_jump_hold_s,
-                    },
+                    EventKind::PoseJump { moved_m: moved, elapsed_s: elapsed, hold_s: self.config.pose_jump_hold_s },
                     self.current_task(),
                 );
                 // A new drive plan from the new pose.
-                if let RobotPhase::Drive { .. } = self.phase {
-                    self.nav = None;
+                if let RobotPhase::Drive { .. } = self.state.phase {
+                    self.state.nav = None;
                 }
             }
         }
         // Not following commands: over UNRESPONSIVE_S of commanded motion the
         // pose moved less than a quarter of what was commanded.
-        let cmd = self.last_base_cmd;
+        let cmd = self.state.last_base_cmd;
         if cmd.v_m_s.abs() > 1e-3 || cmd.omega_rad_s.abs() > 1e-3 {
-            let w = self.watch.get_or_insert((now_s, pose, 0.0, 0.0));
+            let w = self.state.watch.get_or_insert((now_s, pose, 0.0, 0.0));
             w.2 += cmd.v_m_s * dt;
             w.3 += cmd.omega_rad_s * dt;
             if now_s - w.0 >= UNRESPONSIVE_S {
@@ -104,8 +101,8 @@ impl RobotAgent {
                 let turned = recell_nav::control::wrap_angle(pose.heading_rad - start.heading_rad);
                 let stuck = (lin.abs() > UNRESPONSIVE_MIN_M && moved < 0.25 * lin.abs())
                     || (ang.abs() > UNRESPONSIVE_MIN_RAD && (turned * ang.signum()) < 0.25 * ang.abs());
-                if stuck && !self.unresponsive {
-                    self.unresponsive = true;
+                if stuck && !self.state.unresponsive {
+                    self.state.unresponsive = true;
                     self.event(
                         now_s,
                         EventKind::BaseUnresponsive {
@@ -116,31 +113,31 @@ impl RobotAgent {
                         },
                         self.current_task(),
                     );
-                } else if !stuck && self.unresponsive {
-                    self.unresponsive = false;
+                } else if !stuck && self.state.unresponsive {
+                    self.state.unresponsive = false;
                     self.event(now_s, EventKind::BaseResponding, self.current_task());
                 }
-                self.watch = Some((now_s, pose, 0.0, 0.0));
+                self.state.watch = Some((now_s, pose, 0.0, 0.0));
             }
         } else {
-            self.watch = None;
+            self.state.watch = None;
         }
-        self.last_pose = Some((now_s, pose));
-        now_s >= self.jump_hold_until_s
+        self.state.last_pose = Some((now_s, pose));
+        now_s >= self.state.jump_hold_until_s
     }
 
     pub(super) fn start_drive(&mut self, task: usize, pose: &Pose2) -> bool {
-        let Some(station) = self.cell_params.stations[self.task_zone[task]] else { return false };
+        let Some(station) = self.config.stations[self.config.task_zone[task]] else { return false };
         let heading_err = recell_nav::control::wrap_angle(station.heading_rad - pose.heading_rad).abs();
         if (station.position - pose.position).norm() < AT_STATION_M && heading_err < AT_STATION_RAD {
             return false;
         }
-        let mut field = Field::new(Goal { position: station.position, sigma: self.cell_params.goal_sigma });
-        field.tables.push(self.cell_params.table);
+        let mut field = Field::new(Goal { position: station.position, sigma: self.config.goal_sigma });
+        field.tables.push(self.config.table);
         field.repulsors.push(Repulsor {
             center: Point2::new(1e6, 1e6),
-            beta: self.cell_params.operator_beta,
-            gamma: self.cell_params.operator_gamma,
+            beta: self.config.operator_beta,
+            gamma: self.config.operator_gamma,
         });
         // Eq. 4.19's speed profile alone orbits a goal that lies inside the
         // turning radius v₀/ω_max (a station next to the start): the speed
@@ -151,7 +148,7 @@ impl RobotAgent {
             align_speed: true,
             ..WorkbenchParams::default()
         };
-        self.nav = Some(Workbench::new(self.cell_params.tracker, field, params));
+        self.state.nav = Some(Workbench::new(self.config.tracker, field, params));
         true
     }
 }

@@ -13,10 +13,12 @@
 mod agent;
 mod arm;
 mod base;
+mod config;
 mod dispatcher;
 mod human;
 mod phase;
 mod robot_io;
+mod state;
 
 pub use agent::RobotAgent;
 pub use arm::arm_model;
