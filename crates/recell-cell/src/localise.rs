@@ -35,7 +35,7 @@ pub fn localise_in_image(
     };
     Ok(ImageLocalisation {
         localisation: Localisation {
-            base_from_pack: cell.base_from_camera() * pose.camera_from_battery,
+            base_from_pack: cell.base_from_camera() * pose.camera_from_pack,
             markers: pose.inliers.len(),
             rms_px: pose.rms_px,
         },

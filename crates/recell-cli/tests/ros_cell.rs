@@ -125,7 +125,7 @@ fn the_camera_localises_and_the_operator_reports_over_ros2() {
         model: cell.camera,
         base_from_camera: cell.base_from_camera(),
         map: cell.markers.clone(),
-        world_from_battery: cell.world_from_pack(),
+        world_from_pack: cell.world_from_pack(),
         options: recell_vision::render::RenderOptions::default(),
         margin_cells: 1.5,
     };

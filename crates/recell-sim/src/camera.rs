@@ -41,10 +41,10 @@ pub struct SyntheticCamera {
     /// Where the camera sits on the robot: `base_from_camera` (true value,
     /// which a hand-eye calibration estimates).
     pub base_from_camera: Isometry3<f64>,
-    /// The markers (and objects) in the battery frame.
+    /// The markers (and objects) in the pack frame.
     pub map: MarkerMap,
-    /// Where the battery frame is in the world: `world_from_battery`.
-    pub world_from_battery: Isometry3<f64>,
+    /// Where the pack frame is in the world: `world_from_pack`.
+    pub world_from_pack: Isometry3<f64>,
     /// Rendering: light, blur, noise (the seed is mixed with the frame number).
     pub options: RenderOptions,
     /// White paper around each marker, in cells.
@@ -65,9 +65,9 @@ pub struct HeldMarker {
 }
 
 impl SyntheticCamera {
-    /// The true pose of the battery frame in the camera for a base pose.
-    pub fn camera_from_battery(&self, world_from_base: &Isometry3<f64>) -> Isometry3<f64> {
-        (world_from_base * self.base_from_camera).inverse() * self.world_from_battery
+    /// The true pose of the pack frame in the camera for a base pose.
+    pub fn camera_from_pack(&self, world_from_base: &Isometry3<f64>) -> Isometry3<f64> {
+        (world_from_base * self.base_from_camera).inverse() * self.world_from_pack
     }
 
     /// The image the camera takes from `world_from_base`; `frame` varies the noise.
@@ -116,10 +116,10 @@ impl SyntheticCamera {
             .iter()
             .map(|b| Occluder { center: camera_from_world * b.center, radius: b.radius, grey: OCCLUDER_GREY })
             .collect();
-        let camera_from_battery = self.camera_from_battery(world_from_base);
+        let camera_from_pack = self.camera_from_pack(world_from_base);
         let markers: Vec<SceneMarker> = self
             .map
-            .scene_markers(&camera_from_battery, self.margin_cells)
+            .scene_markers(&camera_from_pack, self.margin_cells)
             .chain(held.iter().map(|h| SceneMarker {
                 id: h.id,
                 side: h.side,
@@ -146,7 +146,7 @@ mod tests {
         [[markers]]\nid = 0\nxyz = [-0.2, 0.0, 0.0]\nrpy_deg = [90.0, 0.0, -90.0]\n\
         [[markers]]\nid = 1\nxyz = [-0.2, 0.3, 0.0]\nrpy_deg = [90.0, 0.0, -90.0]\n";
 
-    /// Markers on a vertical face (normal −x of the battery), the robot 1 m
+    /// Markers on a vertical face (normal −x of the pack frame), the robot 1 m
     /// in front; the camera looks along the base's x (camera z = base x,
     /// x = −base y, y = −base z).
     fn camera_before_the_table() -> SyntheticCamera {
@@ -155,7 +155,7 @@ mod tests {
             model: CameraModel::ideal(1280, 720, 69f64.to_radians()),
             base_from_camera: Isometry3::from_parts(Translation3::new(0.1, 0.0, 0.0), cam_rot),
             map: MarkerMap::from_toml_str(MAP).unwrap(),
-            world_from_battery: Isometry3::translation(1.0, -0.15, 0.0),
+            world_from_pack: Isometry3::translation(1.0, -0.15, 0.0),
             options: RenderOptions { noise_sigma: 2.0, blur_sigma_px: 0.6, ..RenderOptions::default() },
             margin_cells: 1.5,
         }
@@ -169,8 +169,8 @@ mod tests {
         let found = Detector::new(cam.map.dictionary, DetectorParams::default()).unwrap().detect(&img);
         assert_eq!(found.iter().map(|d| d.id).collect::<Vec<_>>(), vec![0, 1]);
         let pose = estimate_map_pose(&cam.map, &cam.model, &found, &MapPoseParams::default()).unwrap();
-        let truth = cam.camera_from_battery(&world_from_base);
-        assert!((pose.camera_from_battery.translation.vector - truth.translation.vector).norm() < 0.01);
+        let truth = cam.camera_from_pack(&world_from_base);
+        assert!((pose.camera_from_pack.translation.vector - truth.translation.vector).norm() < 0.01);
     }
 
     #[test]

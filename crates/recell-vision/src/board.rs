@@ -176,7 +176,7 @@ pub struct Board {
     /// The markers' dictionary.
     pub dictionary: Arc<Dictionary>,
     /// Each marker's id, side and pose `board_from_marker` (stored in the
-    /// map type's `battery_from_marker` field).
+    /// map type's `pack_from_marker` field).
     markers: Vec<MapMarker>,
 }
 
@@ -208,13 +208,13 @@ impl Board {
             .map(|(i, [x, y])| MapMarker {
                 id: spec.first_id + i as u32,
                 side: spec.marker_length,
-                battery_from_marker: Isometry3::from_parts(Translation3::new(x + half, y + half, 0.0), flip),
+                pack_from_marker: Isometry3::from_parts(Translation3::new(x + half, y + half, 0.0), flip),
             })
             .collect();
         Ok(Self { spec, dictionary, markers })
     }
 
-    /// The markers: id, side, and `board_from_marker` in `battery_from_marker`.
+    /// The markers: id, side, and `board_from_marker` in `pack_from_marker`.
     pub fn markers(&self) -> &[MapMarker] {
         &self.markers
     }
@@ -223,7 +223,7 @@ impl Board {
     /// bottom-left) of marker `id`, as OpenCV's `getObjPoints` gives them.
     pub fn marker_object_corners(&self, id: u32) -> Option<[Point3<f64>; 4]> {
         let m = self.markers.iter().find(|m| m.id == id)?;
-        Some(crate::pose::marker_corners(m.side).map(|p| m.battery_from_marker * p))
+        Some(crate::pose::marker_corners(m.side).map(|p| m.pack_from_marker * p))
     }
 
     /// The id of the marker in ChArUco square (`x`, `y`) (None for a black
@@ -270,7 +270,7 @@ impl Board {
 
     /// The board's pose in the camera from the detected markers it holds
     /// (others are ignored), robust to a hidden or misread marker: see
-    /// [`crate::map::estimate_map_pose`]. `camera_from_battery` is `camera_from_board`.
+    /// [`crate::map::estimate_map_pose`]. `camera_from_pack` is `camera_from_board`.
     pub fn estimate_pose(
         &self,
         camera: &CameraModel,

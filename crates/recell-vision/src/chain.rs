@@ -2,8 +2,9 @@
 //! §5.4.3, eq. 5.29), with every transform named `a_from_b` (`ᵃA_b`).
 //!
 //! Frames: `base` = the arm base (FR), `camera` = the RealSense (RS),
-//! `marker` = one ArUco marker (AM), `battery` = the battery frame (b),
-//! `object` = a battery component (obj), `kinect` = the Kinect frame (K).
+//! `marker` = one ArUco marker (AM), `pack` = the pack frame (the
+//! dissertation's battery frame b), `object` = a component of the battery
+//! pack (obj), `kinect` = the Kinect frame (K).
 
 use nalgebra::Isometry3;
 
@@ -11,11 +12,8 @@ use crate::VisionError;
 use crate::map::{MapPose, MarkerMap};
 
 /// Eq. 5.2: `ᴬᴹA_obj = (ᵇA_AM)⁻¹ ᵇA_obj`, the object seen from a marker.
-pub fn marker_from_object(
-    battery_from_marker: &Isometry3<f64>,
-    battery_from_object: &Isometry3<f64>,
-) -> Isometry3<f64> {
-    battery_from_marker.inverse() * battery_from_object
+pub fn marker_from_object(pack_from_marker: &Isometry3<f64>, pack_from_object: &Isometry3<f64>) -> Isometry3<f64> {
+    pack_from_marker.inverse() * pack_from_object
 }
 
 /// Eq. 5.3: `ᴿˢA_obj = ᴿˢA_AM ᴬᴹA_obj`, the object in the camera frame.
@@ -65,7 +63,7 @@ pub fn locate(
             map.objects.iter().map(|o| o.name.as_str()).collect::<Vec<_>>().join(", ")
         ),
     })?;
-    let cam_obj = map_pose.camera_from_battery * obj.battery_from_object;
+    let cam_obj = map_pose.camera_from_pack * obj.pack_from_object;
     Ok(Located {
         name: obj.name.clone(),
         camera_from_object: cam_obj,
@@ -79,19 +77,19 @@ mod tests {
     use nalgebra::{Point3, Translation3, UnitQuaternion, Vector3};
     use std::f64::consts::FRAC_PI_2;
 
-    /// Worked by hand: the marker sits 0.5 m along the battery's x, turned
-    /// 90° about z; the bolt is at (0.5, 0.2, 0) in the battery frame, so it
+    /// Worked by hand: the marker sits 0.5 m along the pack's x, turned
+    /// 90° about z; the bolt is at (0.5, 0.2, 0) in the pack frame, so it
     /// is 0.2 m along the marker's −x … (see the comments per step).
     #[test]
     fn chain_on_a_hand_built_example() {
-        let battery_from_marker = Isometry3::from_parts(
+        let pack_from_marker = Isometry3::from_parts(
             Translation3::new(0.5, 0.0, 0.0),
             UnitQuaternion::from_axis_angle(&Vector3::z_axis(), FRAC_PI_2),
         );
-        let battery_from_object = Isometry3::translation(0.5, 0.2, 0.0);
-        // Marker axes in the battery: x_m = y_b, y_m = −x_b. The bolt is
+        let pack_from_object = Isometry3::translation(0.5, 0.2, 0.0);
+        // Marker axes in the pack: x_m = y_b, y_m = −x_b. The bolt is
         // 0.2 m along y_b from the marker, i.e. 0.2 m along x_m.
-        let m_obj = marker_from_object(&battery_from_marker, &battery_from_object);
+        let m_obj = marker_from_object(&pack_from_marker, &pack_from_object);
         assert!((m_obj.translation.vector - Vector3::new(0.2, 0.0, 0.0)).norm() < 1e-12);
         // The camera sees the marker 1 m ahead (z), marker axes = camera axes.
         let camera_from_marker = Isometry3::translation(0.0, 0.0, 1.0);

@@ -1,7 +1,7 @@
 //! Marker maps: markers and objects with known poses in one frame (the
-//! battery frame `b` of the dissertation, eq. 5.2), read from TOML, and the
-//! pose of that frame in the camera from all markers seen at once, robust to
-//! a marker that is not where the map says.
+//! pack frame, the dissertation's battery frame `b`, eq. 5.2), read from
+//! TOML, and the pose of that frame in the camera from all markers seen at
+//! once, robust to a marker that is not where the map says.
 //!
 //! ```toml
 //! dictionary = "6x6_100"
@@ -9,7 +9,7 @@
 //!
 //! [[markers]]
 //! id = 0
-//! xyz = [-0.60, -0.45, -0.50]    # battery_from_marker translation, metres
+//! xyz = [-0.60, -0.45, -0.50]    # pack_from_marker translation, metres
 //! rpy_deg = [90.0, 0.0, 0.0]     # roll, pitch, yaw (URDF convention), degrees
 //! # or quat_xyzw = [0.7071, 0.0, 0.0, 0.7071], or rotation = [[1,0,0],[0,0,-1],[0,1,0]]
 //!
@@ -178,8 +178,8 @@ pub struct MapMarker {
     pub id: u32,
     /// Side of the black square, metres.
     pub side: f64,
-    /// The marker's pose in the map (battery) frame, `ᵇA_AM`.
-    pub battery_from_marker: Isometry3<f64>,
+    /// The marker's pose in the map (pack) frame, `ᵇA_AM`.
+    pub pack_from_marker: Isometry3<f64>,
 }
 
 /// An object of the map (a bolt, a busbar, the Kinect frame …).
@@ -187,11 +187,11 @@ pub struct MapMarker {
 pub struct MapObject {
     /// Its name.
     pub name: String,
-    /// Its pose in the map (battery) frame, `ᵇA_obj`.
-    pub battery_from_object: Isometry3<f64>,
+    /// Its pose in the map (pack) frame, `ᵇA_obj`.
+    pub pack_from_object: Isometry3<f64>,
 }
 
-/// Markers and objects in the battery frame.
+/// Markers and objects in the pack frame.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MarkerMap {
     /// The dictionary of the markers.
@@ -256,7 +256,7 @@ impl MarkerMap {
                 rotation: m.rotation.as_ref(),
             }
             .to_isometry(text, &field)?;
-            markers.push(MapMarker { id, side, battery_from_marker: pose });
+            markers.push(MapMarker { id, side, pack_from_marker: pose });
         }
         let mut objects: Vec<MapObject> = Vec::with_capacity(file.objects.len());
         for (i, o) in file.objects.iter().enumerate() {
@@ -277,7 +277,7 @@ impl MarkerMap {
                 rotation: o.rotation.as_ref(),
             }
             .to_isometry(text, &field)?;
-            objects.push(MapObject { name: name.clone(), battery_from_object: pose });
+            objects.push(MapObject { name: name.clone(), pack_from_object: pose });
         }
         if markers.is_empty() {
             return Err(VisionError::InvalidField { field: "markers".into(), reason: "the map has no markers".into() });
@@ -295,17 +295,17 @@ impl MarkerMap {
         self.objects.iter().find(|o| o.name == name)
     }
 
-    /// The map's markers as a camera sees them with the battery frame at
-    /// `camera_from_battery`, ready for [`crate::render::render_scene`].
+    /// The map's markers as a camera sees them with the pack frame at
+    /// `camera_from_pack`, ready for [`crate::render::render_scene`].
     pub fn scene_markers<'a>(
         &'a self,
-        camera_from_battery: &'a Isometry3<f64>,
+        camera_from_pack: &'a Isometry3<f64>,
         margin_cells: f64,
     ) -> impl Iterator<Item = crate::render::SceneMarker> + 'a {
         self.markers.iter().map(move |m| crate::render::SceneMarker {
             id: m.id,
             side: m.side,
-            camera_from_marker: camera_from_battery * m.battery_from_marker,
+            camera_from_marker: camera_from_pack * m.pack_from_marker,
             margin_cells,
         })
     }
@@ -328,8 +328,8 @@ impl Default for MapPoseParams {
 /// The pose of the map frame in the camera.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MapPose {
-    /// `ᴿˢA_b`: the battery frame in the camera frame.
-    pub camera_from_battery: Isometry3<f64>,
+    /// `ᴿˢA_b`: the pack frame in the camera frame.
+    pub camera_from_pack: Isometry3<f64>,
     /// Map markers whose corners agree with the pose.
     pub inliers: Vec<u32>,
     /// Map markers seen but rejected (moved, misdetected or misread).
@@ -371,18 +371,17 @@ pub fn estimate_markers_pose(
     for (m, d) in &seen {
         if let Ok(pose) = solve_square(camera, &d.corners, m.side) {
             for c in [pose.best, pose.alternative] {
-                hypotheses.push(c.camera_from_marker * m.battery_from_marker.inverse());
+                hypotheses.push(c.camera_from_marker * m.pack_from_marker.inverse());
             }
         }
     }
-    let corners_in_battery = |m: &MapMarker| -> Vec<Point3<f64>> {
-        marker_corners(m.side).iter().map(|p| m.battery_from_marker * p).collect()
-    };
-    let score = |camera_from_battery: &Isometry3<f64>| -> (Vec<usize>, f64) {
+    let corners_in_pack =
+        |m: &MapMarker| -> Vec<Point3<f64>> { marker_corners(m.side).iter().map(|p| m.pack_from_marker * p).collect() };
+    let score = |camera_from_pack: &Isometry3<f64>| -> (Vec<usize>, f64) {
         let mut inliers = Vec::new();
         let mut total = 0.0;
         for (i, (m, d)) in seen.iter().enumerate() {
-            let e = reprojection_rms(camera, camera_from_battery, &corners_in_battery(m), &d.corners);
+            let e = reprojection_rms(camera, camera_from_pack, &corners_in_pack(m), &d.corners);
             if e <= params.inlier_px {
                 inliers.push(i);
                 total += e;
@@ -411,7 +410,7 @@ pub fn estimate_markers_pose(
         let mut image = Vec::with_capacity(4 * inliers.len());
         for &i in &inliers {
             let (m, d) = seen[i];
-            object.extend(corners_in_battery(m));
+            object.extend(corners_in_pack(m));
             image.extend(d.corners);
         }
         pose = refine_pose(camera, &object, &image, &pose);
@@ -425,14 +424,14 @@ pub fn estimate_markers_pose(
     let mut image = Vec::new();
     for &i in &inliers {
         let (m, d) = seen[i];
-        object.extend(corners_in_battery(m));
+        object.extend(corners_in_pack(m));
         image.extend(d.corners);
     }
     let rms_px = reprojection_rms(camera, &pose, &object, &image);
     let in_ids: Vec<u32> = inliers.iter().map(|&i| seen[i].0.id).collect();
     let out_ids: Vec<u32> = seen.iter().map(|(m, _)| m.id).filter(|id| !in_ids.contains(id)).collect();
     Ok(MapPose {
-        camera_from_battery: pose,
+        camera_from_pack: pose,
         ambiguous: seen.len() > 1 && in_ids.len() == 1,
         inliers: in_ids,
         outliers: out_ids,
@@ -461,14 +460,14 @@ mod tests {
         let quat = map("[[markers]]\nid = 1\nxyz = [0.2, 1.0, 0.0]\nquat_xyzw = [0.7071, 0.0, 0.0, 0.7071]\n").unwrap();
         let rot =
             map("[[markers]]\nid = 1\nxyz = [0.2, 1.0, 0.0]\nrotation = [[1, 0, 0], [0, 0, -1], [0, 1, 0]]\n").unwrap();
-        let want = rpy.markers[1].battery_from_marker;
+        let want = rpy.markers[1].pack_from_marker;
         for other in [&quat, &rot] {
-            let got = other.markers[1].battery_from_marker;
+            let got = other.markers[1].pack_from_marker;
             assert!(got.rotation.angle_to(&want.rotation) < 1e-4, "{got} vs {want}");
             assert_eq!(got.translation, want.translation);
         }
         // The quaternion, 1e-5 off unit norm, was normalised.
-        assert!((quat.markers[1].battery_from_marker.rotation.norm() - 1.0).abs() < 1e-12);
+        assert!((quat.markers[1].pack_from_marker.rotation.norm() - 1.0).abs() < 1e-12);
     }
 
     #[test]

@@ -99,7 +99,7 @@ fn a_partly_hidden_board_gives_its_pose_in_a_photo_like_frame() {
         .map(|m| SceneMarker {
             id: m.id,
             side: m.side,
-            camera_from_marker: camera_from_board * m.battery_from_marker,
+            camera_from_marker: camera_from_board * m.pack_from_marker,
             margin_cells: 1.0,
         })
         .collect();
@@ -119,7 +119,7 @@ fn a_partly_hidden_board_gives_its_pose_in_a_photo_like_frame() {
     let found = detector.detect(&photo);
     assert!(found.len() >= 10 && found.len() < 20, "the hand hides some of the 20 markers: {} found", found.len());
     let pose = b.estimate_pose(&cam, &found, &MapPoseParams::default()).unwrap();
-    let error = camera_from_board.inverse() * pose.camera_from_battery;
+    let error = camera_from_board.inverse() * pose.camera_from_pack;
     assert!(error.translation.vector.norm() < 1e-3, "position off by {:.2} mm", 1e3 * error.translation.vector.norm());
     assert!(error.rotation.angle().to_degrees() < 0.1, "rotation off by {:.3}°", error.rotation.angle().to_degrees());
     assert!(pose.outliers.is_empty() && pose.rms_px < 0.5, "{pose:?}");

@@ -106,7 +106,7 @@ fn a_hand_over_the_board_hides_corners_but_moves_none() {
     assert!(worst < 0.2, "worst corner {worst:.3} px after JPEG");
     let mut detector = Detector::with_dictionary(b.dictionary.clone(), DetectorParams::default()).unwrap();
     let pose = b.estimate_pose(&cam, &detector.detect(&img), &MapPoseParams::default()).unwrap();
-    let error = camera_from_board.inverse() * pose.camera_from_battery;
+    let error = camera_from_board.inverse() * pose.camera_from_pack;
     assert!(error.translation.vector.norm() < 1e-3, "{:.2} mm", 1e3 * error.translation.vector.norm());
 }
 

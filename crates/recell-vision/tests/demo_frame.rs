@@ -13,9 +13,9 @@ use recell_vision::{CameraModel, Detector, DetectorParams};
 const CAMERA: &str = include_str!("../data/realsense_d435_1280x720.toml");
 const TABLE: &str = include_str!("../data/table_markers.toml");
 
-/// The demo's geometry: `(camera_from_battery, markers)`.
+/// The demo's geometry: `(camera_from_pack, markers)`.
 fn demo_scene(map: &MarkerMap) -> (Isometry3<f64>, Vec<SceneMarker>) {
-    let world_from_battery = Isometry3::translation(1.3, 0.0, 0.95);
+    let world_from_pack = Isometry3::translation(1.3, 0.0, 0.95);
     let nav_error = Isometry3::from_parts(
         Translation3::new(0.035, -0.035, 0.0),
         UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 2f64.to_radians()),
@@ -24,16 +24,16 @@ fn demo_scene(map: &MarkerMap) -> (Isometry3<f64>, Vec<SceneMarker>) {
     let look_forward = UnitQuaternion::from_basis_unchecked(&[-Vector3::y(), -Vector3::z(), Vector3::x()]);
     let tilt_up = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -5f64.to_radians());
     let base_from_camera = Isometry3::from_parts(Translation3::new(0.08, 0.0, 0.12), tilt_up * look_forward);
-    let camera_from_battery = (world_from_base * base_from_camera).inverse() * world_from_battery;
-    let markers = map.scene_markers(&camera_from_battery, 1.5).collect();
-    (camera_from_battery, markers)
+    let camera_from_pack = (world_from_base * base_from_camera).inverse() * world_from_pack;
+    let markers = map.scene_markers(&camera_from_pack, 1.5).collect();
+    (camera_from_pack, markers)
 }
 
 #[test]
 fn all_four_table_markers_of_the_demo_frame_are_detected() {
     let model = CameraModel::from_toml_str(CAMERA).unwrap();
     let map = MarkerMap::from_toml_str(TABLE).unwrap();
-    let (camera_from_battery, markers) = demo_scene(&map);
+    let (camera_from_pack, markers) = demo_scene(&map);
     let options = RenderOptions {
         blur_sigma_px: 0.7,
         noise_sigma: 3.0,
@@ -57,6 +57,6 @@ fn all_four_table_markers_of_the_demo_frame_are_detected() {
     }
     let pose = estimate_map_pose(&map, &model, &found, &MapPoseParams::default()).unwrap();
     assert_eq!(pose.inliers.len(), 4);
-    let error = (pose.camera_from_battery.translation.vector - camera_from_battery.translation.vector).norm();
+    let error = (pose.camera_from_pack.translation.vector - camera_from_pack.translation.vector).norm();
     assert!(error < 0.003, "table position off by {:.1} mm", error * 1e3);
 }

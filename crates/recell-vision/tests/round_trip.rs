@@ -210,12 +210,12 @@ xyz = [0.1, 0.1, 0.02]
 fn map_pose_is_robust_to_a_moved_marker() {
     let cam = camera();
     let map = MarkerMap::from_toml_str(TABLE).unwrap();
-    let camera_from_battery = Isometry3::from_parts(
+    let camera_from_pack = Isometry3::from_parts(
         Translation3::new(0.0, 0.05, 1.0),
         UnitQuaternion::from_axis_angle(&Vector3::x_axis(), PI - 0.4)
             * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.1),
     );
-    let mut scene: Vec<SceneMarker> = map.scene_markers(&camera_from_battery, 1.5).collect();
+    let mut scene: Vec<SceneMarker> = map.scene_markers(&camera_from_pack, 1.5).collect();
     // Marker 3 was knocked 4 cm and turned: the map is wrong about it.
     scene[2].camera_from_marker *=
         Isometry3::from_parts(Translation3::new(0.04, 0.0, 0.0), UnitQuaternion::from_euler_angles(0.0, 0.0, 0.3));
@@ -230,9 +230,9 @@ fn map_pose_is_robust_to_a_moved_marker() {
     let pose = estimate_map_pose(&map, &cam, &found, &MapPoseParams::default()).unwrap();
     assert_eq!(pose.outliers, vec![3]);
     assert_eq!(pose.inliers.len(), 3);
-    let dt = (pose.camera_from_battery.translation.vector - camera_from_battery.translation.vector).norm();
+    let dt = (pose.camera_from_pack.translation.vector - camera_from_pack.translation.vector).norm();
     assert!(dt < 0.003, "translation error {dt}");
-    assert!(pose.camera_from_battery.rotation.angle_to(&camera_from_battery.rotation) < 0.5f64.to_radians());
+    assert!(pose.camera_from_pack.rotation.angle_to(&camera_from_pack.rotation) < 0.5f64.to_radians());
 }
 
 #[test]

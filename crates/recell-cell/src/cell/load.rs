@@ -240,7 +240,7 @@ impl Cell {
             model: self.camera,
             base_from_camera: self.base_from_camera(),
             map: self.markers.clone(),
-            world_from_battery: self.world_from_pack(),
+            world_from_pack: self.world_from_pack(),
             options: RenderOptions {
                 blur_sigma_px: c.blur_px,
                 noise_sigma: c.noise,

@@ -8,8 +8,7 @@
 //! table centre); the *pack* frame is the battery's (the planner's zone
 //! coordinates, x along the pack from its front edge, y across, z up from the
 //! tray floor), with axes parallel to the world's and its origin at
-//! `workbench.pack_origin_in_world_m`. The marker map's *battery* frame is the pack
-//! frame.
+//! `workbench.pack_origin_in_world_m`. The marker map is in the pack frame.
 
 mod error;
 mod file;

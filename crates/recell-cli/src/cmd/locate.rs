@@ -1,6 +1,6 @@
 //! `recell locate`: the pose of a battery object in the arm base frame from
 //! one camera image, through the chain of eq. 5.2–5.4: markers with known
-//! poses in the battery frame → the battery in the camera → the object in the
+//! poses in the pack frame → the pack in the camera → the object in the
 //! camera → (hand-eye calibration) the object in the arm base.
 
 use std::path::PathBuf;
@@ -17,7 +17,7 @@ use crate::output::{Output, bad_input};
 /// Arguments of `recell locate`.
 #[derive(Debug, Args)]
 pub struct LocateArgs {
-    /// Marker map: markers and objects in the battery frame (TOML).
+    /// Marker map: markers and objects in the pack frame (TOML).
     #[arg(long)]
     pub map: PathBuf,
     /// Camera intrinsics (TOML).
@@ -58,7 +58,7 @@ pub fn run(args: LocateArgs, out: &Output) -> anyhow::Result<()> {
     let pose =
         estimate_map_pose(&map, &camera, &detections, &MapPoseParams { inlier_px: args.inlier_px }).map_err(|e| {
             anyhow::anyhow!(
-                "{}: cannot localise the battery: {e} ({} marker(s) detected)",
+                "{}: cannot localise the pack: {e} ({} marker(s) detected)",
                 args.image.display(),
                 detections.len()
             )
@@ -69,14 +69,14 @@ pub fn run(args: LocateArgs, out: &Output) -> anyhow::Result<()> {
     };
     let mut objects = Vec::new();
     let mut text = format!(
-        "{}: {} marker(s) detected, map markers used {:?}, rejected {:?}, RMS {:.2} px{}\n  battery in camera: {}\n",
+        "{}: {} marker(s) detected, map markers used {:?}, rejected {:?}, RMS {:.2} px{}\n  pack in camera: {}\n",
         args.image.display(),
         detections.len(),
         pose.inliers,
         pose.outliers,
         pose.rms_px,
         if pose.ambiguous { " (ambiguous: markers disagree)" } else { "" },
-        pose_text(&pose.camera_from_battery)
+        pose_text(&pose.camera_from_pack)
     );
     for name in names {
         let located = locate(&map, &pose, &base_from_camera, &name)?;
@@ -94,7 +94,7 @@ pub fn run(args: LocateArgs, out: &Output) -> anyhow::Result<()> {
         "outliers": pose.outliers,
         "ambiguous": pose.ambiguous,
         "rms_px": pose.rms_px,
-        "camera_from_battery": pose_json(&pose.camera_from_battery),
+        "camera_from_pack": pose_json(&pose.camera_from_pack),
         "base_from_camera": pose_json(&base_from_camera),
         "objects": objects,
     });

@@ -315,11 +315,11 @@ fn detect(args: DetectArgs, out: &Output) -> anyhow::Result<()> {
             if let Some(cam) = &camera {
                 match b.estimate_pose(cam, &found, &MapPoseParams::default()) {
                     Ok(p) => {
-                        doc["camera_from_board"] = pose_json(&p.camera_from_battery);
+                        doc["camera_from_board"] = pose_json(&p.camera_from_pack);
                         doc["inliers"] = json!(p.inliers);
                         doc["outliers"] = json!(p.outliers);
                         doc["rms_px"] = json!(p.rms_px);
-                        let t = p.camera_from_battery.translation.vector;
+                        let t = p.camera_from_pack.translation.vector;
                         text += &format!(", at ({:+.4}, {:+.4}, {:+.4}) m, RMS {:.2} px", t.x, t.y, t.z, p.rms_px);
                     }
                     Err(e) => {

@@ -38,9 +38,9 @@ pub fn run(dir: &Path, out: &Output) -> anyhow::Result<Leg> {
     out.status("demo: marker localisation of the arm on the battery");
     let model = CameraModel::from_toml_str(CAMERA).context("bundled camera file")?;
     let map = MarkerMap::from_toml_str(TABLE).context("bundled table map")?;
-    // The battery frame in the world; the base is planned 0.6 m in front of
+    // The pack frame in the world; the base is planned 0.6 m in front of
     // the markers, arm base 0.45 m above the floor.
-    let world_from_battery = Isometry3::translation(1.3, 0.0, 0.95);
+    let world_from_pack = Isometry3::translation(1.3, 0.0, 0.95);
     let planned_world_from_base = Isometry3::translation(0.45, 0.0, 0.45);
     // Navigation error of the base (about 50 mm, §5.1.4) and 2° of heading.
     let nav_error = Isometry3::from_parts(
@@ -56,7 +56,7 @@ pub fn run(dir: &Path, out: &Output) -> anyhow::Result<Leg> {
         model,
         base_from_camera,
         map: map.clone(),
-        world_from_battery,
+        world_from_pack,
         options: RenderOptions {
             blur_sigma_px: 0.7,
             noise_sigma: 3.0,
@@ -136,9 +136,9 @@ pub fn run(dir: &Path, out: &Output) -> anyhow::Result<Leg> {
     let detections = detector.detect(&image);
     let map_pose = estimate_map_pose(&map, &camera.model, &detections, &MapPoseParams::default())?;
     let located = locate(&map, &map_pose, &hand_eye.base_from_camera, OBJECT)?;
-    let battery_from_object = map.object(OBJECT).context("bolt in the map")?.battery_from_object;
-    let truth = world_from_base.inverse() * world_from_battery * battery_from_object;
-    let by_odometry = planned_world_from_base.inverse() * world_from_battery * battery_from_object;
+    let pack_from_object = map.object(OBJECT).context("bolt in the map")?.pack_from_object;
+    let truth = world_from_base.inverse() * world_from_pack * pack_from_object;
+    let by_odometry = planned_world_from_base.inverse() * world_from_pack * pack_from_object;
     let vision_error_m = (located.base_from_object.translation.vector - truth.translation.vector).norm();
     let odometry_error_m = (by_odometry.translation.vector - truth.translation.vector).norm();
     let p = located.base_from_object.translation.vector;
