@@ -21,6 +21,8 @@ use recell_plan::{CellSpec, Instance, TaskSpec};
 use recell_sim::SensorSpec;
 use recell_sim::camera::SyntheticCamera;
 use recell_vision::CameraModel;
+
+pub use crate::ros_profiles::{PoseDriver, SkeletonDriver};
 use recell_vision::map::MarkerMap;
 use recell_vision::render::RenderOptions;
 use serde::{Deserialize, Serialize};
@@ -424,6 +426,28 @@ pub struct RosSection {
     /// Topic override: the base's velocity command out.
     #[serde(default)]
     pub cmd_vel_topic: String,
+    /// Where the base pose comes from.
+    #[serde(default)]
+    pub pose: PoseDriver,
+    /// Topic override: the base pose in (`recell` and `amcl`).
+    #[serde(default)]
+    pub pose_topic: String,
+    /// The frames from the world (the map) to the base, for `pose = "tf"`
+    /// (`["map", "odom", "base_link"]`); with `amcl`, the first names the
+    /// frame the pose must be in.
+    #[serde(default = "crate::ros_profiles::default_pose_frames")]
+    pub pose_frames: Vec<String>,
+    /// Where the operator's skeleton comes from.
+    #[serde(default)]
+    pub skeleton: SkeletonDriver,
+    /// Topic override: the skeleton in (`/skeleton` or `/body_tracking_data`).
+    #[serde(default)]
+    pub skeleton_topic: String,
+    /// For `skeleton = "azure-kinect"`: the frame of each of the cell's
+    /// Kinects as the body tracker names it (the i-th frame is the i-th
+    /// `[[kinect]]`'s pose; with the driver's `tf_prefix`).
+    #[serde(default = "crate::ros_profiles::default_body_frames")]
+    pub body_frames: Vec<String>,
     /// DDS domain.
     #[serde(default)]
     pub domain_id: u16,
@@ -540,6 +564,12 @@ impl Default for RosSection {
             joint_states_topic: String::new(),
             arm_command_topic: String::new(),
             cmd_vel_topic: String::new(),
+            pose: PoseDriver::default(),
+            pose_topic: String::new(),
+            pose_frames: crate::ros_profiles::default_pose_frames(),
+            skeleton: SkeletonDriver::default(),
+            skeleton_topic: String::new(),
+            body_frames: crate::ros_profiles::default_body_frames(),
             domain_id: 0,
             rate_hz: default_ros_rate(),
             max_input_age_s: default_ros_age(),

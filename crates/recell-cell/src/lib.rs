@@ -19,6 +19,7 @@ pub mod log;
 pub mod operator;
 pub mod replan;
 pub mod ros_outputs;
+pub mod ros_profiles;
 pub mod run;
 pub mod runtime;
 pub mod sim_world;

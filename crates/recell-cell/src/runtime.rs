@@ -109,6 +109,10 @@ pub struct CellInput<'a> {
     pub plan: Option<&'a PlanReply>,
     /// The truth (simulation only).
     pub truth: Option<Truth<'a>>,
+    /// Why the robot's own driver does not run it normally (a UR protective
+    /// stop), when it does not: the runtime holds the robot as on stale
+    /// input and logs the stop.
+    pub driver_stop: Option<&'a str>,
 }
 
 /// What the operator's display shows.
@@ -238,6 +242,8 @@ pub struct InputRecord {
     pub plan: Option<PlanReply>,
     /// Truth: base pose and operator capsules.
     pub truth: Option<(Pose2, OperatorCapsules)>,
+    /// The driver's stop reason.
+    pub driver_stop: Option<String>,
 }
 
 impl InputRecord {
@@ -253,6 +259,7 @@ impl InputRecord {
             gazed_zone: input.gazed_zone,
             plan: input.plan.cloned(),
             truth: input.truth.map(|t| (t.base_pose, *t.operator)),
+            driver_stop: input.driver_stop.map(str::to_string),
         }
     }
 
@@ -272,6 +279,7 @@ impl InputRecord {
             gazed_zone: self.gazed_zone,
             plan: self.plan.as_ref(),
             truth: self.truth.as_ref().map(|(base_pose, operator)| Truth { base_pose: *base_pose, operator }),
+            driver_stop: self.driver_stop.as_deref(),
         }
     }
 }
@@ -345,6 +353,8 @@ pub struct CellRuntime<'c> {
     last_stop: Option<Event>,
     stale_inputs: Option<String>,
     max_operator_age_s: f64,
+    /// The robot driver's stop reason, as last logged.
+    driver_stop: Option<String>,
 }
 
 impl<'c> CellRuntime<'c> {
@@ -413,6 +423,7 @@ impl<'c> CellRuntime<'c> {
             last_repulsion: 0.0,
             last_stop: None,
             stale_inputs: None,
+            driver_stop: None,
             max_operator_age_s: f.safety.supervisor.max_operator_age_s,
         })
     }
@@ -589,6 +600,17 @@ impl<'c> CellRuntime<'c> {
             let task = self.agent.current_task();
             self.event(t, kind, task);
         }
+        // The robot's own driver (a UR protective stop) holds it too.
+        if input.driver_stop != self.driver_stop.as_deref() {
+            self.driver_stop = input.driver_stop.map(str::to_string);
+            let kind = match input.driver_stop {
+                Some(reason) => EventKind::DriverStop { reason: reason.to_string() },
+                None => EventKind::DriverRunning,
+            };
+            let task = self.agent.current_task();
+            self.event(t, kind, task);
+        }
+        let hold = stale || input.driver_stop.is_some();
 
         // The operator as the skeleton cameras see it.
         let mut new_frames = false;
@@ -680,8 +702,8 @@ impl<'c> CellRuntime<'c> {
         out.camera_trigger = camera_trigger;
         out.plan_request = self.replanner.pending().is_some();
         out.display = self.display();
-        out.held = stale;
-        if !stale {
+        out.held = hold;
+        if !hold {
             out.base_v_m_s = cmd.base.v_m_s;
             out.base_omega_rad_s = cmd.base.omega_rad_s;
             let mut k = 0;
@@ -691,7 +713,7 @@ impl<'c> CellRuntime<'c> {
                     k += 1;
                 }
             }
-        } else {
+        } else if stale {
             self.metrics.stale_ticks += 1;
         }
         out.done = self.dispatch.all_done() && self.agent.phase == RobotPhase::Done;

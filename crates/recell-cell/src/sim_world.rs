@@ -348,6 +348,7 @@ impl<'c> SimWorld<'c> {
             gazed_zone: self.gazed_zone,
             plan,
             truth: Some(Truth { base_pose: self.base.pose, operator: &self.truth_caps }),
+            driver_stop: None,
         }
     }
 

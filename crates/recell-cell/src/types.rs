@@ -164,6 +164,14 @@ pub enum EventKind {
     },
     /// Every input the robot needs is fresh again.
     InputsFresh,
+    /// The robot's own driver does not run it normally (a UR protective
+    /// stop, a robot mode other than running): the robot holds still.
+    DriverStop {
+        /// The driver's state and where it said so.
+        reason: String,
+    },
+    /// The robot's driver runs it normally again.
+    DriverRunning,
     /// The runtime asked for a plan of the remaining tasks.
     ReplanRequested {
         /// Why.
@@ -205,6 +213,8 @@ impl EventKind {
             EventKind::OperatorReportRefused { .. } => "operator_report_refused",
             EventKind::InputsStale { .. } => "inputs_stale",
             EventKind::InputsFresh => "inputs_fresh",
+            EventKind::DriverStop { .. } => "driver_stop",
+            EventKind::DriverRunning => "driver_running",
             EventKind::ReplanRequested { .. } => "replan_requested",
             EventKind::Replanned { .. } => "replanned",
         }
@@ -243,6 +253,8 @@ impl std::fmt::Display for EventKind {
             EventKind::Contact { separation_m } => write!(f, "separation {separation_m:.3} m"),
             EventKind::InputsStale { inputs } => write!(f, "holding: {inputs} missing or too old"),
             EventKind::InputsFresh => write!(f, "inputs fresh again"),
+            EventKind::DriverStop { reason } => write!(f, "the robot's driver holds it: {reason}"),
+            EventKind::DriverRunning => write!(f, "the robot's driver runs it normally again"),
             EventKind::ReplanRequested { cause, old_estimate_s } => {
                 write!(f, "{cause:?}; plan in force ends at {old_estimate_s:.0} s")
             }

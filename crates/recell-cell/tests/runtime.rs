@@ -77,6 +77,7 @@ fn stale_or_missing_base_pose_and_joints_hold_the_robot() {
         gazed_zone: None,
         plan: None,
         truth: None,
+        driver_stop: None,
     };
     let age = cell.file.ros.max_input_age_s;
     let fresh = runtime.tick(&input(0.0, Some(0.0), Some(0.0)));
@@ -103,6 +104,62 @@ fn stale_or_missing_base_pose_and_joints_hold_the_robot() {
     let out = runtime
         .tick(&CellInput { base_pose: Some(Stamped { t_s: 0.07, value: bad }), ..input(0.07, Some(0.07), Some(0.07)) });
     assert!(out.held);
+}
+
+#[test]
+fn a_driver_stop_holds_the_robot_and_is_logged() {
+    let cell = Cell::bundled().unwrap().with_first_tasks(6).unwrap();
+    let schedule = plan(&cell);
+    let options = RuntimeOptions::for_cell(&cell, OperatorInterface::ByPlan);
+    let mut runtime = CellRuntime::new(&cell, &schedule, options).unwrap();
+    let mut q = cell.arm_home().unwrap();
+    if cell.file.robot.lock_joint > 0 {
+        q.insert(cell.file.robot.lock_joint - 1, cell.file.robot.lock_value_rad);
+    }
+    let start = cell.robot_start();
+    let why = "safety mode PROTECTIVE_STOP on /io_and_status_controller/safety_mode";
+    let input = |t: f64, driver_stop: Option<&'static str>| CellInput {
+        t_s: t,
+        base_pose: Some(Stamped { t_s: t, value: start }),
+        joint_positions: Some(Stamped { t_s: t, value: q.as_slice() }),
+        skeletons: &[],
+        image: None,
+        reports: &[],
+        gazed_zone: None,
+        plan: None,
+        truth: None,
+        driver_stop,
+    };
+    // The robot drives off towards its first station with fresh inputs...
+    let mut moving = false;
+    let mut t = 0.0;
+    for _ in 0..1000 {
+        let out = runtime.tick(&input(t, None));
+        t += 0.01;
+        if out.base_v_m_s != 0.0 || out.base_omega_rad_s != 0.0 {
+            moving = true;
+            break;
+        }
+    }
+    assert!(moving, "the robot never moved with fresh inputs");
+    // ...and holds still while its driver says it is stopped.
+    for _ in 0..20 {
+        let out = runtime.tick(&input(t, Some(why)));
+        assert!(out.held);
+        assert_eq!((out.base_v_m_s, out.base_omega_rad_s), (0.0, 0.0));
+        assert!(out.arm().iter().all(|v| *v == 0.0));
+        t += 0.01;
+    }
+    let out = runtime.tick(&input(t, None));
+    assert!(!out.held);
+    let events: Vec<(String, String)> =
+        runtime.take_new_events().iter().map(|e| (e.name().to_string(), e.kind.to_string())).collect();
+    let stops: Vec<&(String, String)> = events.iter().filter(|(n, _)| n == "driver_stop").collect();
+    assert_eq!(stops.len(), 1, "{events:?}");
+    assert!(stops[0].1.contains("PROTECTIVE_STOP"), "{events:?}");
+    assert_eq!(events.iter().filter(|(n, _)| n == "driver_running").count(), 1, "{events:?}");
+    // Held by the driver is not stale input.
+    assert_eq!(runtime.metrics().stale_ticks, 0);
 }
 
 #[test]

@@ -13,10 +13,12 @@ use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions, QosProfile};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use crate::body_tracking::TrackedBodies;
 use crate::msg::{
-    Clock, Float64MultiArray, Header, Image, JointState, PoseArray, PoseWithCovarianceStamped, RobotMode, SafetyMode,
-    StringMessage, Time, Twist, TwistStamped,
+    Clock, Float64MultiArray, Header, Image, JointState, MarkerArray, PoseArray, PoseWithCovarianceStamped, RobotMode,
+    SafetyMode, StringMessage, TFMessage, Time, Twist, TwistStamped,
 };
+use crate::pose_source::TfChain;
 
 /// The bridge could not be set up or could not send.
 #[derive(Debug, Error)]
@@ -46,11 +48,20 @@ pub enum BridgeError {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Topics {
-    /// Base pose in, `geometry_msgs/PoseWithCovarianceStamped`.
+    /// Base pose in, `geometry_msgs/PoseWithCovarianceStamped` (empty:
+    /// none, the pose comes from `/tf`).
     pub robot_pose: String,
+    /// Transforms in, `tf2_msgs/TFMessage`: the base pose as the chain
+    /// [`BridgeConfig::pose_frames`] (empty: none).
+    pub tf: String,
+    /// Static transforms in, `tf2_msgs/TFMessage` (transient local; empty: none).
+    pub tf_static: String,
+    /// The Azure Kinect driver's body markers in,
+    /// `visualization_msgs/MarkerArray` (empty: none).
+    pub body_tracking: String,
     /// Arm joint states in, `sensor_msgs/JointState`.
     pub joint_states: String,
-    /// Operator skeleton in, `geometry_msgs/PoseArray`.
+    /// Operator skeleton in, `geometry_msgs/PoseArray` (empty: none).
     pub skeleton: String,
     /// Base command out, `geometry_msgs/Twist`.
     pub cmd_vel: String,
@@ -89,6 +100,9 @@ impl Default for Topics {
     fn default() -> Self {
         Self {
             robot_pose: "/robot_pose".into(),
+            tf: String::new(),
+            tf_static: String::new(),
+            body_tracking: String::new(),
             joint_states: "/joint_states".into(),
             skeleton: "/skeleton".into(),
             cmd_vel: "/cmd_vel".into(),
@@ -142,6 +156,18 @@ pub struct BridgeConfig {
     pub cmd_vel_stamped: bool,
     /// The base's frame, in stamped base commands.
     pub base_frame: String,
+    /// Base poses published only on change and latched (AMCL): the pose
+    /// subscription is reliable and transient local.
+    pub pose_latched: bool,
+    /// The frame base poses must be in (empty: any).
+    pub pose_frame: String,
+    /// With a `tf` topic, the frames from the world to the base.
+    pub pose_frames: Vec<String>,
+    /// With a body-tracking topic, the frame of each camera as the tracker
+    /// names it (the i-th is the cell's i-th Kinect).
+    pub body_frames: Vec<String>,
+    /// Largest accepted number of markers in a body-tracking message.
+    pub max_body_markers: usize,
 }
 
 impl Default for BridgeConfig {
@@ -162,6 +188,11 @@ impl Default for BridgeConfig {
             arm_joint_names: Vec::new(),
             cmd_vel_stamped: false,
             base_frame: "base_link".into(),
+            pose_latched: false,
+            pose_frame: String::new(),
+            pose_frames: Vec::new(),
+            body_frames: Vec::new(),
+            max_body_markers: crate::body_tracking::MAX_BODIES * recell_core::skeleton::AZURE_JOINT_COUNT,
         }
     }
 }
@@ -222,6 +253,14 @@ pub struct Inputs {
     pub robot_mode: Option<Stamped<RobotMode>>,
     /// The arm driver's latest safety mode (only with a safety mode topic).
     pub safety_mode: Option<Stamped<SafetyMode>>,
+    /// The chain of transforms to the base (only with a `tf` topic); each
+    /// complete chain also sets `base_pose`, as old as its last link.
+    pub tf_chain: Option<TfChain>,
+    /// Body-tracking messages since the consumer last emptied the queue.
+    pub bodies: Vec<Stamped<TrackedBodies>>,
+    /// Why the arm's driver holds the robot now ([`RosBridge::driver_fault`]),
+    /// set before each call of the controller.
+    pub driver_stop: Option<String>,
 }
 
 /// What the controller asks the robot to do.
@@ -294,9 +333,12 @@ pub struct RosBridge {
     config: BridgeConfig,
     // The node must outlive its readers and writers.
     _node: Node,
-    pose_sub: Subscription<PoseWithCovarianceStamped>,
+    pose_sub: Option<Subscription<PoseWithCovarianceStamped>>,
     joints_sub: Subscription<JointState>,
-    skeleton_sub: Subscription<PoseArray>,
+    skeleton_sub: Option<Subscription<PoseArray>>,
+    tf_sub: Option<Subscription<TFMessage>>,
+    tf_static_sub: Option<Subscription<TFMessage>>,
+    body_sub: Option<Subscription<MarkerArray>>,
     camera_sub: Option<Subscription<Image>>,
     operator_done_sub: Option<Subscription<StringMessage>>,
     operator_start_sub: Option<Subscription<StringMessage>>,
@@ -336,19 +378,49 @@ impl RosBridge {
             .durability(Durability::Volatile)
             .history(History::KeepLast { depth: 10 });
         let t = &config.topics;
-        let pose_topic = node
-            .create_topic(
-                &topic_name(&t.robot_pose)?,
-                MessageTypeName::new("geometry_msgs", "PoseWithCovarianceStamped"),
-                &qos,
-            )
+        // AMCL publishes its pose reliable and transient local, keep-last 1.
+        let latched = QosProfile::publisher_default()
+            .reliability_reliable(WhenFull::DEFAULT)
+            .durability(Durability::TransientLocal)
+            .history(History::KeepLast { depth: 1 });
+        let pose_qos = if config.pose_latched { &latched } else { &qos };
+        let pose_type = ("geometry_msgs", "PoseWithCovarianceStamped");
+        let pose_sub = optional_topic(&mut node, &t.robot_pose, pose_type, pose_qos)?
+            .map(|topic| node.create_subscription(&topic, None))
+            .transpose()
             .map_err(setup)?;
         let joints_topic = node
             .create_topic(&topic_name(&t.joint_states)?, MessageTypeName::new("sensor_msgs", "JointState"), &qos)
             .map_err(setup)?;
-        let skeleton_topic = node
-            .create_topic(&topic_name(&t.skeleton)?, MessageTypeName::new("geometry_msgs", "PoseArray"), &qos)
+        let skeleton_sub = optional_topic(&mut node, &t.skeleton, ("geometry_msgs", "PoseArray"), &qos)?
+            .map(|topic| node.create_subscription(&topic, None))
+            .transpose()
             .map_err(setup)?;
+        // tf2's listeners (`tf2_ros/qos.hpp`): /tf reliable, volatile, depth
+        // 100; /tf_static reliable, transient local, depth 100.
+        let tf_qos = qos.clone().history(History::KeepLast { depth: 100 });
+        let tf_sub = optional_topic(&mut node, &t.tf, ("tf2_msgs", "TFMessage"), &tf_qos)?
+            .map(|topic| node.create_subscription(&topic, None))
+            .transpose()
+            .map_err(setup)?;
+        let static_qos = latched.clone().history(History::KeepLast { depth: 100 });
+        let tf_static_sub = optional_topic(&mut node, &t.tf_static, ("tf2_msgs", "TFMessage"), &static_qos)?
+            .map(|topic| node.create_subscription(&topic, None))
+            .transpose()
+            .map_err(setup)?;
+        let body_type = ("visualization_msgs", "MarkerArray");
+        let body_sub = optional_topic(&mut node, &t.body_tracking, body_type, &qos)?
+            .map(|topic| node.create_subscription(&topic, None))
+            .transpose()
+            .map_err(setup)?;
+        let tf_chain = if t.tf.is_empty() {
+            None
+        } else {
+            Some(TfChain::new(&config.pose_frames).map_err(|reason| BridgeError::Name {
+                name: format!("{:?}", config.pose_frames),
+                reason,
+            })?)
+        };
         let cmd_type = if config.cmd_vel_stamped { "TwistStamped" } else { "Twist" };
         let cmd_topic = node
             .create_topic(&topic_name(&t.cmd_vel)?, MessageTypeName::new("geometry_msgs", cmd_type), &qos)
@@ -356,9 +428,7 @@ impl RosBridge {
         let arm_topic = node
             .create_topic(&topic_name(&t.arm_command)?, MessageTypeName::new("std_msgs", "Float64MultiArray"), &qos)
             .map_err(setup)?;
-        let pose_sub = node.create_subscription(&pose_topic, None).map_err(setup)?;
         let joints_sub = node.create_subscription(&joints_topic, None).map_err(setup)?;
-        let skeleton_sub = node.create_subscription(&skeleton_topic, None).map_err(setup)?;
         // The sensor-data profile camera drivers publish with (it also
         // matches reliable publishers).
         let sensor_qos = QosProfile::publisher_default()
@@ -413,6 +483,9 @@ impl RosBridge {
             pose_sub,
             joints_sub,
             skeleton_sub,
+            tf_sub,
+            tf_static_sub,
+            body_sub,
             camera_sub,
             operator_done_sub,
             operator_start_sub,
@@ -428,7 +501,7 @@ impl RosBridge {
             robot_mode_sub,
             safety_mode_sub,
             driver_stop: None,
-            inputs: Inputs::default(),
+            inputs: Inputs { tf_chain, ..Inputs::default() },
             rejected: 0,
             last_rejection: None,
         })
@@ -478,24 +551,29 @@ impl RosBridge {
     /// Returns how many valid messages arrived.
     pub fn poll_inputs(&mut self) -> usize {
         let mut accepted = 0;
-        loop {
-            match self.pose_sub.take() {
+        while let Some(sub) = &self.pose_sub {
+            let taken = sub.take();
+            let topic = self.config.topics.robot_pose.clone();
+            match taken {
                 Ok(Some((m, _))) => {
-                    if m.pose.pose.is_finite() {
+                    let frame = &self.config.pose_frame;
+                    if !m.pose.pose.is_finite() {
+                        self.reject(&topic, "non-finite pose".into());
+                    } else if !frame.is_empty() && m.header.frame_id.trim_start_matches('/') != frame {
+                        let why = format!("pose in frame '{}', not '{frame}'", m.header.frame_id);
+                        self.reject(&topic, why);
+                    } else {
                         self.inputs.base_pose = Some(Stamped { message: m, received: Instant::now() });
                         accepted += 1;
-                    } else {
-                        let topic = self.config.topics.robot_pose.clone();
-                        self.reject(&topic, "non-finite pose".into());
                     }
                 }
                 Ok(None) => break,
-                Err(e) => {
-                    let topic = self.config.topics.robot_pose.clone();
-                    self.reject(&topic, format!("malformed: {e:?}"));
-                }
+                Err(e) => self.reject(&topic, format!("malformed: {e:?}")),
             }
         }
+        accepted += self.take_transforms(false);
+        accepted += self.take_transforms(true);
+        accepted += self.take_bodies();
         loop {
             match self.joints_sub.take() {
                 Ok(Some((m, _))) => {
@@ -526,8 +604,8 @@ impl RosBridge {
                 }
             }
         }
-        loop {
-            match self.skeleton_sub.take() {
+        while let Some(sub) = &self.skeleton_sub {
+            match sub.take() {
                 Ok(Some((m, _))) => {
                     let topic = self.config.topics.skeleton.clone();
                     if m.poses.len() > self.config.max_skeleton_joints {
@@ -687,6 +765,82 @@ impl RosBridge {
             })?;
         }
         Ok(())
+    }
+
+    /// Takes the transforms waiting on `/tf` (or, with `is_static`,
+    /// `/tf_static`) into the chain to the base; each complete chain sets
+    /// the base pose, as old as its last link. Returns how many messages
+    /// set a link of the chain.
+    fn take_transforms(&mut self, is_static: bool) -> usize {
+        let mut accepted = 0;
+        loop {
+            let sub = if is_static { &self.tf_static_sub } else { &self.tf_sub };
+            let Some(sub) = sub else { return accepted };
+            let taken = sub.take();
+            let t = &self.config.topics;
+            let topic = if is_static { t.tf_static.clone() } else { t.tf.clone() };
+            let m = match taken {
+                Ok(Some((m, _))) => m,
+                Ok(None) => return accepted,
+                Err(e) => {
+                    self.reject(&topic, format!("malformed: {e:?}"));
+                    continue;
+                }
+            };
+            let Some(chain) = self.inputs.tf_chain.as_mut() else { return accepted };
+            let result = chain.take(&m, is_static, Instant::now());
+            let pose = chain.pose();
+            let world = chain.frames()[0].clone();
+            match result {
+                Ok(0) => {}
+                Ok(_) => accepted += 1,
+                Err(why) => self.reject(&topic, why),
+            }
+            if let Some(p) = pose {
+                let (v, q) = (p.world_from_base.translation.vector, p.world_from_base.rotation);
+                let mut message = PoseWithCovarianceStamped {
+                    header: Header { stamp: p.stamp, frame_id: world },
+                    ..PoseWithCovarianceStamped::default()
+                };
+                message.pose.pose.position = crate::msg::Point { x: v.x, y: v.y, z: v.z };
+                message.pose.pose.orientation = crate::msg::Quaternion { x: q.i, y: q.j, z: q.k, w: q.w };
+                self.inputs.base_pose = Some(Stamped { message, received: p.received });
+            }
+        }
+    }
+
+    /// Takes the body tracker's messages into their queue (the latest
+    /// [`MAX_QUEUED_SKELETONS`]), dropping malformed and oversized ones.
+    /// Returns how many were kept.
+    fn take_bodies(&mut self) -> usize {
+        let mut accepted = 0;
+        while let Some(sub) = &self.body_sub {
+            let taken = sub.take();
+            let topic = self.config.topics.body_tracking.clone();
+            match taken {
+                Ok(Some((m, _))) => {
+                    if m.markers.len() > self.config.max_body_markers {
+                        let why =
+                            format!("{} markers exceed the limit of {}", m.markers.len(), self.config.max_body_markers);
+                        self.reject(&topic, why);
+                        continue;
+                    }
+                    match crate::body_tracking::read(&m, &self.config.body_frames) {
+                        Ok(bodies) => {
+                            if self.inputs.bodies.len() >= MAX_QUEUED_SKELETONS {
+                                self.inputs.bodies.remove(0);
+                            }
+                            self.inputs.bodies.push(Stamped { message: bodies, received: Instant::now() });
+                            accepted += 1;
+                        }
+                        Err(why) => self.reject(&topic, why),
+                    }
+                }
+                Ok(None) => break,
+                Err(e) => self.reject(&topic, format!("malformed: {e:?}")),
+            }
+        }
+        accepted
     }
 
     /// Takes joint states by the driver's names when the profile names the
@@ -899,9 +1053,21 @@ where
     let period = Duration::from_secs_f64(1.0 / rate_hz.max(1.0));
     let mut poll = Poll::new().map_err(setup)?;
     let registry = poll.registry();
-    registry.register(&mut bridge.pose_sub, Token(0), Interest::READABLE).map_err(setup)?;
+    if let Some(sub) = bridge.pose_sub.as_mut() {
+        registry.register(sub, Token(0), Interest::READABLE).map_err(setup)?;
+    }
     registry.register(&mut bridge.joints_sub, Token(1), Interest::READABLE).map_err(setup)?;
-    registry.register(&mut bridge.skeleton_sub, Token(2), Interest::READABLE).map_err(setup)?;
+    if let Some(sub) = bridge.skeleton_sub.as_mut() {
+        registry.register(sub, Token(2), Interest::READABLE).map_err(setup)?;
+    }
+    for (k, sub) in [bridge.tf_sub.as_mut(), bridge.tf_static_sub.as_mut()].into_iter().enumerate() {
+        if let Some(sub) = sub {
+            registry.register(sub, Token(9 + k), Interest::READABLE).map_err(setup)?;
+        }
+    }
+    if let Some(sub) = bridge.body_sub.as_mut() {
+        registry.register(sub, Token(11), Interest::READABLE).map_err(setup)?;
+    }
     if let Some(sub) = bridge.camera_sub.as_mut() {
         registry.register(sub, Token(3), Interest::READABLE).map_err(setup)?;
     }
@@ -959,12 +1125,19 @@ where
                 next_tick = now + period;
             }
         }
+        let held = bridge.driver_holds();
+        bridge.inputs.driver_stop = bridge.driver_stop.clone();
         let command = if !freshness.holds(&bridge.inputs, now) {
             stats.stale_stops += 1;
             zero.clone()
-        } else if bridge.driver_holds() {
+        } else if held {
+            // The controller still sees the tick (and the stop, in
+            // `inputs.driver_stop`), but nothing moves.
             stats.driver_stops += 1;
-            zero.clone()
+            match controller(&mut bridge.inputs, now) {
+                Some(c) => Commands { base: Twist::default(), arm_joint_velocities: zero.arm_joint_velocities.clone(), ..c },
+                None => zero.clone(),
+            }
         } else {
             match controller(&mut bridge.inputs, now) {
                 Some(c) => c,

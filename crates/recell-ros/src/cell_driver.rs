@@ -22,6 +22,7 @@ use recell_cell::log::{CellLog, CellRecorder, RecordingForm};
 use recell_cell::replan::PlanReply;
 use recell_cell::ros_outputs::{RosOutputs, tf_static};
 use recell_cell::runtime::{CameraImage, CellInput, OperatorInterface, OperatorReport, RuntimeOptions, Stamped};
+use recell_cell::cell::{PoseDriver, SkeletonDriver};
 use recell_cell::{Cell, CellMetrics, CellRuntime, Event, RobotPhase};
 use recell_core::skeleton::{JOINT_COUNT, SkeletonFrame, TrackingState};
 use recell_nav::Pose2;
@@ -30,7 +31,9 @@ use recell_vision::GrayImage;
 use serde::Serialize;
 use thiserror::Error;
 
+use crate::body_tracking::OperatorTracker;
 use crate::bridge::{BridgeConfig, BridgeError, Commands, Freshness, Inputs, LoopStats, RosBridge, run_loop};
+use crate::pose_source::StandingRule;
 use crate::msg::{Header, Twist, Vector3};
 use crate::outputs::{OutputPublishers, shift, shift_outputs};
 
@@ -86,6 +89,16 @@ pub fn bridge_config(cell: &Cell) -> Result<BridgeConfig, DriverError> {
         .collect::<Result<Vec<_>, _>>()?;
     let mut config = BridgeConfig { domain_id: r.domain_id, networks, peers, ..BridgeConfig::default() };
     crate::profile::apply(&mut config, r, &cell.file.robot.arm)?;
+    if r.skeleton == SkeletonDriver::AzureKinect && r.body_frames.len() > cell.file.kinects.len() {
+        return Err(DriverError::Config {
+            field: "ros.body_frames",
+            message: format!(
+                "names {} cameras, but the cell has {} [[kinect]] to place them",
+                r.body_frames.len(),
+                cell.file.kinects.len()
+            ),
+        });
+    }
     let t = &mut config.topics;
     t.camera_image = r.camera_topic.clone();
     t.camera_trigger = r.camera_trigger_topic.clone();
@@ -197,6 +210,12 @@ pub fn run_cell(
     let mut gray = GrayImage { width: 0, height: 0, data: Vec::new() };
     let mut reply: Option<PlanReply> = None;
     let mut solving: Option<mpsc::Receiver<PlanReply>> = None;
+    // A pose published on change (AMCL) ages from the base's first motion after it.
+    let mut standing = (cell.file.ros.pose == PoseDriver::Amcl).then(StandingRule::default);
+    let body_cameras = cell.file.kinects.iter().take(cell.file.ros.body_frames.len());
+    let bench = &cell.file.workbench;
+    let workstation = Point3::new(bench.center_m[0], bench.center_m[1], bench.height_m);
+    let mut tracker = OperatorTracker::new(body_cameras.map(|k| k.world_from_camera()).collect(), workstation);
     let stats = run_loop(
         &mut bridge,
         cell.file.ros.rate_hz,
@@ -210,8 +229,9 @@ pub fn run_cell(
             };
             let base_pose = inputs.base_pose.as_ref().map(|p| {
                 let pose = &p.message.pose.pose;
+                let taken_s = stamp_s(&p.message.header, p.received);
                 Stamped {
-                    t_s: stamp_s(&p.message.header, p.received),
+                    t_s: standing.as_mut().map_or(taken_s, |rule| rule.pose_time(taken_s, t)),
                     value: Pose2::new(pose.position.x, pose.position.y, pose.yaw()),
                 }
             });
@@ -235,6 +255,10 @@ pub fn run_cell(
                     joints: points,
                     states: [TrackingState::Tracked; JOINT_COUNT],
                 });
+            }
+            for b in inputs.bodies.drain(..) {
+                let time_s = if sim_time { b.message.stamp.as_secs() } else { wall_s(b.received) };
+                frames.extend(tracker.frames(&b.message, time_s));
             }
             let mut image_t = None;
             if let Some(image) = inputs.camera_image.as_ref().filter(|i| Some(i.received) != last_image) {
@@ -270,8 +294,12 @@ pub fn run_cell(
                 gazed_zone: None,
                 plan: reply.as_ref(),
                 truth: None,
+                driver_stop: inputs.driver_stop.as_deref(),
             };
             let out = runtime.tick(&input);
+            if let Some(rule) = standing.as_mut() {
+                rule.commanded(t, out.base_v_m_s, out.base_omega_rad_s);
+            }
             reply = None;
             if publishers.due(now) {
                 let mut outputs = RosOutputs::of(&runtime.state());

@@ -20,10 +20,12 @@
 //! to stop, and on shutdown (SIGINT/SIGTERM).
 #![warn(missing_docs)]
 
+pub mod body_tracking;
 pub mod bridge;
 pub mod cell_driver;
 pub mod net;
 pub mod outputs;
+pub mod pose_source;
 pub mod profile;
 pub mod world_driver;
 

@@ -18,8 +18,16 @@
 //!   30 Hz merge onto `/joint_states`) by name.
 //! - `base = "twist"`: `geometry_msgs/Twist` on `/cmd_vel`;
 //!   `base = "nav2-jazzy"`: `geometry_msgs/TwistStamped` on `/cmd_vel`.
+//! - `pose = "recell"`: `/robot_pose`; `pose = "amcl"`: Nav2 AMCL's
+//!   `/amcl_pose` (latched, on change: [`crate::pose_source::StandingRule`]);
+//!   `pose = "tf"`: the chain `pose_frames` on `/tf` and `/tf_static`
+//!   ([`crate::pose_source::TfChain`]).
+//! - `skeleton = "recell"`: `geometry_msgs/PoseArray` on `/skeleton`;
+//!   `skeleton = "azure-kinect"`: the Azure Kinect ROS driver's
+//!   `/body_tracking_data` markers ([`crate::body_tracking`]).
 
-use recell_cell::cell::{ArmDriver, BaseDriver, RosSection};
+use recell_cell::cell::{ArmDriver, BaseDriver, PoseDriver, RosSection, SkeletonDriver};
+use recell_cell::ros_profiles::{default_body_frames, default_pose_frames};
 
 use crate::bridge::BridgeConfig;
 use crate::cell_driver::DriverError;
@@ -90,9 +98,75 @@ pub fn apply(config: &mut BridgeConfig, ros: &RosSection, arm_model: &str) -> Re
             *topic = chosen.clone();
         }
     }
+    apply_pose(config, ros)?;
+    apply_skeleton(config, ros)?;
     config.arm_joint_names = joint_names(ros.arm, arm_model, &ros.joint_prefix)?;
     config.cmd_vel_stamped = ros.base == BaseDriver::Nav2Jazzy;
     config.base_frame = ros.base_frame.clone();
+    Ok(())
+}
+
+/// A `[ros]` field that does not fit the profiles chosen.
+fn refuse(field: &'static str, message: String) -> DriverError {
+    DriverError::Config { field, message }
+}
+
+/// The base pose's topics of the `pose` profile.
+fn apply_pose(config: &mut BridgeConfig, ros: &RosSection) -> Result<(), DriverError> {
+    let t = &mut config.topics;
+    match ros.pose {
+        PoseDriver::Recell => {
+            if ros.pose_frames != default_pose_frames() {
+                return Err(refuse("ros.pose_frames", "is read only with pose = \"amcl\" or \"tf\"".into()));
+            }
+            t.robot_pose = "/robot_pose".into();
+        }
+        PoseDriver::Amcl => {
+            let Some(map) = ros.pose_frames.first().filter(|f| !f.is_empty()) else {
+                return Err(refuse("ros.pose_frames", "pose = \"amcl\" needs the map frame first".into()));
+            };
+            t.robot_pose = "/amcl_pose".into();
+            config.pose_latched = true;
+            config.pose_frame = map.trim_start_matches('/').to_string();
+        }
+        PoseDriver::Tf => {
+            if !ros.pose_topic.is_empty() {
+                let why = "pose = \"tf\" reads /tf and /tf_static; pose_topic is for \"recell\" and \"amcl\"";
+                return Err(refuse("ros.pose_topic", why.into()));
+            }
+            crate::pose_source::TfChain::new(&ros.pose_frames).map_err(|e| refuse("ros.pose_frames", e))?;
+            t.robot_pose = String::new();
+            t.tf = "/tf".into();
+            t.tf_static = "/tf_static".into();
+            config.pose_frames = ros.pose_frames.clone();
+        }
+    }
+    if !ros.pose_topic.is_empty() {
+        config.topics.robot_pose = ros.pose_topic.clone();
+    }
+    Ok(())
+}
+
+/// The skeleton's topics of the `skeleton` profile.
+fn apply_skeleton(config: &mut BridgeConfig, ros: &RosSection) -> Result<(), DriverError> {
+    let t = &mut config.topics;
+    match ros.skeleton {
+        SkeletonDriver::Recell => {
+            if ros.body_frames != default_body_frames() {
+                return Err(refuse("ros.body_frames", "is read only with skeleton = \"azure-kinect\"".into()));
+            }
+            t.skeleton = if ros.skeleton_topic.is_empty() { "/skeleton".into() } else { ros.skeleton_topic.clone() };
+        }
+        SkeletonDriver::AzureKinect => {
+            if ros.body_frames.is_empty() || ros.body_frames.iter().any(|f| f.trim_start_matches('/').is_empty()) {
+                return Err(refuse("ros.body_frames", "names each camera's frame: none may be empty".into()));
+            }
+            t.skeleton = String::new();
+            t.body_tracking =
+                if ros.skeleton_topic.is_empty() { "/body_tracking_data".into() } else { ros.skeleton_topic.clone() };
+            config.body_frames = ros.body_frames.clone();
+        }
+    }
     Ok(())
 }
 
@@ -200,5 +274,50 @@ mod tests {
         ros.joint_states_topic = "/joint_states".into();
         apply(&mut c, &ros, "fr3").unwrap();
         assert_eq!(c.topics.joint_states, "/joint_states");
+    }
+
+    #[test]
+    fn pose_and_skeleton_profiles_set_their_topics() {
+        let mut ros = RosSection { pose: PoseDriver::Amcl, skeleton: SkeletonDriver::AzureKinect, ..Default::default() };
+        let mut c = BridgeConfig::default();
+        apply(&mut c, &ros, "fr3").unwrap();
+        assert_eq!(c.topics.robot_pose, "/amcl_pose");
+        assert!(c.pose_latched && c.pose_frame == "map");
+        assert!(c.topics.tf.is_empty() && c.topics.skeleton.is_empty());
+        assert_eq!(c.topics.body_tracking, "/body_tracking_data");
+        assert_eq!(c.body_frames, ["depth_camera_link"]);
+        ros.pose = PoseDriver::Tf;
+        ros.pose_frames = vec!["map".into(), "odom".into(), "base_footprint".into()];
+        ros.skeleton_topic = "/k4a/body_tracking_data".into();
+        let mut c = BridgeConfig::default();
+        apply(&mut c, &ros, "fr3").unwrap();
+        assert!(c.topics.robot_pose.is_empty());
+        assert_eq!((c.topics.tf.as_str(), c.topics.tf_static.as_str()), ("/tf", "/tf_static"));
+        assert_eq!(c.pose_frames[2], "base_footprint");
+        assert_eq!(c.topics.body_tracking, "/k4a/body_tracking_data");
+        // The defaults: recell's own topics.
+        let mut c = BridgeConfig::default();
+        apply(&mut c, &RosSection::default(), "fr3").unwrap();
+        assert_eq!((c.topics.robot_pose.as_str(), c.topics.skeleton.as_str()), ("/robot_pose", "/skeleton"));
+        assert!(c.topics.tf.is_empty() && c.topics.body_tracking.is_empty() && !c.pose_latched);
+    }
+
+    #[test]
+    fn inconsistent_pose_and_skeleton_fields_are_refused_by_name() {
+        let refused = |ros: RosSection| apply(&mut BridgeConfig::default(), &ros, "fr3").unwrap_err().to_string();
+        let tf = RosSection { pose: PoseDriver::Tf, ..Default::default() };
+        let e = refused(RosSection { pose_topic: "/odom_pose".into(), ..tf.clone() });
+        assert!(e.starts_with("ros.pose_topic"), "{e}");
+        let e = refused(RosSection { pose_frames: vec!["map".into()], ..tf.clone() });
+        assert!(e.starts_with("ros.pose_frames") && e.contains("two frames"), "{e}");
+        let e = refused(RosSection { pose_frames: vec!["map".into(), "base_link".into()], ..Default::default() });
+        assert!(e.starts_with("ros.pose_frames") && e.contains("amcl"), "{e}");
+        let e = refused(RosSection { pose: PoseDriver::Amcl, pose_frames: vec![], ..Default::default() });
+        assert!(e.starts_with("ros.pose_frames"), "{e}");
+        let azure = RosSection { skeleton: SkeletonDriver::AzureKinect, ..Default::default() };
+        let e = refused(RosSection { body_frames: vec![String::new()], ..azure });
+        assert!(e.starts_with("ros.body_frames"), "{e}");
+        let e = refused(RosSection { body_frames: vec!["k4a_depth".into()], ..Default::default() });
+        assert!(e.starts_with("ros.body_frames") && e.contains("azure-kinect"), "{e}");
     }
 }

@@ -27,13 +27,14 @@ const CYCLONE_LO: &str = "<CycloneDDS><Domain><General><Interfaces><NetworkInter
 /// Runs the bridge of `ros` (for an arm of `arm_model` with `joints`
 /// joints) against the peer in `profile`; the controller echoes the arm's
 /// joint positions, in chain order, as its joint velocities. Returns the
-/// peer's report, the loop's stats and the bridge.
+/// peer's report, the loop's stats, the bridge and the driver stops the
+/// controller was shown (`inputs.driver_stop`, each change once).
 fn run(
     ros: &RosSection,
     arm_model: &str,
     joints: usize,
     profile: &[(&str, &str)],
-) -> (serde_json::Value, recell_ros::LoopStats, RosBridge) {
+) -> (serde_json::Value, recell_ros::LoopStats, RosBridge, Vec<Option<String>>) {
     let mut config = BridgeConfig::default();
     recell_ros::profile::apply(&mut config, ros, arm_model).expect("profile");
     let mut bridge = RosBridge::new(config).expect("bridge");
@@ -42,7 +43,11 @@ fn run(
     let freshness =
         Freshness { max_age: Duration::from_millis(200), base_pose: false, joint_state: true, skeleton: false };
     let looper = std::thread::spawn(move || {
+        let mut shown: Vec<Option<String>> = Vec::new();
         let stats = run_loop(&mut bridge, 100.0, freshness, joints, &stop_loop, |inputs, _| {
+            if shown.last() != Some(&inputs.driver_stop) {
+                shown.push(inputs.driver_stop.clone());
+            }
             let q = &inputs.joint_state.as_ref()?.message.position;
             Some(Commands {
                 base: Twist { linear: Vector3 { x: 0.1, y: 0.0, z: 0.0 }, angular: Vector3::default() },
@@ -51,7 +56,7 @@ fn run(
             })
         })
         .expect("loop");
-        (stats, bridge)
+        (stats, bridge, shown)
     });
     let peer = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/py/driver_peer.py");
     let out = Command::new("python3")
@@ -61,12 +66,12 @@ fn run(
         .output()
         .unwrap();
     stop.store(true, Ordering::Relaxed);
-    let (stats, bridge) = looper.join().unwrap();
+    let (stats, bridge, shown) = looper.join().unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "peer failed: {stdout}\n{}", String::from_utf8_lossy(&out.stderr));
     let report: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap_or("{}")).unwrap();
     println!("peer: {report}\nbridge: {stats:?}, rejected {:?}", bridge.rejected());
-    (report, stats, bridge)
+    (report, stats, bridge, shown)
 }
 
 fn count(report: &serde_json::Value, phase: &str, what: &str) -> u64 {
@@ -80,7 +85,7 @@ fn ur_driver_profile_with_cyclonedds() {
         return;
     }
     let ros = RosSection { arm: ArmDriver::Ur, base: BaseDriver::Nav2Jazzy, ..RosSection::default() };
-    let (report, stats, bridge) = run(&ros, "ur5e", 6, &[("PROFILE", "ur")]);
+    let (report, stats, bridge, shown) = run(&ros, "ur5e", 6, &[("PROFILE", "ur")]);
     // No robot or safety mode yet: only zeros, six of them.
     assert!(count(&report, "no_mode", "total") > 10, "{report}");
     assert_eq!(count(&report, "no_mode", "zero"), count(&report, "no_mode", "total"), "{report}");
@@ -95,6 +100,13 @@ fn ur_driver_profile_with_cyclonedds() {
     assert!(stats.driver_stops > 0);
     let why = bridge.driver_stop().expect("a stop reason");
     assert!(why.contains("PROTECTIVE_STOP") && why.contains("/io_and_status_controller/safety_mode"), "{why}");
+    // The controller (the cell's runtime, which logs it as a driver_stop
+    // event) is shown each stop and its end: no mode yet, running, then the
+    // protective stop.
+    let shown: Vec<&str> = shown.iter().map(|s| s.as_deref().unwrap_or("running")).collect();
+    assert!(shown[0].starts_with("no robot mode yet"), "{shown:?}");
+    assert_eq!(shown[shown.len() - 2], "running", "{shown:?}");
+    assert!(shown[shown.len() - 1].contains("PROTECTIVE_STOP"), "{shown:?}");
     // Nav2 on Jazzy: stamped twists in the base's frame.
     assert!(report["twists"].as_u64().unwrap() > 10, "{report}");
     assert_eq!(report["frame_ids"], serde_json::json!(["base_link"]), "{report}");
@@ -113,8 +125,9 @@ fn franka_driver_profile_with_cyclonedds() {
         arm_controller: "fr3_velocity_controller".into(),
         ..RosSection::default()
     };
-    let (report, stats, bridge) =
+    let (report, stats, bridge, shown) =
         run(&ros, "fr3", 7, &[("PROFILE", "franka"), ("CONTROLLER", "fr3_velocity_controller")]);
+    assert_eq!(shown, [None], "the franka profile has no driver modes");
     assert!(count(&report, "normal", "total") > 10, "{report}");
     assert_eq!(report["normal"]["lengths"], serde_json::json!([7]), "{report}");
     assert_eq!(count(&report, "normal", "expected"), count(&report, "normal", "total"), "{report}");

@@ -1,0 +1,224 @@
+//! The base-pose and body-tracking profiles, end to end: the cell's
+//! runtime ([`recell_ros::cell_driver::run_cell`] on the bundled cell)
+//! against a CycloneDDS peer (tests/py/profile_peer.py) that speaks as
+//! Nav2's AMCL, tf2 and the Azure Kinect ROS driver do: their type names,
+//! topic names and QoS. The peer tracks two bodies; the operator (nearest
+//! the workbench) must become the runtime's capsules, which recell
+//! publishes on `/tf` as `world → operator_<limb>`, and the other body
+//! must be kept apart. The base pose recell publishes (`world →
+//! base_link`) must be the one the peer's localisation gives.
+//!
+//! Each runs in a network namespace it creates (loopback only). Ignored by
+//! default: they need `cyclonedds` and a namespace, which `.ci/run` provides
+//! before it runs the ignored tests.
+
+use std::path::PathBuf;
+use std::process::Command;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use nalgebra::Point3;
+use recell_cell::cell::{PoseDriver, SkeletonDriver};
+use recell_cell::{Cell, Event};
+use recell_ros::cell_driver::{RosRunReport, run_cell};
+
+const CYCLONE_LO: &str = "<CycloneDDS><Domain><General><Interfaces><NetworkInterface name=\"lo\" multicast=\"true\"/></Interfaces></General></Domain></CycloneDDS>";
+
+/// The 32 joints of a standing person (the Body Tracking SDK's order),
+/// from the pelvis, m: x forward, y left, z up.
+const STANDING: [[f64; 3]; 32] = [
+    [0.0, 0.0, 0.0],
+    [0.0, 0.0, 0.2],
+    [0.0, 0.0, 0.35],
+    [0.0, 0.0, 0.55],
+    [0.0, 0.05, 0.5],
+    [0.0, 0.18, 0.5],
+    [0.05, 0.22, 0.22],
+    [0.25, 0.22, 0.15],
+    [0.3, 0.22, 0.15],
+    [0.37, 0.22, 0.15],
+    [0.32, 0.18, 0.15],
+    [0.0, -0.05, 0.5],
+    [0.0, -0.18, 0.5],
+    [0.05, -0.22, 0.22],
+    [0.25, -0.22, 0.15],
+    [0.3, -0.22, 0.15],
+    [0.37, -0.22, 0.15],
+    [0.32, -0.18, 0.15],
+    [0.0, 0.1, -0.02],
+    [0.0, 0.1, -0.45],
+    [0.0, 0.1, -0.85],
+    [0.12, 0.1, -0.9],
+    [0.0, -0.1, -0.02],
+    [0.0, -0.1, -0.45],
+    [0.0, -0.1, -0.85],
+    [0.12, -0.1, -0.9],
+    [0.0, 0.0, 0.7],
+    [0.1, 0.0, 0.7],
+    [0.08, 0.03, 0.73],
+    [0.0, 0.07, 0.7],
+    [0.08, -0.03, 0.73],
+    [0.0, -0.07, 0.7],
+];
+
+/// The operator's pelvis (beside the workbench) and the other person's
+/// (well away from it), world frame.
+const OPERATOR: [f64; 3] = [0.0, -0.9, 0.95];
+const OTHER: [f64; 3] = [3.0, -3.0, 0.95];
+
+/// The bundled cell with the profiles under test, no camera on the wire
+/// (the arm localises from the base pose) and the operator's tasks done by
+/// the plan.
+fn cell(pose: PoseDriver) -> Cell {
+    let mut cell = Cell::bundled().unwrap().with_first_tasks(3).unwrap();
+    let r = &mut cell.file.ros;
+    r.pose = pose;
+    r.skeleton = SkeletonDriver::AzureKinect;
+    r.camera_topic.clear();
+    r.operator_done_topic.clear();
+    cell
+}
+
+/// The scene file the peer reads: the arm's joints, the base pose, and the
+/// two bodies in the first Kinect's frame (`depth_camera_link`).
+fn scene(cell: &Cell) -> PathBuf {
+    let mut q = cell.arm_home().unwrap();
+    let robot = &cell.file.robot;
+    if robot.lock_joint > 0 {
+        q.insert(robot.lock_joint - 1, robot.lock_value_rad);
+    }
+    let start = cell.robot_start();
+    let camera_from_world = cell.file.kinects[0].world_from_camera().inverse();
+    let body = |id: u32, pelvis: [f64; 3]| {
+        let joints: Vec<[f64; 3]> = STANDING
+            .iter()
+            .map(|o| {
+                let p = camera_from_world * Point3::new(pelvis[0] + o[0], pelvis[1] + o[1], pelvis[2] + o[2]);
+                [p.x, p.y, p.z]
+            })
+            .collect();
+        serde_json::json!({ "id": id, "joints": joints })
+    };
+    let scene = serde_json::json!({
+        "joints": q,
+        "pose": [start.position.x, start.position.y, start.heading_rad],
+        "bodies": [body(3, OTHER), body(7, OPERATOR)],
+    });
+    let path = std::env::temp_dir().join(format!("recell_profile_scene_{}.json", std::process::id()));
+    std::fs::write(&path, scene.to_string()).unwrap();
+    path
+}
+
+/// Runs the cell against the peer (`env` sets its profile and time line);
+/// returns the peer's report and the run's.
+fn run(cell: Cell, env: &[(&str, &str)]) -> (serde_json::Value, RosRunReport) {
+    let scene = scene(&cell);
+    let stop = Arc::new(AtomicBool::new(false));
+    let stop_run = Arc::clone(&stop);
+    let runner = std::thread::spawn(move || {
+        let schedule = recell_cell::plan(&cell);
+        let mut events: Vec<Event> = Vec::new();
+        let report = run_cell(&cell, &schedule, None, &stop_run, |e| events.push(e.clone())).expect("run");
+        (report, events)
+    });
+    let peer = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/py/profile_peer.py");
+    let out = Command::new("python3")
+        .arg(&peer)
+        .envs(env.iter().copied())
+        .env("SCENE", &scene)
+        .env("CYCLONEDDS_URI", CYCLONE_LO)
+        .output()
+        .unwrap();
+    stop.store(true, Ordering::Relaxed);
+    let (report, events) = runner.join().unwrap();
+    let _ = std::fs::remove_file(&scene);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "peer failed: {stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    let peer: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap_or("{}")).unwrap();
+    let names: Vec<String> = events.iter().map(|e| format!("{:.2} {} {}", e.t_s, e.name(), e.kind)).collect();
+    println!("peer: {peer}\nstats: {:?}\nevents: {names:#?}", report.stats);
+    (peer, report)
+}
+
+/// The horizontal distance from `a` to `b`.
+fn planar_distance(a: &serde_json::Value, b: [f64; 3]) -> f64 {
+    let (x, y) = (a[0].as_f64().unwrap(), a[1].as_f64().unwrap());
+    (x - b[0]).hypot(y - b[1])
+}
+
+/// The operator's capsules recell published: each near the operator, far
+/// from the other person.
+fn check_operator(peer: &serde_json::Value) {
+    let frames = peer["frames"].as_object().expect("frames");
+    let capsules: Vec<(&String, &serde_json::Value)> =
+        frames.iter().filter(|(name, _)| name.starts_with("operator_")).collect();
+    assert!(capsules.len() >= 5, "the runtime saw no skeleton: {peer}");
+    for (name, at) in capsules {
+        assert!(planar_distance(at, OPERATOR) < 0.8, "{name} at {at} is not the operator's");
+        assert!(planar_distance(at, OTHER) > 3.0, "{name} at {at} is the other person's");
+    }
+}
+
+/// `world → base_link` as recell published it equals the pose the peer's
+/// localisation gave.
+fn check_base(peer: &serde_json::Value, cell: &Cell) {
+    let at = &peer["frames"]["base_link"];
+    let start = cell.robot_start();
+    assert!(
+        planar_distance(at, [start.position.x, start.position.y, 0.0]) < 1e-6,
+        "world → base_link {at}, the localisation said {start:?}"
+    );
+}
+
+#[test]
+#[ignore = "needs the Python package cyclonedds and a network namespace; .ci/run runs it (cargo test -- --ignored)"]
+fn amcl_pose_and_azure_bodies_with_cyclonedds() {
+    if !recell_testkit::in_loopback_netns("amcl_pose_and_azure_bodies_with_cyclonedds", "cyclonedds.domain") {
+        return;
+    }
+    let cell = cell(PoseDriver::Amcl);
+    let c = cell.clone();
+    // One AMCL pose at the start, never another (the base stands); bodies after 1 s.
+    let (peer, report) = run(c, &[("PROFILE", "amcl"), ("DURATION", "5"), ("BODIES_AT", "1")]);
+    check_base(&peer, &cell);
+    check_operator(&peer);
+    // The pose, seconds old, never went stale: the base stood on it.
+    let stale: Vec<&Event> = report.log.events.iter().filter(|e| e.name() == "inputs_stale").collect();
+    let fresh_at = report.log.events.iter().find(|e| e.name() == "inputs_fresh").map(|e| e.t_s);
+    assert!(fresh_at.is_some(), "the inputs never became fresh: {:?}", report.log.events);
+    assert!(stale.iter().all(|e| Some(e.t_s) < fresh_at), "the standing base's pose went stale: {stale:?}");
+    assert_eq!(report.stats.rejected, 0, "{:?}", report.stats);
+    println!("amcl_pose_and_azure_bodies_with_cyclonedds ok");
+}
+
+#[test]
+#[ignore = "needs the Python package cyclonedds and a network namespace; .ci/run runs it (cargo test -- --ignored)"]
+fn tf_pose_with_cyclonedds() {
+    if !recell_testkit::in_loopback_netns("tf_pose_with_cyclonedds", "cyclonedds.domain") {
+        return;
+    }
+    let cell = cell(PoseDriver::Tf);
+    let c = cell.clone();
+    // map → odom and odom → base_link, then the odometry stops at 3 s.
+    let (peer, report) = run(c, &[("PROFILE", "tf"), ("DURATION", "5"), ("ODOM_STOP", "3")]);
+    check_base(&peer, &cell);
+    check_operator(&peer);
+    // Without odometry the pose is stale, though map → odom goes on: the robot holds.
+    let last = report.log.events.iter().rev().find(|e| matches!(e.name(), "inputs_stale" | "inputs_fresh"));
+    let last = last.expect("no staleness events");
+    assert_eq!(last.name(), "inputs_stale", "{last:?}");
+    assert!(last.kind.to_string().contains("base pose"), "{last:?}");
+    let slots = peer["slots"].as_object().unwrap();
+    let mut checked = 0;
+    for (t, slot) in slots {
+        if t.parse::<f64>().unwrap() >= 3.5 {
+            assert_eq!(slot["arm_moving"], 0, "arm moved at {t} s without odometry: {slot}");
+            assert_eq!(slot["base_moving"], 0, "base moved at {t} s without odometry: {slot}");
+            assert!(slot["arm"].as_u64().unwrap() > 0, "no commands at {t} s: {slot}");
+            checked += 1;
+        }
+    }
+    assert!(checked >= 2, "{peer}");
+    assert_eq!(report.stats.rejected, 0, "{:?}", report.stats);
+    println!("tf_pose_with_cyclonedds ok");
+}
