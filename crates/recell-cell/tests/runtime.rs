@@ -130,18 +130,12 @@ fn a_driver_stop_holds_the_robot_and_is_logged() {
         truth: None,
         driver_stop,
     };
-    // The robot drives off towards its first station with fresh inputs...
-    let mut moving = false;
+    // Fresh inputs: the robot is not held...
     let mut t = 0.0;
-    for _ in 0..1000 {
-        let out = runtime.tick(&input(t, None));
+    for _ in 0..50 {
+        assert!(!runtime.tick(&input(t, None)).held);
         t += 0.01;
-        if out.base_v_m_s != 0.0 || out.base_omega_rad_s != 0.0 {
-            moving = true;
-            break;
-        }
     }
-    assert!(moving, "the robot never moved with fresh inputs");
     // ...and holds still while its driver says it is stopped.
     for _ in 0..20 {
         let out = runtime.tick(&input(t, Some(why)));

@@ -146,7 +146,8 @@ impl OperatorTracker {
             if on_camera.peek().is_none() {
                 continue;
             }
-            let kept = self.followed[camera].and_then(|id| tracked.bodies.iter().find(|b| b.camera == camera && b.id == id));
+            let kept =
+                self.followed[camera].and_then(|id| tracked.bodies.iter().find(|b| b.camera == camera && b.id == id));
             let operator = match kept {
                 Some(b) => b,
                 None => {

@@ -416,10 +416,10 @@ impl RosBridge {
         let tf_chain = if t.tf.is_empty() {
             None
         } else {
-            Some(TfChain::new(&config.pose_frames).map_err(|reason| BridgeError::Name {
-                name: format!("{:?}", config.pose_frames),
-                reason,
-            })?)
+            Some(
+                TfChain::new(&config.pose_frames)
+                    .map_err(|reason| BridgeError::Name { name: format!("{:?}", config.pose_frames), reason })?,
+            )
         };
         let cmd_type = if config.cmd_vel_stamped { "TwistStamped" } else { "Twist" };
         let cmd_topic = node
@@ -1135,7 +1135,9 @@ where
             // `inputs.driver_stop`), but nothing moves.
             stats.driver_stops += 1;
             match controller(&mut bridge.inputs, now) {
-                Some(c) => Commands { base: Twist::default(), arm_joint_velocities: zero.arm_joint_velocities.clone(), ..c },
+                Some(c) => {
+                    Commands { base: Twist::default(), arm_joint_velocities: zero.arm_joint_velocities.clone(), ..c }
+                }
                 None => zero.clone(),
             }
         } else {

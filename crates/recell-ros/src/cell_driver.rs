@@ -18,11 +18,11 @@ use std::sync::mpsc;
 use std::time::Instant;
 
 use nalgebra::{Isometry3, Point3};
+use recell_cell::cell::{PoseDriver, SkeletonDriver};
 use recell_cell::log::{CellLog, CellRecorder, RecordingForm};
 use recell_cell::replan::PlanReply;
 use recell_cell::ros_outputs::{RosOutputs, tf_static};
 use recell_cell::runtime::{CameraImage, CellInput, OperatorInterface, OperatorReport, RuntimeOptions, Stamped};
-use recell_cell::cell::{PoseDriver, SkeletonDriver};
 use recell_cell::{Cell, CellMetrics, CellRuntime, Event, RobotPhase};
 use recell_core::skeleton::{JOINT_COUNT, SkeletonFrame, TrackingState};
 use recell_nav::Pose2;
@@ -33,9 +33,9 @@ use thiserror::Error;
 
 use crate::body_tracking::OperatorTracker;
 use crate::bridge::{BridgeConfig, BridgeError, Commands, Freshness, Inputs, LoopStats, RosBridge, run_loop};
-use crate::pose_source::StandingRule;
 use crate::msg::{Header, Twist, Vector3};
 use crate::outputs::{OutputPublishers, shift, shift_outputs};
+use crate::pose_source::StandingRule;
 
 /// Why the cell could not run over ROS 2.
 #[derive(Debug, Error)]

@@ -231,7 +231,8 @@ mod tests {
         let mut chain = TfChain::new(&frames(&["map", "odom", "base_link"])).unwrap();
         let t0 = Instant::now();
         // Only odometry so far: no pose.
-        let odom = TFMessage { transforms: vec![tf("odom", "base_link", 1.0, 0.0, 0.0, 5), tf("a", "b", 9.0, 9.0, 0.0, 5)] };
+        let odom =
+            TFMessage { transforms: vec![tf("odom", "base_link", 1.0, 0.0, 0.0, 5), tf("a", "b", 9.0, 9.0, 0.0, 5)] };
         assert_eq!(chain.take(&odom, false, t0), Ok(1));
         assert!(chain.pose().is_none());
         assert_eq!(chain.missing(), ["map → odom"]);

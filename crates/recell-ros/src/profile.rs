@@ -278,7 +278,8 @@ mod tests {
 
     #[test]
     fn pose_and_skeleton_profiles_set_their_topics() {
-        let mut ros = RosSection { pose: PoseDriver::Amcl, skeleton: SkeletonDriver::AzureKinect, ..Default::default() };
+        let mut ros =
+            RosSection { pose: PoseDriver::Amcl, skeleton: SkeletonDriver::AzureKinect, ..Default::default() };
         let mut c = BridgeConfig::default();
         apply(&mut c, &ros, "fr3").unwrap();
         assert_eq!(c.topics.robot_pose, "/amcl_pose");

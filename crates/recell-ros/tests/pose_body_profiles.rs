@@ -70,7 +70,7 @@ const OTHER: [f64; 3] = [3.0, -3.0, 0.95];
 /// (the arm localises from the base pose) and the operator's tasks done by
 /// the plan.
 fn cell(pose: PoseDriver) -> Cell {
-    let mut cell = Cell::bundled().unwrap().with_first_tasks(3).unwrap();
+    let mut cell = Cell::bundled().unwrap().with_first_tasks(6).unwrap();
     let r = &mut cell.file.ros;
     r.pose = pose;
     r.skeleton = SkeletonDriver::AzureKinect;
@@ -170,6 +170,14 @@ fn check_base(peer: &serde_json::Value, cell: &Cell) {
     );
 }
 
+/// Base commands that moved, in the half-second slots of the peer's time
+/// line from `from_s` to `to_s`.
+fn base_moving(peer: &serde_json::Value, from_s: f64, to_s: f64) -> u64 {
+    let slots = peer["slots"].as_object().expect("slots");
+    let within = slots.iter().filter(|(t, _)| (from_s..to_s).contains(&t.parse::<f64>().unwrap()));
+    within.map(|(_, slot)| slot["base_moving"].as_u64().unwrap()).sum()
+}
+
 #[test]
 #[ignore = "needs the Python package cyclonedds and a network namespace; .ci/run runs it (cargo test -- --ignored)"]
 fn amcl_pose_and_azure_bodies_with_cyclonedds() {
@@ -178,15 +186,26 @@ fn amcl_pose_and_azure_bodies_with_cyclonedds() {
     }
     let cell = cell(PoseDriver::Amcl);
     let c = cell.clone();
-    // One AMCL pose at the start, never another (the base stands); bodies after 1 s.
-    let (peer, report) = run(c, &[("PROFILE", "amcl"), ("DURATION", "5"), ("BODIES_AT", "1")]);
+    // One AMCL pose at the start and one at 4 s; the bodies from 1 s on
+    // (until then the supervisor stops the robot: no operator in view).
+    let env = [("PROFILE", "amcl"), ("DURATION", "7"), ("BODIES_AT", "1"), ("AMCL_AGAIN", "4")];
+    let (peer, report) = run(c, &env);
     check_base(&peer, &cell);
     check_operator(&peer);
-    // The pose, seconds old, never went stale: the base stood on it.
-    let stale: Vec<&Event> = report.log.events.iter().filter(|e| e.name() == "inputs_stale").collect();
+    // The base stood on AMCL's pose for a second before the operator came
+    // into view; the pose was not stale, and the base drove off on it...
+    assert!(base_moving(&peer, 1.0, 2.5) > 0, "the standing base was stopped on its old pose: {peer}");
+    // ...for the age limit, then held: it had moved since the pose.
+    assert_eq!(base_moving(&peer, 2.5, 4.0), 0, "the base kept moving on an old pose: {peer}");
+    // AMCL's next pose lets it move again, as briefly.
+    assert!(base_moving(&peer, 4.0, 5.5) > 0, "a new pose did not free the base: {peer}");
+    assert_eq!(base_moving(&peer, 6.0, 7.0), 0, "the base kept moving on an old pose: {peer}");
     let fresh_at = report.log.events.iter().find(|e| e.name() == "inputs_fresh").map(|e| e.t_s);
-    assert!(fresh_at.is_some(), "the inputs never became fresh: {:?}", report.log.events);
-    assert!(stale.iter().all(|e| Some(e.t_s) < fresh_at), "the standing base's pose went stale: {stale:?}");
+    let pose_stale =
+        report.log.events.iter().filter(|e| {
+            e.name() == "inputs_stale" && Some(e.t_s) > fresh_at && e.kind.to_string().contains("base pose")
+        });
+    assert!(pose_stale.count() >= 2, "{:?}", report.log.events);
     assert_eq!(report.stats.rejected, 0, "{:?}", report.stats);
     println!("amcl_pose_and_azure_bodies_with_cyclonedds ok");
 }
@@ -208,6 +227,7 @@ fn tf_pose_with_cyclonedds() {
     let last = last.expect("no staleness events");
     assert_eq!(last.name(), "inputs_stale", "{last:?}");
     assert!(last.kind.to_string().contains("base pose"), "{last:?}");
+    assert!(base_moving(&peer, 0.5, 3.0) > 0, "the base never moved with odometry: {peer}");
     let slots = peer["slots"].as_object().unwrap();
     let mut checked = 0;
     for (t, slot) in slots {

@@ -13,8 +13,8 @@ SPHERE per joint, id = body * 100 + joint, frame depth_camera_link,
 lifetime 0.25 s) at 30 Hz.
 
 PROFILE=amcl: Nav2 AMCL's /amcl_pose (reliable, transient local, depth 1),
-written once at the start and never again (the base stands, so AMCL has
-nothing to update).
+written once at the start and once more at AMCL_AGAIN seconds (the peer's
+base does not move, so AMCL has nothing else to update).
 
 PROFILE=tf: /tf with map -> odom at 2 Hz (AMCL re-sends it) and
 odom -> base_link at 50 Hz (odometry), the base pose split between them;
@@ -73,6 +73,7 @@ def main():
     duration_s = float(os.environ.get("DURATION", "6"))
     bodies_at = float(os.environ.get("BODIES_AT", "0"))
     odom_stop = float(os.environ.get("ODOM_STOP", "1e9"))
+    amcl_again = float(os.environ.get("AMCL_AGAIN", "1e9"))
     with open(os.environ["SCENE"]) as f:
         scene = json.load(f)
     qos = ros_default_qos()
@@ -110,6 +111,7 @@ def main():
         pose.pose.pose = Pose(position=Point(x=x, y=y, z=0.0), orientation=yaw_quaternion(yaw))
         pose_w.write(pose)
     slots = {}
+    again = False
     latest = {}
     next_bodies = next_map = next_odom = start
     while time.time() - start < duration_s:
@@ -120,6 +122,10 @@ def main():
         if t >= bodies_at and now >= next_bodies:
             bodies_w.write(body_markers(scene["bodies"], now))
             next_bodies = now + 1.0 / 30.0
+        if profile == "amcl" and t >= amcl_again and not again:
+            pose.header.stamp = stamp(now)
+            pose_w.write(pose)
+            again = True
         if profile == "tf":
             if now >= next_map:
                 tf_w.write(TFMessage(transforms=[transform("map", "odom", ox, oy, oyaw, now)]))
