@@ -22,7 +22,7 @@ use recell_sim::SensorSpec;
 use recell_sim::camera::SyntheticCamera;
 use recell_vision::CameraModel;
 
-pub use crate::ros_profiles::{PoseDriver, SkeletonDriver};
+pub use crate::ros_profiles::{CameraTransport, PoseDriver, SkeletonDriver};
 use recell_vision::map::MarkerMap;
 use recell_vision::render::RenderOptions;
 use serde::{Deserialize, Serialize};
@@ -466,6 +466,15 @@ pub struct RosSection {
     /// Camera images older than this are not used, s.
     #[serde(default = "default_image_age")]
     pub max_image_age_s: f64,
+    /// How the camera's images travel: `raw` (`sensor_msgs/Image`) or
+    /// `compressed` (`sensor_msgs/CompressedImage` on `<camera_topic>/compressed`).
+    #[serde(default)]
+    pub camera_transport: CameraTransport,
+    /// The camera's `sensor_msgs/CameraInfo` (empty: none): its intrinsics
+    /// become the camera model, when the cell gives none of its own
+    /// (`robot.camera.model = "bundled"`).
+    #[serde(default)]
+    pub camera_info_topic: String,
     /// The operator interface (a tablet or button box): the task the
     /// operator should do now goes out on `operator_task_topic` as
     /// `"<id>: <description>"`, and the operator reports it done on
@@ -575,6 +584,8 @@ impl Default for RosSection {
             max_input_age_s: default_ros_age(),
             camera_topic: default_camera_topic(),
             max_image_age_s: default_image_age(),
+            camera_transport: CameraTransport::default(),
+            camera_info_topic: String::new(),
             operator_task_topic: default_operator_task_topic(),
             operator_done_topic: default_operator_done_topic(),
             operator_start_topic: String::new(),

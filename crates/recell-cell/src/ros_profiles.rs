@@ -36,6 +36,18 @@ pub enum SkeletonDriver {
     AzureKinect,
 }
 
+/// How the marker camera's images travel (`[ros] camera_transport`), as
+/// image_transport names its transports.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CameraTransport {
+    /// `sensor_msgs/Image` on `camera_topic`.
+    #[default]
+    Raw,
+    /// `sensor_msgs/CompressedImage` (JPEG or PNG) on `<camera_topic>/compressed`.
+    Compressed,
+}
+
 /// `["map", "odom", "base_link"]`: the default `pose_frames`.
 pub fn default_pose_frames() -> Vec<String> {
     ["map", "odom", "base_link"].map(String::from).to_vec()

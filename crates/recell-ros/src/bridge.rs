@@ -15,8 +15,8 @@ use thiserror::Error;
 
 use crate::body_tracking::TrackedBodies;
 use crate::msg::{
-    Clock, Float64MultiArray, Header, Image, JointState, MarkerArray, PoseArray, PoseWithCovarianceStamped, RobotMode,
-    SafetyMode, StringMessage, TFMessage, Time, Twist, TwistStamped,
+    CameraInfo, Clock, CompressedImage, Float64MultiArray, Header, Image, JointState, MarkerArray, PoseArray,
+    PoseWithCovarianceStamped, RobotMode, SafetyMode, StringMessage, TFMessage, Time, Twist, TwistStamped,
 };
 use crate::pose_source::TfChain;
 
@@ -67,8 +67,13 @@ pub struct Topics {
     pub cmd_vel: String,
     /// Arm joint velocities out, `std_msgs/Float64MultiArray`.
     pub arm_command: String,
-    /// Marker camera images in, `sensor_msgs/Image` (empty: no camera).
+    /// Marker camera images in, `sensor_msgs/Image` (empty: none).
     pub camera_image: String,
+    /// Marker camera images in, `sensor_msgs/CompressedImage` (JPEG or
+    /// PNG; empty: none).
+    pub camera_compressed: String,
+    /// The marker camera's intrinsics in, `sensor_msgs/CameraInfo` (empty: none).
+    pub camera_info: String,
     /// The operator's current task out, `std_msgs/String` (empty: none).
     pub operator_task: String,
     /// Tasks the operator reports done in, `std_msgs/String` (empty: none).
@@ -108,6 +113,8 @@ impl Default for Topics {
             cmd_vel: "/cmd_vel".into(),
             arm_command: "/arm_velocity_controller/commands".into(),
             camera_image: String::new(),
+            camera_compressed: String::new(),
+            camera_info: String::new(),
             operator_task: String::new(),
             operator_done: String::new(),
             operator_start: String::new(),
@@ -244,6 +251,10 @@ pub struct Inputs {
     pub clock: Option<Stamped<Clock>>,
     /// Latest camera image (only with a camera topic).
     pub camera_image: Option<Stamped<Image>>,
+    /// Latest compressed camera image (only with a compressed camera topic).
+    pub camera_compressed: Option<Stamped<CompressedImage>>,
+    /// Latest camera intrinsics (only with a camera_info topic).
+    pub camera_info: Option<Stamped<CameraInfo>>,
     /// Every operator report so far, in arrival order (a consumer keeps how
     /// many it has read).
     pub operator_reports: Vec<Stamped<String>>,
@@ -340,6 +351,8 @@ pub struct RosBridge {
     tf_static_sub: Option<Subscription<TFMessage>>,
     body_sub: Option<Subscription<MarkerArray>>,
     camera_sub: Option<Subscription<Image>>,
+    compressed_sub: Option<Subscription<CompressedImage>>,
+    camera_info_sub: Option<Subscription<CameraInfo>>,
     operator_done_sub: Option<Subscription<StringMessage>>,
     operator_start_sub: Option<Subscription<StringMessage>>,
     clock_sub: Option<Subscription<Clock>>,
@@ -442,6 +455,15 @@ impl RosBridge {
             .map(|topic| node.create_subscription(&topic, None))
             .transpose()
             .map_err(setup)?;
+        let compressed_type = ("sensor_msgs", "CompressedImage");
+        let compressed_sub = optional_topic(&mut node, &t.camera_compressed, compressed_type, &camera_qos)?
+            .map(|topic| node.create_subscription(&topic, None))
+            .transpose()
+            .map_err(setup)?;
+        let camera_info_sub = optional_topic(&mut node, &t.camera_info, ("sensor_msgs", "CameraInfo"), &camera_qos)?
+            .map(|topic| node.create_subscription(&topic, None))
+            .transpose()
+            .map_err(setup)?;
         let operator_done_sub = optional_topic(&mut node, &t.operator_done, ("std_msgs", "String"), &qos)?
             .map(|topic| node.create_subscription(&topic, None))
             .transpose()
@@ -487,6 +509,8 @@ impl RosBridge {
             tf_static_sub,
             body_sub,
             camera_sub,
+            compressed_sub,
+            camera_info_sub,
             operator_done_sub,
             operator_start_sub,
             clock_sub,
@@ -651,6 +675,7 @@ impl RosBridge {
                 Err(e) => self.reject(&topic, format!("malformed: {e:?}")),
             }
         }
+        accepted += self.take_camera();
         accepted += self.take_reports(false);
         accepted += self.take_reports(true);
         accepted += self.take_driver_modes();
@@ -669,6 +694,11 @@ impl RosBridge {
             }
         }
         accepted
+    }
+
+    /// The configuration the bridge runs with.
+    pub fn config(&self) -> &BridgeConfig {
+        &self.config
     }
 
     /// The node, for a driver's own publishers (the cell's outputs).
@@ -765,6 +795,43 @@ impl RosBridge {
             })?;
         }
         Ok(())
+    }
+
+    /// Takes the compressed images (kept undecoded: the driver decodes the
+    /// one it uses) and the camera intrinsics waiting. Returns how many
+    /// arrived.
+    fn take_camera(&mut self) -> usize {
+        let mut accepted = 0;
+        while let Some(sub) = &self.compressed_sub {
+            let taken = sub.take();
+            let topic = self.config.topics.camera_compressed.clone();
+            match taken {
+                Ok(Some((m, _))) => {
+                    if m.data.len() > self.config.max_image_bytes {
+                        let why = format!("{} bytes exceed the limit of {}", m.data.len(), self.config.max_image_bytes);
+                        self.reject(&topic, why);
+                    } else {
+                        self.inputs.camera_compressed = Some(Stamped { message: m, received: Instant::now() });
+                        accepted += 1;
+                    }
+                }
+                Ok(None) => break,
+                Err(e) => self.reject(&topic, format!("malformed: {e:?}")),
+            }
+        }
+        while let Some(sub) = &self.camera_info_sub {
+            let taken = sub.take();
+            let topic = self.config.topics.camera_info.clone();
+            match taken {
+                Ok(Some((m, _))) => {
+                    self.inputs.camera_info = Some(Stamped { message: m, received: Instant::now() });
+                    accepted += 1;
+                }
+                Ok(None) => break,
+                Err(e) => self.reject(&topic, format!("malformed: {e:?}")),
+            }
+        }
+        accepted
     }
 
     /// Takes the transforms waiting on `/tf` (or, with `is_static`,
@@ -1067,6 +1134,12 @@ where
     }
     if let Some(sub) = bridge.body_sub.as_mut() {
         registry.register(sub, Token(11), Interest::READABLE).map_err(setup)?;
+    }
+    if let Some(sub) = bridge.compressed_sub.as_mut() {
+        registry.register(sub, Token(12), Interest::READABLE).map_err(setup)?;
+    }
+    if let Some(sub) = bridge.camera_info_sub.as_mut() {
+        registry.register(sub, Token(13), Interest::READABLE).map_err(setup)?;
     }
     if let Some(sub) = bridge.camera_sub.as_mut() {
         registry.register(sub, Token(3), Interest::READABLE).map_err(setup)?;

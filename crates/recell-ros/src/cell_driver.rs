@@ -18,7 +18,7 @@ use std::sync::mpsc;
 use std::time::Instant;
 
 use nalgebra::{Isometry3, Point3};
-use recell_cell::cell::{PoseDriver, SkeletonDriver};
+use recell_cell::cell::{CameraTransport, PoseDriver, SkeletonDriver};
 use recell_cell::log::{CellLog, CellRecorder, RecordingForm};
 use recell_cell::replan::PlanReply;
 use recell_cell::ros_outputs::{RosOutputs, tf_static};
@@ -27,7 +27,7 @@ use recell_cell::{Cell, CellMetrics, CellRuntime, Event, RobotPhase};
 use recell_core::skeleton::{JOINT_COUNT, SkeletonFrame, TrackingState};
 use recell_nav::Pose2;
 use recell_plan::Schedule;
-use recell_vision::GrayImage;
+use recell_vision::{CameraModel, GrayImage};
 use serde::Serialize;
 use thiserror::Error;
 
@@ -100,7 +100,26 @@ pub fn bridge_config(cell: &Cell) -> Result<BridgeConfig, DriverError> {
         });
     }
     let t = &mut config.topics;
-    t.camera_image = r.camera_topic.clone();
+    match r.camera_transport {
+        CameraTransport::Raw => t.camera_image = r.camera_topic.clone(),
+        CameraTransport::Compressed if !r.camera_topic.is_empty() => {
+            t.camera_compressed = format!("{}/compressed", r.camera_topic.trim_end_matches('/'));
+        }
+        CameraTransport::Compressed => {}
+    }
+    if !r.camera_info_topic.is_empty() {
+        let refuse = |message: String| DriverError::Config { field: "ros.camera_info_topic", message };
+        if r.camera_topic.is_empty() {
+            return Err(refuse("there is no camera: camera_topic is empty".into()));
+        }
+        if cell.file.robot.camera.model != "bundled" {
+            let model = &cell.file.robot.camera.model;
+            return Err(refuse(format!(
+                "the cell gives the camera model (robot.camera.model = '{model}'): one or the other"
+            )));
+        }
+        t.camera_info = r.camera_info_topic.clone();
+    }
     t.camera_trigger = r.camera_trigger_topic.clone();
     if !r.operator_done_topic.is_empty() {
         t.operator_done = r.operator_done_topic.clone();
@@ -153,6 +172,26 @@ fn camera_index(frame_id: &str, kinects: usize) -> usize {
     frame_id.strip_prefix("kinect_").and_then(|i| i.parse::<usize>().ok()).filter(|i| *i < kinects).unwrap_or(kinects)
 }
 
+/// Waits until the camera's `camera_info` arrives (or `stop` is raised:
+/// None) and returns its camera model; a `camera_info` that does not fit
+/// is an error naming the field.
+fn wait_camera_info(bridge: &mut RosBridge, stop: &AtomicBool) -> Result<Option<CameraModel>, DriverError> {
+    let topic = bridge.config().topics.camera_info.clone();
+    eprintln!("recell-ros: waiting for the camera's intrinsics on {topic}");
+    while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+        bridge.poll_inputs();
+        if let Some(info) = bridge.inputs_mut().camera_info.take() {
+            let model = crate::camera_in::camera_model(&info.message).map_err(|e| DriverError::Config {
+                field: "ros.camera_info_topic",
+                message: format!("{topic}: {e}"),
+            })?;
+            return Ok(Some(model));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    Ok(None)
+}
+
 /// How often the cell's state goes out on `/tf`, `/diagnostics` and the
 /// safety markers, Hz.
 pub const OUTPUT_RATE_HZ: f64 = 10.0;
@@ -172,6 +211,20 @@ pub fn run_cell(
     let config = bridge_config(cell)?;
     let sim_time = cell.file.ros.use_sim_time;
     let mut bridge = RosBridge::new(config)?;
+    // The camera's intrinsics from its camera_info, before the cell starts.
+    let with_camera_info;
+    let cell = if cell.file.ros.camera_info_topic.is_empty() {
+        cell
+    } else {
+        let Some(model) = wait_camera_info(&mut bridge, stop)? else {
+            return Err(DriverError::Config {
+                field: "ros.camera_info_topic",
+                message: "stopped before any arrived".into(),
+            });
+        };
+        with_camera_info = Cell { camera: model, ..cell.clone() };
+        &with_camera_info
+    };
     let mut options = RuntimeOptions::for_cell(cell, operator_interface(cell));
     // The cell's Kinects, then the world frame for trackers that publish in it.
     options.skeleton_cameras.push(Isometry3::identity());
@@ -207,6 +260,8 @@ pub fn run_cell(
     let mut reports: Vec<OperatorReport> = Vec::new();
     let (mut read_done, mut read_starts) = (0usize, 0usize);
     let mut last_image: Option<Instant> = None;
+    let mut image_wanted = false;
+    let compressed_topic = bridge.config().topics.camera_compressed.clone();
     let mut gray = GrayImage { width: 0, height: 0, data: Vec::new() };
     let mut reply: Option<PlanReply> = None;
     let mut solving: Option<mpsc::Receiver<PlanReply>> = None;
@@ -261,6 +316,21 @@ pub fn run_cell(
                 frames.extend(tracker.frames(&b.message, time_s));
             }
             let mut image_t = None;
+            // A compressed image is decoded only while the runtime waits for one.
+            if let Some(image) =
+                inputs.camera_compressed.as_ref().filter(|i| image_wanted && Some(i.received) != last_image)
+            {
+                last_image = Some(image.received);
+                let (w, h) = (cell.camera.width, cell.camera.height);
+                match crate::camera_in::decode(&image.message, w, h) {
+                    Ok(decoded) => {
+                        gray = decoded;
+                        image_t = Some(stamp_s(&image.message.header, image.received));
+                        image_wanted = false;
+                    }
+                    Err(e) => eprintln!("recell-ros: dropped an image on {compressed_topic}: {e}"),
+                }
+            }
             if let Some(image) = inputs.camera_image.as_ref().filter(|i| Some(i.received) != last_image) {
                 last_image = Some(image.received);
                 if let Some(data) = image.message.to_gray() {
@@ -297,6 +367,7 @@ pub fn run_cell(
                 driver_stop: inputs.driver_stop.as_deref(),
             };
             let out = runtime.tick(&input);
+            image_wanted |= out.camera_trigger;
             if let Some(rule) = standing.as_mut() {
                 rule.commanded(t, out.base_v_m_s, out.base_omega_rad_s);
             }

@@ -22,6 +22,7 @@
 
 pub mod body_tracking;
 pub mod bridge;
+pub mod camera_in;
 pub mod cell_driver;
 pub mod net;
 pub mod outputs;
