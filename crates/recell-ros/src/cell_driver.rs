@@ -260,7 +260,7 @@ pub fn run_cell(
     let mut reports: Vec<OperatorReport> = Vec::new();
     let (mut read_done, mut read_starts) = (0usize, 0usize);
     let mut last_image: Option<Instant> = None;
-    let mut image_wanted = false;
+    let mut image_wanted: Option<Instant> = None;
     let compressed_topic = bridge.config().topics.camera_compressed.clone();
     let mut gray = GrayImage { width: 0, height: 0, data: Vec::new() };
     let mut reply: Option<PlanReply> = None;
@@ -316,9 +316,12 @@ pub fn run_cell(
                 frames.extend(tracker.frames(&b.message, time_s));
             }
             let mut image_t = None;
-            // A compressed image is decoded only while the runtime waits for one.
-            if let Some(image) =
-                inputs.camera_compressed.as_ref().filter(|i| image_wanted && Some(i.received) != last_image)
+            // A compressed image is decoded only while the runtime waits for
+            // one, and only one that arrived after it asked.
+            if let Some(image) = inputs
+                .camera_compressed
+                .as_ref()
+                .filter(|i| image_wanted.is_some_and(|asked| i.received >= asked) && Some(i.received) != last_image)
             {
                 last_image = Some(image.received);
                 let (w, h) = (cell.camera.width, cell.camera.height);
@@ -326,7 +329,7 @@ pub fn run_cell(
                     Ok(decoded) => {
                         gray = decoded;
                         image_t = Some(stamp_s(&image.message.header, image.received));
-                        image_wanted = false;
+                        image_wanted = None;
                     }
                     Err(e) => eprintln!("recell-ros: dropped an image on {compressed_topic}: {e}"),
                 }
@@ -367,7 +370,9 @@ pub fn run_cell(
                 driver_stop: inputs.driver_stop.as_deref(),
             };
             let out = runtime.tick(&input);
-            image_wanted |= out.camera_trigger;
+            if out.camera_trigger {
+                image_wanted = Some(now);
+            }
             if let Some(rule) = standing.as_mut() {
                 rule.commanded(t, out.base_v_m_s, out.base_omega_rad_s);
             }

@@ -18,9 +18,11 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use nalgebra::Point3;
-use recell_cell::cell::{PoseDriver, SkeletonDriver};
+use recell_cell::cell::{CameraTransport, PoseDriver, SkeletonDriver};
 use recell_cell::{Cell, Event};
+use recell_nav::Pose2;
 use recell_ros::cell_driver::{RosRunReport, run_cell};
+use recell_vision::CameraModel;
 
 const CYCLONE_LO: &str = "<CycloneDDS><Domain><General><Interfaces><NetworkInterface name=\"lo\" multicast=\"true\"/></Interfaces></General></Domain></CycloneDDS>";
 
@@ -79,15 +81,15 @@ fn cell(pose: PoseDriver) -> Cell {
     cell
 }
 
-/// The scene file the peer reads: the arm's joints, the base pose, and the
-/// two bodies in the first Kinect's frame (`depth_camera_link`).
-fn scene(cell: &Cell) -> PathBuf {
+/// The scene file the peer reads: the arm's joints, the base pose, the
+/// two bodies in the first Kinect's frame (`depth_camera_link`), and the
+/// camera's intrinsics when given.
+fn scene(cell: &Cell, pose: Pose2, camera_info: Option<serde_json::Value>) -> PathBuf {
     let mut q = cell.arm_home().unwrap();
     let robot = &cell.file.robot;
     if robot.lock_joint > 0 {
         q.insert(robot.lock_joint - 1, robot.lock_value_rad);
     }
-    let start = cell.robot_start();
     let camera_from_world = cell.file.kinects[0].world_from_camera().inverse();
     let body = |id: u32, pelvis: [f64; 3]| {
         let joints: Vec<[f64; 3]> = STANDING
@@ -101,18 +103,24 @@ fn scene(cell: &Cell) -> PathBuf {
     };
     let scene = serde_json::json!({
         "joints": q,
-        "pose": [start.position.x, start.position.y, start.heading_rad],
+        "pose": [pose.position.x, pose.position.y, pose.heading_rad],
         "bodies": [body(3, OTHER), body(7, OPERATOR)],
+        "camera_info": camera_info,
     });
     let path = std::env::temp_dir().join(format!("recell_profile_scene_{}.json", std::process::id()));
     std::fs::write(&path, scene.to_string()).unwrap();
     path
 }
 
-/// Runs the cell against the peer (`env` sets its profile and time line);
-/// returns the peer's report and the run's.
-fn run(cell: Cell, env: &[(&str, &str)]) -> (serde_json::Value, RosRunReport) {
-    let scene = scene(&cell);
+/// Runs the cell against the peer (`env` sets its profile and time line)
+/// with the base at `pose`; returns the peer's report and the run's.
+fn run(
+    cell: Cell,
+    pose: Pose2,
+    camera_info: Option<serde_json::Value>,
+    env: &[(&str, &str)],
+) -> (serde_json::Value, RosRunReport) {
+    let scene = scene(&cell, pose, camera_info);
     let stop = Arc::new(AtomicBool::new(false));
     let stop_run = Arc::clone(&stop);
     let runner = std::thread::spawn(move || {
@@ -161,9 +169,8 @@ fn check_operator(peer: &serde_json::Value) {
 
 /// `world → base_link` as recell published it equals the pose the peer's
 /// localisation gave.
-fn check_base(peer: &serde_json::Value, cell: &Cell) {
+fn check_base(peer: &serde_json::Value, start: Pose2) {
     let at = &peer["frames"]["base_link"];
-    let start = cell.robot_start();
     assert!(
         planar_distance(at, [start.position.x, start.position.y, 0.0]) < 1e-6,
         "world → base_link {at}, the localisation said {start:?}"
@@ -189,8 +196,8 @@ fn amcl_pose_and_azure_bodies_with_cyclonedds() {
     // One AMCL pose at the start and one at 4 s; the bodies from 1 s on
     // (until then the supervisor stops the robot: no operator in view).
     let env = [("PROFILE", "amcl"), ("DURATION", "7"), ("BODIES_AT", "1"), ("AMCL_AGAIN", "4")];
-    let (peer, report) = run(c, &env);
-    check_base(&peer, &cell);
+    let (peer, report) = run(c, cell.robot_start(), None, &env);
+    check_base(&peer, cell.robot_start());
     check_operator(&peer);
     // The base stood on AMCL's pose for a second before the operator came
     // into view; the pose was not stale, and the base drove off on it...
@@ -219,8 +226,8 @@ fn tf_pose_with_cyclonedds() {
     let cell = cell(PoseDriver::Tf);
     let c = cell.clone();
     // map → odom and odom → base_link, then the odometry stops at 3 s.
-    let (peer, report) = run(c, &[("PROFILE", "tf"), ("DURATION", "5"), ("ODOM_STOP", "3")]);
-    check_base(&peer, &cell);
+    let (peer, report) = run(c, cell.robot_start(), None, &[("PROFILE", "tf"), ("DURATION", "5"), ("ODOM_STOP", "3")]);
+    check_base(&peer, cell.robot_start());
     check_operator(&peer);
     // Without odometry the pose is stale, though map → odom goes on: the robot holds.
     let last = report.log.events.iter().rev().find(|e| matches!(e.name(), "inputs_stale" | "inputs_fresh"));
@@ -241,4 +248,70 @@ fn tf_pose_with_cyclonedds() {
     assert!(checked >= 2, "{peer}");
     assert_eq!(report.stats.rejected, 0, "{:?}", report.stats);
     println!("tf_pose_with_cyclonedds ok");
+}
+
+#[test]
+#[ignore = "needs the Python package cyclonedds and a network namespace; .ci/run runs it (cargo test -- --ignored)"]
+fn a_compressed_image_and_camera_info_localise_the_arm_with_cyclonedds() {
+    use recell_cell::Dispatcher;
+    if !recell_testkit::in_loopback_netns(
+        "a_compressed_image_and_camera_info_localise_the_arm_with_cyclonedds",
+        "cyclonedds.domain",
+    ) {
+        return;
+    }
+    let mut cell = cell(PoseDriver::Tf);
+    let r = &mut cell.file.ros;
+    r.camera_topic = "/camera/color/image_raw".into();
+    r.camera_transport = CameraTransport::Compressed;
+    r.camera_info_topic = "/camera/color/camera_info".into();
+    // The robot stands at its first task's station.
+    let schedule = recell_cell::plan(&cell);
+    let task = Dispatcher::new(&cell.instance, &schedule).remaining(recell_plan::AgentKind::Robot)[0];
+    let station = cell.zones[cell.instance.tasks[task].zone].robot_station.unwrap();
+    // A camera that is not the cell's bundled one (960 × 540, the same
+    // field of view): only its camera_info can tell recell its intrinsics.
+    let b = cell.camera;
+    let s = 0.75;
+    let model = CameraModel {
+        width: 960,
+        height: 540,
+        fx: b.fx * s,
+        fy: b.fy * s,
+        cx: (b.cx + 0.5) * s - 0.5,
+        cy: (b.cy + 0.5) * s - 0.5,
+        distortion: b.distortion,
+    };
+    let camera = recell_sim::camera::SyntheticCamera {
+        model,
+        base_from_camera: cell.base_from_camera(),
+        map: cell.markers.clone(),
+        world_from_battery: cell.world_from_pack(),
+        options: recell_vision::render::RenderOptions::default(),
+        margin_cells: 1.5,
+    };
+    let image = camera.capture(&recell_cell::cell::world_from_base(&station), 1).unwrap();
+    let mut jpeg = Vec::new();
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, 92)
+        .encode(&image.data, image.width as u32, image.height as u32, image::ExtendedColorType::L8)
+        .unwrap();
+    let jpeg_path = std::env::temp_dir().join(format!("recell_profile_camera_{}.jpg", std::process::id()));
+    std::fs::write(&jpeg_path, &jpeg).unwrap();
+    let d = &model.distortion;
+    let info = serde_json::json!({
+        "width": model.width, "height": model.height,
+        "k": [model.fx, 0.0, model.cx, 0.0, model.fy, model.cy, 0.0, 0.0, 1.0],
+        "d": [d.k1, d.k2, d.p1, d.p2, d.k3],
+    });
+    // The tool change takes 15 s; then the robot asks for an image.
+    let camera_env = jpeg_path.to_str().unwrap();
+    let (peer, report) =
+        run(cell, station, Some(info), &[("PROFILE", "tf"), ("DURATION", "30"), ("CAMERA", camera_env)]);
+    let _ = std::fs::remove_file(&jpeg_path);
+    check_base(&peer, station);
+    let detections = &report.log.detections;
+    let found = detections.iter().find(|d| d.inliers >= 4).unwrap_or_else(|| panic!("no localisation: {detections:?}"));
+    assert!(found.rms_px.is_some_and(|r| r < 1.5), "{found:?}");
+    assert!(report.log.events.iter().any(|e| e.name() == "localised"), "{:?}", report.log.events);
+    println!("a_compressed_image_and_camera_info_localise_the_arm_with_cyclonedds ok: {found:?}");
 }

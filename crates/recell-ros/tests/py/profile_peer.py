@@ -20,6 +20,12 @@ PROFILE=tf: /tf with map -> odom at 2 Hz (AMCL re-sends it) and
 odom -> base_link at 50 Hz (odometry), the base pose split between them;
 odometry stops at ODOM_STOP seconds while map -> odom goes on.
 
+With CAMERA set (a file of JPEG bytes; the scene's "camera_info" gives
+the intrinsics), it also plays a RealSense driver with image_transport's
+compressed transport: sensor_msgs/CompressedImage ("mono8; jpeg compressed
+mono8") on /camera/color/image_raw/compressed and sensor_msgs/CameraInfo
+on /camera/color/camera_info, both best effort at 5 Hz.
+
 It reads /cmd_vel, the arm commands and recell's /tf, and prints one JSON
 line: per half-second slot, how many arm and base commands were non-zero,
 and the latest world -> base_link and world -> operator_* transforms."""
@@ -38,7 +44,7 @@ from cyclonedds.topic import Topic
 from cyclonedds.util import duration
 
 sys.path.insert(0, os.path.dirname(__file__))
-from cyclone_peer import (Duration, Float64MultiArray, Header, JointState, Marker, MarkerArray,  # noqa: E402
+from cyclone_peer import (CameraInfo, CompressedImage, Duration, Float64MultiArray, Header, JointState, Marker, MarkerArray,  # noqa: E402
                           Point, Pose, PoseWithCovarianceStamped, Quaternion, TFMessage, Time, Transform,
                           TransformStamped, Twist, Vector3, ros_default_qos, wait_matched)
 
@@ -95,6 +101,20 @@ def main():
         tf_w = DataWriter(dp, Topic(dp, "rt/tf", TFMessage),
                           qos=Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(100)))
         writers.append(tf_w)
+    camera = os.environ.get("CAMERA")
+    if camera:
+        sensor_qos = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(1), Policy.Durability.Volatile)
+        image_w = DataWriter(dp, Topic(dp, "rt/camera/color/image_raw/compressed", CompressedImage), qos=sensor_qos)
+        info_w = DataWriter(dp, Topic(dp, "rt/camera/color/camera_info", CameraInfo), qos=sensor_qos)
+        with open(camera, "rb") as f:
+            jpeg = list(f.read())
+        ci = scene["camera_info"]
+        info = CameraInfo(header=Header(frame_id="camera_color_optical_frame"), height=ci["height"],
+                          width=ci["width"], distortion_model="plumb_bob", d=ci["d"], k=ci["k"],
+                          r=[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+                          p=[ci["k"][0], 0.0, ci["k"][2], 0.0, 0.0, ci["k"][4], ci["k"][5], 0.0, 0.0, 0.0, 1.0, 0.0])
+        writers += [image_w, info_w]
+    next_camera = 0.0
     if not wait_matched(writers, [cmd_r, arm_r, tf_r], 20.0):
         return 1
     x, y, yaw = scene["pose"]
@@ -122,6 +142,12 @@ def main():
         if t >= bodies_at and now >= next_bodies:
             bodies_w.write(body_markers(scene["bodies"], now))
             next_bodies = now + 1.0 / 30.0
+        if camera and now >= next_camera:
+            info.header.stamp = stamp(now)
+            info_w.write(info)
+            image_w.write(CompressedImage(header=Header(stamp=stamp(now), frame_id="camera_color_optical_frame"),
+                                          format="mono8; jpeg compressed mono8", data=jpeg))
+            next_camera = now + 0.2
         if profile == "amcl" and t >= amcl_again and not again:
             pose.header.stamp = stamp(now)
             pose_w.write(pose)
