@@ -22,49 +22,18 @@ import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "..", "recell-ros", "tests", "py"))
 from cyclone_peer import (  # noqa: E402
-    Float64MultiArray, Header, JointState, Point, Pose, PoseWithCovarianceStamped, Quaternion, Twist,
-    ros_default_qos, wait_matched)
+    Float64MultiArray, Header, JointState, MarkerArray, Point, Pose, PoseArray, PoseWithCovarianceStamped,
+    Quaternion, TFMessage, Twist, ros_default_qos, wait_matched)
 from dataclasses import dataclass, field  # noqa: E402
 
 from cyclonedds.domain import DomainParticipant  # noqa: E402
 from cyclonedds.idl import IdlStruct  # noqa: E402
-from cyclonedds.idl.types import float32, int32, sequence, uint8, uint32  # noqa: E402
+from cyclonedds.idl.types import sequence, uint8  # noqa: E402
 from cyclonedds.qos import Policy, Qos  # noqa: E402
 from cyclonedds.util import duration  # noqa: E402
 from cyclonedds.pub import DataWriter  # noqa: E402
 from cyclonedds.sub import DataReader  # noqa: E402
 from cyclonedds.topic import Topic  # noqa: E402
-
-
-@dataclass
-class PoseArray(IdlStruct, typename="geometry_msgs::msg::dds_::PoseArray_"):
-    header: Header = field(default_factory=Header)
-    poses: sequence[Pose] = field(default_factory=list)
-
-
-@dataclass
-class Vector3(IdlStruct, typename="geometry_msgs::msg::dds_::Vector3_"):
-    x: float = 0.0
-    y: float = 0.0
-    z: float = 0.0
-
-
-@dataclass
-class Transform(IdlStruct, typename="geometry_msgs::msg::dds_::Transform_"):
-    translation: Vector3 = field(default_factory=Vector3)
-    rotation: Quaternion = field(default_factory=Quaternion)
-
-
-@dataclass
-class TransformStamped(IdlStruct, typename="geometry_msgs::msg::dds_::TransformStamped_"):
-    header: Header = field(default_factory=Header)
-    child_frame_id: str = ""
-    transform: Transform = field(default_factory=Transform)
-
-
-@dataclass
-class TFMessage(IdlStruct, typename="tf2_msgs::msg::dds_::TFMessage_"):
-    transforms: sequence[TransformStamped] = field(default_factory=list)
 
 
 @dataclass
@@ -86,67 +55,6 @@ class DiagnosticStatus(IdlStruct, typename="diagnostic_msgs::msg::dds_::Diagnost
 class DiagnosticArray(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticArray_"):
     header: Header = field(default_factory=Header)
     status: sequence[DiagnosticStatus] = field(default_factory=list)
-
-
-@dataclass
-class ColorRGBA(IdlStruct, typename="std_msgs::msg::dds_::ColorRGBA_"):
-    r: float32 = 0.0
-    g: float32 = 0.0
-    b: float32 = 0.0
-    a: float32 = 0.0
-
-
-@dataclass
-class Duration(IdlStruct, typename="builtin_interfaces::msg::dds_::Duration_"):
-    sec: int32 = 0
-    nanosec: uint32 = 0
-
-
-@dataclass
-class CompressedImage(IdlStruct, typename="sensor_msgs::msg::dds_::CompressedImage_"):
-    header: Header = field(default_factory=Header)
-    format: str = ""
-    data: sequence[uint8] = field(default_factory=list)
-
-
-@dataclass
-class UVCoordinate(IdlStruct, typename="visualization_msgs::msg::dds_::UVCoordinate_"):
-    u: float32 = 0.0
-    v: float32 = 0.0
-
-
-@dataclass
-class MeshFile(IdlStruct, typename="visualization_msgs::msg::dds_::MeshFile_"):
-    filename: str = ""
-    data: sequence[uint8] = field(default_factory=list)
-
-
-@dataclass
-class Marker(IdlStruct, typename="visualization_msgs::msg::dds_::Marker_"):
-    header: Header = field(default_factory=Header)
-    ns: str = ""
-    id: int32 = 0
-    type: int32 = 0
-    action: int32 = 0
-    pose: Pose = field(default_factory=Pose)
-    scale: Vector3 = field(default_factory=Vector3)
-    color: ColorRGBA = field(default_factory=ColorRGBA)
-    lifetime: Duration = field(default_factory=Duration)
-    frame_locked: bool = False
-    points: sequence[Point] = field(default_factory=list)
-    colors: sequence[ColorRGBA] = field(default_factory=list)
-    texture_resource: str = ""
-    texture: CompressedImage = field(default_factory=CompressedImage)
-    uv_coordinates: sequence[UVCoordinate] = field(default_factory=list)
-    text: str = ""
-    mesh_resource: str = ""
-    mesh_file: MeshFile = field(default_factory=MeshFile)
-    mesh_use_embedded_materials: bool = False
-
-
-@dataclass
-class MarkerArray(IdlStruct, typename="visualization_msgs::msg::dds_::MarkerArray_"):
-    markers: sequence[Marker] = field(default_factory=list)
 
 
 class Outputs:
