@@ -21,12 +21,12 @@ use recell_plan::{CellSpec, Instance, TaskSpec};
 use recell_sim::SensorSpec;
 use recell_sim::camera::SyntheticCamera;
 use recell_vision::CameraModel;
-
-pub use crate::ros_profiles::{CameraTransport, PoseDriver, SkeletonDriver};
 use recell_vision::map::MarkerMap;
 use recell_vision::render::RenderOptions;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
+
+pub use crate::ros_profiles::{CameraTransport, PoseDriver, SkeletonDriver};
 
 /// The bundled Chevrolet Bolt 2017 cell.
 pub const BUNDLED_CELL: &str = include_str!("../data/bolt_cell.toml");

@@ -857,7 +857,7 @@ impl RosBridge {
             let Some(chain) = self.inputs.tf_chain.as_mut() else { return accepted };
             let result = chain.take(&m, is_static, Instant::now());
             let pose = chain.pose();
-            let world = chain.frames()[0].clone();
+            let world = if pose.is_some() { chain.frames()[0].clone() } else { String::new() };
             match result {
                 Ok(0) => {}
                 Ok(_) => accepted += 1,
@@ -1199,7 +1199,9 @@ where
             }
         }
         let held = bridge.driver_holds();
-        bridge.inputs.driver_stop = bridge.driver_stop.clone();
+        if bridge.inputs.driver_stop != bridge.driver_stop {
+            bridge.inputs.driver_stop.clone_from(&bridge.driver_stop);
+        }
         let command = if !freshness.holds(&bridge.inputs, now) {
             stats.stale_stops += 1;
             zero.clone()
