@@ -12,7 +12,9 @@
 //! them).
 //!
 //! Interface profiles ([`profile`]) speak the real drivers' topics and joint
-//! names (Universal Robots, Franka, Nav2 on Jazzy). Every DDS socket hears
+//! names (Universal Robots, Franka, Nav2 on Jazzy), the base pose of AMCL or
+//! tf ([`pose_source`]), the Azure Kinect body tracker ([`body_tracking`])
+//! and compressed camera images with `camera_info` ([`camera_in`]). Every DDS socket hears
 //! only the configured interfaces, loopback unless told otherwise, and
 //! optionally only listed peers ([`net`]). The bridge drops
 //! oversized or malformed messages with a log line, and its control loop
