@@ -13,7 +13,7 @@
 //!
 //! The 32 joints become recell's 25 with
 //! [`recell_core::skeleton::from_azure_kinect`]. Bodies are kept apart by
-//! their id, as the file readers do ([`recell_body`]'s `TrackedBody`): the
+//! their id, as the file readers do (`recell_body`'s `TrackedBody`): the
 //! runtime follows one operator per camera, the body it first chose, for
 //! as long as that id is tracked; when it is not (or at the start), the
 //! body whose pelvis is nearest the workstation (the workbench's centre,
