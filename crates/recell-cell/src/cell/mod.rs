@@ -31,6 +31,8 @@ pub use operator::{GazeSection, KinectSection, OperatorSection};
 pub use plan::{PlanSection, ReplanSection};
 pub use robot::{ArmTaskSection, CameraSection, NavSection, RobotSection};
 pub use ros::{ArmDriver, BaseDriver, RosSection};
+
+pub use crate::ros_profiles::{CameraTransport, PoseDriver, SkeletonDriver};
 pub use safety::SafetySection;
 pub use sim::SimSection;
 pub use validate::{MAX_CHAINS, MAX_ITERATIONS, MAX_RECORDED_SAMPLES, MAX_TICKS};

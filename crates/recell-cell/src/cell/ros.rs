@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::{CameraTransport, PoseDriver, SkeletonDriver};
+
 /// ROS 2 settings of `recell ros`.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -43,6 +45,28 @@ pub struct RosSection {
     /// Topic override: the base's velocity command out.
     #[serde(default)]
     pub cmd_vel_topic: String,
+    /// Where the base pose comes from.
+    #[serde(default)]
+    pub pose: PoseDriver,
+    /// Topic override: the base pose in (`recell` and `amcl`).
+    #[serde(default)]
+    pub pose_topic: String,
+    /// The frames from the world (the map) to the base, for `pose = "tf"`
+    /// (`["map", "odom", "base_link"]`); with `amcl`, the first names the
+    /// frame the pose must be in.
+    #[serde(default = "crate::ros_profiles::default_pose_frames")]
+    pub pose_frames: Vec<String>,
+    /// Where the operator's skeleton comes from.
+    #[serde(default)]
+    pub skeleton: SkeletonDriver,
+    /// Topic override: the skeleton in (`/skeleton` or `/body_tracking_data`).
+    #[serde(default)]
+    pub skeleton_topic: String,
+    /// For `skeleton = "azure-kinect"`: the frame of each of the cell's
+    /// Kinects as the body tracker names it (the i-th frame is the i-th
+    /// `[[kinect]]`'s pose; with the driver's `tf_prefix`).
+    #[serde(default = "crate::ros_profiles::default_body_frames")]
+    pub body_frames: Vec<String>,
     /// DDS domain.
     #[serde(default)]
     pub domain_id: u16,
@@ -61,6 +85,15 @@ pub struct RosSection {
     /// Camera images older than this are not used, s.
     #[serde(default = "default_image_age")]
     pub max_image_age_s: f64,
+    /// How the camera's images travel: `raw` (`sensor_msgs/Image`) or
+    /// `compressed` (`sensor_msgs/CompressedImage` on `<camera_topic>/compressed`).
+    #[serde(default)]
+    pub camera_transport: CameraTransport,
+    /// The camera's `sensor_msgs/CameraInfo` (empty: none): its intrinsics
+    /// become the camera model, when the cell gives none of its own
+    /// (`robot.camera.model = "bundled"`).
+    #[serde(default)]
+    pub camera_info_topic: String,
     /// The operator interface (a tablet or button box): the task the
     /// operator should do now goes out on `operator_task_topic` as
     /// `"<id>: <description>"`, and the operator reports it done on
@@ -159,11 +192,19 @@ impl Default for RosSection {
             joint_states_topic: String::new(),
             arm_command_topic: String::new(),
             cmd_vel_topic: String::new(),
+            pose: PoseDriver::default(),
+            pose_topic: String::new(),
+            pose_frames: crate::ros_profiles::default_pose_frames(),
+            skeleton: SkeletonDriver::default(),
+            skeleton_topic: String::new(),
+            body_frames: crate::ros_profiles::default_body_frames(),
             domain_id: 0,
             rate_hz: default_ros_rate(),
             max_input_age_s: default_ros_age(),
             camera_topic: default_camera_topic(),
             max_image_age_s: default_image_age(),
+            camera_transport: CameraTransport::default(),
+            camera_info_topic: String::new(),
             operator_task_topic: default_operator_task_topic(),
             operator_done_topic: default_operator_done_topic(),
             operator_start_topic: String::new(),
