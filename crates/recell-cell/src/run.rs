@@ -17,7 +17,7 @@ use crate::cell::{Cell, GazeSection};
 use crate::error::RunError;
 use crate::log::{CellRecorder, RecordingForm, TaskRecord};
 use crate::replan::PlanReply;
-use crate::runtime::{CellRun, CellRuntime, OperatorInterface, RuntimeOptions};
+use crate::runtime::{CellOutput, CellRun, CellRuntime, OperatorInterface, RuntimeOptions};
 use crate::sim_world::SimWorld;
 
 /// A time window, s.
@@ -253,6 +253,19 @@ pub fn simulate(
     options: &SimOptions,
     recording: Option<(&Path, RecordingForm)>,
 ) -> Result<CellRun, RunError> {
+    simulate_observed(cell, schedule, options, recording, &mut |_, _| {})
+}
+
+/// [`simulate`], with `observer` called after every tick with the runtime
+/// and the tick's commands (for a live view or a console; it runs outside
+/// the runtime, on the simulation's thread).
+pub fn simulate_observed(
+    cell: &Cell,
+    schedule: &Schedule,
+    options: &SimOptions,
+    recording: Option<(&Path, RecordingForm)>,
+    observer: &mut dyn FnMut(&mut CellRuntime, &CellOutput),
+) -> Result<CellRun, RunError> {
     let mut runtime = CellRuntime::new(cell, schedule, runtime_options(cell, options))?;
     if let Some((path, form)) = recording {
         let log = runtime.log();
@@ -266,6 +279,7 @@ pub fn simulate(
     for _ in 0..=max_ticks {
         world.sense();
         let out = runtime.tick(&world.input(reply.as_ref()));
+        observer(&mut runtime, &out);
         if options.keep_inputs {
             outputs.push(out);
         }
