@@ -28,7 +28,7 @@ mod snapshot;
 pub use address::{DEFAULT_ADDRESS, live_address};
 pub use feed::{FeedStats, LiveFeed, MAX_PENDING_EVENTS};
 pub use pace::Pacer;
-pub use snapshot::{LiveValues, Scene, Snapshot, event_level, event_text};
+pub use snapshot::{EventLevel, LiveValues, Scene, Snapshot, event_level, event_text};
 
 use thiserror::Error;
 

@@ -22,7 +22,7 @@ use recell_cell::log::{CellLog, CellRecorder, RecordingForm};
 use recell_cell::replan::PlanReply;
 use recell_cell::ros_outputs::{RosOutputs, tf_static};
 use recell_cell::runtime::{CameraImage, CellInput, OperatorInterface, OperatorReport, RuntimeOptions, Stamped};
-use recell_cell::{Cell, CellMetrics, CellRuntime, Event, RobotPhase};
+use recell_cell::{Cell, CellMetrics, CellOutput, CellRuntime, RobotPhase};
 use recell_core::skeleton::{JOINT_COUNT, SkeletonFrame, TrackingState};
 use recell_nav::Pose2;
 use recell_plan::Schedule;
@@ -145,8 +145,9 @@ fn camera_index(frame_id: &str, kinects: usize) -> usize {
 pub const OUTPUT_RATE_HZ: f64 = 10.0;
 
 /// Runs the cell's `schedule` on ROS 2 until `stop` is raised. Writes the
-/// recording (path and form) to `recording` when given; `on_event` sees
-/// every event as it happens. Publishes the cell's state
+/// recording (path and form) to `recording` when given; `on_tick` sees the
+/// runtime after every tick, with the tick's commands (its new events:
+/// [`CellRuntime::take_new_events`]). Publishes the cell's state
 /// ([`crate::outputs`]) at [`OUTPUT_RATE_HZ`], stamped on the wall clock's
 /// epoch (on the simulator's clock with `use_sim_time`).
 pub fn run_cell(
@@ -154,7 +155,7 @@ pub fn run_cell(
     schedule: &Schedule,
     recording: Option<(&Path, RecordingForm)>,
     stop: &AtomicBool,
-    mut on_event: impl FnMut(&Event),
+    mut on_tick: impl FnMut(&mut CellRuntime, &CellOutput),
 ) -> Result<RosRunReport, DriverError> {
     let config = bridge_config(cell)?;
     let sim_time = cell.file.ros.use_sim_time;
@@ -295,9 +296,7 @@ pub fn run_cell(
                     solving = Some(rx);
                 }
             }
-            for e in runtime.take_new_events() {
-                on_event(e);
-            }
+            on_tick(&mut runtime, &out);
             let inst = &cell.instance;
             let next = out.display.next.map_or(String::new(), |k| {
                 if out.display.may_start { format!("{} ready", inst.tasks[k].id) } else { inst.tasks[k].id.clone() }

@@ -8,7 +8,8 @@ use anyhow::Context;
 use clap::Args;
 use recell_cell::cell::{Cell, CellError};
 use recell_cell::log::{CellLog, CellMetrics, RecordingForm};
-use recell_cell::{Faults, SimOptions, plan, simulate};
+use recell_cell::run::simulate_observed;
+use recell_cell::{CellOutput, CellRuntime, Faults, SimOptions, plan};
 use recell_io::plot::{ChartSpec, Series};
 use serde_json::{Value, json};
 
@@ -74,6 +75,18 @@ pub fn run_cell(
     dir: &Path,
     out: &Output,
 ) -> anyhow::Result<CellRunFiles> {
+    run_cell_observed(cell, options, format, dir, out, &mut |_, _| {})
+}
+
+/// [`run_cell`], with `observer` called after every tick (the live view).
+pub fn run_cell_observed(
+    cell: &Cell,
+    options: &SimOptions,
+    format: RecordFormat,
+    dir: &Path,
+    out: &Output,
+    observer: &mut dyn FnMut(&mut CellRuntime, &CellOutput),
+) -> anyhow::Result<CellRunFiles> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     out.status("cell: planning the disassembly");
     let schedule = plan(cell);
@@ -95,7 +108,7 @@ pub fn run_cell(
         }
         RecordFormat::Foxglove => dir.join("run.mcap"),
     };
-    let run = simulate(cell, &schedule, options, Some((&recording, format.form())))
+    let run = simulate_observed(cell, &schedule, options, Some((&recording, format.form())), observer)
         .with_context(|| format!("simulating the cell (recording {})", recording.display()))?;
     let report = dir.join("report.html");
     recell_io::report::write_html(&report, &run.log.report())

@@ -10,6 +10,7 @@ pub mod falsify;
 pub mod field;
 pub mod gaze;
 pub mod kin;
+pub mod live;
 pub mod locate;
 pub mod markers;
 pub mod plan;

@@ -40,6 +40,9 @@ pub struct RosArgs {
     /// Follow a simulator's `/clock` (overrides the cell's `ros.use_sim_time`).
     #[arg(long)]
     pub use_sim_time: bool,
+    /// The live view (`--live [ADDR]`).
+    #[command(flatten)]
+    pub live: super::live::LiveArgs,
 }
 
 /// Runs `recell ros`.
@@ -65,15 +68,23 @@ pub fn run(args: RosArgs, out: &Output) -> anyhow::Result<()> {
             stop.store(true, Ordering::Relaxed);
         });
     }
+    let mut live = super::live::start(&args.live, &cell, recell_live::SCENE_PERIOD_S)?;
     let schedule = plan(&cell);
-    let report =
-        run_cell(&cell, &schedule, args.record.as_deref().map(|p| (p, args.record_format.form())), &stop, |e| {
+    let recording = args.record.as_deref().map(|p| (p, args.record_format.form()));
+    let report = run_cell(&cell, &schedule, recording, &stop, |runtime, tick| {
+        let events = runtime.take_new_events().to_vec();
+        for e in &events {
             eprintln!("ros: {:9.3} s {} {} {}", e.t_s, e.name(), e.task.as_deref().unwrap_or(""), e.kind);
-        })
-        .map_err(|e| match e {
-            DriverError::Config { .. } | DriverError::Setup(_) => bad_input(e.to_string()),
-            other => anyhow::Error::new(other).context("the ROS 2 control loop"),
-        })?;
+        }
+        if let Some(view) = live.as_mut() {
+            view.observe(runtime, tick, &events);
+        }
+    })
+    .map_err(|e| match e {
+        DriverError::Config { .. } | DriverError::Setup(_) => bad_input(e.to_string()),
+        other => anyhow::Error::new(other).context("the ROS 2 control loop"),
+    })?;
+    let live = live.map(super::live::LiveView::finish).transpose()?;
     let m = &report.metrics;
     let doc = json!({
         "published": report.stats.published,
@@ -93,6 +104,7 @@ pub fn run(args: RosArgs, out: &Output) -> anyhow::Result<()> {
         "cell_time_s": m.sim_time_s,
         "metrics": m,
         "recording": args.record.as_ref().map(|p| p.display().to_string()),
+        "live": live,
     });
     out.emit(&doc, || {
         format!(

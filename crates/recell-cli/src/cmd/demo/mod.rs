@@ -48,7 +48,22 @@ pub struct DemoArgs {
     /// options, faults and behaviours, and the tasks): replays that run.
     #[arg(long)]
     pub case: Option<PathBuf>,
+    /// The live view of the whole-cell run (`--live [ADDR]`).
+    #[command(flatten)]
+    pub live: super::live::LiveArgs,
+    /// With --live, run the simulation at this multiple of real time so
+    /// that a viewer can follow (scenes go out every 0.1 s of wall time).
+    #[arg(long, default_value_t = 1.0, requires = "live")]
+    pub live_rate: f64,
+    /// With --live, hold the run until a viewer subscribes to
+    /// /recell/events (at most 10 minutes), so that it sees the run from
+    /// its start.
+    #[arg(long, requires = "live")]
+    pub live_wait: bool,
 }
+
+/// The longest `--live-wait` waits for a viewer, s.
+const LIVE_WAIT_S: f64 = 600.0;
 
 /// A whole-cell case file: the options of one run and the part of the plan it ran.
 #[derive(Debug, serde::Deserialize)]
@@ -102,11 +117,32 @@ pub fn run(args: DemoArgs, out: &Output) -> anyhow::Result<()> {
             ..recell_cell::SimOptions::default()
         },
     };
-    let files = super::cell::run_cell(&cell, &options, args.record_format, &args.out, out)?;
+    let mut pacer = recell_live::Pacer::new(args.live_rate).map_err(super::live::live_error)?;
+    let mut live = super::live::start(&args.live, &cell, recell_live::SCENE_PERIOD_S * args.live_rate)?;
+    if let Some(view) = &live
+        && args.live_wait
+    {
+        eprintln!("live: waiting for a viewer to subscribe to {} on {}", recell_live::topics::EVENTS, view.url());
+        if !view.wait_for_viewer(LIVE_WAIT_S) {
+            return Err(anyhow::anyhow!("--live-wait: no viewer subscribed within {LIVE_WAIT_S} s"));
+        }
+    }
+    let files =
+        super::cell::run_cell_observed(&cell, &options, args.record_format, &args.out, out, &mut |runtime, tick| {
+            if let Some(view) = live.as_mut() {
+                pacer.wait(runtime.metrics().sim_time_s);
+                let events = runtime.take_new_events().to_vec();
+                view.observe(runtime, tick, &events);
+            }
+        })?;
+    let live_json = live.map(super::live::LiveView::finish).transpose()?;
     let mut doc = match super::cell::run_json(&files) {
         Value::Object(m) => m,
         _ => Map::new(),
     };
+    if let Some(j) = live_json {
+        doc.insert("live".into(), j);
+    }
     doc.insert("out_dir".into(), Value::String(args.out.display().to_string()));
     let mut text = super::cell::run_text(&files);
     let legs: Vec<Leg> = if args.cell_only {
