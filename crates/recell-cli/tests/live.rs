@@ -34,10 +34,11 @@ fn the_live_view_serves_what_the_run_records() {
     recell_testkit::require_python_module("mcap_ros2");
     let dir = std::env::temp_dir().join(format!("recell-live-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    // The bundled cell's first two tasks, with a sensor fault so that the
-    // events include a stop.
+    // The bundled cell's first six tasks (the robot drives, localises and
+    // works D6 from 490 s), with a skeleton dropout during the robot's
+    // task so that the events include a protective stop.
     let case = dir.join("case.json");
-    let options = r#"{"tasks": 2, "options": {"faults": {"skeleton_dropouts": [[20.0, 21.0]]}}}"#;
+    let options = r#"{"tasks": 6, "options": {"faults": {"skeleton_dropouts": [[500.0, 506.0]]}}}"#;
     std::fs::write(&case, options).unwrap();
     let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
     let address = format!("127.0.0.1:{port}");

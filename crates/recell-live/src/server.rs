@@ -136,6 +136,9 @@ pub struct LiveServer {
     handle: WebSocketServerHandle,
     thread: JoinHandle<Result<ServerStats, String>>,
     watch: Arc<Watch>,
+    // The server and the channels hold their context weakly: it lives as
+    // long as the server.
+    context: Arc<Context>,
 }
 
 impl LiveServer {
@@ -165,7 +168,7 @@ impl LiveServer {
             .name("recell-live".into())
             .spawn(move || serve(&channels, &static_bytes, &snapshots))
             .map_err(|e| fail(format!("starting the publishing thread: {e}")))?;
-        Ok(Self { address, handle, thread, watch })
+        Ok(Self { address, handle, thread, watch, context: ctx })
     }
 
     /// The address served (with the port picked for port 0).
@@ -199,6 +202,7 @@ impl LiveServer {
             std::thread::sleep(LINGER);
         }
         self.handle.stop().wait_blocking();
+        drop(self.context);
         match published {
             Ok(Ok(stats)) => Ok((stats, feed_stats)),
             Ok(Err(reason)) => Err(LiveError::Server { address, reason }),
