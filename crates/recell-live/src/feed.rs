@@ -33,6 +33,7 @@ pub struct LiveFeed {
     tx: SyncSender<Snapshot>,
     period_s: f64,
     next_s: f64,
+    aligned: bool,
     pending: Vec<Event>,
     stats: FeedStats,
 }
@@ -43,7 +44,14 @@ impl LiveFeed {
     pub fn channel(period_s: f64, capacity: usize) -> (Self, Receiver<Snapshot>) {
         let (tx, rx) = sync_channel(capacity.max(1));
         let period_s = if period_s.is_finite() { period_s.max(1e-3) } else { 1.0 };
-        let feed = Self { tx, period_s, next_s: f64::NEG_INFINITY, pending: Vec::new(), stats: FeedStats::default() };
+        let feed = Self {
+            tx,
+            period_s,
+            next_s: f64::NEG_INFINITY,
+            aligned: false,
+            pending: Vec::new(),
+            stats: FeedStats::default(),
+        };
         (feed, rx)
     }
 
@@ -59,28 +67,25 @@ impl LiveFeed {
             }
             self.pending.push(e.clone());
         }
+        // Scenes from the first tick; the grid starts again at the first
+        // tick that measured the cell (its first sample), so that the
+        // scenes fall on the recorder's instants.
+        if !self.aligned && !runtime.log().samples.is_empty() {
+            self.aligned = true;
+            self.next_s = f64::NEG_INFINITY;
+        }
         let due = t >= self.next_s;
         if !due && self.pending.is_empty() {
             return;
         }
-        // The first scene once the runtime has measured the cell (a base
-        // pose), then on the period's grid, as the recorder samples.
-        let scene = if due {
-            let state = runtime.state();
-            state.base_pose.map(|_| {
-                self.next_s = if self.next_s.is_finite() {
-                    self.next_s + self.period_s * ((t - self.next_s) / self.period_s).floor().max(0.0) + self.period_s
-                } else {
-                    t + self.period_s
-                };
-                Scene::of(&state, out)
-            })
-        } else {
-            None
-        };
-        if scene.is_none() && self.pending.is_empty() {
-            return;
-        }
+        let scene = due.then(|| {
+            self.next_s = if self.next_s.is_finite() {
+                self.next_s + self.period_s * ((t - self.next_s) / self.period_s).floor().max(0.0) + self.period_s
+            } else {
+                t + self.period_s
+            };
+            Scene::of(&runtime.state(), out)
+        });
         let had_scene = scene.is_some();
         let events = std::mem::take(&mut self.pending);
         let count = events.len() as u64;
@@ -135,7 +140,7 @@ mod tests {
         let schedule = recell_cell::plan(&cell);
         let mut observed = Vec::new();
         let mut n = 0;
-        let options = SimOptions { keep_samples: false, ..SimOptions::default() };
+        let options = SimOptions::default();
         recell_cell::run::simulate_observed(&cell, &schedule, &options, None, &mut |runtime, out| {
             let events = runtime.take_new_events().to_vec();
             if n < ticks {
@@ -155,17 +160,18 @@ mod tests {
         let events = run(&mut feed, 1000, |_| {});
         let got: Vec<Snapshot> = rx.try_iter().collect();
         let scenes: Vec<&Scene> = got.iter().filter_map(|s| s.scene.as_ref()).collect();
-        // 1000 ticks of 10 ms: a scene from the first measured tick, then every 0.5 s.
-        assert!((19..=20).contains(&scenes.len()), "{}", scenes.len());
-        for w in scenes.windows(2) {
+        // 1000 ticks of 10 ms: a scene at the first tick, then every 0.5 s
+        // from the first measured one.
+        assert!((19..=21).contains(&scenes.len()), "{}", scenes.len());
+        for w in scenes.windows(2).skip(1) {
             let gap = w[1].t_s() - w[0].t_s();
             assert!((gap - 0.5).abs() < 0.011, "{gap}");
         }
-        let first = scenes[0];
-        assert!(first.outputs.tf.transforms.iter().any(|t| t.child_frame_id == "base_link"));
-        assert!(first.outputs.markers.markers.iter().any(|m| m.ns == "robot_spheres"));
-        assert_eq!(first.outputs.diagnostics.status.len(), 5);
-        assert_eq!(first.values.t_s, first.t_s());
+        let last = scenes[scenes.len() - 1];
+        assert!(last.outputs.tf.transforms.iter().any(|t| t.child_frame_id == "base_link"));
+        assert!(last.outputs.markers.markers.iter().any(|m| m.ns == "robot_spheres"));
+        assert_eq!(last.outputs.diagnostics.status.len(), 5);
+        assert_eq!(last.values.t_s, last.t_s());
         // Every event of the observed ticks, once and in order.
         let sent: Vec<Event> = got.iter().flat_map(|s| s.events.iter().cloned()).collect();
         assert!(!events.is_empty());
