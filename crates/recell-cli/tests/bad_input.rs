@@ -199,3 +199,12 @@ fn marker_map_with_a_bad_quaternion_is_refused_naming_file_line_and_field() {
         &["bad_map.toml", "markers[0].quat_xyzw (line 7)", "norm is 0.7071", "within 0.001"],
     );
 }
+
+#[test]
+fn a_live_view_off_loopback_or_with_a_bad_address_or_rate_is_refused() {
+    // Refused before anything runs, with or without the `live` feature.
+    refused(&["demo", "--cell-only", "--live", "0.0.0.0:8765"], &["not a loopback address", "--live-allow-remote"]);
+    refused(&["ros", "--live", "192.168.10.5:8765"], &["not a loopback address"]);
+    refused(&["demo", "--cell-only", "--live", "host:80"], &["--live host:80: expected IP:PORT"]);
+    refused(&["demo", "--cell-only", "--live", "--live-rate", "0"], &["--live-rate 0"]);
+}
