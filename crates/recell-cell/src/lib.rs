@@ -21,6 +21,7 @@ pub mod replan;
 pub mod ros_outputs;
 pub mod run;
 pub mod runtime;
+mod separation;
 pub mod sim_world;
 pub mod sweep;
 pub mod types;

@@ -287,6 +287,8 @@ pub fn runtime_options(cell: &Cell, options: &SimOptions) -> RuntimeOptions {
     let mut o = RuntimeOptions::for_cell(cell, OperatorInterface::StartAndDoneReports);
     o.gaze = options.gaze;
     o.keep_samples = options.keep_samples;
+    // Nothing reads a sweep's per-tick view but its metrics.
+    o.metrics_only = !options.keep_samples;
     o.keep_inputs = options.keep_inputs;
     let seed = options.seed.unwrap_or(cell.file.sim.seed);
     o.settings = json!({ "cell": cell.file, "source": cell.source, "options": options, "seed": seed });

@@ -42,6 +42,7 @@ use crate::localise::localise_in_image;
 use crate::log::{CellLog, CellRecorder, RecordingForm, Scene3d, operator_midpoints, top_view};
 use crate::replan::{PlanReply, PlanRequest, Replanner};
 use crate::ros_outputs::{CellState, RosOutputs};
+use crate::separation::SeparationReference;
 use crate::types::{
     CellMetrics, CellSample, DetectionRecord, Event, EventKind, NEAR_MISS_M, ReplanCause, verdict_name,
 };
@@ -198,6 +199,15 @@ pub struct RuntimeOptions {
     pub keep_samples: bool,
     /// Keep every input for an offline replay ([`CellRuntime::inputs`]).
     pub keep_inputs: bool,
+    /// Sweep mode: only the metrics read what a tick measures. The
+    /// separation is then evaluated exactly only when a lower bound from
+    /// the last exact value and how far the robot and the operator moved
+    /// since cannot prove it above the running minimum and the near-miss
+    /// distance; the metrics are bit for bit those of evaluating it every
+    /// tick, and [`CellRuntime::state`] shows the cell as of the last
+    /// exact evaluation. Has no effect while samples are kept or a
+    /// recorder is set.
+    pub metrics_only: bool,
     /// Settings written at the head of the log.
     pub settings: Value,
 }
@@ -211,6 +221,7 @@ impl RuntimeOptions {
             gaze: None,
             keep_samples: true,
             keep_inputs: false,
+            metrics_only: false,
             settings: serde_json::json!({ "cell": cell.file, "source": cell.source }),
         }
     }
@@ -331,6 +342,8 @@ pub struct CellRuntime<'c> {
     in_contact: bool,
     in_near: bool,
     keep_samples: bool,
+    metrics_only: bool,
+    reference: SeparationReference,
     log: CellLog,
     metrics: CellMetrics,
     recorder: Option<CellRecorder>,
@@ -365,7 +378,8 @@ impl<'c> CellRuntime<'c> {
             .ok_or_else(|| SetupError::field("robot.base", format!("unknown base '{}'", f.robot.base)))?;
         let arm: recell_kin::Robot = f.robot.arm.parse().map_err(|e| SetupError::field("robot.arm", e))?;
         let data = ChainData::new(agent.chain());
-        let placed = vec![Sphere::new(Point3::origin(), 0.0); agent.sphere_model().spheres().len()];
+        let n_spheres = agent.sphere_model().spheres().len();
+        let placed = vec![Sphere::new(Point3::origin(), 0.0); n_spheres];
         let planned = crate::run::planned_records(cell, schedule);
         let scene = crate::run::static_scene(cell);
         let log = CellLog { settings: options.settings.clone(), scene, planned, ..CellLog::default() };
@@ -401,6 +415,8 @@ impl<'c> CellRuntime<'c> {
             in_contact: false,
             in_near: false,
             keep_samples: options.keep_samples,
+            metrics_only: options.metrics_only,
+            reference: SeparationReference::new(n_spheres),
             metrics: CellMetrics::start(&f.name, schedule.makespan_s, cell.instance.tasks.len()),
             log,
             recorder: None,
@@ -833,21 +849,51 @@ impl<'c> CellRuntime<'c> {
     /// when the driver has one, else as the robot perceives the cell.
     fn measure(&mut self, input: &CellInput, base_pose: Option<Pose2>, t: f64, verdict: Verdict, repulsion: f64) {
         let pose = input.truth.map(|tr| tr.base_pose).or(base_pose);
-        let operator: OperatorCapsules = *input.truth.map_or(&self.sensed, |tr| tr.operator);
-        let operator = &operator;
+        let sensed;
+        let operator = match input.truth {
+            Some(tr) => tr.operator,
+            None => {
+                sensed = self.sensed;
+                &sensed
+            }
+        };
         let Some(pose) = pose.filter(|_| self.have_q) else { return };
-        let spheres = self.agent.sphere_model();
-        if forward_kinematics(self.agent.chain(), &mut self.data, &self.q_free).is_err() {
+        // Nothing but the metrics reads this tick's view: the separation is
+        // needed only when it may change them (crate::separation).
+        let lazy = self.metrics_only && !self.keep_samples && self.recorder.is_none();
+        let placed_now = if lazy && self.reference.same_joints(&self.q_free) {
+            false
+        } else if self.place_arm(&pose) {
+            true
+        } else {
             return;
-        }
-        let world_from_arm = world_from_base(&pose) * self.cell.base_from_arm();
-        spheres.place(&self.data, &world_from_arm, &mut self.placed);
-        let arm_sep = operator_distance(&self.placed, operator).unwrap_or(f64::INFINITY);
-        let base_sep = base_operator_distance(&pose, self.base_radius_m, operator);
+        };
+        let measured = if lazy {
+            let bound = self.reference.lower_bound(&pose, placed_now.then_some(&self.placed[..]), operator);
+            // Above the running minimum and the near-miss distance (so above
+            // contact too), the separation changes no metric.
+            (bound <= self.metrics.min_separation_m.max(NEAR_MISS_M)).then(|| {
+                if !placed_now && !self.place_arm(&pose) {
+                    return None;
+                }
+                let (arm_sep, base_sep) = self.separations(&pose, operator);
+                self.reference.keep(&self.q_free, &pose, &self.placed, operator, arm_sep, base_sep);
+                Some((arm_sep, base_sep))
+            })
+        } else {
+            Some(Some(self.separations(&pose, operator)))
+        };
+        let (arm_sep, base_sep) = match measured {
+            Some(Some(seps)) => seps,
+            Some(None) => return,
+            None => (f64::INFINITY, f64::INFINITY),
+        };
         let separation = arm_sep.min(base_sep);
-        self.view_pose = Some(pose);
-        self.view_operator = *operator;
-        self.last_separation_m = separation;
+        if measured.is_some() {
+            self.view_pose = Some(pose);
+            self.view_operator = *operator;
+            self.last_separation_m = separation;
+        }
         self.last_repulsion = repulsion;
         let m = &mut self.metrics;
         m.min_separation_m = m.min_separation_m.min(separation);
@@ -882,6 +928,10 @@ impl<'c> CellRuntime<'c> {
                 t + self.record_every_s
             };
         }
+        if !self.keep_samples && self.recorder.is_none() {
+            return;
+        }
+        let world_from_arm = world_from_base(&pose) * self.cell.base_from_arm();
         let tcp = world_from_arm * Point3::from(self.data.base_from_tcp().translation.vector);
         let sample = CellSample {
             t_s: t,
@@ -927,6 +977,23 @@ impl<'c> CellRuntime<'c> {
         if self.keep_samples {
             self.log.samples.push(sample);
         }
+    }
+
+    /// FK at the free joints and the arm spheres placed at `pose`; false
+    /// when the kinematics fail (then nothing is measured this tick).
+    fn place_arm(&mut self, pose: &Pose2) -> bool {
+        if forward_kinematics(self.agent.chain(), &mut self.data, &self.q_free).is_err() {
+            return false;
+        }
+        let world_from_arm = world_from_base(pose) * self.cell.base_from_arm();
+        self.agent.sphere_model().place(&self.data, &world_from_arm, &mut self.placed);
+        true
+    }
+
+    /// The arm's (placed spheres) and the base's separation from `operator`, m.
+    fn separations(&self, pose: &Pose2, operator: &OperatorCapsules) -> (f64, f64) {
+        let arm_sep = operator_distance(&self.placed, operator).unwrap_or(f64::INFINITY);
+        (arm_sep, base_operator_distance(pose, self.base_radius_m, operator))
     }
 
     fn operator_status(&self) -> String {
