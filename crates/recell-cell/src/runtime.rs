@@ -873,6 +873,10 @@ impl<'c> CellRuntime<'c> {
             // Above the running minimum and the near-miss distance (so above
             // contact too), the separation changes no metric.
             (bound <= self.metrics.min_separation_m.max(NEAR_MISS_M)).then(|| {
+                let placed = placed_now.then_some(&self.placed[..]);
+                if let Some(same) = self.reference.unchanged(&pose, placed, operator) {
+                    return Some(same);
+                }
                 if !placed_now && !self.place_arm(&pose) {
                     return None;
                 }

@@ -86,6 +86,33 @@ impl SeparationReference {
         self.set = true;
     }
 
+    /// The reference's arm and base separations, m, when the robot and the
+    /// operator are bit for bit where they were then (a cell standing
+    /// still): the exact evaluation would repeat the same arithmetic on the
+    /// same numbers. `placed` as for [`Self::lower_bound`].
+    pub(crate) fn unchanged(
+        &self,
+        pose: &Pose2,
+        placed: Option<&[Sphere]>,
+        operator: &OperatorCapsules,
+    ) -> Option<(f64, f64)> {
+        let same_pose = same_bits(
+            &[pose.position.x, pose.position.y, pose.heading_rad],
+            &[self.pose.position.x, self.pose.position.y, self.pose.heading_rad],
+        );
+        let same_spheres = placed.is_none_or(|now| {
+            now.len() == self.spheres.len()
+                && now.iter().zip(&self.spheres).all(|(s, r)| same_bits(&sphere_numbers(s), &sphere_numbers(r)))
+        });
+        let same_operator = operator.valid == self.operator.valid
+            && operator
+                .capsules
+                .iter()
+                .zip(&self.operator.capsules)
+                .all(|(c, r)| same_bits(&capsule_numbers(c), &capsule_numbers(r)));
+        (self.set && same_pose && same_spheres && same_operator).then_some((self.arm_m, self.base_m))
+    }
+
     /// Whether the free joints are bit for bit those of the reference (then
     /// the arm spheres moved with the base alone).
     pub(crate) fn same_joints(&self, q_free: &[f64]) -> bool {
@@ -132,6 +159,21 @@ impl SeparationReference {
         let bound = (self.arm_m - arm_moved_m).min(self.base_m - base_moved_m) - operator_moved_m - MARGIN_M;
         if bound.is_nan() { f64::NEG_INFINITY } else { bound }
     }
+}
+
+/// Whether the two slices hold bit for bit the same numbers.
+fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
+/// The numbers of a sphere.
+fn sphere_numbers(s: &Sphere) -> [f64; 4] {
+    [s.center.x, s.center.y, s.center.z, s.radius]
+}
+
+/// The numbers of a capsule.
+fn capsule_numbers(c: &recell_core::shapes::Capsule) -> [f64; 8] {
+    [c.a.x, c.a.y, c.a.z, c.b.x, c.b.y, c.b.z, c.radius_a, c.radius_b]
 }
 
 /// The larger of `a` and `b`, NaN when either is (`f64::max` drops a NaN,
@@ -237,6 +279,14 @@ mod tests {
         assert!(!reference.same_joints(&[0.0]));
         reference.keep(&[0.0], &pose, &spheres, &op, 0.7, 0.5);
         assert!((reference.lower_bound(&pose, None, &op) - 0.5).abs() <= 2.0 * MARGIN_M);
+        assert_eq!(reference.unchanged(&pose, None, &op), Some((0.7, 0.5)));
+        assert_eq!(reference.unchanged(&pose, Some(&spheres), &op), Some((0.7, 0.5)));
+        let mut nudged = op;
+        nudged.capsules[7].radius_b += 1e-15;
+        assert_eq!(reference.unchanged(&pose, None, &nudged), None);
+        assert_eq!(reference.unchanged(&Pose2::new(0.0, -0.0, 0.0), None, &op), None);
+        let moved = [Sphere::new(Point3::new(0.1, 0.0, 0.5 + 1e-12), 0.1)];
+        assert_eq!(reference.unchanged(&pose, Some(&moved), &op), None);
         let mut appeared = op;
         appeared.valid[3] = true;
         assert_eq!(reference.lower_bound(&pose, None, &appeared), f64::NEG_INFINITY);
