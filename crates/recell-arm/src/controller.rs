@@ -22,7 +22,8 @@ use recell_core::shapes::Sphere;
 use recell_core::skeleton::OperatorCapsules;
 use recell_kin::ik::{pose_error, scale_to_velocity_limits};
 use recell_kin::{
-    Chain, ChainData, DampingSchedule, Jacobian, MAX_DOF, dls_solve, forward_kinematics, point_jacobian, tcp_jacobian,
+    Chain, ChainData, DampingSchedule, Jacobian, MAX_DOF, dls_solve, dls_solve_constant, forward_kinematics,
+    point_jacobian, tcp_jacobian,
 };
 use serde::{Deserialize, Serialize};
 
@@ -322,7 +323,14 @@ impl ArmController {
             if !p.repulsion_zero_angular {
                 self.jacobian.fixed_rows_mut::<3>(3).fill(0.0);
             }
-            dls_solve(&self.jacobian, dof, &rep_twist, p.repulsion_damping, &mut self.scratch[..dof]);
+            match p.repulsion_damping {
+                DampingSchedule::Constant { lambda } => {
+                    dls_solve_constant(&self.jacobian, dof, &rep_twist, lambda, &mut self.scratch[..dof]);
+                }
+                schedule => {
+                    dls_solve(&self.jacobian, dof, &rep_twist, schedule, &mut self.scratch[..dof]);
+                }
+            }
             for (q, s) in cmd.qdot[..dof].iter_mut().zip(&self.scratch[..dof]) {
                 *q += s;
             }

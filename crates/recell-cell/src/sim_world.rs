@@ -281,7 +281,7 @@ impl<'c> SimWorld<'c> {
         self.frames.clear();
         for (c, k) in self.kinects.iter_mut().enumerate() {
             let camera_from_world = self.kinect_from_world[c];
-            k.update(t + WARMUP_S, &truth.joints.map(|p| camera_from_world * p), &mut self.rng);
+            k.update_with(t + WARMUP_S, || truth.joints.map(|p| camera_from_world * p), &mut self.rng);
             if dropout {
                 continue;
             }

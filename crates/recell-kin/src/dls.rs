@@ -53,11 +53,7 @@ pub fn dls_solve(
     damping: DampingSchedule,
     out: &mut [f64],
 ) -> DlsInfo {
-    let mut jjt = Matrix6::<f64>::zeros();
-    for c in 0..dof {
-        let col = jacobian.fixed_view::<6, 1>(0, c);
-        jjt += col * col.transpose();
-    }
+    let jjt = j_jt(jacobian, dof);
     let manipulability = jjt.determinant().max(0.0).sqrt();
     let lambda = match damping {
         DampingSchedule::Constant { lambda } => lambda,
@@ -69,6 +65,37 @@ pub fn dls_solve(
             }
         }
     };
+    solve_damped(jacobian, dof, jjt, lambda, twist, out);
+    DlsInfo { lambda, manipulability }
+}
+
+/// [`dls_solve`] with a constant damping factor `lambda`, without the
+/// manipulability (a 6 × 6 determinant) that only the schedule needs: the
+/// same `q̇` bit for bit, for solves whose damping never varies (the
+/// partial Jacobians of the arm's repulsion, several per tick).
+pub fn dls_solve_constant(jacobian: &Jacobian, dof: usize, twist: &Vector6<f64>, lambda: f64, out: &mut [f64]) {
+    solve_damped(jacobian, dof, j_jt(jacobian, dof), lambda, twist, out);
+}
+
+/// `J Jᵀ` over the first `dof` columns.
+fn j_jt(jacobian: &Jacobian, dof: usize) -> Matrix6<f64> {
+    let mut jjt = Matrix6::<f64>::zeros();
+    for c in 0..dof {
+        let col = jacobian.fixed_view::<6, 1>(0, c);
+        jjt += col * col.transpose();
+    }
+    jjt
+}
+
+/// `q̇ = Jᵀ (J Jᵀ + λ² I)⁻¹ twist` into `out[..dof]`.
+fn solve_damped(
+    jacobian: &Jacobian,
+    dof: usize,
+    jjt: Matrix6<f64>,
+    lambda: f64,
+    twist: &Vector6<f64>,
+    out: &mut [f64],
+) {
     let mut a = jjt;
     // A floor keeps the factorisation defined for rank-deficient Jacobians
     // (partial Jacobians of the first links always are).
@@ -83,5 +110,41 @@ pub fn dls_solve(
     for (c, o) in out.iter_mut().enumerate().take(dof) {
         *o = jacobian.fixed_view::<6, 1>(0, c).dot(&x);
     }
-    DlsInfo { lambda, manipulability }
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::Point3;
+
+    use super::*;
+    use crate::{ChainData, Robot, forward_kinematics, fr3, point_jacobian};
+
+    /// The constant-damping solve gives bit for bit the general one's
+    /// `q̇`, on full and rank-deficient partial Jacobians.
+    #[test]
+    fn the_constant_solve_is_the_general_one() {
+        let chain = fr3();
+        let mut data = ChainData::new(&chain);
+        let mut jac = Jacobian::zeros();
+        let mut checked = 0;
+        for k in 0..20 {
+            let q: Vec<f64> =
+                Robot::Fr3.home().iter().enumerate().map(|(i, v)| v + 0.1 * (k * 7 + i) as f64 % 0.9).collect();
+            forward_kinematics(&chain, &mut data, &q).unwrap();
+            for link in 1..=chain.joint_count() {
+                let point = Point3::new(0.3, -0.1 * k as f64, 0.5);
+                point_jacobian(&chain, &data, link, &point, &mut jac).unwrap();
+                let twist = Vector6::new(0.1, -0.2, 0.05 * k as f64, 0.0, 0.01, 0.0);
+                for lambda in [0.0, 0.05, 0.3] {
+                    let (mut a, mut b) = ([0.0; crate::MAX_DOF], [0.0; crate::MAX_DOF]);
+                    let info = dls_solve(&jac, chain.dof(), &twist, DampingSchedule::Constant { lambda }, &mut a);
+                    dls_solve_constant(&jac, chain.dof(), &twist, lambda, &mut b);
+                    assert_eq!(info.lambda, lambda);
+                    assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "link {link}, lambda {lambda}");
+                    checked += usize::from(a.iter().any(|v| *v != 0.0));
+                }
+            }
+        }
+        assert!(checked > 300);
+    }
 }

@@ -22,7 +22,7 @@ pub mod urdf;
 
 pub use catalog::{Robot, fr3, ur5, ur5e};
 pub use chain::{Chain, DhConvention, Joint, JointGeometry, JointKind, JointLimits, MAX_DOF};
-pub use dls::{DampingSchedule, dls_solve};
+pub use dls::{DampingSchedule, dls_solve, dls_solve_constant};
 pub use error::KinError;
 pub use fk::{ChainData, Jacobian, forward_kinematics, point_jacobian, tcp_jacobian};
 pub use ik::{IkSolution, ResolvedRateIk};

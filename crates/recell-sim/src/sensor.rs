@@ -239,15 +239,27 @@ impl<T: Noisy> Sensor<T> {
     /// do; that check is inlined into the caller, the work is not.
     #[inline]
     pub fn update<R: Rng + ?Sized>(&mut self, now_s: f64, truth: &T, rng: &mut R) {
+        self.update_with(now_s, || *truth, rng);
+    }
+
+    /// [`Sensor::update`] with the true value worked out only when a sample
+    /// is due (a skeleton transformed into a camera's frame, say): the
+    /// same readings and the same draws from `rng`.
+    #[inline]
+    pub fn update_with<R: Rng + ?Sized>(&mut self, now_s: f64, truth: impl FnOnce() -> T, rng: &mut R) {
         // Small tolerance so that a sample due at exactly `now` is taken.
         let now = now_s + 1e-9;
-        if self.next_due_s <= now || self.next_delivery_s <= now {
-            self.sample_and_deliver(now_s, truth, rng);
+        if self.next_due_s <= now {
+            self.sample(now_s, &truth(), rng);
+        }
+        if self.next_delivery_s <= now {
+            self.deliver(now_s);
         }
     }
 
-    /// The work of [`Sensor::update`] when a sample is due or one arrives.
-    fn sample_and_deliver<R: Rng + ?Sized>(&mut self, now_s: f64, truth: &T, rng: &mut R) {
+    /// Takes every sample due by `now_s` (the work of [`Sensor::update`]
+    /// when one is due).
+    fn sample<R: Rng + ?Sized>(&mut self, now_s: f64, truth: &T, rng: &mut R) {
         while self.next_due_s <= now_s + 1e-9 {
             let sampled_at_s = self.next_due_s;
             self.next_sample += 1;
@@ -264,6 +276,11 @@ impl<T: Noisy> Sensor<T> {
             }
             self.in_flight.push_back(Reading { value, sampled_at_s });
         }
+        self.next_delivery_s = self.in_flight.front().map_or(f64::INFINITY, |r| r.sampled_at_s + self.spec.latency_s);
+    }
+
+    /// Delivers every sample whose latency has passed by `now_s`.
+    fn deliver(&mut self, now_s: f64) {
         while let Some(front) = self.in_flight.front() {
             if front.sampled_at_s + self.spec.latency_s <= now_s + 1e-9 {
                 self.latest = self.in_flight.pop_front();
@@ -292,6 +309,35 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
+
+    /// The lazy truth changes nothing: the same readings, the same draws,
+    /// and the truth is worked out only on the ticks that sample.
+    #[test]
+    fn update_with_reads_and_draws_as_update() {
+        let spec = SensorSpec { latency_s: 0.035, dropout: 0.2, noise_std: 0.1, ..SensorSpec::ideal(30.0) };
+        let (mut a, mut b) = (Sensor::<f64>::new(spec).unwrap(), Sensor::<f64>::new(spec).unwrap());
+        let (mut ra, mut rb) = (ChaCha8Rng::seed_from_u64(3), ChaCha8Rng::seed_from_u64(3));
+        let mut asked = 0;
+        for k in 0..1000 {
+            let t = k as f64 * 0.01;
+            a.update(t, &t.sin(), &mut ra);
+            b.update_with(
+                t,
+                || {
+                    asked += 1;
+                    t.sin()
+                },
+                &mut rb,
+            );
+            assert_eq!(a.latest(t), b.latest(t), "t = {t}");
+        }
+        assert!(a.latest(9.99).is_some());
+        assert_eq!(ra.random::<u64>(), rb.random::<u64>());
+        assert_eq!(a.lost_samples(), b.lost_samples());
+        assert!(a.lost_samples() > 20);
+        // 30 Hz sampled from a 100 Hz loop.
+        assert!((295..=305).contains(&asked), "{asked}");
+    }
 
     #[test]
     fn latency_delays_and_rate_holds() {
