@@ -22,6 +22,7 @@ pub mod ros_outputs;
 pub mod ros_profiles;
 pub mod run;
 pub mod runtime;
+mod separation;
 pub mod sim_world;
 pub mod sweep;
 pub mod types;
