@@ -126,7 +126,10 @@ fn run(
     let runner = std::thread::spawn(move || {
         let schedule = recell_cell::plan(&cell);
         let mut events: Vec<Event> = Vec::new();
-        let report = run_cell(&cell, &schedule, None, &stop_run, |runtime, _| events.extend_from_slice(runtime.take_new_events())).expect("run");
+        let report = run_cell(&cell, &schedule, None, &stop_run, |runtime, _| {
+            events.extend_from_slice(runtime.take_new_events())
+        })
+        .expect("run");
         (report, events)
     });
     let peer = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/py/profile_peer.py");
