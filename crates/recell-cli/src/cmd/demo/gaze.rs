@@ -31,7 +31,7 @@ pub fn run(dir: &Path, out: &Output) -> anyhow::Result<Leg> {
         "Gaze following (UR5 + RG2, 125 Hz; lags by cross-correlation with the true gaze, means over 8 sessions):\n",
     );
     summary += &format!(
-        "  {:<48} {:<22} {:>8} {:>9} {:>9} {:>11} {:>9}\n",
+        "  {:<48} {:<24} {:>8} {:>9} {:>9} {:>11} {:>9}\n",
         "case", "filter", "lag [s]", "× mean:5", "TCP [s]", "jitter [mm]", "reached"
     );
     let mut cases_json = Vec::new();
@@ -41,7 +41,7 @@ pub fn run(dir: &Path, out: &Output) -> anyhow::Result<Leg> {
         let mean5_lag = rows.iter().find(|r| r.filter == "mean:5").map_or(f64::NAN, |r| r.lag_s);
         for r in &rows {
             summary += &format!(
-                "  {:<48} {:<22} {:>8.3} {:>9.2} {:>9.3} {:>11.1} {:>5}/{}\n",
+                "  {:<48} {:<24} {:>8.3} {:>9.2} {:>9.3} {:>11.1} {:>5}/{}\n",
                 case.name,
                 r.filter,
                 r.lag_s,
