@@ -2,26 +2,13 @@
 //! the `k-peer` feature: `cargo test --release -p recell-kin --features k-peer
 //! --test k_peer` (`.ci/run` runs it).
 
-use std::path::PathBuf;
+mod common;
 
+use common::{data_file, random_q};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use recell_kin::{Chain, ChainData, Robot, forward_kinematics};
-
-fn data_file(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data").join(name)
-}
-
-fn random_q(chain: &Chain, rng: &mut ChaCha8Rng) -> Vec<f64> {
-    chain
-        .free_limits()
-        .map(|l| {
-            let (lo, hi) = (l.lower.max(-3.0), l.upper.min(3.0));
-            rng.random_range(lo..hi)
-        })
-        .collect()
-}
+use recell_kin::{ChainData, Robot, forward_kinematics};
 
 /// FK of the `k` crate (an independent implementation, reading the same
 /// URDF files) agrees with ours to 1e-9.

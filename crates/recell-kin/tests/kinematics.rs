@@ -2,28 +2,15 @@
 //! IK convergence and failure (FK against the independent `k` crate is in
 //! `k_peer.rs`).
 
-use std::path::PathBuf;
+mod common;
 
+use common::{data_file, random_q};
 use nalgebra::{Isometry3, Point3, Vector3, Vector6};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use recell_core::frames::rotation_error;
 use recell_kin::urdf::chain_from_urdf_file;
 use recell_kin::{Chain, ChainData, Jacobian, ResolvedRateIk, Robot, forward_kinematics, point_jacobian, tcp_jacobian};
-
-fn data_file(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data").join(name)
-}
-
-fn random_q(chain: &Chain, rng: &mut ChaCha8Rng) -> Vec<f64> {
-    chain
-        .free_limits()
-        .map(|l| {
-            let (lo, hi) = (l.lower.max(-3.0), l.upper.min(3.0));
-            rng.random_range(lo..hi)
-        })
-        .collect()
-}
 
 fn tcp(chain: &Chain, q: &[f64]) -> Isometry3<f64> {
     let mut data = ChainData::new(chain);

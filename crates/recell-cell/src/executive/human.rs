@@ -59,6 +59,13 @@ pub fn report_id(report: &str) -> &str {
     report.split(':').next().unwrap_or_default().trim()
 }
 
+/// The id a report names and the task of that id, or why there is none.
+fn reported_task<'r>(instance: &Instance, report: &'r str) -> Result<(&'r str, usize), ReportError> {
+    let id = report_id(report);
+    let task = instance.task_index(id).ok_or_else(|| ReportError::UnknownTask(id.into()))?;
+    Ok((id, task))
+}
+
 /// The operator's side with an operator interface (a tablet or a button
 /// box). The operator's next task in planned order is shown; it is done when
 /// the operator reports its id. With a *start* button
@@ -109,8 +116,7 @@ impl HumanByReports {
         report: &str,
         now_s: f64,
     ) -> Result<usize, ReportError> {
-        let id = report_id(report);
-        let task = instance.task_index(id).ok_or_else(|| ReportError::UnknownTask(id.into()))?;
+        let (id, task) = reported_task(instance, report)?;
         match self.running {
             Some(r) if r == task => {
                 dispatch.finish(task, now_s);
@@ -131,8 +137,7 @@ impl HumanByReports {
         report: &str,
         now_s: f64,
     ) -> Result<usize, ReportError> {
-        let id = report_id(report);
-        let task = instance.task_index(id).ok_or_else(|| ReportError::UnknownTask(id.into()))?;
+        let (id, task) = reported_task(instance, report)?;
         let refuse = |why: String| Err(ReportError::NotStartable { reported: id.into(), why });
         if let Some(r) = self.running {
             return refuse(format!("the operator is doing {}", instance.tasks[r].id));
