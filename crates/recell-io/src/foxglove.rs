@@ -33,35 +33,10 @@ impl Timestamp {
     }
 }
 
-/// A 3-vector (metres, or a size).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
-pub struct Vector3 {
-    /// x.
-    pub x: f64,
-    /// y.
-    pub y: f64,
-    /// z.
-    pub z: f64,
-}
-
-/// A unit quaternion.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Quaternion {
-    /// x.
-    pub x: f64,
-    /// y.
-    pub y: f64,
-    /// z.
-    pub z: f64,
-    /// w (scalar part).
-    pub w: f64,
-}
-
-impl Default for Quaternion {
-    fn default() -> Self {
-        Self { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }
-    }
-}
+/// Foxglove's `Vector3` (metres, or a size) and `Quaternion` have the
+/// fields of `geometry_msgs`' ones, so the recordings' JSON and CDR messages
+/// share these types.
+pub use recell_msgs::{Quaternion, Vector3};
 
 /// A position and orientation.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
