@@ -326,6 +326,11 @@ pub struct CellRuntime<'c> {
     placed: Vec<Sphere>,
     q_free: Vec<f64>,
     have_q: bool,
+    // The robot as last measured (free joints, base pose, time), to tell a
+    // contact the robot moved into from one the operator walked into.
+    previous_q_free: Vec<f64>,
+    previous_robot: Option<(Pose2, f64)>,
+    approach_tolerance_m_s: f64,
     locked_joint: usize,
     arm_joints: usize,
     base_radius_m: f64,
@@ -402,6 +407,9 @@ impl<'c> CellRuntime<'c> {
             data,
             placed,
             have_q: false,
+            previous_q_free: q_home.clone(),
+            previous_robot: None,
+            approach_tolerance_m_s: f.safety.supervisor.approach_tolerance_m_s,
             q_free: q_home,
             locked_joint: f.robot.lock_joint,
             arm_joints: arm.home().len(),
@@ -928,6 +936,14 @@ impl<'c> CellRuntime<'c> {
             m.contacts += 1;
         }
         self.in_contact = contact;
+        let robot_towards_m_s =
+            if new_contact { self.robot_closing_speed(&pose, operator, separation, t) } else { 0.0 };
+        let m = &mut self.metrics;
+        if robot_towards_m_s > self.approach_tolerance_m_s {
+            m.contacts_robot_approaching += 1;
+        }
+        self.previous_q_free.copy_from_slice(&self.q_free);
+        self.previous_robot = Some((pose, t));
         let near = separation < NEAR_MISS_M && !contact;
         if near && !self.in_near {
             m.near_misses += 1;
@@ -936,7 +952,7 @@ impl<'c> CellRuntime<'c> {
         let clearance = table_clearance(self.cell, &pose, self.base_radius_m);
         m.min_table_clearance_m = m.min_table_clearance_m.min(clearance);
         if new_contact {
-            self.event(t, EventKind::Contact { separation_m: separation }, None);
+            self.event(t, EventKind::Contact { separation_m: separation, robot_towards_m_s }, None);
         }
         let verdict_changed = verdict != self.last_verdict;
         self.last_verdict = verdict;
@@ -1013,6 +1029,25 @@ impl<'c> CellRuntime<'c> {
         let world_from_arm = world_from_base(pose) * self.cell.base_from_arm();
         self.agent.sphere_model().place(&self.data, &world_from_arm, &mut self.placed);
         true
+    }
+
+    /// How fast the robot's own motion since the last measured tick closed
+    /// its `separation` from `operator` (this tick's), m/s: the separation
+    /// of the robot as it was from the operator as it is, minus this one,
+    /// over the time between. Zero at the first tick. Leaves the arm's
+    /// spheres placed as they are now.
+    fn robot_closing_speed(&mut self, pose: &Pose2, operator: &OperatorCapsules, separation: f64, t: f64) -> f64 {
+        let Some((previous_pose, previous_t)) = self.previous_robot.filter(|(_, t0)| t > *t0) else { return 0.0 };
+        std::mem::swap(&mut self.q_free, &mut self.previous_q_free);
+        let before = if self.place_arm(&previous_pose) {
+            let (arm, base) = self.separations(&previous_pose, operator);
+            Some(arm.min(base))
+        } else {
+            None
+        };
+        std::mem::swap(&mut self.q_free, &mut self.previous_q_free);
+        self.place_arm(pose);
+        before.map_or(0.0, |b| (b - separation) / (t - previous_t))
     }
 
     /// The arm's (placed spheres) and the base's separation from `operator`, m.

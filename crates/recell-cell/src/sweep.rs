@@ -99,6 +99,11 @@ pub struct SweepSample {
     pub gaze: bool,
     /// Contacts.
     pub contacts: usize,
+    /// Of those, contacts the robot moved into (faster than the approach
+    /// tolerance; the others the operator walked into a robot standing or
+    /// retreating).
+    #[serde(default)]
+    pub contacts_robot_approaching: usize,
     /// Protective stops.
     pub protective_stops: usize,
     /// Time stopped, s.
@@ -199,6 +204,9 @@ pub struct SweepArm {
     pub incomplete: usize,
     /// Runs with a contact, with Clopper–Pearson bounds at 95 %.
     pub contact: RateBounds,
+    /// Runs with a contact the robot moved into (the failure speed and
+    /// separation monitoring must prevent), with Clopper–Pearson bounds at 95 %.
+    pub robot_approaching_contact: RateBounds,
     /// Cell time in all (the runs' cycle times), h.
     pub cell_time_h: f64,
     /// Protective stops per hour of cell time.
@@ -246,6 +254,11 @@ fn arm(samples: &[&SweepSample], gaze: bool) -> SweepArm {
         executed_makespan_s: f(&|s| s.executed_makespan_s),
         incomplete: samples.iter().filter(|s| !s.completed).count(),
         contact: clopper_pearson(with_contact, runs, 0.95),
+        robot_approaching_contact: clopper_pearson(
+            samples.iter().filter(|s| s.contacts_robot_approaching > 0).count(),
+            runs,
+            0.95,
+        ),
         cell_time_h: hours,
         stops_per_hour: if hours > 0.0 { stops as f64 / hours } else { 0.0 },
         stops_by_cause: by_cause,
@@ -411,6 +424,7 @@ pub fn run_draw(
         skeleton_extra_latency_s: draw.skeleton_extra_latency_s,
         gaze: gaze.is_some(),
         contacts: m.contacts,
+        contacts_robot_approaching: m.contacts_robot_approaching,
         protective_stops: m.protective_stops,
         stop_time_s: m.stop_time_s,
         min_separation_m: m.min_separation_m,

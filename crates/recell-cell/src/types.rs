@@ -151,6 +151,11 @@ pub enum EventKind {
         /// Separation, m.
         #[serde(with = "maybe")]
         separation_m: f64,
+        /// How fast the robot's own motion closed the separation as the
+        /// contact began, m/s (≤ the approach tolerance: the robot stood
+        /// or retreated while the operator moved in).
+        #[serde(default)]
+        robot_towards_m_s: f64,
     },
     /// An operator report that does not fit the plan's state.
     OperatorReportRefused {
@@ -250,7 +255,9 @@ impl std::fmt::Display for EventKind {
             | EventKind::ArmError { reason }
             | EventKind::OperatorReportRefused { reason } => write!(f, "{reason}"),
             EventKind::RobotDone => write!(f, "no robot tasks left"),
-            EventKind::Contact { separation_m } => write!(f, "separation {separation_m:.3} m"),
+            EventKind::Contact { separation_m, robot_towards_m_s } => {
+                write!(f, "separation {separation_m:.3} m, robot closing at {robot_towards_m_s:.3} m/s")
+            }
             EventKind::InputsStale { inputs } => write!(f, "holding: {inputs} missing or too old"),
             EventKind::InputsFresh => write!(f, "inputs fresh again"),
             EventKind::DriverStop { reason } => write!(f, "the robot's driver holds it: {reason}"),
@@ -450,6 +457,12 @@ pub struct CellMetrics {
     pub tasks_total: usize,
     /// Robot–operator contacts (entries into zero separation).
     pub contacts: usize,
+    /// Of those, contacts in which the robot's own motion closed the
+    /// separation faster than the supervisor's approach tolerance as the
+    /// contact began; in the others the robot stood or retreated while the
+    /// operator moved in (what speed and separation monitoring allows).
+    #[serde(default)]
+    pub contacts_robot_approaching: usize,
     /// Protective stops of the supervisors (arm and base).
     pub protective_stops: usize,
     /// Time stopped by the supervisors, s.
@@ -502,6 +515,7 @@ impl CellMetrics {
             tasks_done: 0,
             tasks_total,
             contacts: 0,
+            contacts_robot_approaching: 0,
             protective_stops: 0,
             stop_time_s: 0.0,
             min_separation_m: f64::INFINITY,

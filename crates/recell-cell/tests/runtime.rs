@@ -166,3 +166,75 @@ fn two_runs_of_the_same_cell_and_seed_are_identical() {
     assert_eq!(a.log, b.log);
     assert_eq!(a.metrics, b.metrics);
 }
+
+/// A contact the robot drives into counts as the robot approaching (with
+/// its closing speed in the event); one the operator walks into, with the
+/// robot standing, does not.
+#[test]
+fn a_contact_the_robot_moves_into_is_told_from_one_the_operator_walks_into() {
+    use recell_cell::runtime::Truth;
+    use recell_cell::types::EventKind;
+    use recell_core::Point3;
+    use recell_core::shapes::Capsule;
+    use recell_core::skeleton::OperatorCapsules;
+
+    let cell = Cell::bundled().unwrap().with_first_tasks(6).unwrap();
+    let schedule = plan(&cell);
+    let mut q = cell.arm_home().unwrap();
+    if cell.file.robot.lock_joint > 0 {
+        q.insert(cell.file.robot.lock_joint - 1, cell.file.robot.lock_value_rad);
+    }
+    let start = cell.robot_start();
+    // A standing person, as one capsule, 3 m from the base's centre.
+    let person_at = |x: f64| {
+        let mut o = OperatorCapsules::none(0.0);
+        o.capsules[0] = Capsule::new(Point3::new(x, start.position.y, 0.2), Point3::new(x, start.position.y, 1.6), 0.2);
+        o.valid[0] = true;
+        o
+    };
+    let step_m = 0.02; // per 10 ms tick: 2 m/s
+    let run = |robot_moves: bool| {
+        let options = RuntimeOptions::for_cell(&cell, OperatorInterface::ByPlan);
+        let mut runtime = CellRuntime::new(&cell, &schedule, options).unwrap();
+        for k in 0..200 {
+            let t = 0.01 * k as f64;
+            let travelled = step_m * k as f64;
+            let mut pose = start;
+            let operator = if robot_moves {
+                pose.position.x += travelled;
+                person_at(start.position.x + 3.0)
+            } else {
+                person_at(start.position.x + 3.0 - travelled)
+            };
+            runtime.tick(&CellInput {
+                t_s: t,
+                base_pose: Some(Stamped { t_s: t, value: pose }),
+                joint_positions: Some(Stamped { t_s: t, value: q.as_slice() }),
+                skeletons: &[],
+                image: None,
+                reports: &[],
+                gazed_zone: None,
+                plan: None,
+                truth: Some(Truth { base_pose: pose, operator: &operator }),
+                driver_stop: None,
+            });
+        }
+        let closing: Vec<f64> = runtime
+            .take_new_events()
+            .iter()
+            .filter_map(|e| match e.kind {
+                EventKind::Contact { robot_towards_m_s, .. } => Some(robot_towards_m_s),
+                _ => None,
+            })
+            .collect();
+        (runtime.finish().unwrap().metrics, closing)
+    };
+    let (driven, closing) = run(true);
+    assert_eq!(driven.contacts, 1, "{driven:?}");
+    assert_eq!(driven.contacts_robot_approaching, 1, "{driven:?}");
+    assert!(closing.len() == 1 && (closing[0] - 2.0).abs() < 0.5, "closing speed {closing:?} m/s for a base at 2 m/s");
+    let (walked_into, closing) = run(false);
+    assert_eq!(walked_into.contacts, 1, "{walked_into:?}");
+    assert_eq!(walked_into.contacts_robot_approaching, 0, "{walked_into:?}");
+    assert!(closing.len() == 1 && closing[0].abs() < 1e-9, "closing speed {closing:?} m/s for a standing robot");
+}

@@ -68,4 +68,7 @@ fn lazy_separation_gives_the_metrics_of_every_tick_with_contacts_and_near_misses
     let run = assert_same(&cell, &schedule, &options);
     let m = &run.metrics;
     assert!(m.contacts > 0 && m.near_misses > 0, "{m:?}");
+    // Every contact is the operator walking or reaching into a robot that
+    // stands or retreats: the supervisors stopped it first.
+    assert_eq!(m.contacts_robot_approaching, 0, "{:?}", run.log.events);
 }

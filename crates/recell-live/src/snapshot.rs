@@ -172,7 +172,10 @@ mod tests {
         );
         assert!(event_text(&stop).starts_with("protective_stop R3: "), "{}", event_text(&stop));
         assert_eq!(event_level(&stop), EventLevel::Warning);
-        assert_eq!(event_level(&event(EventKind::Contact { separation_m: 0.0 }, None)), EventLevel::Error);
+        assert_eq!(
+            event_level(&event(EventKind::Contact { separation_m: 0.0, robot_towards_m_s: 0.0 }, None)),
+            EventLevel::Error
+        );
     }
 
     #[test]

@@ -156,7 +156,7 @@ fn write_files(report: &CellSweepReport, dir: &Path) -> anyhow::Result<Vec<Strin
     let csv = dir.join("cell_sweep.csv");
     let keys: Vec<&String> = report.ranges.campaign.keys().collect();
     let mut text = String::from(
-        "seed,operator_work_scale,operator_speed_scale,skeleton_noise_m,skeleton_extra_latency_s,gaze,contacts,protective_stops,stop_time_s,min_separation_m,executed_makespan_s,completed,gaze_reorders,stop_causes",
+        "seed,operator_work_scale,operator_speed_scale,skeleton_noise_m,skeleton_extra_latency_s,gaze,contacts,contacts_robot_approaching,protective_stops,stop_time_s,min_separation_m,executed_makespan_s,completed,gaze_reorders,stop_causes",
     );
     for k in &keys {
         let _ = write!(text, ",{k}");
@@ -166,7 +166,7 @@ fn write_files(report: &CellSweepReport, dir: &Path) -> anyhow::Result<Vec<Strin
         let causes: Vec<String> = s.stops.iter().map(|st| format!("{}:{}", st.part, st.cause)).collect();
         let _ = write!(
             text,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},\"{}\"",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},\"{}\"",
             s.seed,
             s.operator_work_scale,
             s.operator_speed_scale,
@@ -174,6 +174,7 @@ fn write_files(report: &CellSweepReport, dir: &Path) -> anyhow::Result<Vec<Strin
             s.skeleton_extra_latency_s,
             s.gaze,
             s.contacts,
+            s.contacts_robot_approaching,
             s.protective_stops,
             s.stop_time_s,
             s.min_separation_m,
@@ -210,7 +211,8 @@ fn text(r: &CellSweepReport, shard: Shard) -> String {
     let arm = |a: &SweepArm| {
         let causes: Vec<String> = a.stops_by_cause.iter().map(|(k, n)| format!("{k} {n}")).collect();
         format!(
-            "  gaze cue {}: {} runs, contact in {} (rate {:.4}, 95 % CI {:.4}–{:.4} Clopper–Pearson, one-sided 95 % bound {:.2e}), \
+            "  gaze cue {}: {} runs, contact in {} (rate {:.4}, 95 % CI {:.4}–{:.4} Clopper–Pearson, one-sided 95 % bound {:.2e}); \
+             the robot moving into the operator in {} (one-sided 95 % bound {:.2e}), \
              protective stops median {:.0} (p95 {:.0}), {:.1} per hour of cell time ({}), \
              stopped median {:.1} s, min separation min {:.3} m, p05 {:.3} m, cycle time median {:.0} s (p95 {:.0} s){}\n",
             if a.gaze { "on " } else { "off" },
@@ -220,6 +222,8 @@ fn text(r: &CellSweepReport, shard: Shard) -> String {
             a.contact.interval[0],
             a.contact.interval[1],
             a.contact.upper_bound,
+            a.robot_approaching_contact.events,
+            a.robot_approaching_contact.upper_bound,
             a.protective_stops.p50,
             a.protective_stops.p95,
             a.stops_per_hour,
