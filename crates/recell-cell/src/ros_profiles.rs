@@ -34,6 +34,11 @@ pub enum SkeletonDriver {
     /// (`visualization_msgs/MarkerArray`, one sphere per joint of each body,
     /// id = body id × 100 + joint index, in `depth_camera_link`).
     AzureKinect,
+    /// ROS4HRI (REP 155) body trackers (`hri_fullbody`, `hri_body_detect`):
+    /// the ids on `/humans/bodies/tracked` (`hri_msgs/IdsList`) and each
+    /// body's frames on `/tf` and `/tf_static` (`body_<id>` in the camera's
+    /// frame, the links of `human_description`'s URDF below it).
+    Ros4hri,
 }
 
 /// How the marker camera's images travel (`[ros] camera_transport`), as

@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::RosMessage;
+use crate::{Header, RosMessage};
 
 /// `ur_dashboard_msgs/msg/RobotMode` (`ur_dashboard_msgs/msg/RobotMode.msg`,
 /// UniversalRobots/Universal_Robots_ROS2_Driver): the arm's robot mode, as
@@ -84,6 +84,24 @@ impl RosMessage for SafetyMode {
     const NAME: &'static str = "SafetyMode";
 }
 
+/// `hri_msgs/msg/IdsList` (`msg/IdsList.msg`, ros4hri/hri_msgs): the ids
+/// of the faces, bodies, voices or persons tracked now, as REP 155's
+/// trackers publish them on `/humans/<kind>/tracked`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct IdsList {
+    /// Header (the time of the detection).
+    pub header: Header,
+    /// The ids.
+    pub ids: Vec<String>,
+}
+
+impl RosMessage for IdsList {
+    const PACKAGE: &'static str = "hri_msgs";
+    const NAME: &'static str = "IdsList";
+}
+
+#[cfg(feature = "dds")]
+impl ros2_client::Message for IdsList {}
 #[cfg(feature = "dds")]
 impl ros2_client::Message for RobotMode {}
 #[cfg(feature = "dds")]
@@ -102,5 +120,17 @@ mod tests {
         assert_eq!(bytes, [3]);
         assert_eq!(SafetyMode { mode: 3 }.name(), "PROTECTIVE_STOP");
         assert_eq!(RobotMode::type_name(), "ur_dashboard_msgs/msg/RobotMode");
+    }
+
+    #[test]
+    fn an_ids_list_has_the_hri_msgs_wire_layout() {
+        let list = IdsList { header: Header::default(), ids: vec!["ab".into()] };
+        let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&list).unwrap();
+        // stamp (8), an empty frame_id (length 1 and its NUL, padded to 4),
+        // then one string: count 1, length 3, "ab" and its NUL.
+        let expected: [u8; 24] = [0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 3, 0, 0, 0];
+        assert_eq!(&bytes[..24], &expected);
+        assert_eq!(&bytes[24..], b"ab\0");
+        assert_eq!(IdsList::type_name(), "hri_msgs/msg/IdsList");
     }
 }

@@ -15,7 +15,7 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 pub mod definitions;
 pub mod drivers;
 pub use definitions::MsgDefinition;
-pub use drivers::{RobotMode, SafetyMode};
+pub use drivers::{IdsList, RobotMode, SafetyMode};
 
 /// `builtin_interfaces/Time`.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]

@@ -15,10 +15,11 @@ use thiserror::Error;
 
 use crate::body_tracking::TrackedBodies;
 use crate::msg::{
-    CameraInfo, Clock, CompressedImage, Float64MultiArray, Header, Image, JointState, MarkerArray, PoseArray,
+    CameraInfo, Clock, CompressedImage, Float64MultiArray, Header, IdsList, Image, JointState, MarkerArray, PoseArray,
     PoseWithCovarianceStamped, RobotMode, SafetyMode, StringMessage, TFMessage, Time, Twist, TwistStamped,
 };
 use crate::pose_source::TfChain;
+use crate::ros4hri::HriBodies;
 
 /// The bridge could not be set up or could not send.
 #[derive(Debug, Error)]
@@ -59,6 +60,10 @@ pub struct Topics {
     /// The Azure Kinect driver's body markers in,
     /// `visualization_msgs/MarkerArray` (empty: none).
     pub body_tracking: String,
+    /// A ROS4HRI body tracker's ids in, `hri_msgs/IdsList` (empty: none).
+    /// The bodies' frames come on `tf` and `tf_static`
+    /// ([`crate::ros4hri::HriBodies`]).
+    pub hri_tracked: String,
     /// Arm joint states in, `sensor_msgs/JointState`.
     pub joint_states: String,
     /// Operator skeleton in, `geometry_msgs/PoseArray` (empty: none).
@@ -108,6 +113,7 @@ impl Default for Topics {
             tf: String::new(),
             tf_static: String::new(),
             body_tracking: String::new(),
+            hri_tracked: String::new(),
             joint_states: "/joint_states".into(),
             skeleton: "/skeleton".into(),
             cmd_vel: "/cmd_vel".into(),
@@ -269,6 +275,9 @@ pub struct Inputs {
     pub tf_chain: Option<TfChain>,
     /// Body-tracking messages since the consumer last emptied the queue.
     pub bodies: Vec<Stamped<TrackedBodies>>,
+    /// A ROS4HRI tracker's bodies (only with a `hri_tracked` topic): the
+    /// tracked ids and each body's links from `/tf` and `/tf_static`.
+    pub hri: Option<HriBodies>,
     /// Why the arm's driver holds the robot now ([`RosBridge::driver_fault`]),
     /// set before each call of the controller.
     pub driver_stop: Option<String>,
@@ -350,6 +359,7 @@ pub struct RosBridge {
     tf_sub: Option<Subscription<TFMessage>>,
     tf_static_sub: Option<Subscription<TFMessage>>,
     body_sub: Option<Subscription<MarkerArray>>,
+    hri_sub: Option<Subscription<IdsList>>,
     camera_sub: Option<Subscription<Image>>,
     compressed_sub: Option<Subscription<CompressedImage>>,
     camera_info_sub: Option<Subscription<CameraInfo>>,
@@ -426,7 +436,13 @@ impl RosBridge {
             .map(|topic| node.create_subscription(&topic, None))
             .transpose()
             .map_err(setup)?;
-        let tf_chain = if t.tf.is_empty() {
+        // ROS4HRI trackers publish their ids reliable, volatile, depth 1.
+        let hri_sub = optional_topic(&mut node, &t.hri_tracked, ("hri_msgs", "IdsList"), &qos)?
+            .map(|topic| node.create_subscription(&topic, None))
+            .transpose()
+            .map_err(setup)?;
+        let hri = (!t.hri_tracked.is_empty()).then(|| HriBodies::new(&config.body_frames));
+        let tf_chain = if t.tf.is_empty() || config.pose_frames.is_empty() {
             None
         } else {
             Some(
@@ -508,6 +524,7 @@ impl RosBridge {
             tf_sub,
             tf_static_sub,
             body_sub,
+            hri_sub,
             camera_sub,
             compressed_sub,
             camera_info_sub,
@@ -525,7 +542,7 @@ impl RosBridge {
             robot_mode_sub,
             safety_mode_sub,
             driver_stop: None,
-            inputs: Inputs { tf_chain, ..Inputs::default() },
+            inputs: Inputs { tf_chain, hri, ..Inputs::default() },
             rejected: 0,
             last_rejection: None,
         })
@@ -598,6 +615,7 @@ impl RosBridge {
         accepted += self.take_transforms(false);
         accepted += self.take_transforms(true);
         accepted += self.take_bodies();
+        accepted += self.take_hri_tracked();
         loop {
             match self.joints_sub.take() {
                 Ok(Some((m, _))) => {
@@ -854,8 +872,16 @@ impl RosBridge {
                     continue;
                 }
             };
-            let Some(chain) = self.inputs.tf_chain.as_mut() else { return accepted };
-            let result = chain.take(&m, is_static, Instant::now());
+            let received = Instant::now();
+            if let Some(hri) = self.inputs.hri.as_mut() {
+                match hri.take_transforms(&m, is_static, received) {
+                    Ok(0) => {}
+                    Ok(_) => accepted += 1,
+                    Err(why) => self.reject(&topic, why),
+                }
+            }
+            let Some(chain) = self.inputs.tf_chain.as_mut() else { continue };
+            let result = chain.take(&m, is_static, received);
             let pose = chain.pose();
             let world = if pose.is_some() { chain.frames()[0].clone() } else { String::new() };
             match result {
@@ -874,6 +900,26 @@ impl RosBridge {
                 self.inputs.base_pose = Some(Stamped { message, received: p.received });
             }
         }
+    }
+
+    /// Takes the ROS4HRI tracker's lists of tracked bodies. Returns how
+    /// many were kept.
+    fn take_hri_tracked(&mut self) -> usize {
+        let mut accepted = 0;
+        while let Some(sub) = &self.hri_sub {
+            let taken = sub.take();
+            let topic = self.config.topics.hri_tracked.clone();
+            let Some(hri) = self.inputs.hri.as_mut() else { return accepted };
+            match taken {
+                Ok(Some((m, _))) => match hri.take_tracked(&m) {
+                    Ok(()) => accepted += 1,
+                    Err(why) => self.reject(&topic, why),
+                },
+                Ok(None) => break,
+                Err(e) => self.reject(&topic, format!("malformed: {e:?}")),
+            }
+        }
+        accepted
     }
 
     /// Takes the body tracker's messages into their queue (the latest
@@ -1134,6 +1180,9 @@ where
     }
     if let Some(sub) = bridge.body_sub.as_mut() {
         registry.register(sub, Token(11), Interest::READABLE).map_err(setup)?;
+    }
+    if let Some(sub) = bridge.hri_sub.as_mut() {
+        registry.register(sub, Token(14), Interest::READABLE).map_err(setup)?;
     }
     if let Some(sub) = bridge.compressed_sub.as_mut() {
         registry.register(sub, Token(12), Interest::READABLE).map_err(setup)?;

@@ -36,6 +36,7 @@ use crate::bridge::{BridgeConfig, BridgeError, Commands, Freshness, Inputs, Loop
 use crate::msg::{Header, Twist, Vector3};
 use crate::outputs::{OutputPublishers, shift, shift_outputs};
 use crate::pose_source::StandingRule;
+use crate::ros4hri::HriOperator;
 
 /// Why the cell could not run over ROS 2.
 #[derive(Debug, Error)]
@@ -89,7 +90,8 @@ pub fn bridge_config(cell: &Cell) -> Result<BridgeConfig, DriverError> {
         .collect::<Result<Vec<_>, _>>()?;
     let mut config = BridgeConfig { domain_id: r.domain_id, networks, peers, ..BridgeConfig::default() };
     crate::profile::apply(&mut config, r, &cell.file.robot.arm)?;
-    if r.skeleton == SkeletonDriver::AzureKinect && r.body_frames.len() > cell.file.kinects.len() {
+    let body_tracker = matches!(r.skeleton, SkeletonDriver::AzureKinect | SkeletonDriver::Ros4hri);
+    if body_tracker && r.body_frames.len() > cell.file.kinects.len() {
         return Err(DriverError::Config {
             field: "ros.body_frames",
             message: format!(
@@ -271,7 +273,9 @@ pub fn run_cell(
     let body_cameras = cell.file.kinects.iter().take(cell.file.ros.body_frames.len());
     let bench = &cell.file.workbench;
     let workstation = Point3::new(bench.center_m[0], bench.center_m[1], bench.height_m);
-    let mut tracker = OperatorTracker::new(body_cameras.map(|k| k.world_from_camera()).collect(), workstation);
+    let world_from_body_cameras: Vec<Isometry3<f64>> = body_cameras.map(|k| k.world_from_camera()).collect();
+    let mut hri_operator = HriOperator::new(world_from_body_cameras.clone(), workstation);
+    let mut tracker = OperatorTracker::new(world_from_body_cameras, workstation);
     let stats = run_loop(
         &mut bridge,
         cell.file.ros.rate_hz,
@@ -315,6 +319,12 @@ pub fn run_cell(
             for b in inputs.bodies.drain(..) {
                 let time_s = if sim_time { b.message.stamp.as_secs() } else { wall_s(b.received) };
                 frames.extend(tracker.frames(&b.message, time_s));
+            }
+            if let Some(hri) = inputs.hri.as_ref() {
+                let time_of = |stamp: crate::msg::Time, received| {
+                    if sim_time { stamp.as_secs() } else { wall_s(received) }
+                };
+                hri_operator.frames(hri, time_of, &mut frames);
             }
             let mut image_t = None;
             // A compressed image is decoded only while the runtime waits for

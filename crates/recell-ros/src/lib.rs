@@ -13,8 +13,8 @@
 //!
 //! Interface profiles ([`profile`]) speak the real drivers' topics and joint
 //! names (Universal Robots, Franka, Nav2 on Jazzy), the base pose of AMCL or
-//! tf ([`pose_source`]), the Azure Kinect body tracker ([`body_tracking`])
-//! and compressed camera images with `camera_info` ([`camera_in`]). Every DDS socket hears
+//! tf ([`pose_source`]), the Azure Kinect body tracker ([`body_tracking`]),
+//! ROS4HRI (REP 155) body trackers ([`ros4hri`]) and compressed camera images with `camera_info` ([`camera_in`]). Every DDS socket hears
 //! only the configured interfaces, loopback unless told otherwise, and
 //! optionally only listed peers ([`net`]). The bridge drops
 //! oversized or malformed messages with a log line, and its control loop
@@ -30,6 +30,7 @@ pub mod net;
 pub mod outputs;
 pub mod pose_source;
 pub mod profile;
+pub mod ros4hri;
 pub mod world_driver;
 
 /// The message types, from the leaf crate the recorder shares.

@@ -24,7 +24,9 @@
 //!   ([`crate::pose_source::TfChain`]).
 //! - `skeleton = "recell"`: `geometry_msgs/PoseArray` on `/skeleton`;
 //!   `skeleton = "azure-kinect"`: the Azure Kinect ROS driver's
-//!   `/body_tracking_data` markers ([`crate::body_tracking`]).
+//!   `/body_tracking_data` markers ([`crate::body_tracking`]);
+//!   `skeleton = "ros4hri"`: REP 155's `/humans/bodies/tracked` and the
+//!   bodies' frames on `/tf` ([`crate::ros4hri`]).
 
 use recell_cell::cell::{ArmDriver, BaseDriver, PoseDriver, RosSection, SkeletonDriver};
 use recell_cell::ros_profiles::{default_body_frames, default_pose_frames};
@@ -153,7 +155,8 @@ fn apply_skeleton(config: &mut BridgeConfig, ros: &RosSection) -> Result<(), Dri
     match ros.skeleton {
         SkeletonDriver::Recell => {
             if ros.body_frames != default_body_frames() {
-                return Err(refuse("ros.body_frames", "is read only with skeleton = \"azure-kinect\"".into()));
+                let why = "is read only with skeleton = \"azure-kinect\" or \"ros4hri\"";
+                return Err(refuse("ros.body_frames", why.into()));
             }
             t.skeleton = if ros.skeleton_topic.is_empty() { "/skeleton".into() } else { ros.skeleton_topic.clone() };
         }
@@ -164,6 +167,22 @@ fn apply_skeleton(config: &mut BridgeConfig, ros: &RosSection) -> Result<(), Dri
             t.skeleton = String::new();
             t.body_tracking =
                 if ros.skeleton_topic.is_empty() { "/body_tracking_data".into() } else { ros.skeleton_topic.clone() };
+            config.body_frames = ros.body_frames.clone();
+        }
+        SkeletonDriver::Ros4hri => {
+            if ros.body_frames.is_empty() || ros.body_frames.iter().any(|f| f.trim_start_matches('/').is_empty()) {
+                return Err(refuse("ros.body_frames", "names each camera's frame: none may be empty".into()));
+            }
+            t.skeleton = String::new();
+            t.hri_tracked = if ros.skeleton_topic.is_empty() {
+                "/humans/bodies/tracked".into()
+            } else {
+                ros.skeleton_topic.clone()
+            };
+            // The bodies' frames: body_<id> from the tracker, the links from
+            // each body's robot_state_publisher.
+            t.tf = "/tf".into();
+            t.tf_static = "/tf_static".into();
             config.body_frames = ros.body_frames.clone();
         }
     }
@@ -301,6 +320,22 @@ mod tests {
         apply(&mut c, &RosSection::default(), "fr3").unwrap();
         assert_eq!((c.topics.robot_pose.as_str(), c.topics.skeleton.as_str()), ("/robot_pose", "/skeleton"));
         assert!(c.topics.tf.is_empty() && c.topics.body_tracking.is_empty() && !c.pose_latched);
+    }
+
+    #[test]
+    fn the_ros4hri_profile_reads_the_tracked_ids_and_tf() {
+        let frames = vec!["camera_color_optical_frame".to_string()];
+        let ros = RosSection { skeleton: SkeletonDriver::Ros4hri, body_frames: frames.clone(), ..Default::default() };
+        let mut c = BridgeConfig::default();
+        apply(&mut c, &ros, "fr3").unwrap();
+        assert_eq!(c.topics.hri_tracked, "/humans/bodies/tracked");
+        assert_eq!((c.topics.tf.as_str(), c.topics.tf_static.as_str()), ("/tf", "/tf_static"));
+        assert!(c.topics.skeleton.is_empty() && c.topics.body_tracking.is_empty());
+        // The base pose still from /robot_pose: no chain to compose.
+        assert_eq!((c.topics.robot_pose.as_str(), c.pose_frames.len()), ("/robot_pose", 0));
+        assert_eq!(c.body_frames, frames);
+        let e = apply(&mut c, &RosSection { body_frames: vec!["/".into()], ..ros }, "fr3").unwrap_err().to_string();
+        assert!(e.starts_with("ros.body_frames"), "{e}");
     }
 
     #[test]

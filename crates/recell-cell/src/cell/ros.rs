@@ -59,12 +59,14 @@ pub struct RosSection {
     /// Where the operator's skeleton comes from.
     #[serde(default)]
     pub skeleton: SkeletonDriver,
-    /// Topic override: the skeleton in (`/skeleton` or `/body_tracking_data`).
+    /// Topic override: the skeleton in (`/skeleton`, `/body_tracking_data`
+    /// or, for `ros4hri`, the tracked ids' `/humans/bodies/tracked`).
     #[serde(default)]
     pub skeleton_topic: String,
-    /// For `skeleton = "azure-kinect"`: the frame of each of the cell's
-    /// Kinects as the body tracker names it (the i-th frame is the i-th
-    /// `[[kinect]]`'s pose; with the driver's `tf_prefix`).
+    /// For `skeleton = "azure-kinect"` or `"ros4hri"`: the frame of each of
+    /// the cell's Kinects as the body tracker names it (the i-th frame is
+    /// the i-th `[[kinect]]`'s pose; with the driver's `tf_prefix`; for
+    /// ROS4HRI the camera image's frame, `body_<id>`'s parent).
     #[serde(default = "crate::ros_profiles::default_body_frames")]
     pub body_frames: Vec<String>,
     /// DDS domain.
