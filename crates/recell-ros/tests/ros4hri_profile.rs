@@ -180,7 +180,7 @@ fn ros4hri_bodies_with_cyclonedds() {
         if t < EMPTY_AT_S {
             base_moved += slot["base_moving"].as_u64().unwrap();
         }
-        if t >= EMPTY_AT_S + 1.0 && t < DURATION_S - 0.5 {
+        if (EMPTY_AT_S + 1.0..DURATION_S - 0.5).contains(&t) {
             // Nobody tracked: the skeleton ages out and the robot holds.
             assert_eq!(slot["base_moving"], 0, "the base moved at {t} s with nobody tracked: {slot}");
             assert_eq!(slot["arm_moving"], 0, "the arm moved at {t} s with nobody tracked: {slot}");
