@@ -530,13 +530,18 @@ impl HriOperator {
     /// made of (so that a link that stops coming ages the whole frame).
     /// The operator is the body it followed while its id is tracked on
     /// that camera; otherwise the tracked body whose `body_<id>` is nearest
-    /// the workstation. A frame with a link missing is dropped, and the
+    /// the workstation, followed from when every tracked body has its
+    /// `body_<id>` (until then chosen anew each time). A frame with a link missing is dropped, and the
     /// reason logged when it changes.
     pub fn frames(&mut self, bodies: &HriBodies, time_of: impl Fn(Time, Instant) -> f64, out: &mut Vec<SkeletonFrame>) {
         if self.seen == Some(bodies.version()) {
             return;
         }
         self.seen = Some(bodies.version());
+        // Every listed body's frames come on their own: until each has been
+        // placed, the nearest one so far is not yet followed (a bystander
+        // whose frames came first must not keep the operator's place).
+        let all_placed = (0..bodies.bodies.len()).all(|k| !bodies.bodies[k].tracked || bodies.placed(k).is_some());
         for camera in 0..self.world_from_cameras.len() {
             let on_camera = |k: &usize| bodies.placed(*k).is_some_and(|(c, _)| c == camera);
             let kept = self.followed[camera]
@@ -550,7 +555,7 @@ impl HriOperator {
                 };
                 let nearest =
                     (0..bodies.bodies.len()).filter(on_camera).min_by(|a, b| distance(a).total_cmp(&distance(b)));
-                self.followed[camera] = nearest.map(|k| bodies.bodies[k].id.clone());
+                self.followed[camera] = nearest.filter(|_| all_placed).map(|k| bodies.bodies[k].id.clone());
                 nearest
             });
             let Some(k) = operator else { continue };

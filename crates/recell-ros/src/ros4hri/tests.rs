@@ -314,7 +314,12 @@ fn a_body_that_leaves_the_tracked_list_is_dropped() {
     let world_from_camera = Isometry3::translation(0.0, 0.0, -3.0);
     let mut op = HriOperator::new(vec![world_from_camera], Point3::origin());
     s.take_tracked(&list(&["near", "far"])).unwrap();
+    // The bystander's frames first: its frame goes to the runtime, but it
+    // is not followed while a listed body has not been placed.
     with_body(&mut s, "far", camera_from_body(2.0, 3.0), 0.0, t0);
+    let f = frames(&mut op, &s, t0);
+    assert_eq!((f.len(), op.followed(0)), (1, None));
+    assert!((f[0].joint(JointId::SpineBase).x - 2.0).abs() < 1e-9);
     with_body(&mut s, "near", camera_from_body(0.3, 3.0), 0.0, t0);
     let f = frames(&mut op, &s, t0);
     assert_eq!((f.len(), op.followed(0)), (1, Some("near")));
