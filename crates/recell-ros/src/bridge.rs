@@ -53,7 +53,8 @@ pub struct Topics {
     /// none, the pose comes from `/tf`).
     pub robot_pose: String,
     /// Transforms in, `tf2_msgs/TFMessage`: the base pose as the chain
-    /// [`BridgeConfig::pose_frames`] (empty: none).
+    /// [`BridgeConfig::pose_frames`] (when given) and a ROS4HRI tracker's
+    /// bodies (with [`Topics::hri_tracked`]; empty: none).
     pub tf: String,
     /// Static transforms in, `tf2_msgs/TFMessage` (transient local; empty: none).
     pub tf_static: String,
@@ -270,7 +271,8 @@ pub struct Inputs {
     pub robot_mode: Option<Stamped<RobotMode>>,
     /// The arm driver's latest safety mode (only with a safety mode topic).
     pub safety_mode: Option<Stamped<SafetyMode>>,
-    /// The chain of transforms to the base (only with a `tf` topic); each
+    /// The chain of transforms to the base (only with a `tf` topic and
+    /// `pose_frames`); each
     /// complete chain also sets `base_pose`, as old as its last link.
     pub tf_chain: Option<TfChain>,
     /// Body-tracking messages since the consumer last emptied the queue.

@@ -476,4 +476,17 @@ mod tests {
         cell.file.ros.interfaces = vec!["lo".into()];
         assert!(bridge_config(&cell).unwrap_err().to_string().contains("ros.interfaces"));
     }
+
+    #[test]
+    fn a_ros4hri_tracker_needs_a_kinect_per_camera_frame() {
+        let mut cell = Cell::bundled().unwrap();
+        cell.file.ros.skeleton = SkeletonDriver::Ros4hri;
+        let kinects = cell.file.kinects.len();
+        cell.file.ros.body_frames = (0..kinects).map(|k| format!("camera_{k}_color_optical_frame")).collect();
+        let c = bridge_config(&cell).unwrap();
+        assert_eq!((c.topics.hri_tracked.as_str(), c.body_frames.len()), ("/humans/bodies/tracked", kinects));
+        cell.file.ros.body_frames.push("one_too_many".into());
+        let e = bridge_config(&cell).unwrap_err().to_string();
+        assert!(e.starts_with("ros.body_frames") && e.contains(&format!("{kinects} [[kinect]]")), "{e}");
+    }
 }
