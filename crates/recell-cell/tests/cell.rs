@@ -709,3 +709,30 @@ fn a_recording_cut_short_is_read_up_to_its_last_whole_record_and_the_report_says
     assert!(CellLog::from_recording(&path).unwrap().truncated.is_none());
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The campaign's sample that found it: while driving, the base carried the
+/// arm (which reaches beyond its footprint) into the operator working at the
+/// next zone, with no protective stop. The base's supervisor now watches the
+/// whole robot: it stops the base while the arm closes on the operator, and
+/// no contact is the robot's doing.
+#[test]
+fn the_base_supervisor_watches_the_arm_it_carries() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/campaign_drive_contact.json");
+    let case: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let options: SimOptions = serde_json::from_value(case["options"].clone()).unwrap();
+    let cell = Cell::bundled().unwrap();
+    let schedule = plan(&cell);
+    let run = simulate(&cell, &schedule, &options, None).unwrap();
+    let m = &run.metrics;
+    assert!(m.completed, "{m:?}");
+    assert_eq!(m.contacts_robot_approaching, 0, "{:?}", events(&run.log, "contact"));
+    // The base stopped for the separation while it drove to a task.
+    let base_stops: Vec<&Event> = events(&run.log, "protective_stop")
+        .into_iter()
+        .filter(|e| {
+            matches!(&e.kind, EventKind::ProtectiveStop { part, reason, separation_m }
+            if *part == recell_cell::types::RobotPart::Base && reason.contains("Separation") && *separation_m < 0.25)
+        })
+        .collect();
+    assert!(!base_stops.is_empty(), "{:?}", events(&run.log, "protective_stop"));
+}

@@ -6,11 +6,16 @@ use recell_core::planar::PlanarTwist;
 use recell_kin::{Chain, MAX_DOF};
 use recell_plan::AgentKind;
 
+use recell_arm::distances::operator_distance;
+use recell_core::skeleton::OperatorCapsules;
+use recell_kin::forward_kinematics;
+use recell_nav::Pose2;
+
 use super::base::{base_operator_distance, operator_center};
 use super::config::AgentConfig;
 use super::state::AgentState;
 use super::{Dispatcher, Perception, RobotCommand, RobotPhase};
-use crate::cell::{Cell, GazeSection};
+use crate::cell::{Cell, GazeSection, world_from_base};
 use crate::error::{LocaliseError, SetupError};
 use crate::types::{Event, EventKind, Localisation, RobotPart};
 
@@ -280,15 +285,17 @@ impl RobotAgent {
                     return out;
                 }
                 let mut base = cmd;
-                // SSM on the base: separation from the footprint, closing speed along the heading.
-                let separation = base_operator_distance(&pose, self.config.base_radius_m, p.operator);
-                let closing = match operator_center(p.operator) {
-                    Some(c) => {
-                        let to = c - pose.position;
-                        let n = to.norm();
-                        if n > 1e-9 { base.v_m_s * pose.direction().dot(&(to / n)) } else { 0.0 }
-                    }
-                    None => 0.0,
+                // SSM on the base: the separation of the whole robot (its
+                // footprint and the arm's spheres, the arm carried as it is,
+                // which reach beyond the footprint), and how fast this
+                // command closes it: the separation one tick along the
+                // command, less this one.
+                let separation = self.robot_separation(&pose, p.q, p.operator);
+                let ahead = pose_after(&pose, &base, dt);
+                let closing = if dt > 0.0 && separation.is_finite() {
+                    (separation - self.robot_separation(&ahead, None, p.operator)) / dt
+                } else {
+                    0.0
                 };
                 let d = self.state.base_sup.check_base(
                     now,
@@ -378,4 +385,34 @@ impl RobotAgent {
             );
         }
     }
+}
+
+impl RobotAgent {
+    /// The whole robot's separation from `operator` at base pose `pose`, m:
+    /// the footprint's, and the arm spheres' with the arm at `q` (FK is
+    /// evaluated when `q` is given; None reuses the last FK, for the same
+    /// joints at another pose). Without joints ever given, the footprint's.
+    fn robot_separation(&mut self, pose: &Pose2, q: Option<&[f64]>, operator: &OperatorCapsules) -> f64 {
+        let footprint = base_operator_distance(pose, self.config.base_radius_m, operator);
+        if let Some(q) = q {
+            self.state.drive_arm_known = forward_kinematics(&self.config.chain, &mut self.state.data, q).is_ok();
+        }
+        if !self.state.drive_arm_known {
+            return footprint;
+        }
+        let world_from_arm = world_from_base(pose) * self.config.base_from_arm;
+        self.config.spheres.place(&self.state.data, &world_from_arm, &mut self.state.drive_spheres);
+        let arm = operator_distance(&self.state.drive_spheres, operator).unwrap_or(f64::INFINITY);
+        footprint.min(arm)
+    }
+}
+
+/// Where a unicycle base at `pose` is after `dt` s of `cmd`.
+fn pose_after(pose: &Pose2, cmd: &PlanarTwist, dt: f64) -> Pose2 {
+    let heading = pose.heading_rad + 0.5 * cmd.omega_rad_s * dt;
+    Pose2::new(
+        pose.position.x + cmd.v_m_s * dt * heading.cos(),
+        pose.position.y + cmd.v_m_s * dt * heading.sin(),
+        pose.heading_rad + cmd.omega_rad_s * dt,
+    )
 }

@@ -2,9 +2,10 @@
 //! controllers of the current task, the supervisors, the watchdogs' memory
 //! and the events not yet taken.
 
-use nalgebra::Point2;
+use nalgebra::{Point2, Point3};
 use recell_arm::{ArmController, SafetySupervisor, TaskCycle};
 use recell_core::planar::PlanarTwist;
+use recell_core::shapes::Sphere;
 use recell_kin::ChainData;
 use recell_nav::{Pose2, Workbench};
 
@@ -33,6 +34,10 @@ pub(super) struct AgentState {
     pub(super) localisation: Option<Localisation>,
     /// The arm chain's workspace.
     pub(super) data: ChainData,
+    /// The arm's spheres placed for the base's separation while it drives.
+    pub(super) drive_spheres: Vec<Sphere>,
+    /// Whether `data` holds the FK of the arm's last known joints.
+    pub(super) drive_arm_known: bool,
     /// The last base pose seen, with its time, s.
     pub(super) last_pose: Option<(f64, Pose2)>,
     /// The last base command.
@@ -73,6 +78,8 @@ impl AgentState {
             base_sup: supervisor()?,
             localisation: None,
             data: ChainData::new(&config.chain),
+            drive_spheres: vec![Sphere::new(Point3::origin(), 0.0); config.spheres.spheres().len()],
+            drive_arm_known: false,
             last_pose: None,
             last_base_cmd: PlanarTwist::default(),
             jump_hold_until_s: f64::NEG_INFINITY,
