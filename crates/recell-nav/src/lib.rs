@@ -5,6 +5,8 @@
 //!   (eq. 4.2), local attractors (eq. 4.5), the workbench field (eq. 5.20) and
 //!   their sum, each with value, gradient and Hessian.
 //! - [`lambert`]: the Lambert W function, both real branches.
+//! - [`angle`]: the direction angle of a vector (`atan2`) for the
+//!   controllers' tick, within two units in the last place.
 //! - [`analysis`]: active radii, the critical attractor strength α̃ and the
 //!   placement constraints (eq. 4.3, 4.6, 4.8–4.15, corrected as in docs/errata.md).
 //! - [`control`]: gradient tracking of a unicycle (eq. 4.17–4.19), its
@@ -16,6 +18,7 @@
 #![warn(missing_docs)]
 
 pub mod analysis;
+pub mod angle;
 pub mod control;
 pub mod field;
 pub mod lambert;

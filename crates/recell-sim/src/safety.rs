@@ -173,7 +173,9 @@ impl PersonGeometry {
 /// [`BaseGuard::guard`] allocates nothing.
 #[derive(Debug, Clone)]
 pub struct BaseGuard {
-    supervisor: SafetySupervisor,
+    /// Boxed: the supervisor keeps every body's capsules for several frames
+    /// (tens of kilobytes), and the guard and its world are moved by value.
+    supervisor: Box<SafetySupervisor>,
     base_radius_m: f64,
     person_radii_m: Vec<f64>,
     history: Vec<PersonHistory>,
@@ -206,11 +208,11 @@ impl BaseGuard {
         person_radii_m: Vec<f64>,
         source_name: &str,
     ) -> Result<Self, ScenarioError> {
-        let supervisor = SafetySupervisor::new(params).map_err(|e| ScenarioError::Invalid {
+        let supervisor = Box::new(SafetySupervisor::new(params).map_err(|e| ScenarioError::Invalid {
             source_name: source_name.into(),
             field: "supervisor".into(),
             message: e.to_string(),
-        })?;
+        })?);
         Ok(Self {
             supervisor,
             base_radius_m,

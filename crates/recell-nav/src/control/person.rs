@@ -10,6 +10,7 @@ use recell_core::planar::{PlanarTwist, Pose2};
 
 use super::{GradientTracker, PredictiveLimit, TrackerParams};
 use crate::analysis::{critical_strength_near, gamma_for_gradient_fraction};
+use crate::angle::atan2;
 use crate::field::{Field, LocalAttractor, Repulsor};
 
 /// How a local attractor travels with a person (section 5.4.1).
@@ -364,7 +365,7 @@ impl PersonAvoidance {
         let cmd = self.tracker.track_toward(
             pose,
             &desired,
-            || *angle.get_or_insert_with(|| desired.y.atan2(desired.x)),
+            || *angle.get_or_insert_with(|| atan2(desired.y, desired.x)),
             v_cap,
             dt,
         );

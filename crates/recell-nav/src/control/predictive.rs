@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use recell_core::planar::Pose2;
 
+use crate::angle::atan2;
 use crate::field::Field;
 
 /// The predictive speed limit of section 5.4.1 (eq. 5.27–5.28, corrected):
@@ -73,7 +74,7 @@ impl PredictiveLimit {
         let ahead = pose.position + direction * (v * self.horizon_s());
         let there = -field.gradient(&ahead);
         let cross = here.x * there.y - here.y * there.x;
-        cross.atan2(here.dot(&there))
+        atan2(cross, here.dot(&there))
     }
 }
 

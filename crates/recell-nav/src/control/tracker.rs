@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use recell_core::planar::{PlanarTwist, Pose2, wrap_angle};
 
+use crate::angle::atan2;
 use crate::field::Field;
 
 /// Parameters of gradient tracking (eq. 4.17–4.19).
@@ -65,7 +66,7 @@ impl GradientTracker {
     /// The command along the direction `desired` (not necessarily unit),
     /// with the speed profile of eq. 4.19 capped at `v_cap`.
     pub(super) fn track(&mut self, pose: &Pose2, desired: &Vector2<f64>, v_cap: f64, dt: f64) -> PlanarTwist {
-        self.track_toward(pose, desired, || desired.y.atan2(desired.x), v_cap, dt)
+        self.track_toward(pose, desired, || atan2(desired.y, desired.x), v_cap, dt)
     }
 
     /// [`Self::track`] with the direction angle of `desired` supplied by
