@@ -81,9 +81,11 @@ impl Base {
     }
 
     /// [`Base::step`] keeping the sine and cosine of the heading in `trig`
-    /// between calls: the end angle of one arc is the start of the next, so
-    /// a loop that passes the same `trig` every tick evaluates one
-    /// sine-cosine pair per tick instead of two, with the same results.
+    /// between calls: the end angle of one arc is the start of the next, and
+    /// its sine and cosine are the start's rotated by the small turn of one
+    /// tick (a few multiply-adds instead of a sine-cosine pair; see
+    /// [`HeadingTrig`]). The pose agrees with [`Base::step`]'s to about
+    /// 10⁻¹⁴ m per metre travelled.
     #[inline]
     pub fn step_with(&mut self, cmd: &PlanarTwist, dt: f64, trig: &mut HeadingTrig) {
         let m = &self.model;
@@ -105,8 +107,7 @@ impl Base {
             (self.v * dt * cos_th, self.v * dt * sin_th)
         } else {
             let r = self.v / self.omega;
-            let (sin_end, cos_end) = end.sin_cos();
-            trig.set(end, sin_end, cos_end);
+            let (sin_end, cos_end) = trig.rotated(end, sin_th, cos_th, dth);
             (r * (sin_end - sin_th), r * (cos_th - cos_end))
         };
         self.pose.position.x += dx;
@@ -117,17 +118,26 @@ impl Base {
 
 /// The sine and cosine of one heading, kept by [`Base::step_with`] for the
 /// next step (reused only when the next heading is bitwise the same angle).
+///
+/// After a turn of `δ` with `|δ| ≤ 1/32` rad (a base turning at 1.5 rad/s
+/// turns 0.025 rad in a 60 Hz tick) the pair is rotated by `δ`, with
+/// `sin δ` and `cos δ − 1` from their Taylor series (truncation below
+/// 10⁻¹⁹), instead of evaluated: each rotation adds a few units in the last
+/// place, so after [`HeadingTrig::ROTATIONS`] of them in a row the pair is
+/// evaluated afresh, which bounds the error near 10⁻¹⁴.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HeadingTrig {
     heading_rad: f64,
     sin: f64,
     cos: f64,
+    /// Rotations since the pair was last evaluated.
+    rotations: u32,
 }
 
 impl Default for HeadingTrig {
     /// Holds no angle yet.
     fn default() -> Self {
-        Self { heading_rad: f64::NAN, sin: f64::NAN, cos: f64::NAN }
+        Self { heading_rad: f64::NAN, sin: f64::NAN, cos: f64::NAN, rotations: 0 }
     }
 }
 
@@ -141,8 +151,34 @@ impl HeadingTrig {
         (self.sin, self.cos)
     }
 
+    /// Rotations in a row before the pair is evaluated afresh.
+    pub const ROTATIONS: u32 = 64;
+
     fn set(&mut self, heading_rad: f64, sin: f64, cos: f64) {
-        *self = Self { heading_rad, sin, cos };
+        *self = Self { heading_rad, sin, cos, rotations: 0 };
+    }
+
+    /// Holds `end_rad = start + delta_rad` given the start's `(sin, cos)`,
+    /// and returns its `(sin, cos)`.
+    fn rotated(&mut self, end_rad: f64, sin: f64, cos: f64, delta_rad: f64) -> (f64, f64) {
+        if delta_rad.abs() > 1.0 / 32.0 || self.rotations >= Self::ROTATIONS {
+            let (s, c) = end_rad.sin_cos();
+            self.set(end_rad, s, c);
+            return (s, c);
+        }
+        let d2 = delta_rad * delta_rad;
+        const S3: f64 = -1.0 / 6.0;
+        const S5: f64 = 1.0 / 120.0;
+        const S7: f64 = -1.0 / 5040.0;
+        const C4: f64 = 1.0 / 24.0;
+        const C6: f64 = -1.0 / 720.0;
+        const C8: f64 = 1.0 / 40320.0;
+        let sin_d = delta_rad + delta_rad * d2 * (S3 + d2 * (S5 + d2 * S7));
+        let cos_d_minus_1 = d2 * (-0.5 + d2 * (C4 + d2 * (C6 + d2 * C8)));
+        let s = sin + (sin * cos_d_minus_1 + cos * sin_d);
+        let c = cos + (cos * cos_d_minus_1 - sin * sin_d);
+        *self = Self { heading_rad: end_rad, sin: s, cos: c, rotations: self.rotations + 1 };
+        (s, c)
     }
 }
 
@@ -178,16 +214,33 @@ mod tests {
         assert!((c.pose.position - nalgebra::Point2::new(1.0, 2.0)).norm() < 1e-9);
         c.step(&PlanarTwist { v_m_s: f64::NAN, omega_rad_s: f64::INFINITY }, 10.0);
         assert_eq!((c.v, c.omega), (0.0, 0.0));
-        // Keeping the heading's sine and cosine between steps changes nothing,
-        // also across the ±π wrap and when the base goes straight.
+        // Rotating the heading's sine and cosine between steps agrees with
+        // evaluating them, also across the ±π wrap, when the base goes
+        // straight and over many rotations in a row; velocities and
+        // headings are the same numbers.
         let start = Base { v: 0.2, omega: 1.0, ..Base::new(BaseModel::TIAGO, Pose2::new(0.0, 0.0, 3.0)) };
         let (mut plain, mut kept, mut trig) = (start, start, HeadingTrig::default());
+        let mut rotated = 0;
         for k in 0..3000 {
             let cmd = PlanarTwist { v_m_s: 0.5, omega_rad_s: if k % 700 < 350 { 1.3 } else { -1.0e-10 } };
             plain.step(&cmd, 0.01);
             kept.step_with(&cmd, 0.01, &mut trig);
-            assert_eq!(plain, kept, "step {k}");
+            rotated += usize::from(trig.rotations > 0);
+            assert_eq!((plain.v, plain.omega, plain.pose.heading_rad), (kept.v, kept.omega, kept.pose.heading_rad));
+            assert!((plain.pose.position - kept.pose.position).norm() < 1e-12, "step {k}");
+            let (s, c) = kept.pose.heading_rad.sin_cos();
+            if trig.heading_rad == kept.pose.heading_rad {
+                assert!((trig.sin - s).abs() < 2e-14 && (trig.cos - c).abs() < 2e-14, "step {k}");
+            }
         }
+        assert!(rotated > 1500, "{rotated}");
+        // A turn larger than 1/32 rad in one step is evaluated, not rotated.
+        let mut fast = Base { v: 0.2, omega: 1.5, ..start };
+        let mut trig = HeadingTrig::default();
+        fast.step_with(&PlanarTwist { v_m_s: 0.2, omega_rad_s: 1.5 }, 0.1, &mut trig);
+        assert_eq!(trig.rotations, 0);
+        assert_eq!((trig.sin, trig.cos), trig.heading_rad.sin_cos());
+        assert!((trig.heading_rad - 3.15).abs() < 1e-12);
         assert_eq!((c.v, c.omega), (0.0, 0.0));
     }
 }
