@@ -208,11 +208,18 @@ impl BaseGuard {
         person_radii_m: Vec<f64>,
         source_name: &str,
     ) -> Result<Self, ScenarioError> {
-        let supervisor = Box::new(SafetySupervisor::new(params).map_err(|e| ScenarioError::Invalid {
-            source_name: source_name.into(),
-            field: "supervisor".into(),
-            message: e.to_string(),
-        })?);
+        // Boxed straight from the constructor's result: an error mapped
+        // before boxing would copy the supervisor twice more.
+        let supervisor = match SafetySupervisor::new(params) {
+            Ok(s) => Box::new(s),
+            Err(e) => {
+                return Err(ScenarioError::Invalid {
+                    source_name: source_name.into(),
+                    field: "supervisor".into(),
+                    message: e.to_string(),
+                });
+            }
+        };
         Ok(Self {
             supervisor,
             base_radius_m,
