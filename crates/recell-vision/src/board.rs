@@ -388,7 +388,7 @@ impl Board {
                     let total = k * k;
                     let old = f64::from(img.data[y * w + x]);
                     let value = (sum * light(options, x, w) + old * (total - hits) as f64) / total as f64;
-                    img.data[y * w + x] = value.round().clamp(0.0, 255.0) as u8;
+                    img.data[y * w + x] = crate::render::grey_level(value);
                 }
             }
         }

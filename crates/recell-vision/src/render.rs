@@ -468,7 +468,7 @@ impl MarkerView {
                     let old = f64::from(img.data[idx]);
                     let lit = sum * light(options, x, w);
                     let value = (lit + old * (total - hits) as f64) / total as f64;
-                    img.data[idx] = value.round().clamp(0.0, 255.0) as u8;
+                    img.data[idx] = grey_level(value);
                     *drawn = [drawn[0].min(x), drawn[1].min(y), drawn[2].max(x + 1), drawn[3].max(y + 1)];
                 }
             }
@@ -541,6 +541,8 @@ fn draw_occluder(
     // The silhouette: rays within `alpha` of the centre's direction meet
     // the ball; where they meet it, its depth lies in [near, far].
     let alpha = (o.radius / c.norm()).asin();
+    let cone = Cone::new(o.radius / c.norm());
+    let c_norm2 = c.norm_squared();
     let (near, far) = (c.z - o.radius, c.z + o.radius);
     let k = options.supersampling.max(1);
     let inv_k = 1.0 / k as f64;
@@ -565,7 +567,14 @@ fn draw_occluder(
             let spread =
                 1.5 * corners.iter().map(|q| (q[0] - centre[0]).abs() + (q[1] - centre[1]).abs()).fold(0.0, f64::max);
             let d = Vector3::new(centre[0], centre[1], 1.0);
-            let off_centre = d.cross(&c).norm().atan2(d.dot(&c));
+            // The angle between the centre ray and the ball's centre, from
+            // its cosine where that settles the side, else exactly.
+            let side = cone.side(d.dot(&c) / (d.norm_squared() * c_norm2).sqrt(), spread);
+            let off_centre = match side {
+                Some(true) => f64::INFINITY,
+                Some(false) => f64::NEG_INFINITY,
+                None => d.cross(&c).norm().atan2(d.dot(&c)),
+            };
             let hits = if off_centre > alpha + spread {
                 continue;
             } else if off_centre < alpha - spread && near > 0.0 && far < behind {
@@ -598,8 +607,50 @@ fn draw_occluder(
                 let old = f64::from(img.data[idx]);
                 let lit = o.grey * light(options, x, w);
                 let value = (lit * hits as f64 + old * (total - hits as f64)) / total;
-                img.data[idx] = value.round().clamp(0.0, 255.0) as u8;
+                img.data[idx] = grey_level(value);
             }
+        }
+    }
+}
+
+/// The cone of rays that meet a ball, seen from the camera: half-angle α
+/// with `sin α = r / |c|`, for deciding without an `atan2` on which side of
+/// the silhouette a pixel lies.
+#[derive(Debug, Clone, Copy)]
+struct Cone {
+    sin_alpha: f64,
+    cos_alpha: f64,
+}
+
+/// How far a cosine test keeps from its threshold: the angle found from it
+/// is then more than 1e-9 rad from α ± spread, far beyond the rounding of
+/// `atan2` and of the cosine (about 1e-15), so the exact test agrees.
+const CONE_MARGIN: f64 = 1e-9;
+
+impl Cone {
+    fn new(sin_alpha: f64) -> Self {
+        Self { sin_alpha, cos_alpha: (1.0 - sin_alpha * sin_alpha).max(0.0).sqrt() }
+    }
+
+    /// Given the cosine of a ray's angle θ to the ball's centre and a
+    /// spread s ≥ 0: `Some(true)` when θ > α + s for certain, `Some(false)`
+    /// when θ < α − s for certain, `None` when only the exact angle tells.
+    /// With α ≤ π/2 and s ≥ 0, cos(α + s) ≥ cos α (1 − s²/2) − s sin α and
+    /// cos(α − s) ≤ cos α + s sin α (sin s ≤ s, cos s ≥ 1 − s²/2), and the
+    /// cosine falls with the angle on [0, π].
+    /// Spreads of a radian or more (α + s could pass π) are left to the
+    /// exact test; for α ≤ s the inside bound is at least 1, so it never
+    /// claims a ray inside.
+    #[inline]
+    fn side(&self, cos_theta: f64, spread: f64) -> Option<bool> {
+        if !(0.0..1.0).contains(&spread) {
+            None
+        } else if cos_theta < self.cos_alpha * (1.0 - 0.5 * spread * spread) - spread * self.sin_alpha - CONE_MARGIN {
+            Some(true)
+        } else if cos_theta > self.cos_alpha + spread * self.sin_alpha + CONE_MARGIN {
+            Some(false)
+        } else {
+            None
         }
     }
 }
@@ -645,9 +696,27 @@ fn blur_region(img: &mut GrayImage, sigma: f64, region: [usize; 4]) {
                 let yy = (y + i as i64 - radius).clamp(0, h - 1);
                 acc += kv * tmp[((yy - t0) * tw + x - x0) as usize];
             }
-            img.data[(y * w + x) as usize] = (acc / norm).round().clamp(0.0, 255.0) as u8;
+            img.data[(y * w + x) as usize] = grey_level(acc / norm);
         }
     }
+}
+
+/// `value` rounded to the nearest grey level, halves away from zero, within
+/// 0–255 (NaN is 0): bit for bit `value.round().clamp(0.0, 255.0) as u8`,
+/// without the call that `round` costs on a plain x86-64 target (it runs
+/// for every pixel of every noised image).
+#[inline]
+pub(crate) fn grey_level(value: f64) -> u8 {
+    if value.is_nan() || value < 0.5 {
+        // Below one half (or NaN) rounds to 0 or less, which clamps to 0.
+        return 0;
+    }
+    if value >= 254.5 {
+        return 255;
+    }
+    // 0.5 <= value < 254.5: truncation and the fraction are exact.
+    let whole = value as u8;
+    whole + u8::from(value - f64::from(whole) >= 0.5)
 }
 
 /// Adds seeded Gaussian noise.
@@ -655,7 +724,7 @@ pub fn add_noise(img: &mut GrayImage, sigma: f64, seed: u64) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let Ok(normal) = Normal::new(0.0, sigma) else { return };
     for v in img.data.iter_mut() {
-        *v = (f64::from(*v) + normal.sample(&mut rng)).round().clamp(0.0, 255.0) as u8;
+        *v = grey_level(f64::from(*v) + normal.sample(&mut rng));
     }
 }
 
@@ -663,6 +732,73 @@ pub fn add_noise(img: &mut GrayImage, sigma: f64, seed: u64) {
 mod tests {
     use super::*;
     use crate::DictionaryName;
+
+    /// Where the cone's cosine test decides a side, the exact angle
+    /// (`atan2`, as the renderer computes it) decides the same, on rays
+    /// all around balls of every size and spreads from tiny to large.
+    #[test]
+    fn the_cone_test_agrees_with_the_exact_angle() {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut outside, mut inside) = (0, 0);
+        for _ in 0..200_000 {
+            let c = Vector3::new(next() - 0.5, next() - 0.5, 0.2 + next()) * (0.3 + 3.0 * next());
+            let radius = c.norm() * next().powi(3);
+            let alpha = (radius / c.norm()).asin();
+            let cone = Cone::new(radius / c.norm());
+            let spread = [1e-4, 2e-3, 0.05, 0.7, 1.2][(next() * 5.0) as usize];
+            let mut d = Vector3::new(2.0 * next() - 1.0, 2.0 * next() - 1.0, 1.0);
+            if next() < 0.5 {
+                // A ray just beside a threshold α ± spread.
+                let towards = c.normalize();
+                let across = towards.cross(&Vector3::new(next() - 0.5, next() - 0.5, next() - 0.5)).normalize();
+                let sign = if next() < 0.5 { -1.0 } else { 1.0 };
+                let theta = alpha + sign * spread + (next() - 0.5) * [1e-12, 1e-9, 1e-7, 1e-4][(next() * 4.0) as usize];
+                let dir = towards * theta.cos() + across * theta.sin();
+                if dir.z > 0.05 {
+                    d = dir / dir.z;
+                }
+            }
+            let exact = d.cross(&c).norm().atan2(d.dot(&c));
+            match cone.side(d.dot(&c) / (d.norm_squared() * c.norm_squared()).sqrt(), spread) {
+                Some(true) => {
+                    assert!(exact > alpha + spread, "{exact} {alpha} {spread}");
+                    outside += 1;
+                }
+                Some(false) => {
+                    assert!(exact < alpha - spread, "{exact} {alpha} {spread}");
+                    inside += 1;
+                }
+                None => {}
+            }
+        }
+        // Both sides are often settled without the exact angle.
+        assert!(outside > 20_000 && inside > 5_000, "{outside} outside, {inside} inside");
+    }
+
+    /// The grey level is the plain rounding's on every kind of value:
+    /// halves, their neighbours one ulp away, the ends of the range,
+    /// negatives, infinities and NaN.
+    #[test]
+    fn grey_level_is_round_and_clamp() {
+        let plain = |v: f64| v.round().clamp(0.0, 255.0) as u8;
+        let mut values = vec![f64::NAN, f64::INFINITY, f64::NEG_INFINITY, -0.0, 0.0, f64::MIN_POSITIVE, 1e300, -1e300];
+        for i in -2000..=2_800 {
+            let v = i as f64 * 0.125;
+            values.extend([v, v.next_up(), v.next_down()]);
+        }
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        for _ in 0..100_000 {
+            state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            values.push((state >> 11) as f64 / (1u64 << 53) as f64 * 300.0 - 20.0);
+        }
+        for v in values {
+            assert_eq!(grey_level(v), plain(v), "{v:e}");
+        }
+    }
 
     #[test]
     fn marker_image_matches_opencv_layout() {
