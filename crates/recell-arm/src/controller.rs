@@ -167,6 +167,10 @@ pub struct ArmController {
     table: Option<OrientedBox>,
     data: ChainData,
     jacobian: Jacobian,
+    /// Per group, the point Jacobian at its witness point from the last
+    /// step (valid where `witness_ready`), for the supervisor to reuse.
+    witness_jacobians: [Jacobian; MAX_GROUPS],
+    witness_ready: [bool; MAX_GROUPS],
     placed: Vec<Sphere>,
     operator_min: [GroupMinimum; MAX_GROUPS],
     table_min: [GroupMinimum; MAX_GROUPS],
@@ -199,6 +203,8 @@ impl ArmController {
             table,
             data,
             jacobian: Jacobian::zeros(),
+            witness_jacobians: [Jacobian::zeros(); MAX_GROUPS],
+            witness_ready: [false; MAX_GROUPS],
             placed,
             operator_min: [GroupMinimum::NONE; MAX_GROUPS],
             table_min: [GroupMinimum::NONE; MAX_GROUPS],
@@ -246,6 +252,16 @@ impl ArmController {
         &self.table_min[..self.spheres.group_count()]
     }
 
+    /// The point Jacobian (base frame, [`point_jacobian`]) at group `g`'s
+    /// witness point on the robot, as the last [`step`](Self::step)
+    /// computed it for the group's repulsion; `None` when the group had no
+    /// minimum or the last call was a [`sense`](Self::sense) alone. The
+    /// linear rows are those of `point_jacobian` at that point bit for bit
+    /// (the angular rows are zeroed when `repulsion_zero_angular` is off).
+    pub fn witness_jacobian(&self, g: usize) -> Option<&Jacobian> {
+        self.witness_ready.get(g).copied().unwrap_or(false).then(|| &self.witness_jacobians[g])
+    }
+
     /// Evaluates FK, places the spheres and computes the distances at `q`
     /// (the first half of [`step`](Self::step)).
     pub fn sense(&mut self, q: &[f64], operator: &OperatorCapsules) -> Result<(), ArmError> {
@@ -267,6 +283,7 @@ impl ArmController {
                 crate::MAX_OTHERS
             )));
         }
+        self.witness_ready = [false; MAX_GROUPS];
         self.chain.check_q(q, false)?;
         forward_kinematics(&self.chain, &mut self.data, q)?;
         self.spheres.place(&self.data, &self.world_from_base, &mut self.placed);
@@ -319,16 +336,18 @@ impl ArmController {
             let rep_twist = Vector6::new(v.x, v.y, v.z, 0.0, 0.0, 0.0);
             let link = self.spheres.spheres()[m.sphere].link;
             let witness_in_base = base_from_world * m.point_on_robot;
-            point_jacobian(&self.chain, &self.data, link, &witness_in_base, &mut self.jacobian)?;
+            let jacobian = &mut self.witness_jacobians[g];
+            point_jacobian(&self.chain, &self.data, link, &witness_in_base, jacobian)?;
+            self.witness_ready[g] = true;
             if !p.repulsion_zero_angular {
-                self.jacobian.fixed_rows_mut::<3>(3).fill(0.0);
+                jacobian.fixed_rows_mut::<3>(3).fill(0.0);
             }
             match p.repulsion_damping {
                 DampingSchedule::Constant { lambda } => {
-                    dls_solve_constant(&self.jacobian, dof, &rep_twist, lambda, &mut self.scratch[..dof]);
+                    dls_solve_constant(jacobian, dof, &rep_twist, lambda, &mut self.scratch[..dof]);
                 }
                 schedule => {
-                    dls_solve(&self.jacobian, dof, &rep_twist, schedule, &mut self.scratch[..dof]);
+                    dls_solve(jacobian, dof, &rep_twist, schedule, &mut self.scratch[..dof]);
                 }
             }
             for (q, s) in cmd.qdot[..dof].iter_mut().zip(&self.scratch[..dof]) {
@@ -435,6 +454,45 @@ mod tests {
         assert!(d2 > g6.distance_m, "{d2} <= {}", g6.distance_m);
         // The further away, the weaker: at ρ the push is 0.25 % of the maximum.
         assert!(params.repulsion.speed(params.repulsion.rho_m) < 0.003 * params.repulsion.v_max_m_s);
+    }
+
+    /// The witness Jacobians a step keeps are `point_jacobian`'s at each
+    /// group's witness point, bit for bit, and none are offered after a
+    /// sense alone.
+    #[test]
+    fn the_kept_witness_jacobians_are_the_point_jacobians() {
+        let mut c = controller(ControllerParams::default());
+        let q = home6();
+        let none = OperatorCapsules::none(0.0);
+        c.sense(&q, &none).unwrap();
+        let target = c.data().base_from_tcp();
+        let hand = c.spheres_world()[14].center;
+        let ops =
+            one_capsule(Point3::new(hand.x - 0.3, hand.y + 0.3, hand.z), Point3::new(hand.x + 0.3, hand.y, 0.0), 0.05);
+        let input = ArmInput {
+            q: &q,
+            target_in_base: target,
+            feedforward_in_base: Vector6::zeros(),
+            operator: &ops,
+            others: &[],
+        };
+        c.step(&input, 1e-3).unwrap();
+        let base_from_world = c.world_from_base().inverse();
+        let mut checked = 0;
+        for (g, m) in c.operator_minima().iter().enumerate() {
+            let Some(kept) = c.witness_jacobian(g) else {
+                assert!(!m.valid, "group {}", g + 1);
+                continue;
+            };
+            let mut fresh = Jacobian::zeros();
+            let link = c.sphere_model().spheres()[m.sphere].link;
+            point_jacobian(c.chain(), c.data(), link, &(base_from_world * m.point_on_robot), &mut fresh).unwrap();
+            assert_eq!(kept, &fresh, "group {}", g + 1);
+            checked += 1;
+        }
+        assert_eq!(checked, c.sphere_model().group_count());
+        c.sense(&q, &ops).unwrap();
+        assert!((0..MAX_GROUPS).all(|g| c.witness_jacobian(g).is_none()));
     }
 
     #[test]

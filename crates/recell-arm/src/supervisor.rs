@@ -359,13 +359,21 @@ impl SafetySupervisor {
                 continue;
             }
             let link = ctl.sphere_model().spheres()[m.sphere].link;
-            let witness = base_from_world * m.point_on_robot;
-            if point_jacobian(ctl.chain(), ctl.data(), link, &witness, &mut self.jacobian).is_err() {
-                return self.stop(now_s, StopReason::NonFinite, age, separation, cmd);
-            }
+            // The controller's Jacobian at the same point when its step
+            // worked it out this tick (the same numbers).
+            let jacobian = match ctl.witness_jacobian(g) {
+                Some(j) => j,
+                None => {
+                    let witness = base_from_world * m.point_on_robot;
+                    if point_jacobian(ctl.chain(), ctl.data(), link, &witness, &mut self.jacobian).is_err() {
+                        return self.stop(now_s, StopReason::NonFinite, age, separation, cmd);
+                    }
+                    &self.jacobian
+                }
+            };
             let mut v_base = Vector3::zeros();
             for c in 0..dof {
-                v_base += self.jacobian.fixed_view::<3, 1>(0, c) * cmd.qdot[c];
+                v_base += jacobian.fixed_view::<3, 1>(0, c) * cmd.qdot[c];
             }
             let approach = (world_from_base_rot * v_base).dot(&m.normal);
             let is_arm = Limb::ALL[m.obstacle.min(Limb::ALL.len() - 1)].is_arm();
@@ -550,6 +558,48 @@ mod tests {
         assert_eq!(d.reason, StopReason::NonFinite);
         assert!(cmd.qdot().iter().all(|v| *v == 0.0));
         assert!(sup.decisions().count() >= 5);
+    }
+
+    /// Deciding with the Jacobians the controller's step kept gives the
+    /// decisions and commands of working them out afresh, tick by tick as
+    /// a forearm closes in on the hand.
+    #[test]
+    fn the_controllers_jacobians_decide_as_fresh_ones() {
+        let (mut ctl, mut kept, mut q) = setup();
+        let mut fresh = SafetySupervisor::new(SupervisorParams::default()).unwrap();
+        ctl.sense(&q, &OperatorCapsules::none(0.0)).unwrap();
+        let hand = ctl.spheres_world()[14].center;
+        let mut target = ctl.data().base_from_tcp();
+        target.translation.vector.x += 0.3;
+        let mut not_passed = 0;
+        for i in 0..60 {
+            let t = i as f64 * 0.01;
+            let ops = forearm_at(hand.x + 0.45 - 0.005 * i as f64, hand.z, t);
+            ctl.sense(&q, &ops).unwrap();
+            let input = ArmInput {
+                q: &q,
+                target_in_base: target,
+                feedforward_in_base: Vector6::zeros(),
+                operator: &ops,
+                others: &[],
+            };
+            let mut cmd = ctl.step(&input, 0.01).unwrap();
+            // The task part alone: it pushes the hand towards the forearm.
+            cmd.qdot = cmd.task_qdot;
+            assert!(ctl.witness_jacobian(5).is_some());
+            let mut with_kept = cmd;
+            let d_kept = kept.check_arm(&ctl, &ops, t, &q, &mut with_kept);
+            ctl.sense(&q, &ops).unwrap();
+            let mut with_fresh = cmd;
+            let d_fresh = fresh.check_arm(&ctl, &ops, t, &q, &mut with_fresh);
+            assert_eq!(d_kept, d_fresh, "tick {i}");
+            assert_eq!(with_kept, with_fresh, "tick {i}");
+            not_passed += usize::from(d_kept.verdict != Verdict::Pass);
+            for (qi, v) in q.iter_mut().zip(with_kept.qdot()) {
+                *qi += v * 0.01;
+            }
+        }
+        assert!(not_passed > 0, "the forearm came close enough to matter");
     }
 
     #[test]
