@@ -8,7 +8,12 @@ use recell_core::distance_box::{OrientedBox, sphere_box};
 use recell_core::shapes::Sphere;
 use recell_core::skeleton::{LIMB_COUNT, OperatorCapsules};
 
-use crate::{ArmError, SphereModel};
+use crate::{ArmError, MAX_GROUPS, SphereModel};
+
+/// Added to every pruning bound before it is compared with a distance:
+/// covers the rounding of the bound (about 1e-15 m), so that no pair whose
+/// exact distance could tie or beat the best is skipped, m.
+const PRUNE_MARGIN_M: f64 = 1e-9;
 
 /// The closest approach of one link group to an obstacle set.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -63,7 +68,14 @@ pub fn operator_minima(
 
 /// Per group, the minimum over its spheres and the valid capsules of every
 /// person: the operator (`body` 0) and `others` (`body` 1, 2, …), so that
-/// anyone near the cell is avoided. The same pruning as [`operator_minima`].
+/// anyone near the cell is avoided. The result is that of evaluating every
+/// pair in order (body, sphere, capsule) and keeping the first strict
+/// minimum, but few pairs are evaluated: the pair that realised each
+/// group's minimum in `out` before the call (the last tick's, when `out` is
+/// kept from tick to tick) is evaluated first, and then every capsule
+/// whose bounding ball is farther from the group's bounding ball, and
+/// every pair whose bounding balls are farther apart, than the best so far
+/// is skipped. Whatever `out` held, the result is the same.
 pub fn people_minima(
     model: &SphereModel,
     spheres_world: &[Sphere],
@@ -71,13 +83,56 @@ pub fn people_minima(
     others: &[OperatorCapsules],
     out: &mut [GroupMinimum],
 ) -> Result<(), ArmError> {
-    for slot in out.iter_mut().take(model.group_count()) {
+    let groups = model.group_count();
+    let specs = model.spheres();
+    // The last minima's pairs, where they still name a sphere of the group.
+    let mut hints = [None; MAX_GROUPS];
+    for (g, (hint, m)) in hints.iter_mut().zip(out.iter()).enumerate().take(groups) {
+        if m.valid && m.obstacle < LIMB_COUNT && specs.get(m.sphere).is_some_and(|s| s.group == g + 1) {
+            *hint = Some((m.body, m.sphere, m.obstacle));
+        }
+    }
+    for slot in out.iter_mut().take(groups) {
         *slot = GroupMinimum::NONE;
     }
+    let n = specs.len().min(spheres_world.len());
+    let balls = GroupBalls::new(model, &spheres_world[..n]);
     for (body, person) in std::iter::once(operator).chain(others).enumerate() {
-        fold_person(model, spheres_world, person, body, out)?;
+        fold_person(model, &spheres_world[..n], &balls, &hints, person, body, out)?;
     }
     Ok(())
+}
+
+/// Per link group, a ball that holds all of its spheres (centre at the
+/// mean of their centres).
+struct GroupBalls {
+    centre: [Point3<f64>; MAX_GROUPS],
+    radius: [f64; MAX_GROUPS],
+}
+
+impl GroupBalls {
+    fn new(model: &SphereModel, spheres_world: &[Sphere]) -> Self {
+        let mut sum = [Vector3::zeros(); MAX_GROUPS];
+        let mut count = [0usize; MAX_GROUPS];
+        for (spec, s) in model.spheres().iter().zip(spheres_world) {
+            sum[spec.group - 1] += s.center.coords;
+            count[spec.group - 1] += 1;
+        }
+        let mut centre = [Point3::origin(); MAX_GROUPS];
+        for ((c, s), n) in centre.iter_mut().zip(&sum).zip(&count) {
+            if *n > 0 {
+                *c = Point3::from(s / *n as f64);
+            }
+        }
+        let mut radius = [0.0f64; MAX_GROUPS];
+        for (spec, s) in model.spheres().iter().zip(spheres_world) {
+            let g = spec.group - 1;
+            let reach = (s.center - centre[g]).norm() + s.radius;
+            // NaN stays NaN, so that no pruning hides bad input.
+            radius[g] = if reach.is_nan() || radius[g].is_nan() { f64::NAN } else { radius[g].max(reach) };
+        }
+        Self { centre, radius }
+    }
 }
 
 /// The smallest distance between any of `spheres_world` and any valid
@@ -112,6 +167,12 @@ impl<'a> PreparedCapsules<'a> {
             bound_radius[k] = 0.5 * (cap.b - cap.a).norm() + cap.radius_a.max(cap.radius_b);
         }
         Self { operator, bound_centre, bound_radius, axes: [None; LIMB_COUNT] }
+    }
+
+    /// The exact pair of `sphere` and capsule `k`.
+    fn pair(&mut self, sphere: &Sphere, k: usize) -> Result<Proximity, ArmError> {
+        let operator = self.operator;
+        Ok(sphere_capsule_axis(sphere, self.axes[k].get_or_insert_with(|| CapsuleAxis::new(&operator.capsules[k])))?)
     }
 
     /// Lowers `best_m` by the pairs of `sphere` with the valid capsules,
@@ -167,31 +228,75 @@ impl<'a> PreparedCapsules<'a> {
     }
 }
 
-/// Lowers each group's minimum in `out` by one person's capsules.
+/// Lowers each group's minimum in `out` by one person's (`body`'s)
+/// capsules, as the pairs in order (sphere, capsule) would with strict
+/// improvements: a pair of this body replaces the best when nearer, or
+/// when as near and earlier in that order than the best pair of this body.
+/// `hints[g]` is a pair to evaluate first for group g.
 fn fold_person(
     model: &SphereModel,
     spheres_world: &[Sphere],
+    balls: &GroupBalls,
+    hints: &[Option<(usize, usize, usize)>; MAX_GROUPS],
     operator: &OperatorCapsules,
     body: usize,
     out: &mut [GroupMinimum],
 ) -> Result<(), ArmError> {
     let mut capsules = PreparedCapsules::new(operator);
-    for (i, (spec, sphere)) in model.spheres().iter().zip(spheres_world).enumerate() {
-        let best = &mut out[spec.group - 1];
-        capsules.nearest(sphere, best.distance_m, |k, p| {
-            *best = GroupMinimum {
-                valid: true,
-                distance_m: p.distance,
-                sphere: i,
-                obstacle: k,
-                body,
-                point_on_robot: p.point_on_a,
-                point_on_obstacle: p.point_on_b,
-                normal: p.normal,
-            };
-        })?;
+    let specs = model.spheres();
+    for (g, best) in out.iter_mut().enumerate().take(model.group_count()) {
+        let hint = hints[g].filter(|&(b, i, k)| b == body && i < spheres_world.len() && operator.valid[k]);
+        if let Some((_, i, k)) = hint {
+            let p = capsules.pair(&spheres_world[i], k)?;
+            offer(best, body, i, k, &p);
+        }
+        for k in 0..LIMB_COUNT {
+            if !operator.valid[k] {
+                continue;
+            }
+            let reach = capsules.bound_radius[k] + balls.radius[g];
+            let apart = (balls.centre[g] - capsules.bound_centre[k]).norm();
+            if apart - reach > best_or_infinity(best) + PRUNE_MARGIN_M {
+                continue;
+            }
+            for (i, (spec, sphere)) in specs.iter().zip(spheres_world).enumerate() {
+                if spec.group != g + 1 || hint.is_some_and(|(_, hi, hk)| (hi, hk) == (i, k)) {
+                    continue;
+                }
+                let lower =
+                    (sphere.center - capsules.bound_centre[k]).norm() - capsules.bound_radius[k] - sphere.radius;
+                if lower > best_or_infinity(best) + PRUNE_MARGIN_M {
+                    continue;
+                }
+                let p = capsules.pair(sphere, k)?;
+                offer(best, body, i, k, &p);
+            }
+        }
     }
     Ok(())
+}
+
+/// Keeps pair (`i`, `k`) of `body` in `best` if it comes first in the
+/// order of [`people_minima`] among the pairs as near.
+fn offer(best: &mut GroupMinimum, body: usize, i: usize, k: usize, p: &Proximity) {
+    let earlier = best.valid && best.body == body && (i, k) < (best.sphere, best.obstacle);
+    if p.distance < best.distance_m || (p.distance == best.distance_m && earlier) {
+        *best = GroupMinimum {
+            valid: true,
+            distance_m: p.distance,
+            sphere: i,
+            obstacle: k,
+            body,
+            point_on_robot: p.point_on_a,
+            point_on_obstacle: p.point_on_b,
+            normal: p.normal,
+        };
+    }
+}
+
+/// The best distance so far (infinity before any).
+fn best_or_infinity(best: &GroupMinimum) -> f64 {
+    if best.valid { best.distance_m } else { f64::INFINITY }
 }
 
 /// Per group, the minimum distance to the table box.
@@ -306,6 +411,91 @@ mod tests {
         assert!(operator_minima(&model, &spheres, &bad, &mut out).is_err());
         assert!(operator_distance(&spheres, &bad).is_err());
         assert_eq!(operator_distance(&spheres, &OperatorCapsules::none(0.0)).unwrap(), f64::INFINITY);
+    }
+
+    /// The pairs evaluated first (the minima `out` held, as from the last
+    /// tick, or anything else) change nothing: on people moving past the
+    /// arm tick by tick, with limbs appearing and vanishing and a tie
+    /// between two people, every group's minimum, pair, person and witness
+    /// points are those of evaluating every pair in order.
+    #[test]
+    fn the_last_ticks_pairs_change_nothing() {
+        let chain = fr3();
+        let model = SphereModel::fr3_default(&chain).unwrap();
+        let mut data = ChainData::new(&chain);
+        let mut spheres = vec![Sphere::new(Point3::origin(), 0.0); 15];
+        let mut kept = [GroupMinimum::NONE; crate::MAX_GROUPS];
+        let mut agreed = 0;
+        for tick in 0..300 {
+            let t = tick as f64 * 0.02;
+            let q: Vec<f64> =
+                Robot::Fr3.home().iter().enumerate().map(|(j, v)| v + 0.4 * (t + j as f64).sin()).collect();
+            forward_kinematics(&chain, &mut data, &q).unwrap();
+            model.place(&data, &nalgebra::Isometry3::identity(), &mut spheres);
+            let person = |phase: f64, skip: usize| {
+                let mut ops = OperatorCapsules::none(t);
+                for k in 0..LIMB_COUNT {
+                    let f = k as f64 + phase;
+                    let a = Point3::new(
+                        0.3 + 0.5 * (0.7 * t + f).cos(),
+                        -0.5 + 0.08 * f + 0.3 * (0.5 * t).sin(),
+                        0.2 + 0.3 * (f * 0.9 + t).sin(),
+                    );
+                    ops.capsules[k] =
+                        Capsule::new(a, a + Vector3::new(0.1, -0.05 * f.cos(), 0.2), 0.04 + 0.01 * (k % 3) as f64);
+                    ops.valid[k] = (k + tick / 25) % 7 != skip;
+                }
+                ops
+            };
+            let operator = person(0.0, 3);
+            // Another person, and a copy of the operator from tick 150 on
+            // (every minimum tied between two bodies).
+            let other = if tick < 150 { person(2.5, 5) } else { operator };
+            let others = [other];
+            if tick % 40 == 39 {
+                // Hints that name pairs the last tick did not find.
+                for (g, m) in kept.iter_mut().enumerate() {
+                    *m = GroupMinimum {
+                        valid: true,
+                        sphere: (g * 7 + tick) % 15,
+                        obstacle: (g + tick) % LIMB_COUNT,
+                        ..*m
+                    };
+                }
+            }
+            people_minima(&model, &spheres, &operator, &others, &mut kept).unwrap();
+            let mut fresh = [GroupMinimum::NONE; crate::MAX_GROUPS];
+            people_minima(&model, &spheres, &operator, &others, &mut fresh).unwrap();
+            for g in 0..model.group_count() {
+                let mut brute = GroupMinimum::NONE;
+                for (body, ops) in [&operator, &other].into_iter().enumerate() {
+                    for (i, (spec, s)) in model.spheres().iter().zip(&spheres).enumerate() {
+                        for (k, c) in ops.capsules.iter().enumerate() {
+                            if spec.group != g + 1 || !ops.valid[k] {
+                                continue;
+                            }
+                            let p = sphere_capsule(s, c).unwrap();
+                            if p.distance < brute.distance_m {
+                                brute = GroupMinimum {
+                                    valid: true,
+                                    distance_m: p.distance,
+                                    sphere: i,
+                                    obstacle: k,
+                                    body,
+                                    point_on_robot: p.point_on_a,
+                                    point_on_obstacle: p.point_on_b,
+                                    normal: p.normal,
+                                };
+                            }
+                        }
+                    }
+                }
+                assert_eq!(kept[g], brute, "tick {tick}, group {}", g + 1);
+                assert_eq!(fresh[g], brute, "tick {tick}, group {}", g + 1);
+                agreed += 1;
+            }
+        }
+        assert_eq!(agreed, 300 * model.group_count());
     }
 
     /// With several people, each group's minimum is the nearest person's,
