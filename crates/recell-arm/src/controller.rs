@@ -166,6 +166,9 @@ pub struct ArmController {
     world_from_base: Isometry3<f64>,
     table: Option<OrientedBox>,
     data: ChainData,
+    /// The free joints `data` was computed at (valid where `fk_ready`).
+    fk_q: [f64; MAX_DOF],
+    fk_ready: bool,
     jacobian: Jacobian,
     /// Per group, the point Jacobian at its witness point from the last
     /// step (valid where `witness_ready`), for the supervisor to reuse.
@@ -202,6 +205,8 @@ impl ArmController {
             world_from_base,
             table,
             data,
+            fk_q: [0.0; MAX_DOF],
+            fk_ready: false,
             jacobian: Jacobian::zeros(),
             witness_jacobians: [Jacobian::zeros(); MAX_GROUPS],
             witness_ready: [false; MAX_GROUPS],
@@ -252,6 +257,16 @@ impl ArmController {
         &self.table_min[..self.spheres.group_count()]
     }
 
+    /// The FK results of the last tick when they were computed at exactly
+    /// (bit for bit) the free joints `q`, for a caller that needs FK of the
+    /// same chain at the same joints this tick; `None` otherwise.
+    pub fn kinematics_at(&self, q: &[f64]) -> Option<&ChainData> {
+        let same = self.fk_ready
+            && q.len() == self.chain.dof()
+            && q.iter().zip(&self.fk_q).all(|(a, b)| a.to_bits() == b.to_bits());
+        same.then_some(&self.data)
+    }
+
     /// The point Jacobian (base frame, [`point_jacobian`]) at group `g`'s
     /// witness point on the robot, as the last [`step`](Self::step)
     /// computed it for the group's repulsion; `None` when the group had no
@@ -284,8 +299,11 @@ impl ArmController {
             )));
         }
         self.witness_ready = [false; MAX_GROUPS];
+        self.fk_ready = false;
         self.chain.check_q(q, false)?;
         forward_kinematics(&self.chain, &mut self.data, q)?;
+        self.fk_q[..q.len()].copy_from_slice(q);
+        self.fk_ready = true;
         self.spheres.place(&self.data, &self.world_from_base, &mut self.placed);
         people_minima(&self.spheres, &self.placed, operator, others, &mut self.operator_min)?;
         if let Some(table) = &self.table {
@@ -493,6 +511,34 @@ mod tests {
         assert_eq!(checked, c.sphere_model().group_count());
         c.sense(&q, &ops).unwrap();
         assert!((0..MAX_GROUPS).all(|g| c.witness_jacobian(g).is_none()));
+    }
+
+    /// The FK results are offered for exactly the joints they were
+    /// computed at, and are then those of a fresh FK at them.
+    #[test]
+    fn kinematics_are_offered_for_the_same_joints_only() {
+        let mut c = controller(ControllerParams::default());
+        let none = OperatorCapsules::none(0.0);
+        assert!(c.kinematics_at(&home6()).is_none(), "before any tick");
+        let mut q = home6();
+        q[2] += 0.3;
+        c.sense(&q, &none).unwrap();
+        let mut fresh = ChainData::new(c.chain());
+        forward_kinematics(c.chain(), &mut fresh, &q).unwrap();
+        let kept = c.kinematics_at(&q).unwrap();
+        for link in 0..=c.chain().joint_count() {
+            assert_eq!(kept.base_from_link_matrix(link), fresh.base_from_link_matrix(link), "link {link}");
+        }
+        for j in 0..c.chain().joint_count() {
+            assert_eq!(kept.joint_axis(j), fresh.joint_axis(j), "joint {j}");
+        }
+        assert_eq!(kept.base_from_tcp_matrix(), fresh.base_from_tcp_matrix());
+        let mut moved = q.clone();
+        moved[4] = moved[4].next_up();
+        assert!(c.kinematics_at(&moved).is_none(), "one ulp away");
+        assert!(c.kinematics_at(&q[..5]).is_none());
+        assert!(c.sense(&[f64::NAN; 6], &none).is_err());
+        assert!(c.kinematics_at(&q).is_none(), "after a failed tick");
     }
 
     #[test]

@@ -1007,7 +1007,11 @@ impl<'c> CellRuntime<'c> {
     /// FK at the free joints and the arm spheres placed at `pose`; false
     /// when the kinematics fail (then nothing is measured this tick).
     fn place_arm(&mut self, pose: &Pose2) -> bool {
-        if forward_kinematics(self.agent.chain(), &mut self.data, &self.q_free).is_err() {
+        // The arm controller (built on the agent's chain) did FK at these
+        // very joints this tick when it stepped: take its results.
+        if let Some(data) = self.agent.arm_controller().and_then(|c| c.kinematics_at(&self.q_free)) {
+            self.data.clone_from(data);
+        } else if forward_kinematics(self.agent.chain(), &mut self.data, &self.q_free).is_err() {
             return false;
         }
         let world_from_arm = world_from_base(pose) * self.cell.base_from_arm();
