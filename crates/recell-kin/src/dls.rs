@@ -77,11 +77,16 @@ pub fn dls_solve_constant(jacobian: &Jacobian, dof: usize, twist: &Vector6<f64>,
     solve_damped(jacobian, dof, j_jt(jacobian, dof), lambda, twist, out);
 }
 
-/// `J Jᵀ` over the first `dof` columns.
+/// `J Jᵀ` over the first `dof` columns. A column of zeros adds only ±0 to
+/// sums that start at +0 (which never become −0), so it is skipped: the
+/// columns of the joints after a partial Jacobian's link cost nothing.
 fn j_jt(jacobian: &Jacobian, dof: usize) -> Matrix6<f64> {
     let mut jjt = Matrix6::<f64>::zeros();
     for c in 0..dof {
         let col = jacobian.fixed_view::<6, 1>(0, c);
+        if col.iter().all(|v| *v == 0.0) {
+            continue;
+        }
         jjt += col * col.transpose();
     }
     jjt
@@ -118,6 +123,37 @@ mod tests {
 
     use super::*;
     use crate::{ChainData, Robot, forward_kinematics, fr3, point_jacobian};
+
+    /// `J Jᵀ` without the zero columns is bit for bit the sum over all of
+    /// them, on partial Jacobians of every link and on columns of signed
+    /// zeros beside negative entries.
+    #[test]
+    fn skipping_zero_columns_keeps_j_jt() {
+        let chain = fr3();
+        let mut data = ChainData::new(&chain);
+        let mut jac = Jacobian::zeros();
+        let plain = |j: &Jacobian, dof: usize| {
+            let mut m = Matrix6::<f64>::zeros();
+            for c in 0..dof {
+                let col = j.fixed_view::<6, 1>(0, c);
+                m += col * col.transpose();
+            }
+            m
+        };
+        for k in 0..10 {
+            let q: Vec<f64> = Robot::Fr3.home().iter().enumerate().map(|(i, v)| v - 0.2 * (k + i) as f64 % 1.1).collect();
+            forward_kinematics(&chain, &mut data, &q).unwrap();
+            for link in 0..=chain.joint_count() {
+                point_jacobian(&chain, &data, link, &Point3::new(-0.2, 0.3, 0.1 * k as f64), &mut jac).unwrap();
+                if link == 3 {
+                    jac.column_mut(5).fill(-0.0);
+                    jac[(2, 4)] = -0.0;
+                }
+                let (a, b) = (j_jt(&jac, chain.dof()), plain(&jac, chain.dof()));
+                assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "link {link}");
+            }
+        }
+    }
 
     /// The constant-damping solve gives bit for bit the general one's
     /// `q̇`, on full and rank-deficient partial Jacobians.
