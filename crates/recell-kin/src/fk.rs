@@ -190,7 +190,8 @@ pub fn point_jacobian(
     if link > chain.joint_count() {
         return Err(KinError::InvalidLink { link, last: chain.joint_count() });
     }
-    out.fill(0.0);
+    // A whole-matrix store (`fill` walks the entries one by one).
+    *out = Jacobian::zeros();
     for (col, &j) in chain.free_joints().iter().enumerate() {
         if j >= link {
             break;
