@@ -22,6 +22,7 @@ use recell_sim::Sensor;
 use recell_sim::base::{Base, BaseModel};
 use recell_sim::camera::{SyntheticCamera, occluding_balls};
 use recell_vision::GrayImage;
+use recell_vision::render::RayCache;
 
 use crate::cell::{Cell, GazeSection, world_from_base};
 use crate::error::{RunError, SetupError};
@@ -96,6 +97,7 @@ pub struct SimWorld<'c> {
     // The marker camera.
     camera: SyntheticCamera,
     blind_camera: SyntheticCamera,
+    rays: RayCache,
     frame_no: u64,
     image: Option<(f64, GrayImage, Pose2)>,
     // The operator and the skeleton cameras.
@@ -201,6 +203,7 @@ impl<'c> SimWorld<'c> {
             placed,
             camera,
             blind_camera,
+            rays: RayCache::new(),
             frame_no: 0,
             image: None,
             operator,
@@ -509,7 +512,7 @@ impl<'c> SimWorld<'c> {
         let cam = if inside(&self.options.faults.marker_loss, t) { &self.blind_camera } else { &self.camera };
         self.frame_no += 1;
         let image = cam
-            .capture_occluded(&world_from_base_true, &in_the_way, self.frame_no)
+            .capture_occluded_cached(&mut self.rays, &world_from_base_true, &in_the_way, self.frame_no)
             .map_err(|e| RunError::World(format!("marker camera: {e}")))?;
         self.image = Some((t, image, self.base.pose));
         Ok(())

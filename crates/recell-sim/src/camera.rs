@@ -7,7 +7,9 @@
 use nalgebra::Isometry3;
 use recell_core::shapes::{Capsule, Sphere};
 use recell_vision::map::MarkerMap;
-use recell_vision::render::{Occluder, RenderOptions, SceneMarker, render_scene_occluded};
+use recell_vision::render::{
+    Occluder, RayCache, RenderOptions, SceneMarker, render_scene_occluded, render_scene_occluded_cached,
+};
 use recell_vision::{CameraModel, GrayImage, VisionError};
 
 /// Grey level of whatever stands between the camera and the markers (the
@@ -89,7 +91,7 @@ impl SyntheticCamera {
         held: &[HeldMarker],
         frame: u64,
     ) -> Result<GrayImage, VisionError> {
-        self.capture_scene(world_from_base, held, &[], frame)
+        self.capture_scene(None, world_from_base, held, &[], frame)
     }
 
     /// The image from `world_from_base` with the balls `in_the_way` (world
@@ -101,11 +103,25 @@ impl SyntheticCamera {
         in_the_way: &[Sphere],
         frame: u64,
     ) -> Result<GrayImage, VisionError> {
-        self.capture_scene(world_from_base, &[], in_the_way, frame)
+        self.capture_scene(None, world_from_base, &[], in_the_way, frame)
+    }
+
+    /// [`capture_occluded`](Self::capture_occluded) with the pixel corners'
+    /// rays kept in `cache` from image to image (bitwise the same image):
+    /// for a camera that takes many images, as in a simulated cell.
+    pub fn capture_occluded_cached(
+        &self,
+        cache: &mut RayCache,
+        world_from_base: &Isometry3<f64>,
+        in_the_way: &[Sphere],
+        frame: u64,
+    ) -> Result<GrayImage, VisionError> {
+        self.capture_scene(Some(cache), world_from_base, &[], in_the_way, frame)
     }
 
     fn capture_scene(
         &self,
+        cache: Option<&mut RayCache>,
         world_from_base: &Isometry3<f64>,
         held: &[HeldMarker],
         in_the_way: &[Sphere],
@@ -131,7 +147,11 @@ impl SyntheticCamera {
             seed: self.options.seed ^ frame.wrapping_mul(0x9E37_79B9_7F4A_7C15),
             ..self.options.clone()
         };
-        render_scene_occluded(&self.model, self.map.dictionary.dictionary(), &markers, &occluders, &options)
+        let dictionary = self.map.dictionary.dictionary();
+        match cache {
+            Some(cache) => render_scene_occluded_cached(cache, &self.model, dictionary, &markers, &occluders, &options),
+            None => render_scene_occluded(&self.model, dictionary, &markers, &occluders, &options),
+        }
     }
 }
 

@@ -196,6 +196,72 @@ pub fn render_scene_occluded(
     occluders: &[Occluder],
     options: &RenderOptions,
 ) -> Result<GrayImage, VisionError> {
+    render(None, camera, dictionary, markers, occluders, options)
+}
+
+/// [`render_scene_occluded`] with the pixel corners' rays taken from (and
+/// added to) `cache`: bitwise the same image, without undistorting again
+/// the corners earlier images of the same camera needed.
+pub fn render_scene_occluded_cached(
+    cache: &mut RayCache,
+    camera: &CameraModel,
+    dictionary: &Dictionary,
+    markers: &[SceneMarker],
+    occluders: &[Occluder],
+    options: &RenderOptions,
+) -> Result<GrayImage, VisionError> {
+    render(Some(cache), camera, dictionary, markers, occluders, options)
+}
+
+/// The undistorted rays (normalised image points) of one camera's pixel
+/// corners, kept from image to image: each corner is undistorted when an
+/// image first needs it, then reused (a different camera starts afresh).
+/// For a camera that renders many images, such as a simulated robot's.
+#[derive(Debug, Clone, Default)]
+pub struct RayCache {
+    camera: Option<CameraModel>,
+    /// Corner (gx − ½, gy − ½) at `gy * (width + 1) + gx`; NaN until worked out.
+    rays: Vec<[f64; 2]>,
+}
+
+impl RayCache {
+    /// An empty cache.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The corners of the pixels in `bbox` (`[x0, y0, x1, y1)`, within the
+    /// image) for `camera`, working out those not yet known.
+    fn grid(&mut self, camera: &CameraModel, bbox: [usize; 4]) -> CornerRays<'_> {
+        let columns = camera.width as usize + 1;
+        if self.camera.as_ref() != Some(camera) {
+            self.camera = Some(*camera);
+            self.rays.clear();
+            self.rays.resize(columns * (camera.height as usize + 1), [f64::NAN; 2]);
+        }
+        let [x0, y0, x1, y1] = bbox;
+        if x0 < x1 && y0 < y1 {
+            for gy in y0..=y1 {
+                for (gx, ray) in self.rays[gy * columns + x0..=gy * columns + x1].iter_mut().enumerate() {
+                    if ray[0].is_nan() {
+                        *ray = camera.undistort([(x0 + gx) as f64 - 0.5, gy as f64 - 0.5]);
+                    }
+                }
+            }
+        }
+        CornerRays { x0: 0, y0: 0, columns, rays: &self.rays }
+    }
+}
+
+/// [`render_scene_occluded`], with or without a [`RayCache`].
+fn render(
+    cache: Option<&mut RayCache>,
+    camera: &CameraModel,
+    dictionary: &Dictionary,
+    markers: &[SceneMarker],
+    occluders: &[Occluder],
+    options: &RenderOptions,
+) -> Result<GrayImage, VisionError> {
     let (w, h) = (camera.width as usize, camera.height as usize);
     let mut img = GrayImage::filled(w, h, options.background);
     // Depth of the nearest paper each pixel shows (only kept when needed).
@@ -215,7 +281,14 @@ pub fn render_scene_occluded(
     for v in &views {
         scene = [scene[0].min(v.bbox[0]), scene[1].min(v.bbox[1]), scene[2].max(v.bbox[2]), scene[3].max(v.bbox[3])];
     }
-    let grid = CornerRays::new(camera, scene);
+    let local;
+    let grid = match cache {
+        Some(cache) => cache.grid(camera, scene),
+        None => {
+            local = box_rays(camera, scene);
+            CornerRays { x0: scene[0], y0: scene[1], columns: scene[2].saturating_sub(scene[0]) + 1, rays: &local }
+        }
+    };
     // The pixels drawn: [x0, y0, x1, y1), empty when x0 >= x1.
     let mut drawn = [w, h, 0, 0];
     let mut on_plane = Vec::new();
@@ -241,30 +314,30 @@ pub fn render_scene_occluded(
 /// The undistorted rays (normalised image points) of the pixel corners
 /// (x − ½, y − ½) of a box of pixels, one row and one column more than
 /// the box.
-struct CornerRays {
+struct CornerRays<'a> {
     x0: usize,
     y0: usize,
     columns: usize,
-    rays: Vec<[f64; 2]>,
+    rays: &'a [[f64; 2]],
 }
 
-impl CornerRays {
-    /// The corners of the pixels in `[x0, y0, x1, y1)` (none if empty).
-    fn new(camera: &CameraModel, bbox: [usize; 4]) -> Self {
-        let [x0, y0, x1, y1] = bbox;
-        if x0 >= x1 || y0 >= y1 {
-            return Self { x0, y0, columns: 0, rays: Vec::new() };
-        }
-        let columns = x1 - x0 + 1;
-        let mut rays = Vec::with_capacity(columns * (y1 - y0 + 1));
-        for gy in y0..=y1 {
-            for gx in x0..=x1 {
-                rays.push(camera.undistort([gx as f64 - 0.5, gy as f64 - 0.5]));
-            }
-        }
-        Self { x0, y0, columns, rays }
+/// The rays of the corners of the pixels in `[x0, y0, x1, y1)` (none if
+/// empty), row by row.
+fn box_rays(camera: &CameraModel, bbox: [usize; 4]) -> Vec<[f64; 2]> {
+    let [x0, y0, x1, y1] = bbox;
+    if x0 >= x1 || y0 >= y1 {
+        return Vec::new();
     }
+    let mut rays = Vec::with_capacity((x1 - x0 + 1) * (y1 - y0 + 1));
+    for gy in y0..=y1 {
+        for gx in x0..=x1 {
+            rays.push(camera.undistort([gx as f64 - 0.5, gy as f64 - 0.5]));
+        }
+    }
+    rays
+}
 
+impl CornerRays<'_> {
     /// The ray of corner (`gx` − ½, `gy` − ½), which must lie in the box.
     fn at(&self, gx: usize, gy: usize) -> [f64; 2] {
         self.rays[(gy - self.y0) * self.columns + gx - self.x0]

@@ -10,7 +10,8 @@
 use nalgebra::{Isometry3, Matrix3, Point3, Translation3, UnitQuaternion, Vector3};
 use recell_vision::dictionary::Dictionary;
 use recell_vision::render::{
-    Occluder, RenderOptions, SceneMarker, add_noise, gaussian_blur, marker_cells, render_scene_occluded,
+    Occluder, RayCache, RenderOptions, SceneMarker, add_noise, gaussian_blur, marker_cells, render_scene_occluded,
+    render_scene_occluded_cached,
 };
 use recell_vision::{CameraModel, Detector, DetectorParams, DictionaryName, GrayImage};
 
@@ -279,4 +280,36 @@ fn the_renderer_matches_the_brute_force_reference() {
             eprintln!("{name}: {differing} pixels differ, by at most {worst}, {} markers", found_slow.len());
         }
     }
+}
+
+/// Rendering with the corner rays kept from image to image changes no
+/// pixel: the scenes one after another (their boxes growing and shrinking)
+/// with one cache, then again in reverse, then with another lens through
+/// the same cache, each image bitwise the one rendered without it.
+#[test]
+fn the_ray_cache_changes_no_pixel() {
+    let dict = DictionaryName::Dict6x6_100.dictionary();
+    let options = RenderOptions {
+        light_gradient: 0.2,
+        blur_sigma_px: 0.7,
+        noise_sigma: 2.0,
+        seed: 4,
+        ..RenderOptions::default()
+    };
+    let mut other_lens = distorted_camera();
+    other_lens.distortion.k1 *= -0.5;
+    other_lens.cx += 3.0;
+    let mut cache = RayCache::new();
+    let mut order: Vec<_> = scenes().into_iter().enumerate().collect();
+    order.extend(scenes().into_iter().enumerate().rev());
+    let mut compared = 0;
+    for camera in [distorted_camera(), other_lens] {
+        for (n, (name, markers, balls, _)) in &order {
+            let plain = render_scene_occluded(&camera, dict, markers, balls, &options).unwrap();
+            let cached = render_scene_occluded_cached(&mut cache, &camera, dict, markers, balls, &options).unwrap();
+            assert!(plain.data == cached.data, "scene {n} ({name})");
+            compared += 1;
+        }
+    }
+    assert_eq!(compared, 4 * scenes().len());
 }
