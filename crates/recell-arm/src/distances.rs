@@ -73,9 +73,10 @@ pub fn operator_minima(
 /// minimum, but few pairs are evaluated: the pair that realised each
 /// group's minimum in `out` before the call (the last tick's, when `out` is
 /// kept from tick to tick) is evaluated first, and then every capsule
-/// whose bounding ball is farther from the group's bounding ball, and
-/// every pair whose bounding balls are farther apart, than the best so far
-/// is skipped. Whatever `out` held, the result is the same.
+/// whose axis segment (less its radius) is farther from the group's
+/// bounding ball, and every pair whose sphere is so far from the capsule's
+/// axis, than the best so far is skipped. Whatever `out` held, the result
+/// is the same.
 pub fn people_minima(
     model: &SphereModel,
     spheres_world: &[Sphere],
@@ -155,6 +156,11 @@ struct PreparedCapsules<'a> {
     operator: &'a OperatorCapsules,
     bound_centre: [Point3<f64>; LIMB_COUNT],
     bound_radius: [f64; LIMB_COUNT],
+    /// Axis vector `b − a`, its squared length and the larger end radius,
+    /// for lower bounds from the distance to the axis segment.
+    axis: [Vector3<f64>; LIMB_COUNT],
+    axis_len2: [f64; LIMB_COUNT],
+    radius_max: [f64; LIMB_COUNT],
     axes: [Option<CapsuleAxis>; LIMB_COUNT],
 }
 
@@ -162,11 +168,31 @@ impl<'a> PreparedCapsules<'a> {
     fn new(operator: &'a OperatorCapsules) -> Self {
         let mut bound_centre = [Point3::origin(); LIMB_COUNT];
         let mut bound_radius = [0.0; LIMB_COUNT];
+        let mut axis = [Vector3::zeros(); LIMB_COUNT];
+        let mut axis_len2 = [0.0; LIMB_COUNT];
+        let mut radius_max = [0.0; LIMB_COUNT];
         for (k, cap) in operator.capsules.iter().enumerate() {
             bound_centre[k] = nalgebra::center(&cap.a, &cap.b);
             bound_radius[k] = 0.5 * (cap.b - cap.a).norm() + cap.radius_a.max(cap.radius_b);
+            axis[k] = cap.b - cap.a;
+            axis_len2[k] = axis[k].norm_squared();
+            // NaN stays NaN (`f64::max` would drop it), so no bound prunes bad input.
+            radius_max[k] =
+                if cap.radius_a.is_nan() || cap.radius_b.is_nan() { f64::NAN } else { cap.radius_a.max(cap.radius_b) };
         }
-        Self { operator, bound_centre, bound_radius, axes: [None; LIMB_COUNT] }
+        Self { operator, bound_centre, bound_radius, axis, axis_len2, radius_max, axes: [None; LIMB_COUNT] }
+    }
+
+    /// A lower bound of the distance between capsule `k` and a ball of
+    /// radius `radius` about `p` (or any ball inside it): the distance from
+    /// `p` to the capsule's axis segment minus the capsule's larger end
+    /// radius and `radius` (the capsule lies within that radius of its
+    /// axis).
+    fn axis_lower(&self, k: usize, p: &Point3<f64>, radius: f64) -> f64 {
+        let ap = p - self.operator.capsules[k].a;
+        let along = ap.dot(&self.axis[k]);
+        let t = if self.axis_len2[k] > 0.0 { (along / self.axis_len2[k]).clamp(0.0, 1.0) } else { 0.0 };
+        (ap - self.axis[k] * t).norm() - self.radius_max[k] - radius
     }
 
     /// The exact pair of `sphere` and capsule `k`.
@@ -254,18 +280,14 @@ fn fold_person(
             if !operator.valid[k] {
                 continue;
             }
-            let reach = capsules.bound_radius[k] + balls.radius[g];
-            let apart = (balls.centre[g] - capsules.bound_centre[k]).norm();
-            if apart - reach > best_or_infinity(best) + PRUNE_MARGIN_M {
+            if capsules.axis_lower(k, &balls.centre[g], balls.radius[g]) > best_or_infinity(best) + PRUNE_MARGIN_M {
                 continue;
             }
             for (i, (spec, sphere)) in specs.iter().zip(spheres_world).enumerate() {
                 if spec.group != g + 1 || hint.is_some_and(|(_, hi, hk)| (hi, hk) == (i, k)) {
                     continue;
                 }
-                let lower =
-                    (sphere.center - capsules.bound_centre[k]).norm() - capsules.bound_radius[k] - sphere.radius;
-                if lower > best_or_infinity(best) + PRUNE_MARGIN_M {
+                if capsules.axis_lower(k, &sphere.center, sphere.radius) > best_or_infinity(best) + PRUNE_MARGIN_M {
                     continue;
                 }
                 let p = capsules.pair(sphere, k)?;
