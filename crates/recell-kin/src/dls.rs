@@ -141,7 +141,8 @@ mod tests {
             m
         };
         for k in 0..10 {
-            let q: Vec<f64> = Robot::Fr3.home().iter().enumerate().map(|(i, v)| v - 0.2 * (k + i) as f64 % 1.1).collect();
+            let q: Vec<f64> =
+                Robot::Fr3.home().iter().enumerate().map(|(i, v)| v - 0.2 * (k + i) as f64 % 1.1).collect();
             forward_kinematics(&chain, &mut data, &q).unwrap();
             for link in 0..=chain.joint_count() {
                 point_jacobian(&chain, &data, link, &Point3::new(-0.2, 0.3, 0.1 * k as f64), &mut jac).unwrap();
