@@ -16,6 +16,17 @@
 //! sampling does); each later batch is drawn from per-parameter Gaussians
 //! fitted to the elite (the best `elite_fraction` of every run so far),
 //! smoothed with the previous fit and clamped to the box.
+//!
+//! The last `refine_fraction` of the budget refines the best point found
+//! with a (1+λ) evolution strategy: each batch is mirrored pairs
+//! `best ± step ⊙ z` (z standard normal, clamped to the box, so a step past
+//! a bound lands on it); the step doubles after a batch that found a worse
+//! case for the robot and halves after one that did not (Rechenberg's
+//! success rule; mirrored sampling after Brockhoff et al., 2010). CEM's
+//! refits interpolate between the elite and so stop short of a worst case
+//! on the box's edge or beyond the elite's spread; the strategy walks
+//! there. The step starts at CEM's spread and stays between
+//! `min_std_fraction` and half of each range.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -37,11 +48,21 @@ pub struct CemOptions {
     pub min_std_fraction: f64,
     /// Seed of the draws.
     pub seed: u64,
+    /// Fraction of the budget spent refining the best point (0: CEM alone).
+    pub refine_fraction: f64,
 }
 
 impl Default for CemOptions {
     fn default() -> Self {
-        Self { budget: 100, batch: 10, elite_fraction: 0.2, smoothing: 0.7, min_std_fraction: 0.02, seed: 0 }
+        Self {
+            budget: 100,
+            batch: 10,
+            elite_fraction: 0.2,
+            smoothing: 0.7,
+            min_std_fraction: 0.02,
+            seed: 0,
+            refine_fraction: 0.5,
+        }
     }
 }
 
@@ -50,6 +71,8 @@ impl Default for CemOptions {
 pub struct Evaluated {
     /// Which batch, 0-based.
     pub batch: usize,
+    /// Whether it came from the refinement stage.
+    pub refine: bool,
     /// The parameters.
     pub point: Vec<f64>,
     /// The score (lower is worse for the robot).
@@ -63,9 +86,11 @@ pub struct Search {
     pub evaluated: Vec<Evaluated>,
     /// Index in `evaluated` of the lowest score.
     pub best: usize,
-    /// Mean of the sampling distribution after each batch.
+    /// Mean of the sampling distribution after each batch (in the
+    /// refinement stage: the best point).
     pub means: Vec<Vec<f64>>,
-    /// Its standard deviations after each batch.
+    /// Its standard deviations after each batch (in the refinement stage:
+    /// the step).
     pub stds: Vec<Vec<f64>>,
 }
 
@@ -92,29 +117,77 @@ pub fn minimise<E>(
     let batch = options.batch.max(1);
     let mut evaluated: Vec<Evaluated> = Vec::with_capacity(options.budget);
     let (mut means, mut stds) = (Vec::new(), Vec::new());
+    let refine_runs = ((options.refine_fraction.clamp(0.0, 1.0) * options.budget as f64).round() as usize)
+        .min(options.budget.saturating_sub(batch));
+    let global_runs = options.budget - refine_runs;
+    let half: Vec<f64> = bounds.iter().map(|b| 0.5 * (b[1] - b[0])).collect();
+    let worst_index =
+        |e: &[Evaluated]| (0..e.len()).min_by(|&i, &j| e[i].score.total_cmp(&e[j].score).then(i.cmp(&j))).unwrap_or(0);
+    // The refinement's step, set when the stage starts.
+    let mut step: Option<Vec<f64>> = None;
     let mut b = 0;
     while evaluated.len() < options.budget {
-        let n = batch.min(options.budget - evaluated.len());
-        let points: Vec<Vec<f64>> = (0..n)
-            .map(|_| {
-                (0..dims)
-                    .map(|d| {
-                        let [lo, hi] = bounds[d];
-                        if hi <= lo {
-                            lo
-                        } else if b == 0 {
-                            rng.random_range(lo..=hi)
-                        } else {
-                            let z: f64 = StandardNormal.sample(&mut rng);
-                            (mean[d] + std[d] * z).clamp(lo, hi)
+        let refine = evaluated.len() >= global_runs;
+        let n =
+            if refine { batch.min(options.budget - evaluated.len()) } else { batch.min(global_runs - evaluated.len()) };
+        let centre = evaluated.get(worst_index(&evaluated)).map(|e| e.point.clone());
+        let points: Vec<Vec<f64>> = match (refine, &centre) {
+            (true, Some(c)) => {
+                let st = step.get_or_insert_with(|| (0..dims).map(|d| std[d].clamp(floor[d], half[d])).collect());
+                let mut pts = Vec::with_capacity(n);
+                while pts.len() < n {
+                    let z: Vec<f64> = (0..dims).map(|_| StandardNormal.sample(&mut rng)).collect();
+                    for sign in [1.0, -1.0] {
+                        if pts.len() < n {
+                            pts.push(
+                                (0..dims)
+                                    .map(|d| {
+                                        (c[d] + sign * st[d] * z[d]).clamp(bounds[d][0], bounds[d][1].max(bounds[d][0]))
+                                    })
+                                    .collect(),
+                            );
                         }
-                    })
-                    .collect()
-            })
-            .collect();
+                    }
+                }
+                pts
+            }
+            _ => (0..n)
+                .map(|_| {
+                    (0..dims)
+                        .map(|d| {
+                            let [lo, hi] = bounds[d];
+                            if hi <= lo {
+                                lo
+                            } else if b == 0 {
+                                rng.random_range(lo..=hi)
+                            } else {
+                                let z: f64 = StandardNormal.sample(&mut rng);
+                                (mean[d] + std[d] * z).clamp(lo, hi)
+                            }
+                        })
+                        .collect()
+                })
+                .collect(),
+        };
+        let before = centre.as_ref().map(|_| evaluated[worst_index(&evaluated)].score);
         let scores = evaluate(b, &points)?;
         for (point, score) in points.into_iter().zip(scores) {
-            evaluated.push(Evaluated { batch: b, point, score: if score.is_nan() { f64::INFINITY } else { score } });
+            evaluated.push(Evaluated {
+                batch: b,
+                refine,
+                point,
+                score: if score.is_nan() { f64::INFINITY } else { score },
+            });
+        }
+        if let (true, Some(st), Some(before)) = (refine, step.as_mut(), before) {
+            let found = evaluated[worst_index(&evaluated)].score < before;
+            for d in 0..dims {
+                st[d] = (st[d] * if found { 2.0 } else { 0.5 }).clamp(floor[d], half[d]);
+            }
+            means.push(evaluated[worst_index(&evaluated)].point.clone());
+            stds.push(st.clone());
+            b += 1;
+            continue;
         }
         // Refit to the elite of every run so far.
         let mut order: Vec<usize> = (0..evaluated.len()).collect();
@@ -132,9 +205,7 @@ pub fn minimise<E>(
         stds.push(std.clone());
         b += 1;
     }
-    let best = (0..evaluated.len())
-        .min_by(|&i, &j| evaluated[i].score.total_cmp(&evaluated[j].score).then(i.cmp(&j)))
-        .unwrap_or(0);
+    let best = worst_index(&evaluated);
     Ok(Search { evaluated, best, means, stds })
 }
 
@@ -170,6 +241,43 @@ mod tests {
         assert!(wins >= 6, "the search beat random sampling in {wins} of 10");
     }
 
+    /// A worst case on the box's edge (p0 = 0) with a valley across the
+    /// other two parameters.
+    fn edge(p: &[f64]) -> f64 {
+        p[0] + (p[1] - 0.3).powi(2) + 2.0 * (p[2] - 0.6).powi(2)
+    }
+
+    /// The worst case the search finds with 20 runs, and the worst of 200
+    /// random samples, for one seed.
+    fn edge_search(seed: u64, refine_fraction: f64) -> (f64, f64) {
+        let bounds = [[0.0, 1.0]; 3];
+        let options = CemOptions { budget: 20, batch: 5, seed, refine_fraction, ..CemOptions::default() };
+        let s = minimise(&bounds, &options, |_, pts| Ok::<_, ()>(pts.iter().map(|p| edge(p)).collect())).unwrap();
+        assert_eq!(s.evaluated.len(), 20);
+        assert_eq!(s.evaluated.iter().filter(|e| e.refine).count(), (20.0 * refine_fraction) as usize);
+        let mut rng = ChaCha8Rng::seed_from_u64(1000 + seed);
+        let random = (0..200)
+            .map(|_| edge(&[rng.random::<f64>(), rng.random::<f64>(), rng.random::<f64>()]))
+            .fold(f64::INFINITY, f64::min);
+        (s.worst_case().score, random)
+    }
+
+    #[test]
+    fn the_refinement_reaches_a_worst_case_on_the_edge_that_cem_alone_stops_short_of() {
+        let (mut deeper, mut refined_wins, mut cem_wins) = (0, 0, 0);
+        for seed in 0..20 {
+            let (refined, random) = edge_search(seed, 0.5);
+            let (cem, _) = edge_search(seed, 0.0);
+            deeper += usize::from(refined < cem);
+            refined_wins += usize::from(refined <= random);
+            cem_wins += usize::from(cem <= random);
+        }
+        assert!(
+            deeper >= 12 && refined_wins > cem_wins,
+            "deeper {deeper}, refined {refined_wins}, CEM alone {cem_wins} of 20 seeds"
+        );
+    }
+
     #[test]
     fn points_stay_in_the_box_and_nan_scores_do_not_win() {
         let bounds = [[-1.0, 1.0], [2.0, 2.0]];
@@ -179,7 +287,9 @@ mod tests {
         })
         .unwrap();
         assert_eq!(s.evaluated.len(), 25);
-        assert_eq!(s.means.len(), 3);
+        // 12 runs of CEM (10 + 2), 13 of refinement (10 + 3).
+        assert_eq!(s.means.len(), 4);
+        assert_eq!(s.evaluated.iter().filter(|e| e.refine).count(), 13);
         assert!(s.evaluated.iter().all(|e| (-1.0..=1.0).contains(&e.point[0]) && e.point[1] == 2.0));
         assert!(s.worst_case().score.is_finite() && s.worst_case().score < -0.5);
         let e = minimise(&bounds, &options, |_, _| Err::<Vec<f64>, _>("boom")).unwrap_err();

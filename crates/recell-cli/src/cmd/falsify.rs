@@ -45,6 +45,13 @@ pub struct FalsifyArgs {
     /// Fraction of the runs so far that each refit uses.
     #[arg(long, default_value_t = 0.2)]
     pub elite: f64,
+    /// Fraction of the budget that refines the best case found (0: the cross-entropy method alone).
+    #[arg(long, default_value_t = 0.5)]
+    pub refine: f64,
+    /// Sensor noise of the search's runs: `common` (one noise seed for every run, so the
+    /// score is a function of the searched values alone) or `per-run` (each run its own).
+    #[arg(long, value_enum, default_value_t = Noise::Common)]
+    pub noise: Noise,
     /// Seed of the search (and of the random samples it is compared with).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -57,6 +64,16 @@ pub struct FalsifyArgs {
     /// Folder for the worst case's replay file, its recording (cell) and the search plot.
     #[arg(long)]
     pub out: Option<PathBuf>,
+}
+
+/// How the search's runs draw their sensor noise.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Noise {
+    /// One noise seed for every run (common random numbers).
+    Common,
+    /// Each run its own noise seed.
+    PerRun,
 }
 
 /// One run's parameters and score.
@@ -148,6 +165,9 @@ pub fn run(args: FalsifyArgs, out: &Output) -> anyhow::Result<()> {
     if !(args.elite > 0.0 && args.elite <= 1.0) {
         return Err(bad_input("--elite: expected a fraction in (0, 1]"));
     }
+    if !(0.0..=1.0).contains(&args.refine) {
+        return Err(bad_input("--refine: expected a fraction in [0, 1]"));
+    }
     super::sweep::set_threads(args.threads)?;
     let vary =
         || -> anyhow::Result<Vec<Vary>> { args.vary.iter().map(|v| Vary::parse(v).map_err(scenario_error)).collect() };
@@ -174,13 +194,21 @@ pub fn run(args: FalsifyArgs, out: &Output) -> anyhow::Result<()> {
         batch: args.batch,
         elite_fraction: args.elite,
         seed: args.seed,
+        refine_fraction: args.refine,
         ..CemOptions::default()
     };
     let total = args.budget + args.compare_random.unwrap_or(0);
     let bar = super::progress::Ticker::new(total as u64, "runs", 1);
     let started = Instant::now();
-    // Each search run's noise has its own seed, derived like a sweep sample's.
-    let search_seed = |b: usize, k: usize| sample_seed(args.seed ^ 0xfa15_1f1e, (b * args.batch + k) as u64);
+    // The search's noise seeds, derived like a sweep sample's: one for every
+    // run (common random numbers), or one per run.
+    let search_seed = |b: usize, k: usize| {
+        let run = match args.noise {
+            Noise::Common => 0,
+            Noise::PerRun => (b * args.batch + k) as u64,
+        };
+        sample_seed(args.seed ^ 0xfa15_1f1e, run)
+    };
     let search: Search = minimise(&bounds, &options, |b, points| {
         points
             .par_iter()
@@ -205,7 +233,7 @@ pub fn run(args: FalsifyArgs, out: &Output) -> anyhow::Result<()> {
     let secs = started.elapsed().as_secs_f64();
     let w = search.worst_case();
     let worst = Case {
-        seed: search_seed(w.batch, search.best - w.batch * args.batch),
+        seed: search_seed(w.batch, search.best - search.evaluated.iter().position(|e| e.batch == w.batch).unwrap_or(0)),
         values: w.point.clone(),
         score_m: w.score,
     };
@@ -216,6 +244,8 @@ pub fn run(args: FalsifyArgs, out: &Output) -> anyhow::Result<()> {
         "budget": args.budget,
         "batch": args.batch,
         "seed": args.seed,
+        "refine": args.refine,
+        "noise": args.noise,
         "worst": worst,
         "contact": worst.score_m <= 0.0,
         "batch_best_m": (0..search.means.len()).map(|b| search.evaluated.iter().filter(|e| e.batch == b).map(|e| e.score).fold(f64::INFINITY, f64::min)).collect::<Vec<_>>(),
