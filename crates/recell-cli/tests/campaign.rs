@@ -160,6 +160,8 @@ fn the_search_beats_ten_times_the_random_samples_and_its_file_replays_it() {
         "people.0.walk.heading_deg=150..210",
         "--vary",
         "sensors.people.latency_s=0..0.3",
+        "--refine",
+        "0.3",
         "--budget",
         "40",
         "--batch",
@@ -182,5 +184,53 @@ fn the_search_beats_ten_times_the_random_samples_and_its_file_replays_it() {
     let seed = doc["worst"]["seed"].as_u64().unwrap().to_string();
     let replay = ok_json(&["sim", s(&file), "--seed", &seed, "--json"]);
     assert_eq!(replay["min_clearance_m"].as_f64().unwrap(), worst);
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn the_refined_search_beats_ten_times_the_random_samples_on_the_reaching_operator_where_cem_alone_did_not() {
+    let d = dir("falsify-arm");
+    let vary = [
+        "operator.start_s=2..14",
+        "operator.extend_s=0.3..1.5",
+        "operator.target_m.0=0.5..0.8",
+        "operator.target_m.1=-0.35..0.05",
+        "fault.dropout_at_s=0..20",
+        "fault.dropout_s=0..1.5",
+        "fault.latency_s=0..0.15",
+    ];
+    let args = |extra: &[&str]| -> Vec<String> {
+        let mut a: Vec<String> = ["falsify", "franka-exp-4", "--budget", "10", "--batch", "5", "--seed", "1", "--json"]
+            .iter()
+            .map(|x| x.to_string())
+            .collect();
+        for v in vary {
+            a.extend(["--vary".to_string(), v.to_string()]);
+        }
+        a.extend(extra.iter().map(|x| x.to_string()));
+        a
+    };
+    let run = |extra: &[&str]| {
+        let a = args(extra);
+        ok_json(&a.iter().map(String::as_str).collect::<Vec<_>>())
+    };
+    let doc = run(&["--compare-random", "100", "--out", s(&d)]);
+    assert_eq!(doc["noise"], "common");
+    assert_eq!(doc["random"]["runs"], 100);
+    let worst = doc["worst"]["score_m"].as_f64().unwrap();
+    let random = doc["random"]["worst"]["score_m"].as_f64().unwrap();
+    assert!(worst <= random && worst < 0.0, "search {worst} vs random {random}");
+    assert_eq!(doc["search_at_least_as_bad"], true);
+    // The cross-entropy method alone, each run with its own noise, on the
+    // same budget and seed: a milder worst case than the random samples'.
+    let cem = run(&["--refine", "0", "--noise", "per-run"]);
+    let cem_worst = cem["worst"]["score_m"].as_f64().unwrap();
+    assert!(cem_worst > random, "CEM alone {cem_worst} vs random {random}");
+    // The written scenario replays the worst case with its seed.
+    let file = d.join("franka-exp-4_worst.toml");
+    let seed = doc["worst"]["seed"].as_u64().unwrap().to_string();
+    let replay = ok_json(&["sim", s(&file), "--seed", &seed, "--json"]);
+    assert_eq!(replay["min_distance_m"].as_f64().unwrap(), worst);
+    assert_eq!(replay["contact"], true);
     std::fs::remove_dir_all(&d).ok();
 }
