@@ -10,12 +10,16 @@
 //!    occluder) has every four consecutive polygon vertices tried as a
 //!    marker's corners; optionally the borders of holes too (the paper
 //!    margin when the marker is joined to the dark rim around the paper).
-//! 4. Sub-pixel corners by edge-line fitting (see `refine`).
+//! 4. A cheap plausibility test on the unrefined corners (the cell centres
+//!    split into dark and light, the border mostly dark), then sub-pixel
+//!    corners by edge-line fitting (see `refine`).
 //! 5. Perspective removal: a homography from the marker grid to the image;
 //!    each cell's centre region (a margin ignored) is averaged.
 //! 6. Two-class threshold of the cell means; a mostly black border; the inner
 //!    bits looked up in the dictionary with four rotations and error
 //!    correction. Corners reordered so the first is the printed top-left.
+//!    When that gives no marker, the cells are read again sharpened against
+//!    the blur that mixes each with its neighbours (see [`SHARPEN`]).
 //! 7. Nested or overlapping detections: the larger one wins.
 
 use std::sync::Arc;
@@ -49,6 +53,21 @@ const MAX_HULL_AREA_CHANGE: f64 = 0.12;
 /// marker (any rotation) with at most this chance (DICT_6X6_100: 4.5e-5;
 /// DICT_4X4_50: 3e-3, so no fallback there).
 const MAX_HULL_FALSE_MATCH: f64 = 1e-4;
+
+/// The second reading of a candidate's cells that gave no marker: each cell
+/// mean `v` becomes `v + SHARPEN · (v − m)`, `m` the mean of its four grid
+/// neighbours. Blur (defocus, motion) mixes a cell with its neighbours, so a
+/// white cell among black ones reads grey and flips; to first order the read
+/// mean is `(1 − 4β)·v + 4β·m` for a mixing weight β per neighbour, which
+/// this inverts to first order (up to a scale the two-class threshold does
+/// not see) for β = SHARPEN / (4·(1 + SHARPEN)) = 1/6. On a grid blurred
+/// with β = 1/8 the plain reading has more than three bits wrong on 22 of
+/// the 100 DICT_6X6_100 markers and the sharpened one none. Chosen on the
+/// development sets (seed 2024 sharp, seed 11 hard) among 0.5–3. The
+/// second reading passes the same border test and the dictionary with one
+/// correctable bit fewer (DICT_6X6_100: 2 instead of 3), so a random
+/// pattern matches in it about 12 times less often than in the first.
+const SHARPEN: f64 = 2.0;
 
 /// Detector thresholds. The defaults follow OpenCV's `DetectorParameters`
 /// where the meaning is the same, and are stricter where a false positive
@@ -220,6 +239,7 @@ pub struct Detector {
     refine: RefineBuffers,
     cells: Vec<f64>,
     sorted_cells: Vec<f64>,
+    sharpened: Vec<f64>,
     /// `hull_fallback`, and the dictionary strong enough for it.
     hull_enabled: bool,
     /// `merged_outlines`, and the dictionary strong enough for it.
@@ -257,6 +277,7 @@ impl Detector {
             refine: RefineBuffers::default(),
             cells: Vec::new(),
             sorted_cells: Vec::new(),
+            sharpened: Vec::new(),
             hull_enabled,
             merged_enabled,
             stats: DetectStats::default(),
@@ -543,6 +564,9 @@ impl Detector {
             })
             .sum();
         let cell_px = perimeter / (4.0 * cells_per_side as f64);
+        if self.params.refine_corners && !rough && !self.plausible(image, quad, cells_per_side) {
+            return None;
+        }
         let corners = if self.params.refine_corners {
             let min_on_edge = if self.params.require_refinement { MIN_ON_EDGE } else { 0.0 };
             let refined = refine::refine_corners(
@@ -583,17 +607,96 @@ impl Detector {
                 self.cells.push(sum / (per_cell * per_cell) as f64);
             }
         }
-        let threshold = two_class_threshold(&self.cells, &mut self.sorted_cells)?;
+        let max_errors =
+            (f64::from(self.dictionary.max_correction_bits) * self.params.error_correction_rate).floor() as u32;
+        // As read, and if that gives no marker, with the cells sharpened
+        // against the blur that mixes each with its neighbours; the second
+        // reading may correct one bit fewer.
+        let found =
+            match self.read_code(cells_per_side, 0.0).and_then(|code| self.dictionary.identify(code, max_errors)) {
+                Some(found) => found,
+                None => self
+                    .read_code(cells_per_side, SHARPEN)
+                    .and_then(|code| self.dictionary.identify(code, max_errors.saturating_sub(1)))?,
+            };
+        let r = found.rotation as usize;
+        let ordered = [corners[r % 4], corners[(r + 1) % 4], corners[(r + 2) % 4], corners[(r + 3) % 4]];
+        Some((perimeter, Detection { id: found.id, corners: ordered, bit_errors: found.bit_errors }))
+    }
+
+    /// A cheap test before the refinement: the cell centres sampled on the
+    /// unrefined quadrilateral must split into a dark and a light class at
+    /// least `min_contrast / 2` apart, with at most half of the border cells
+    /// light. A filled dark rectangle, a uniform blob or a light region in a
+    /// dark frame fails; a marker passes even with its corners a pixel off.
+    fn plausible(&mut self, image: &GrayImage, quad: &[[f64; 2]; 4], cells_per_side: usize) -> bool {
+        let s = cells_per_side as f64;
+        let grid = [[0.0, 0.0], [s, 0.0], [s, s], [0.0, s]];
+        let Some(h) = homography::from_four_points(&grid, quad) else {
+            return false;
+        };
+        self.cells.clear();
+        for row in 0..cells_per_side {
+            for col in 0..cells_per_side {
+                let p = homography::apply(&h, [col as f64 + 0.5, row as f64 + 0.5]);
+                self.cells.push(image.sample(p[0], p[1]));
+            }
+        }
+        let Some(threshold) = two_class_threshold(&self.cells, &mut self.sorted_cells) else {
+            return false;
+        };
         let (dark_mean, light_mean) = class_means(&self.cells, threshold);
-        if light_mean - dark_mean < self.params.min_contrast {
+        if light_mean - dark_mean < 0.5 * self.params.min_contrast {
+            return false;
+        }
+        let n = cells_per_side;
+        let border_light = (0..n * n)
+            .filter(|&i| {
+                let (row, col) = (i / n, i % n);
+                (row == 0 || col == 0 || row == n - 1 || col == n - 1) && self.cells[i] > threshold
+            })
+            .count();
+        2 * border_light <= 4 * (n - 1)
+    }
+
+    /// The inner code from the cell means: a two-class threshold of the
+    /// cells, enough contrast, and a mostly black border. With `alpha > 0`,
+    /// each cell is first pushed away from the mean of its four neighbours
+    /// in the grid (`cell + alpha · (cell − neighbours)`; see [`SHARPEN`]).
+    fn read_code(&mut self, cells_per_side: usize, alpha: f64) -> Option<u64> {
+        let n = cells_per_side;
+        let values: &[f64] = if alpha > 0.0 {
+            self.sharpened.clear();
+            for row in 0..n {
+                for col in 0..n {
+                    let v = self.cells[row * n + col];
+                    let (mut sum, mut count) = (0.0, 0.0);
+                    for (dr, dc) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)] {
+                        let (r, c) = (row as i64 + dr, col as i64 + dc);
+                        if (0..n as i64).contains(&r) && (0..n as i64).contains(&c) {
+                            sum += self.cells[r as usize * n + c as usize];
+                            count += 1.0;
+                        }
+                    }
+                    self.sharpened.push(v + alpha * (v - sum / count));
+                }
+            }
+            &self.sharpened
+        } else {
+            &self.cells
+        };
+        let threshold = two_class_threshold(values, &mut self.sorted_cells)?;
+        let (dark_mean, light_mean) = class_means(values, threshold);
+        // Sharpening stretches the levels by about 1 + alpha.
+        if (light_mean - dark_mean) / (1.0 + alpha) < self.params.min_contrast {
             return None;
         }
         let mut border_white = 0usize;
         let mut code = 0u64;
-        for row in 0..cells_per_side {
-            for col in 0..cells_per_side {
-                let white = self.cells[row * cells_per_side + col] > threshold;
-                let on_border = row == 0 || col == 0 || row == cells_per_side - 1 || col == cells_per_side - 1;
+        for row in 0..n {
+            for col in 0..n {
+                let white = values[row * n + col] > threshold;
+                let on_border = row == 0 || col == 0 || row == n - 1 || col == n - 1;
                 if on_border {
                     border_white += usize::from(white);
                 } else {
@@ -601,16 +704,8 @@ impl Detector {
                 }
             }
         }
-        let border_cells = 4 * (cells_per_side - 1);
-        if border_white as f64 > self.params.max_border_error_rate * border_cells as f64 {
-            return None;
-        }
-        let max_errors =
-            (f64::from(self.dictionary.max_correction_bits) * self.params.error_correction_rate).floor() as u32;
-        let found = self.dictionary.identify(code, max_errors)?;
-        let r = found.rotation as usize;
-        let ordered = [corners[r % 4], corners[(r + 1) % 4], corners[(r + 2) % 4], corners[(r + 3) % 4]];
-        Some((perimeter, Detection { id: found.id, corners: ordered, bit_errors: found.bit_errors }))
+        let border_cells = 4 * (n - 1);
+        (border_white as f64 <= self.params.max_border_error_rate * border_cells as f64).then_some(code)
     }
 }
 
@@ -779,5 +874,96 @@ mod tests {
         // 400 codes, balls of 1 + 36 + 630 + 7140 codes, in 2^36.
         let chance = false_match_chance(DictionaryName::Dict6x6_100.dictionary(), 3);
         assert!((chance - 400.0 * 7807.0 / 2f64.powi(36)).abs() < 1e-12, "{chance}");
+    }
+
+    /// The 8 × 8 cell means of marker `id` (black border) blurred on the
+    /// grid: each cell keeps `1 − 4β` of its level and takes β from each of
+    /// its four neighbours (black beyond the grid's edge is the border's
+    /// own black), black 40 and white 200.
+    fn blurred_cells(id: u32, beta: f64) -> Vec<f64> {
+        let bits = DictionaryName::Dict6x6_100.dictionary().bits(id).unwrap();
+        let n = 8usize;
+        let level = |r: i64, c: i64| {
+            let inner = (1..7).contains(&r) && (1..7).contains(&c);
+            if inner && bits[r as usize - 1][c as usize - 1] { 200.0 } else { 40.0 }
+        };
+        let mut cells = Vec::new();
+        for r in 0..n as i64 {
+            for c in 0..n as i64 {
+                let around = level(r - 1, c) + level(r + 1, c) + level(r, c - 1) + level(r, c + 1);
+                cells.push((1.0 - 4.0 * beta) * level(r, c) + beta * around);
+            }
+        }
+        cells
+    }
+
+    #[test]
+    fn cells_blur_flips_are_read_right_only_by_the_sharpened_reading() {
+        let mut detector = Detector::new(DictionaryName::Dict6x6_100, DetectorParams::default()).unwrap();
+        let dict = DictionaryName::Dict6x6_100.dictionary().clone();
+        let mut flipped_plain = 0;
+        for id in 0..100 {
+            // Light blur: both readings give the marker.
+            detector.cells = blurred_cells(id, 0.05);
+            for alpha in [0.0, SHARPEN] {
+                let code = detector.read_code(8, alpha).expect("a black border");
+                assert_eq!(dict.identify(code, 0).map(|f| f.id), Some(id), "id {id}, alpha {alpha}");
+            }
+            // Heavy blur (an eighth from each neighbour): the plain reading
+            // flips more cells than the correction takes on some markers;
+            // the sharpened one reads every bit right on all.
+            detector.cells = blurred_cells(id, 0.125);
+            let sharpened = detector.read_code(8, SHARPEN).expect("a black border");
+            assert_eq!(dict.identify(sharpened, 0).map(|f| f.id), Some(id), "id {id} sharpened");
+            let plain = detector.read_code(8, 0.0);
+            flipped_plain += usize::from(plain.is_none_or(|code| dict.identify(code, 3).map(|f| f.id) != Some(id)));
+        }
+        // 22 of the 100 have more than three bits wrong in the plain reading.
+        assert!(flipped_plain >= 15, "the plain reading should fail on many markers: {flipped_plain} of 100");
+        // A grid without contrast is no code in either reading.
+        detector.cells = vec![100.0; 64];
+        detector.cells[27] = 110.0;
+        assert!(detector.read_code(8, 0.0).is_none() && detector.read_code(8, SHARPEN).is_none());
+    }
+
+    #[test]
+    fn a_filled_dark_quadrilateral_is_implausible_and_a_marker_with_corners_a_pixel_off_is_not() {
+        let cam = crate::CameraModel::ideal(320, 240, 60f64.to_radians());
+        let marker = crate::render::SceneMarker {
+            id: 12,
+            side: 0.067,
+            camera_from_marker: nalgebra::Isometry3::from_parts(
+                nalgebra::Translation3::new(0.0, 0.0, 0.5),
+                nalgebra::UnitQuaternion::from_axis_angle(&nalgebra::Vector3::x_axis(), std::f64::consts::PI + 0.3),
+            ),
+            margin_cells: 1.0,
+        };
+        let dict = DictionaryName::Dict6x6_100.dictionary();
+        let options = crate::render::RenderOptions::default();
+        let img = crate::render::render_scene(&cam, dict, std::slice::from_ref(&marker), &options).unwrap();
+        let truth = crate::render::projected_corners(&cam, &marker).unwrap();
+        let mut detector = Detector::new(DictionaryName::Dict6x6_100, DetectorParams::default()).unwrap();
+        // Corners pulled a pixel towards the centre, as contour pixels are.
+        let c = centre(&truth);
+        let inset = truth.map(|p| {
+            let (dx, dy) = (c[0] - p[0], c[1] - p[1]);
+            let d = (dx * dx + dy * dy).sqrt();
+            [p[0] + dx / d, p[1] + dy / d]
+        });
+        assert!(detector.plausible(&img, &inset, 8));
+        assert!(detector.decode(&img, &inset, false).is_some_and(|(_, d)| d.id == 12));
+        // The same quadrilateral over a filled dark square, and over plain paper.
+        let mut filled = GrayImage::filled(320, 240, 200);
+        let mut paper = filled.clone();
+        for y in 0..240 {
+            for x in 0..320 {
+                if inside(&truth, [x as f64, y as f64]) {
+                    filled.data[y * 320 + x] = 30;
+                }
+            }
+        }
+        assert!(!detector.plausible(&filled, &inset, 8));
+        paper.data[120 * 320 + 160] = 0;
+        assert!(!detector.plausible(&paper, &inset, 8));
     }
 }

@@ -131,6 +131,10 @@ pub(crate) struct RefineBuffers {
     residuals: Vec<f64>,
 }
 
+/// The first pass retries a side half a reach further out only when the
+/// reach is below this (pixels): see `refine_corners`.
+const RETRY_BELOW_REACH_PX: f64 = 2.0;
+
 /// Largest distance (pixels) of an edge point from its side's final line
 /// for the point to count as lying on a straight edge.
 const ON_EDGE_PX: f64 = 1.0;
@@ -172,14 +176,27 @@ pub(crate) fn refine_corners(
             let last = pass + 1 == passes;
             let full = ((len / 1.5) as usize).clamp(5, 60);
             let samples = if last { full } else { (full / 3).max(5) };
-            buffers.points.clear();
-            for i in 0..samples {
-                let t = 0.12 + 0.76 * i as f64 / (samples - 1) as f64;
-                let base = [a[0] + t * dx, a[1] + t * dy];
-                if let Some(p) =
-                    edge_along_normal(image, base, outward, reach, min_contrast, last, &mut buffers.profile)
-                {
-                    buffers.points.push(p);
+            // The first pass starts from contour pixels, dark pixels up to
+            // a pixel or so inside the edge. On cells under 3⅓ px (a reach
+            // under 2 px) that offset is comparable to the reach, and the
+            // inner end of the profile may pass the black border into a
+            // white cell, so no edge is found. There a side that finds under
+            // half of its edge points is searched again half a reach further
+            // out.
+            let shifts: &[f64] = if pass == 0 && reach < RETRY_BELOW_REACH_PX { &[0.0, 0.5] } else { &[0.0] };
+            for &shift in shifts {
+                buffers.points.clear();
+                for i in 0..samples {
+                    let t = 0.12 + 0.76 * i as f64 / (samples - 1) as f64;
+                    let base = [a[0] + t * dx + shift * reach * outward[0], a[1] + t * dy + shift * reach * outward[1]];
+                    if let Some(p) =
+                        edge_along_normal(image, base, outward, reach, min_contrast, last, &mut buffers.profile)
+                    {
+                        buffers.points.push(p);
+                    }
+                }
+                if 2 * buffers.points.len() >= samples {
+                    break;
                 }
             }
             if buffers.points.len() < 3 {
@@ -290,6 +307,66 @@ mod edge_tests {
             assert!(refine_corners(&image, &far, 7.5, 10.0, 0.6, false, &mut buffers).is_none());
             let rough = refine_corners(&image, &far, 7.5, 10.0, 0.6, true, &mut buffers).expect("rough refines");
             assert!(worst_error(&rough, &truth) < 0.05, "rough, motion {motion_px} px: {rough:?}");
+        }
+    }
+
+    /// A small marker-like frame with cells of `cell` px: a dark ring one
+    /// cell wide with light cells inside it, a light paper margin one cell
+    /// wide, and a darker background beyond, turned by 20°, area-sampled
+    /// (6 × 6 sub-samples per pixel). Returns the image and the true outer
+    /// corners, clockwise on screen.
+    fn small_frame(cell: f64) -> (GrayImage, [Pt; 4]) {
+        let (w, h) = (64usize, 64usize);
+        let (c, half) = ([31.4, 32.3], 4.0 * cell);
+        let (cos, sin) = (20f64.to_radians().cos(), 20f64.to_radians().sin());
+        let level = |p: Pt| {
+            let (dx, dy) = (p[0] - c[0], p[1] - c[1]);
+            let (u, v) = (cos * dx + sin * dy, -sin * dx + cos * dy);
+            let r = u.abs().max(v.abs());
+            if r > half + cell {
+                60.0
+            } else if r > half || r <= half - cell {
+                220.0
+            } else {
+                30.0
+            }
+        };
+        let mut data = vec![0u8; w * h];
+        for y in 0..h {
+            for x in 0..w {
+                let mut sum = 0.0f64;
+                for s in 0..36 {
+                    let px = x as f64 - 0.5 + (f64::from(s % 6) + 0.5) / 6.0;
+                    let py = y as f64 - 0.5 + (f64::from(s / 6) + 0.5) / 6.0;
+                    sum += level([px, py]);
+                }
+                data[y * w + x] = (sum / 36.0).round() as u8;
+            }
+        }
+        let corner = |u: f64, v: f64| [c[0] + cos * u - sin * v, c[1] + sin * u + cos * v];
+        let truth = [corner(-half, -half), corner(half, -half), corner(half, half), corner(-half, half)];
+        (GrayImage::from_raw(w, h, data).expect("size"), truth)
+    }
+
+    #[test]
+    fn small_cells_refine_from_corners_inside_the_edge_by_searching_further_out() {
+        let (image, truth) = small_frame(3.0);
+        let centre = [truth.iter().map(|p| p[0]).sum::<f64>() / 4.0, truth.iter().map(|p| p[1]).sum::<f64>() / 4.0];
+        let mut buffers = RefineBuffers::default();
+        // Without the second search the sides of the last two find no edge
+        // (measured: from 1.5 px inside on).
+        for inset_px in [0.0, 0.8, 1.6, 1.9] {
+            // Corners moved towards the centre, as contour pixels lie inside
+            // the edge: by `inset_px` from each side.
+            let start = truth.map(|p| {
+                let (dx, dy) = (centre[0] - p[0], centre[1] - p[1]);
+                let d = (dx * dx + dy * dy).sqrt();
+                let along = inset_px * std::f64::consts::SQRT_2;
+                [p[0] + along * dx / d, p[1] + along * dy / d]
+            });
+            let found = refine_corners(&image, &start, 3.0, 10.0, 0.6, false, &mut buffers);
+            let err = found.map(|f| worst_error(&f, &truth));
+            assert!(err.is_some_and(|e| e < 0.05), "{inset_px} px inside: worst corner error {err:?}");
         }
     }
 }

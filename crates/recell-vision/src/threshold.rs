@@ -8,7 +8,9 @@
 //! row, and a prefix sum over those column sums gives each window's sum as
 //! one difference. The interior of each row (windows not clipped
 //! horizontally) is one branch-free loop the compiler vectorises; the few
-//! clipped columns at each end are done one by one. Very large windows,
+//! clipped columns at each end are done one by one. Windows up to 15 × 15
+//! (whose sums fit in 16 bits) run in 16-bit lanes, twice as many per vector
+//! instruction as in 32 bits, with the same decisions. Very large windows,
 //! whose sums could overflow 32 bits, use an integral image in 64 bits.
 
 use crate::GrayImage;
@@ -19,6 +21,8 @@ pub struct ThresholdBuffers {
     integral: Vec<u64>,
     column_sums: Vec<u32>,
     prefix: Vec<u32>,
+    column_sums_u16: Vec<u16>,
+    prefix_u16: Vec<u16>,
 }
 
 /// Writes 1 for dark pixels and 0 for the others into `dark`
@@ -43,7 +47,9 @@ pub fn adaptive_threshold(
     let c16 = (constant * 16.0).round().max(0.0) as u64;
     let side = 2 * radius as u64 + 1;
     let largest_area = side.min(w as u64) * side.min(h as u64);
-    if largest_area.saturating_mul(255 * 16 + c16) <= u64::from(u32::MAX) {
+    if largest_area * 255 + (largest_area * c16).div_ceil(16) <= u64::from(u16::MAX) {
+        box_filter_threshold_u16(image, radius, c16 as u32, buffers, dark);
+    } else if largest_area.saturating_mul(255 * 16 + c16) <= u64::from(u32::MAX) {
         box_filter_threshold(image, radius, c16 as u32, buffers, dark);
     } else {
         integral_threshold(image, radius, c16, buffers, dark);
@@ -109,6 +115,81 @@ fn box_filter_threshold(image: &GrayImage, radius: usize, c16: u32, buffers: &mu
             let pixels = &src[interior.clone()];
             for (((o, &p), &e), &s) in out[interior.clone()].iter_mut().zip(pixels).zip(ends).zip(starts) {
                 *o = u8::from((u32::from(p) * 16 + c16) * area <= e.wrapping_sub(s) * 16);
+            }
+        }
+    }
+}
+
+/// The separable path in 16 bits for small windows (up to 15 × 15 with the
+/// default constant), twice as many lanes per vector instruction. With
+/// `k = ⌈C·area⌉` (C in 1/16 grey levels: `⌈c16·area/16⌉`), `p·area + C·area
+/// ≤ sum ⇔ p·area + k ≤ sum` because `p·area` and `sum` are integers, and
+/// the caller checks that `255·area + k` fits in 16 bits, so every term and
+/// every window sum does (prefix sums wrap; their differences are exact).
+/// Clipped windows at the row ends are decided in 32 bits as above.
+fn box_filter_threshold_u16(
+    image: &GrayImage,
+    radius: usize,
+    c16: u32,
+    buffers: &mut ThresholdBuffers,
+    dark: &mut [u8],
+) {
+    let (w, h) = (image.width, image.height);
+    let data = &image.data;
+    let column_sums = &mut buffers.column_sums_u16;
+    column_sums.clear();
+    column_sums.resize(w, 0);
+    let prefix = &mut buffers.prefix_u16;
+    prefix.clear();
+    prefix.resize(w + 1, 0);
+    for row in data.chunks_exact(w).take(radius + 1) {
+        for (s, &p) in column_sums.iter_mut().zip(row) {
+            *s += u16::from(p);
+        }
+    }
+    let interior = if w > 2 * radius { radius..w - radius } else { 0..0 };
+    for y in 0..h {
+        if y > 0 {
+            if y + radius < h {
+                let added = &data[(y + radius) * w..(y + radius + 1) * w];
+                for (s, &p) in column_sums.iter_mut().zip(added) {
+                    *s += u16::from(p);
+                }
+            }
+            if y > radius {
+                let removed = &data[(y - radius - 1) * w..(y - radius) * w];
+                for (s, &p) in column_sums.iter_mut().zip(removed) {
+                    *s -= u16::from(p);
+                }
+            }
+        }
+        let rows = (y + radius + 1).min(h) - y.saturating_sub(radius);
+        let mut run = 0u16;
+        for (p, &s) in prefix[1..].iter_mut().zip(column_sums.iter()) {
+            run = run.wrapping_add(s);
+            *p = run;
+        }
+        let src = &data[y * w..(y + 1) * w];
+        let out = &mut dark[y * w..(y + 1) * w];
+        let decide = |x: usize| {
+            let (x0, x1) = (x.saturating_sub(radius), (x + radius + 1).min(w));
+            let sum = u32::from(prefix[x1].wrapping_sub(prefix[x0]));
+            let area = (rows * (x1 - x0)) as u32;
+            u8::from((u32::from(src[x]) * 16 + c16) * area <= sum * 16)
+        };
+        for x in (0..interior.start.min(w)).chain(interior.end.max(interior.start.min(w))..w) {
+            out[x] = decide(x);
+        }
+        if !interior.is_empty() {
+            let area32 = (rows * (2 * radius + 1)) as u32;
+            let area = area32 as u16;
+            let k = (c16 * area32).div_ceil(16) as u16;
+            let n = interior.len();
+            let ends = &prefix[2 * radius + 1..2 * radius + 1 + n];
+            let starts = &prefix[..n];
+            let pixels = &src[interior.clone()];
+            for (((o, &p), &e), &s) in out[interior.clone()].iter_mut().zip(pixels).zip(ends).zip(starts) {
+                *o = u8::from(u16::from(p) * area + k <= e.wrapping_sub(s));
             }
         }
     }
@@ -211,6 +292,8 @@ mod tests {
                     adaptive_threshold(&img, radius, constant, &mut buf, &mut dark);
                     assert_eq!(dark, expected, "box filter, {w}x{h} r {radius} C {constant}");
                     let c16 = (constant * 16.0).round() as u64;
+                    box_filter_threshold(&img, radius, c16 as u32, &mut buf, &mut dark);
+                    assert_eq!(dark, expected, "32-bit box filter, {w}x{h} r {radius} C {constant}");
                     integral_threshold(&img, radius, c16, &mut buf, &mut dark);
                     assert_eq!(dark, expected, "integral, {w}x{h} r {radius} C {constant}");
                 }
