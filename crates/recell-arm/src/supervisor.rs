@@ -5,10 +5,12 @@
 //! than `max_operator_age_s` (default 100 ms); then, per link group, the
 //! speed at which the commanded motion brings the group's witness point
 //! towards the operator against the largest speed the protective separation
-//! distance allows at the group's separation ([`crate::ssm`]). Motion that
-//! increases the separation (the repulsive retreat) is never limited; motion
+//! distance allows at the group's separation ([`crate::ssm`]). Motion
 //! towards the operator is scaled down to the allowed speed, and when even a
 //! standing robot would be too close it is stopped (a protective stop).
+//! Motion that increases the separation (the repulsive retreat) is never
+//! limited, unless `stop_inside_protective` asks for ISO/TS 15066's strict
+//! stop inside the protective distance.
 //! Every decision, with the terms that led to it, is returned and kept in a
 //! fixed-size ring log.
 
@@ -36,6 +38,11 @@ pub struct SupervisorParams {
     pub base_stopping: StoppingModel,
     /// Decisions kept in the ring log.
     pub log_capacity: usize,
+    /// Stop every motion, the retreat included, while even a standing robot
+    /// is inside the protective distance: ISO/TS 15066's protective stop.
+    /// When false, motion that increases the separation passes there (the
+    /// repulsive retreat of the dissertation's arm experiments).
+    pub stop_inside_protective: bool,
 }
 
 impl Default for SupervisorParams {
@@ -48,6 +55,7 @@ impl Default for SupervisorParams {
             approach_tolerance_m_s: 0.005,
             base_stopping: StoppingModel { latency_s: 0.05, deceleration_m_s2: 1.0 },
             log_capacity: 4096,
+            stop_inside_protective: false,
         }
     }
 }
@@ -383,7 +391,10 @@ impl SafetySupervisor {
                 closest = m.distance_m;
                 decide = (g, approach, allowed.unwrap_or(0.0), v_h);
             }
-            if approach > self.params.approach_tolerance_m_s {
+            if allowed.is_none() && self.params.stop_inside_protective {
+                scale = 0.0;
+                decide = (g, approach, 0.0, v_h);
+            } else if approach > self.params.approach_tolerance_m_s {
                 let s = match allowed {
                     Some(a) => (a / approach).min(1.0),
                     None => 0.0,
@@ -452,7 +463,9 @@ impl SafetySupervisor {
         } else {
             let v_h = ssm.human_speed_m_s(measured_human_speed_m_s, operator_is_arm);
             let allowed = max_robot_speed(&ssm, v_h, separation_m);
-            if closing_speed_m_s <= self.params.approach_tolerance_m_s {
+            if allowed.is_none() && self.params.stop_inside_protective {
+                (Verdict::ProtectiveStop, StopReason::Separation, 0.0, 0.0, v_h)
+            } else if closing_speed_m_s <= self.params.approach_tolerance_m_s {
                 (Verdict::Pass, StopReason::None, 1.0, allowed.unwrap_or(0.0), v_h)
             } else {
                 match allowed {
@@ -664,6 +677,39 @@ mod tests {
         let mut cmd = PlanarTwist { v_m_s: -0.2, omega_rad_s: 0.0 };
         let d = sup.check_base(2.0, 1.99, 0.05, -0.2, 1.0, true, &mut cmd);
         assert_eq!(d.verdict, Verdict::Pass);
+        assert_eq!(cmd.v_m_s, -0.2);
+    }
+
+    #[test]
+    fn the_strict_stop_freezes_the_retreat_inside_the_protective_distance_only() {
+        let strict = SupervisorParams { stop_inside_protective: true, ..SupervisorParams::default() };
+        let (mut ctl, _, q) = setup();
+        let mut sup = SafetySupervisor::new(strict).unwrap();
+        ctl.sense(&q, &OperatorCapsules::none(0.0)).unwrap();
+        let hand = ctl.spheres_world()[14].center;
+        // 1 cm from the hand sphere: inside S_p even for a standing robot.
+        let touching = forearm_at(hand.x + 0.12 + 0.05 + 0.01, hand.z, 0.0);
+        let (cmd, _) = tick(&mut ctl, &mut sup, &q, &touching, 0.0);
+        let mut back = cmd;
+        back.qdot = cmd.task_qdot.map(|v| -v);
+        let d = sup.check_arm(&ctl, &touching, 0.001, &q, &mut back);
+        assert_eq!((d.verdict, d.reason), (Verdict::ProtectiveStop, StopReason::Separation), "{d:?}");
+        assert!(back.qdot().iter().all(|v| *v == 0.0));
+        // Outside S_p the same retreat passes untouched.
+        let far = forearm_at(hand.x + 1.5, hand.z, 0.002);
+        let (cmd, _) = tick(&mut ctl, &mut sup, &q, &far, 0.002);
+        let mut back = cmd;
+        back.qdot = cmd.task_qdot.map(|v| -v);
+        let expected = back.qdot;
+        assert_eq!(sup.check_arm(&ctl, &far, 0.003, &q, &mut back).verdict, Verdict::Pass);
+        assert_eq!(back.qdot, expected);
+        // The base: a retreat 5 cm from the operator stops, one 3 m away passes.
+        let mut cmd = PlanarTwist { v_m_s: -0.2, omega_rad_s: 0.0 };
+        let d = sup.check_base(2.0, 1.99, 0.05, -0.2, 1.0, true, &mut cmd);
+        assert_eq!((d.verdict, d.reason), (Verdict::ProtectiveStop, StopReason::Separation));
+        assert_eq!(cmd, PlanarTwist::default());
+        let mut cmd = PlanarTwist { v_m_s: -0.2, omega_rad_s: 0.0 };
+        assert_eq!(sup.check_base(2.0, 1.99, 3.0, -0.2, 1.0, true, &mut cmd).verdict, Verdict::Pass);
         assert_eq!(cmd.v_m_s, -0.2);
     }
 }

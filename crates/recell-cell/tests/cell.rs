@@ -713,26 +713,48 @@ fn a_recording_cut_short_is_read_up_to_its_last_whole_record_and_the_report_says
 /// The campaign's sample that found it: while driving, the base carried the
 /// arm (which reaches beyond its footprint) into the operator working at the
 /// next zone, with no protective stop. The base's supervisor now watches the
-/// whole robot: it stops the base while the arm closes on the operator, and
-/// no contact is the robot's doing.
+/// whole robot and slows or stops the base while the arm closes on the
+/// operator: the cycle completes with no contact at all.
 #[test]
 fn the_base_supervisor_watches_the_arm_it_carries() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/campaign_drive_contact.json");
+    let m = run_case(&Cell::bundled().unwrap(), "campaign_drive_contact.json");
+    assert!(m.completed, "{m:?}");
+    assert_eq!((m.contacts, m.contacts_robot_approaching), (0, 0), "{m:?}");
+}
+
+/// Runs a campaign case file from `tests/data` on `cell`.
+fn run_case(cell: &Cell, file: &str) -> recell_cell::log::CellMetrics {
+    let path = format!("{}/tests/data/{file}", env!("CARGO_MANIFEST_DIR"));
     let case: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
     let options: SimOptions = serde_json::from_value(case["options"].clone()).unwrap();
-    let cell = Cell::bundled().unwrap();
-    let schedule = plan(&cell);
-    let run = simulate(&cell, &schedule, &options, None).unwrap();
-    let m = &run.metrics;
-    assert!(m.completed, "{m:?}");
-    assert_eq!(m.contacts_robot_approaching, 0, "{:?}", events(&run.log, "contact"));
-    // The base stopped for the separation while it drove to a task.
-    let base_stops: Vec<&Event> = events(&run.log, "protective_stop")
-        .into_iter()
-        .filter(|e| {
-            matches!(&e.kind, EventKind::ProtectiveStop { part, reason, separation_m }
-            if *part == recell_cell::types::RobotPart::Base && reason.contains("Separation") && *separation_m < 0.25)
-        })
-        .collect();
-    assert!(!base_stops.is_empty(), "{:?}", events(&run.log, "protective_stop"));
+    simulate(cell, &plan(cell), &options, None).unwrap().metrics
+}
+
+/// Two of the campaign's samples, each with a contact the robot moved into
+/// while the supervisor watched the measured operator speed and let the arm
+/// retreat inside the protective distance: in 856 the operator stood still
+/// 0.15 m from the working arm (measured speed 0, so a protective distance
+/// of 4 cm) and then walked out through it; in 240 the arm's retreat, chosen
+/// from the skeleton of 60 ms before, closed on an operator already walking
+/// through. The bundled cell's supervisor takes ISO 13855's speeds and stops
+/// every motion inside the protective distance: neither contact is the
+/// robot's doing any more, and both cycles still complete.
+#[test]
+fn the_cell_supervisor_assumes_the_operator_can_move_and_stops_inside_the_protective_distance() {
+    let strict = Cell::bundled().unwrap();
+    let supervisor = &strict.file.safety.supervisor;
+    assert!(supervisor.stop_inside_protective);
+    assert_eq!(supervisor.ssm.human_speed, recell_arm::HumanSpeedModel::ISO_13855);
+    let mut lenient = strict.clone();
+    lenient.file.safety.supervisor.stop_inside_protective = false;
+    lenient.file.safety.supervisor.ssm.human_speed = recell_arm::HumanSpeedModel::Measured { min_m_s: 0.0 };
+    for file in ["campaign_walk_out_contact.json", "campaign_retreat_contact.json"] {
+        let before = run_case(&lenient, file);
+        assert!(before.contacts_robot_approaching > 0, "{file}: {before:?}");
+        let now = run_case(&strict, file);
+        assert!(now.completed, "{file}: {now:?}");
+        assert!(now.contacts > 0, "{file}: the operator still walks into the standing arm");
+        assert_eq!(now.contacts_robot_approaching, 0, "{file}: {now:?}");
+        assert!(now.protective_stops > 0);
+    }
 }
