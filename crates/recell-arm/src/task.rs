@@ -8,7 +8,11 @@
 //! arm, so the reference waits for the robot instead of running away from
 //! it ("the robot can temporarily halt its current action"). A move ends when
 //! its time is over and the TCP is within tolerance of its end; the wait
-//! counts only while the TCP is over the bolt.
+//! counts only while the TCP is over the bolt. A lift whose end the TCP
+//! does not reach `lift_stall_s` after its time (the clock running) ends
+//! where the TCP got to: the lift is clearance above a finished bolt, and
+//! its end can lie beyond the arm's reach when the base stands a little off
+//! its station.
 
 use nalgebra::{Isometry3, Point3, Vector3, Vector6};
 use recell_kin::ik::straight_line;
@@ -34,6 +38,11 @@ pub struct TaskCycleParams {
     pub return_s: f64,
     /// A move is complete when the TCP is this close to its end, m.
     pub position_tolerance_m: f64,
+    /// How long a lift may stay short of its end after its time is over
+    /// (clock time, so a paused clock does not count), s; then the return
+    /// starts from where the TCP is. None: the lift waits for its end.
+    #[serde(default)]
+    pub lift_stall_s: Option<f64>,
 }
 
 /// Where in the cycle the robot is.
@@ -59,6 +68,10 @@ pub struct TaskCycle {
     home: Isometry3<f64>,
     phase: Phase,
     phase_clock_s: f64,
+    /// Clock time the current move has been over its time without reaching its end, s.
+    overdue_s: f64,
+    /// Where a lift cut short ended (the return starts there).
+    lift_end: Option<Point3<f64>>,
     elapsed_s: f64,
     completed_at_s: Option<f64>,
 }
@@ -78,6 +91,12 @@ impl TaskCycle {
                 return Err(ArmError::Config(format!("task {what} must be a non-negative number, got {v}")));
             }
         }
+        if params.lift_stall_s.is_some_and(|v| !(v.is_finite() && v >= 0.0)) {
+            return Err(ArmError::Config(format!(
+                "task lift_stall_s must be a non-negative number, got {:?}",
+                params.lift_stall_s
+            )));
+        }
         if !params.above_bolt_m.iter().all(|v| v.is_finite()) || !params.lift_m.is_finite() {
             return Err(ArmError::Config("task positions must be finite".into()));
         }
@@ -86,6 +105,8 @@ impl TaskCycle {
             home: home_tcp_in_base,
             phase: Phase::Approach,
             phase_clock_s: 0.0,
+            overdue_s: 0.0,
+            lift_end: None,
             elapsed_s: 0.0,
             completed_at_s: None,
         })
@@ -111,6 +132,12 @@ impl TaskCycle {
         self.completed_at_s
     }
 
+    /// How far short of its end the lift stopped, m, when it was cut short
+    /// (see [`TaskCycleParams::lift_stall_s`]).
+    pub fn lift_short_by_m(&self) -> Option<f64> {
+        self.lift_end.map(|p| (self.planned_lift_point() - p).norm())
+    }
+
     /// The cycle's duration with perfect tracking and no interruption, s.
     pub fn nominal_duration_s(&self) -> f64 {
         self.params.approach_s + self.params.wait_s + self.params.lift_s + self.params.return_s
@@ -125,8 +152,13 @@ impl TaskCycle {
         Point3::new(b[0], b[1], b[2])
     }
 
-    fn lifted_point(&self) -> Point3<f64> {
+    fn planned_lift_point(&self) -> Point3<f64> {
         self.bolt_point() + Vector3::new(0.0, 0.0, self.params.lift_m)
+    }
+
+    /// The lift's end: as planned, or where a lift cut short stopped.
+    fn lifted_point(&self) -> Point3<f64> {
+        self.lift_end.unwrap_or_else(|| self.planned_lift_point())
     }
 
     /// Start, end and duration of the current move (a zero-length move for the wait).
@@ -134,7 +166,7 @@ impl TaskCycle {
         match self.phase {
             Phase::Approach => (self.home_point(), self.bolt_point(), self.params.approach_s),
             Phase::Wait => (self.bolt_point(), self.bolt_point(), self.params.wait_s),
-            Phase::Lift => (self.bolt_point(), self.lifted_point(), self.params.lift_s),
+            Phase::Lift => (self.bolt_point(), self.planned_lift_point(), self.params.lift_s),
             Phase::Return | Phase::Done => (self.lifted_point(), self.home_point(), self.params.return_s),
         }
     }
@@ -171,7 +203,16 @@ impl TaskCycle {
         } else {
             self.phase_clock_s = (self.phase_clock_s + dt * rate).min(duration);
         }
-        if self.phase_clock_s >= duration && at_end {
+        let mut cut_short = false;
+        if self.phase == Phase::Lift && self.phase_clock_s >= duration && !at_end {
+            self.overdue_s += dt * rate;
+            if self.params.lift_stall_s.is_some_and(|limit| self.overdue_s >= limit) {
+                self.lift_end = Some(*tcp_in_base);
+                cut_short = true;
+            }
+        }
+        if self.phase_clock_s >= duration && (at_end || cut_short) {
+            self.overdue_s = 0.0;
             self.phase = match self.phase {
                 Phase::Approach => Phase::Wait,
                 Phase::Wait => Phase::Lift,
@@ -199,7 +240,48 @@ mod tests {
             lift_s: 1.0,
             return_s: 3.0,
             position_tolerance_m: 0.005,
+            lift_stall_s: None,
         }
+    }
+
+    /// Follows the reference perfectly, except that the TCP cannot rise
+    /// above `ceiling_z`; returns the phases seen and the TCP at the end.
+    fn run_under_ceiling(params: TaskCycleParams, ceiling_z: f64, steps: usize) -> (TaskCycle, Vec<Phase>, Point3<f64>) {
+        let home = Isometry3::translation(0.3, 0.0, 0.25);
+        let mut task = TaskCycle::new(params, home).unwrap();
+        let mut phases = vec![task.phase()];
+        let mut tcp = Point3::new(0.3, 0.0, 0.25);
+        for _ in 0..steps {
+            let (target, _) = task.reference(1.0);
+            tcp = Point3::from(target.translation.vector);
+            tcp.z = tcp.z.min(ceiling_z);
+            task.advance(1e-3, &tcp, 1.0);
+            if *phases.last().unwrap() != task.phase() {
+                phases.push(task.phase());
+            }
+        }
+        (task, phases, tcp)
+    }
+
+    #[test]
+    fn a_lift_beyond_reach_is_cut_short_after_its_stall_time_and_the_return_goes_home() {
+        // The lift's end (z = 0.3) lies 4 cm above what the arm can reach (0.26).
+        let (waiting, phases, _) = run_under_ceiling(params(), 0.26, 40_000);
+        assert_eq!(phases, [Phase::Approach, Phase::Wait, Phase::Lift], "without a stall time it waits");
+        assert_eq!(waiting.lift_short_by_m(), None);
+        let cut = TaskCycleParams { lift_stall_s: Some(2.0), ..params() };
+        let (task, phases, tcp) = run_under_ceiling(cut, 0.26, 40_000);
+        assert_eq!(phases, [Phase::Approach, Phase::Wait, Phase::Lift, Phase::Return, Phase::Done]);
+        assert!((task.lift_short_by_m().unwrap() - 0.04).abs() < 1e-9);
+        // Approach 3 s, wait 12 s, lift 1 s plus the 2 s stall, return 3 s.
+        let done = task.completed_at_s().unwrap();
+        assert!((done - 21.0).abs() < 0.01, "{done}");
+        assert!((tcp - Point3::new(0.3, 0.0, 0.25)).norm() < 1e-9);
+        // A reachable lift is not affected by the stall time.
+        let (task, _, _) = run_under_ceiling(cut, 1.0, 40_000);
+        assert_eq!(task.lift_short_by_m(), None);
+        assert!((task.completed_at_s().unwrap() - 19.0).abs() < 0.01);
+        assert!(TaskCycle::new(TaskCycleParams { lift_stall_s: Some(f64::NAN), ..params() }, Isometry3::identity()).is_err());
     }
 
     #[test]

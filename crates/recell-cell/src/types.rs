@@ -144,6 +144,12 @@ pub enum EventKind {
         /// Why.
         reason: String,
     },
+    /// The lift after a task stopped short of its end (beyond the arm's
+    /// reach from where the base stands); the arm returned from there.
+    LiftCutShort {
+        /// Distance left to the lift's end, m.
+        short_m: f64,
+    },
     /// The robot has no tasks left.
     RobotDone,
     /// The robot touched the operator (true separation reached zero).
@@ -213,6 +219,7 @@ impl EventKind {
             EventKind::GazeReorder { .. } => "gaze_reorder",
             EventKind::TaskError { .. } => "task_error",
             EventKind::ArmError { .. } => "arm_error",
+            EventKind::LiftCutShort { .. } => "lift_cut_short",
             EventKind::RobotDone => "robot_done",
             EventKind::Contact { .. } => "contact",
             EventKind::OperatorReportRefused { .. } => "operator_report_refused",
@@ -254,6 +261,7 @@ impl std::fmt::Display for EventKind {
             EventKind::TaskError { reason }
             | EventKind::ArmError { reason }
             | EventKind::OperatorReportRefused { reason } => write!(f, "{reason}"),
+            EventKind::LiftCutShort { short_m } => write!(f, "lift stopped {short_m:.3} m short of its end"),
             EventKind::RobotDone => write!(f, "no robot tasks left"),
             EventKind::Contact { separation_m, robot_towards_m_s } => {
                 write!(f, "separation {separation_m:.3} m, robot closing at {robot_towards_m_s:.3} m/s")

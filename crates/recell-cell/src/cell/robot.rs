@@ -79,6 +79,15 @@ pub struct ArmTaskSection {
     pub hover_m: f64,
     /// Arm control rate in the simulator, Hz.
     pub rate_hz: f64,
+    /// A lift still short of its end this long after its time ends where
+    /// the arm got to, and the arm returns from there, s (its end can be
+    /// beyond reach when the base stands a little off its station).
+    #[serde(default = "lift_stall_s")]
+    pub lift_stall_s: f64,
+}
+
+fn lift_stall_s() -> f64 {
+    5.0
 }
 
 /// The mobile manipulator.

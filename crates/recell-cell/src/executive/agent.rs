@@ -341,10 +341,15 @@ impl RobotAgent {
                     1.0
                 };
                 let tcp = Point3::from(ctl.data().base_from_tcp().translation.vector);
+                let lifting = cycle.phase() == recell_arm::Phase::Lift;
                 cycle.advance(dt, &tcp, clock);
                 out.arm_qdot[..dof].copy_from_slice(&cmd.qdot[..dof]);
                 let done = cycle.phase() == recell_arm::Phase::Done;
+                let cut_short = cycle.lift_short_by_m().filter(|_| lifting && cycle.phase() != recell_arm::Phase::Lift);
                 self.note_decision(&d, false, now);
+                if let Some(short_m) = cut_short {
+                    self.event(now, EventKind::LiftCutShort { short_m }, Some(task));
+                }
                 if done {
                     dispatch.finish(task, now);
                     self.event(now, EventKind::TaskEnd { agent: AgentKind::Robot }, Some(task));
