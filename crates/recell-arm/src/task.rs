@@ -246,7 +246,11 @@ mod tests {
 
     /// Follows the reference perfectly, except that the TCP cannot rise
     /// above `ceiling_z`; returns the phases seen and the TCP at the end.
-    fn run_under_ceiling(params: TaskCycleParams, ceiling_z: f64, steps: usize) -> (TaskCycle, Vec<Phase>, Point3<f64>) {
+    fn run_under_ceiling(
+        params: TaskCycleParams,
+        ceiling_z: f64,
+        steps: usize,
+    ) -> (TaskCycle, Vec<Phase>, Point3<f64>) {
         let home = Isometry3::translation(0.3, 0.0, 0.25);
         let mut task = TaskCycle::new(params, home).unwrap();
         let mut phases = vec![task.phase()];
@@ -281,7 +285,10 @@ mod tests {
         let (task, _, _) = run_under_ceiling(cut, 1.0, 40_000);
         assert_eq!(task.lift_short_by_m(), None);
         assert!((task.completed_at_s().unwrap() - 19.0).abs() < 0.01);
-        assert!(TaskCycle::new(TaskCycleParams { lift_stall_s: Some(f64::NAN), ..params() }, Isometry3::identity()).is_err());
+        assert!(
+            TaskCycle::new(TaskCycleParams { lift_stall_s: Some(f64::NAN), ..params() }, Isometry3::identity())
+                .is_err()
+        );
     }
 
     #[test]

@@ -225,6 +225,11 @@ impl Replanner {
             self.lost = None;
         }
         let not_done = |k: usize| !matches!(dispatch.states[k], TaskState::Done { .. });
+        // A committed task stays first on its agent, so the tasks it still
+        // waits for (transitively) must stay with the other agent: on the
+        // same agent they would come after it, and both agents would wait.
+        let robot_waits_for = committed_predecessors(inst, robot_committed, &not_done);
+        let human_waits_for = committed_predecessors(inst, human_committed, &not_done);
         let task_of: Vec<usize> = (0..inst.tasks.len()).filter(|k| not_done(*k)).collect();
         if task_of.is_empty() {
             return None;
@@ -246,6 +251,12 @@ impl Replanner {
             }
             if human_committed == Some(k) {
                 spec.robot = None;
+            }
+            if robot_waits_for[k] && spec.human.is_some() {
+                spec.robot = None;
+            }
+            if human_waits_for[k] && spec.robot.is_some() {
+                spec.human = None;
             }
             if let TaskState::Running { agent, start_s } = dispatch.states[k] {
                 let elapsed = t_s - start_s;
@@ -369,6 +380,22 @@ impl Replanner {
             abandon_robot_task: applied && req.handed_over.is_some(),
         })
     }
+}
+
+/// Which tasks `committed` still waits for, directly or through others
+/// (`pending` tells a task not done), by task index.
+fn committed_predecessors(inst: &Instance, committed: Option<usize>, pending: &dyn Fn(usize) -> bool) -> Vec<bool> {
+    let mut waits_for = vec![false; inst.tasks.len()];
+    let mut stack: Vec<usize> = committed.into_iter().collect();
+    while let Some(k) = stack.pop() {
+        for &p in &inst.tasks[k].predecessors {
+            if pending(p) && !waits_for[p] {
+                waits_for[p] = true;
+                stack.push(p);
+            }
+        }
+    }
+    waits_for
 }
 
 /// `order` made topological: each task after its predecessors, otherwise

@@ -758,3 +758,33 @@ fn the_cell_supervisor_assumes_the_operator_can_move_and_stops_inside_the_protec
         assert!(now.protective_stops > 0);
     }
 }
+
+/// Two of the campaign's cycles that never completed. In sample 281 the
+/// base stood a few centimetres off zone 6's station after a pose jump, and
+/// the lift after D30 ended beyond the arm's reach: the lift waited for its
+/// end for ever. Now it ends 5 s after its time where the arm got to. In
+/// sample 960 a re-plan gave the robot D27 while it stood committed to D29,
+/// which waits for D28 (the operator's), which waits for D27: the robot
+/// kept D29 first and both agents waited. A committed task's pending
+/// predecessors now stay with the other agent.
+#[test]
+fn the_campaigns_hung_cycles_complete() {
+    let cell = Cell::bundled().unwrap();
+    let path = |file: &str| format!("{}/tests/data/{file}", env!("CARGO_MANIFEST_DIR"));
+    let run = |file: &str| {
+        let case: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path(file)).unwrap()).unwrap();
+        let options: SimOptions = serde_json::from_value(case["options"].clone()).unwrap();
+        simulate(&cell, &plan(&cell), &options, None).unwrap()
+    };
+    let lift = run("campaign_lift_beyond_reach.json");
+    assert!(lift.metrics.completed, "{:?}", lift.metrics);
+    let cut = events(&lift.log, "lift_cut_short");
+    assert!(!cut.is_empty());
+    assert!(
+        cut.iter().all(|e| matches!(e.kind, EventKind::LiftCutShort { short_m } if short_m > 0.01 && short_m < 0.05))
+    );
+    let replanned = run("campaign_replan_deadlock.json");
+    assert!(replanned.metrics.completed, "{:?}", replanned.metrics);
+    assert!(events(&replanned.log, "replanned").len() >= 3);
+    assert_eq!(replanned.metrics.tasks_done, replanned.metrics.tasks_total);
+}
