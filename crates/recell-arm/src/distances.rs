@@ -269,7 +269,6 @@ fn fold_person(
     out: &mut [GroupMinimum],
 ) -> Result<(), ArmError> {
     let mut capsules = PreparedCapsules::new(operator);
-    let specs = model.spheres();
     for (g, best) in out.iter_mut().enumerate().take(model.group_count()) {
         let hint = hints[g].filter(|&(b, i, k)| b == body && i < spheres_world.len() && operator.valid[k]);
         if let Some((_, i, k)) = hint {
@@ -283,8 +282,10 @@ fn fold_person(
             if capsules.axis_lower(k, &balls.centre[g], balls.radius[g]) > best_or_infinity(best) + PRUNE_MARGIN_M {
                 continue;
             }
-            for (i, (spec, sphere)) in specs.iter().zip(spheres_world).enumerate() {
-                if spec.group != g + 1 || hint.is_some_and(|(_, hi, hk)| (hi, hk) == (i, k)) {
+            // The group's spheres in index order, as a scan of all would meet them.
+            for &i in model.group_members(g) {
+                let Some(sphere) = spheres_world.get(i) else { break };
+                if hint.is_some_and(|(_, hi, hk)| (hi, hk) == (i, k)) {
                     continue;
                 }
                 if capsules.axis_lower(k, &sphere.center, sphere.radius) > best_or_infinity(best) + PRUNE_MARGIN_M {
@@ -368,9 +369,22 @@ mod tests {
     #[test]
     fn culling_gives_the_exhaustive_minimum() {
         let chain = fr3();
-        let model = SphereModel::fr3_default(&chain).unwrap();
-        let mut data = ChainData::new(&chain);
-        forward_kinematics(&chain, &mut data, &Robot::Fr3.home()).unwrap();
+        let fr3_model = SphereModel::fr3_default(&chain).unwrap();
+        // The same spheres with the groups interleaved in file order.
+        let specs = fr3_model.spheres();
+        let shuffled = specs.iter().step_by(2).chain(specs.iter().skip(1).step_by(2)).copied().collect();
+        let interleaved = SphereModel::new("fr3", shuffled, &chain).unwrap();
+        assert_eq!(interleaved.group_members(0), [0, 8]);
+        assert_eq!(interleaved.group_members(5), [6, 7, 13, 14]);
+        for model in [fr3_model, interleaved] {
+            check_culling(&chain, &model);
+        }
+    }
+
+    fn check_culling(chain: &recell_kin::Chain, model: &SphereModel) {
+        let model = model.clone();
+        let mut data = ChainData::new(chain);
+        forward_kinematics(chain, &mut data, &Robot::Fr3.home()).unwrap();
         let mut spheres = vec![Sphere::new(Point3::origin(), 0.0); 15];
         model.place(&data, &nalgebra::Isometry3::identity(), &mut spheres);
         let mut scenes = Vec::new();

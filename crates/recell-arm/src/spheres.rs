@@ -54,6 +54,10 @@ pub struct SphereModel {
     pub robot: String,
     spheres: Vec<SphereSpec>,
     group_count: usize,
+    /// The sphere indices ordered by group, each group's in file order.
+    by_group: Vec<usize>,
+    /// Group g's (0-based) indices are `by_group[group_start[g]..group_start[g + 1]]`.
+    group_start: [usize; MAX_GROUPS + 1],
 }
 
 impl SphereModel {
@@ -93,7 +97,13 @@ impl SphereModel {
                 return Err(ArmError::Config(format!("group {g} has no sphere (groups must be 1..={group_count})")));
             }
         }
-        Ok(Self { robot: robot.into(), spheres, group_count })
+        let mut by_group: Vec<usize> = (0..spheres.len()).collect();
+        by_group.sort_by_key(|&i| spheres[i].group);
+        let mut group_start = [spheres.len(); MAX_GROUPS + 1];
+        for g in (0..group_count).rev() {
+            group_start[g] = by_group.partition_point(|&i| spheres[i].group < g + 1);
+        }
+        Ok(Self { robot: robot.into(), spheres, group_count, by_group, group_start })
     }
 
     /// A model from a TOML sphere file, checked against `chain`.
@@ -133,6 +143,15 @@ impl SphereModel {
         self.group_count
     }
 
+    /// The indices of group `g`'s spheres (`g` 0-based, the group numbered
+    /// `g + 1`), ascending; empty past the last group.
+    pub fn group_members(&self, g: usize) -> &[usize] {
+        match (self.group_start.get(g), self.group_start.get(g + 1)) {
+            (Some(&a), Some(&b)) if g < self.group_count => &self.by_group[a..b],
+            _ => &[],
+        }
+    }
+
     /// Places every sphere in the world: `out[i]` is sphere i, with the FK
     /// already evaluated in `data`. `out` must have one slot per sphere.
     pub fn place(&self, data: &ChainData, world_from_base: &Isometry3<f64>, out: &mut [Sphere]) {
@@ -156,6 +175,10 @@ mod tests {
         assert_eq!(m.group_count(), 6);
         let groups: Vec<usize> = m.spheres().iter().map(|s| s.group).collect();
         assert_eq!(groups, [1, 1, 2, 2, 3, 3, 4, 4, 4, 5, 5, 6, 6, 6, 6]);
+        assert_eq!(m.group_members(0), [0, 1]);
+        assert_eq!(m.group_members(3), [6, 7, 8]);
+        assert_eq!(m.group_members(5), [11, 12, 13, 14]);
+        assert!(m.group_members(6).is_empty() && m.group_members(MAX_GROUPS + 3).is_empty());
         let radii: Vec<f64> = m.spheres().iter().map(|s| s.radius_m).collect();
         assert!(radii[..13].iter().all(|r| *r == 0.10));
         assert_eq!(&radii[13..], &[0.12, 0.12]);

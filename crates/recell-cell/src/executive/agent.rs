@@ -395,7 +395,19 @@ impl RobotAgent {
     fn robot_separation(&mut self, pose: &Pose2, q: Option<&[f64]>, operator: &OperatorCapsules) -> f64 {
         let footprint = base_operator_distance(pose, self.config.base_radius_m, operator);
         if let Some(q) = q {
-            self.state.drive_arm_known = forward_kinematics(&self.config.chain, &mut self.state.data, q).is_ok();
+            // While the base drives the arm holds still: FK at bit for bit
+            // the joints of the last FK gives what `data` already holds.
+            let same = self.state.drive_fk_q.as_ref().is_some_and(|(n, last)| {
+                *n == q.len() && q.iter().zip(last).all(|(a, b)| a.to_bits() == b.to_bits())
+            });
+            if !same {
+                self.state.drive_arm_known = forward_kinematics(&self.config.chain, &mut self.state.data, q).is_ok();
+                self.state.drive_fk_q = (q.len() <= MAX_DOF).then(|| {
+                    let mut last = [0.0; MAX_DOF];
+                    last[..q.len()].copy_from_slice(q);
+                    (q.len(), last)
+                });
+            }
         }
         if !self.state.drive_arm_known {
             return footprint;

@@ -36,6 +36,7 @@ impl RobotAgent {
         let arm_from_base = self.config.base_from_arm.inverse();
         let mut above = arm_from_base * loc.base_from_pack * target;
         above.z += self.config.task.hover_m;
+        self.state.drive_fk_q = None;
         forward_kinematics(&self.config.chain, &mut self.state.data, q).map_err(|e| arm_error(&e))?;
         let home = self.state.data.base_from_tcp();
         let t = &self.config.task;

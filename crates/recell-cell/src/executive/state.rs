@@ -6,7 +6,7 @@ use nalgebra::{Point2, Point3};
 use recell_arm::{ArmController, SafetySupervisor, TaskCycle};
 use recell_core::planar::PlanarTwist;
 use recell_core::shapes::Sphere;
-use recell_kin::ChainData;
+use recell_kin::{ChainData, MAX_DOF};
 use recell_nav::{Pose2, Workbench};
 
 use super::RobotPhase;
@@ -38,6 +38,11 @@ pub(super) struct AgentState {
     pub(super) drive_spheres: Vec<Sphere>,
     /// Whether `data` holds the FK of the arm's last known joints.
     pub(super) drive_arm_known: bool,
+    /// The joints (their count and values) at which `data` and
+    /// `drive_arm_known` were last worked out for the drive, while nothing
+    /// else wrote `data` since: FK at bit for bit the same joints would
+    /// repeat the same arithmetic.
+    pub(super) drive_fk_q: Option<(usize, [f64; MAX_DOF])>,
     /// The last base pose seen, with its time, s.
     pub(super) last_pose: Option<(f64, Pose2)>,
     /// The last base command.
@@ -80,6 +85,7 @@ impl AgentState {
             data: ChainData::new(&config.chain),
             drive_spheres: vec![Sphere::new(Point3::origin(), 0.0); config.spheres.spheres().len()],
             drive_arm_known: false,
+            drive_fk_q: None,
             last_pose: None,
             last_base_cmd: PlanarTwist::default(),
             jump_hold_until_s: f64::NEG_INFINITY,
