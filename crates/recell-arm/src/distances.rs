@@ -195,6 +195,18 @@ impl<'a> PreparedCapsules<'a> {
         (ap - self.axis[k] * t).norm() - self.radius_max[k] - radius
     }
 
+    /// Whether a ball of radius `radius` about `p` (or any ball inside it)
+    /// is farther than `limit_m` from capsule `k` by the capsule's bounding
+    /// ball: `|p − c| − r_bound − radius > limit_m`, tested squared (no root;
+    /// its rounding, about 1e-16 of the distances, lies far within
+    /// [`PRUNE_MARGIN_M`], which `limit_m` includes). False when the reach
+    /// is negative or any number is undefined, so that nothing is pruned
+    /// then.
+    fn ball_beyond(&self, k: usize, p: &Point3<f64>, radius: f64, limit_m: f64) -> bool {
+        let reach = limit_m + self.bound_radius[k] + radius;
+        reach >= 0.0 && (p - self.bound_centre[k]).norm_squared() > reach * reach
+    }
+
     /// The exact pair of `sphere` and capsule `k`.
     fn pair(&mut self, sphere: &Sphere, k: usize) -> Result<Proximity, ArmError> {
         let operator = self.operator;
@@ -279,7 +291,11 @@ fn fold_person(
             if !operator.valid[k] {
                 continue;
             }
-            if capsules.axis_lower(k, &balls.centre[g], balls.radius[g]) > best_or_infinity(best) + PRUNE_MARGIN_M {
+            // The bounding balls first (cheap), then the capsule's axis.
+            let limit_m = best_or_infinity(best) + PRUNE_MARGIN_M;
+            if capsules.ball_beyond(k, &balls.centre[g], balls.radius[g], limit_m)
+                || capsules.axis_lower(k, &balls.centre[g], balls.radius[g]) > limit_m
+            {
                 continue;
             }
             // The group's spheres in index order, as a scan of all would meet them.
@@ -288,7 +304,10 @@ fn fold_person(
                 if hint.is_some_and(|(_, hi, hk)| (hi, hk) == (i, k)) {
                     continue;
                 }
-                if capsules.axis_lower(k, &sphere.center, sphere.radius) > best_or_infinity(best) + PRUNE_MARGIN_M {
+                let limit_m = best_or_infinity(best) + PRUNE_MARGIN_M;
+                if capsules.ball_beyond(k, &sphere.center, sphere.radius, limit_m)
+                    || capsules.axis_lower(k, &sphere.center, sphere.radius) > limit_m
+                {
                     continue;
                 }
                 let p = capsules.pair(sphere, k)?;
