@@ -397,9 +397,10 @@ impl RobotAgent {
         if let Some(q) = q {
             // While the base drives the arm holds still: FK at bit for bit
             // the joints of the last FK gives what `data` already holds.
-            let same = self.state.drive_fk_q.as_ref().is_some_and(|(n, last)| {
-                *n == q.len() && q.iter().zip(last).all(|(a, b)| a.to_bits() == b.to_bits())
-            });
+            let same =
+                self.state.drive_fk_q.as_ref().is_some_and(|(n, last)| {
+                    *n == q.len() && q.iter().zip(last).all(|(a, b)| a.to_bits() == b.to_bits())
+                });
             if !same {
                 self.state.drive_arm_known = forward_kinematics(&self.config.chain, &mut self.state.data, q).is_ok();
                 self.state.drive_fk_q = (q.len() <= MAX_DOF).then(|| {
