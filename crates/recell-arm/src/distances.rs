@@ -195,6 +195,18 @@ impl<'a> PreparedCapsules<'a> {
         (ap - self.axis[k] * t).norm() - self.radius_max[k] - radius
     }
 
+    /// Whether a ball of radius `radius` about `p` (or any ball inside it)
+    /// is farther than `limit_m` from capsule `k` by the capsule's bounding
+    /// ball: `|p − c| − r_bound − radius > limit_m`, tested squared (no root;
+    /// its rounding, about 1e-16 of the distances, lies far within
+    /// [`PRUNE_MARGIN_M`], which `limit_m` includes). False when the reach
+    /// is negative or any number is undefined, so that nothing is pruned
+    /// then.
+    fn ball_beyond(&self, k: usize, p: &Point3<f64>, radius: f64, limit_m: f64) -> bool {
+        let reach = limit_m + self.bound_radius[k] + radius;
+        reach >= 0.0 && (p - self.bound_centre[k]).norm_squared() > reach * reach
+    }
+
     /// The exact pair of `sphere` and capsule `k`.
     fn pair(&mut self, sphere: &Sphere, k: usize) -> Result<Proximity, ArmError> {
         let operator = self.operator;
@@ -269,7 +281,6 @@ fn fold_person(
     out: &mut [GroupMinimum],
 ) -> Result<(), ArmError> {
     let mut capsules = PreparedCapsules::new(operator);
-    let specs = model.spheres();
     for (g, best) in out.iter_mut().enumerate().take(model.group_count()) {
         let hint = hints[g].filter(|&(b, i, k)| b == body && i < spheres_world.len() && operator.valid[k]);
         if let Some((_, i, k)) = hint {
@@ -280,14 +291,23 @@ fn fold_person(
             if !operator.valid[k] {
                 continue;
             }
-            if capsules.axis_lower(k, &balls.centre[g], balls.radius[g]) > best_or_infinity(best) + PRUNE_MARGIN_M {
+            // The bounding balls first (cheap), then the capsule's axis.
+            let limit_m = best_or_infinity(best) + PRUNE_MARGIN_M;
+            if capsules.ball_beyond(k, &balls.centre[g], balls.radius[g], limit_m)
+                || capsules.axis_lower(k, &balls.centre[g], balls.radius[g]) > limit_m
+            {
                 continue;
             }
-            for (i, (spec, sphere)) in specs.iter().zip(spheres_world).enumerate() {
-                if spec.group != g + 1 || hint.is_some_and(|(_, hi, hk)| (hi, hk) == (i, k)) {
+            // The group's spheres in index order, as a scan of all would meet them.
+            for &i in model.group_members(g) {
+                let Some(sphere) = spheres_world.get(i) else { break };
+                if hint.is_some_and(|(_, hi, hk)| (hi, hk) == (i, k)) {
                     continue;
                 }
-                if capsules.axis_lower(k, &sphere.center, sphere.radius) > best_or_infinity(best) + PRUNE_MARGIN_M {
+                let limit_m = best_or_infinity(best) + PRUNE_MARGIN_M;
+                if capsules.ball_beyond(k, &sphere.center, sphere.radius, limit_m)
+                    || capsules.axis_lower(k, &sphere.center, sphere.radius) > limit_m
+                {
                     continue;
                 }
                 let p = capsules.pair(sphere, k)?;
@@ -368,9 +388,22 @@ mod tests {
     #[test]
     fn culling_gives_the_exhaustive_minimum() {
         let chain = fr3();
-        let model = SphereModel::fr3_default(&chain).unwrap();
-        let mut data = ChainData::new(&chain);
-        forward_kinematics(&chain, &mut data, &Robot::Fr3.home()).unwrap();
+        let fr3_model = SphereModel::fr3_default(&chain).unwrap();
+        // The same spheres with the groups interleaved in file order.
+        let specs = fr3_model.spheres();
+        let shuffled = specs.iter().step_by(2).chain(specs.iter().skip(1).step_by(2)).copied().collect();
+        let interleaved = SphereModel::new("fr3", shuffled, &chain).unwrap();
+        assert_eq!(interleaved.group_members(0), [0, 8]);
+        assert_eq!(interleaved.group_members(5), [6, 7, 13, 14]);
+        for model in [fr3_model, interleaved] {
+            check_culling(&chain, &model);
+        }
+    }
+
+    fn check_culling(chain: &recell_kin::Chain, model: &SphereModel) {
+        let model = model.clone();
+        let mut data = ChainData::new(chain);
+        forward_kinematics(chain, &mut data, &Robot::Fr3.home()).unwrap();
         let mut spheres = vec![Sphere::new(Point3::origin(), 0.0); 15];
         model.place(&data, &nalgebra::Isometry3::identity(), &mut spheres);
         let mut scenes = Vec::new();
