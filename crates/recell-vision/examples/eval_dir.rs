@@ -48,7 +48,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     .ok()
                     .map(|p| p.best.camera_from_marker.translation.vector)
                     .map(|t| [t.x, t.y, t.z]);
-                json!({"id": d.id, "corners": d.corners, "tvec": tvec})
+                json!({"id": d.id, "corners": d.corners, "bit_errors": d.bit_errors, "tvec": tvec})
             })
             .collect();
         out.push(json!({"image": path.display().to_string(), "ms": runs[2], "ms_min": runs[0], "markers": markers}));

@@ -139,6 +139,33 @@ const RETRY_BELOW_REACH_PX: f64 = 2.0;
 /// for the point to count as lying on a straight edge.
 const ON_EDGE_PX: f64 = 1.0;
 
+/// Largest mean offset (pixels) of the first or the last third of a side's
+/// edge points from the line fitted to all of them, for the side to count
+/// as straight; see [`end_bend`].
+const MAX_END_BEND_PX: f64 = 0.3;
+
+/// The same bound as a share of a cell, whichever of the two is larger.
+const MAX_END_BEND_CELLS: f64 = 0.06;
+
+/// How far the ends of a side bend away from its fitted line: the larger of
+/// the mean signed distances of the first and the last third of the edge
+/// points (in order along the side). A straight edge's points scatter on
+/// both sides of the line at either end (a few hundredths of a pixel on
+/// average); where an occluder covers a corner, the points near that corner
+/// follow the occluder's outline instead of the marker's edge and all lie
+/// to one side, so the side's line, and the corner where it meets the next,
+/// are pulled off by pixels.
+fn end_bend(points: &[Pt], line: &Line) -> f64 {
+    let third = points.len() / 3;
+    if third == 0 {
+        return 0.0;
+    }
+    let signed = |p: &Pt| (p[0] - line.point[0]) * line.direction[1] - (p[1] - line.point[1]) * line.direction[0];
+    let head = points[..third].iter().map(signed).sum::<f64>() / third as f64;
+    let tail = points[points.len() - third..].iter().map(signed).sum::<f64>() / third as f64;
+    head.abs().max(tail.abs())
+}
+
 /// Refines clockwise quadrilateral corners whose dark side is inside. `cell`
 /// is the size of one marker cell in pixels (it bounds the search reach).
 /// In the last pass at least `min_on_edge` of the edge points found along
@@ -215,6 +242,11 @@ pub(crate) fn refine_corners(
             if last {
                 let on_edge = buffers.points.iter().filter(|p| distance_to(&lines[k], p) <= ON_EDGE_PX).count();
                 if (on_edge as f64) < min_on_edge * found as f64 {
+                    return None;
+                }
+                if min_on_edge > 0.0
+                    && end_bend(&buffers.points, &lines[k]) > MAX_END_BEND_PX.max(MAX_END_BEND_CELLS * cell)
+                {
                     return None;
                 }
             }
