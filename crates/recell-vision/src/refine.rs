@@ -171,7 +171,9 @@ fn end_bend(points: &[Pt], line: &Line) -> f64 {
 /// In the last pass at least `min_on_edge` of the edge points found along
 /// each side must lie within [`ON_EDGE_PX`] of the line fitted to them (a
 /// side bent by an occluder, or a polygon side that is not the marker's
-/// edge, fails this). `rough` is for corners that may be up to two cells
+/// edge, fails this), and neither end of a side may bend off its line by
+/// more than [`MAX_END_BEND_PX`] or [`MAX_END_BEND_CELLS`] of a cell,
+/// whichever is larger (see [`end_bend`]). `rough` is for corners that may be up to two cells
 /// off (taken from a larger outline): four passes instead of two, and the
 /// corners may move two cells instead of one. None when an edge cannot be
 /// found, is not straight enough, or the result moves too far.
@@ -272,6 +274,30 @@ mod tests {
         let p = intersect(&h, &v).unwrap();
         assert!((p[0] - 3.0).abs() < 1e-12 && (p[1] - 1.0).abs() < 1e-12);
         assert!(intersect(&h, &h).is_none());
+    }
+
+    #[test]
+    fn a_straight_noisy_side_does_not_bend_and_one_following_an_occluder_at_its_end_does() {
+        // Edge points along y = 10 every 1.5 px, with a deterministic
+        // scatter of ±0.15 px.
+        let scatter = |i: usize| 0.15 * (((i * 7919) % 13) as f64 / 6.0 - 1.0);
+        let straight: Vec<Pt> = (0..30).map(|i| [1.5 * i as f64, 10.0 + scatter(i)]).collect();
+        let line = fit_line(&straight).unwrap();
+        assert!(end_bend(&straight, &line) < 0.1, "{}", end_bend(&straight, &line));
+        // The last third follows an occluder's outline, curving 0.4–4 px off
+        // (the corner then lands pixels off).
+        let bent: Vec<Pt> = straight
+            .iter()
+            .enumerate()
+            .map(|(i, p)| if i >= 20 { [p[0], p[1] + 0.4 * (i - 19) as f64] } else { *p })
+            .collect();
+        let line = fit_line(&bent).unwrap();
+        let bend = end_bend(&bent, &line);
+        assert!(bend > MAX_END_BEND_PX, "{bend}");
+        // Most points still lie within a pixel of the line: the straightness
+        // count alone lets this side through.
+        let on_edge = bent.iter().filter(|p| distance_to(&line, p) <= ON_EDGE_PX).count();
+        assert!(on_edge as f64 >= 0.6 * bent.len() as f64);
     }
 }
 
