@@ -139,12 +139,41 @@ const RETRY_BELOW_REACH_PX: f64 = 2.0;
 /// for the point to count as lying on a straight edge.
 const ON_EDGE_PX: f64 = 1.0;
 
+/// Largest mean offset (pixels) of the first or the last third of a side's
+/// edge points from the line fitted to all of them, for the side to count
+/// as straight; see [`end_bend`].
+const MAX_END_BEND_PX: f64 = 0.3;
+
+/// The same bound as a share of a cell, whichever of the two is larger.
+const MAX_END_BEND_CELLS: f64 = 0.06;
+
+/// How far the ends of a side bend away from its fitted line: the larger of
+/// the mean signed distances of the first and the last third of the edge
+/// points (in order along the side). A straight edge's points scatter on
+/// both sides of the line at either end (a few hundredths of a pixel on
+/// average); where an occluder covers a corner, the points near that corner
+/// follow the occluder's outline instead of the marker's edge and all lie
+/// to one side, so the side's line, and the corner where it meets the next,
+/// are pulled off by pixels.
+fn end_bend(points: &[Pt], line: &Line) -> f64 {
+    let third = points.len() / 3;
+    if third == 0 {
+        return 0.0;
+    }
+    let signed = |p: &Pt| (p[0] - line.point[0]) * line.direction[1] - (p[1] - line.point[1]) * line.direction[0];
+    let head = points[..third].iter().map(signed).sum::<f64>() / third as f64;
+    let tail = points[points.len() - third..].iter().map(signed).sum::<f64>() / third as f64;
+    head.abs().max(tail.abs())
+}
+
 /// Refines clockwise quadrilateral corners whose dark side is inside. `cell`
 /// is the size of one marker cell in pixels (it bounds the search reach).
 /// In the last pass at least `min_on_edge` of the edge points found along
 /// each side must lie within [`ON_EDGE_PX`] of the line fitted to them (a
 /// side bent by an occluder, or a polygon side that is not the marker's
-/// edge, fails this). `rough` is for corners that may be up to two cells
+/// edge, fails this), and neither end of a side may bend off its line by
+/// more than [`MAX_END_BEND_PX`] or [`MAX_END_BEND_CELLS`] of a cell,
+/// whichever is larger (see [`end_bend`]). `rough` is for corners that may be up to two cells
 /// off (taken from a larger outline): four passes instead of two, and the
 /// corners may move two cells instead of one. None when an edge cannot be
 /// found, is not straight enough, or the result moves too far.
@@ -217,6 +246,11 @@ pub(crate) fn refine_corners(
                 if (on_edge as f64) < min_on_edge * found as f64 {
                     return None;
                 }
+                if min_on_edge > 0.0
+                    && end_bend(&buffers.points, &lines[k]) > MAX_END_BEND_PX.max(MAX_END_BEND_CELLS * cell)
+                {
+                    return None;
+                }
             }
         }
         for k in 0..4 {
@@ -240,6 +274,30 @@ mod tests {
         let p = intersect(&h, &v).unwrap();
         assert!((p[0] - 3.0).abs() < 1e-12 && (p[1] - 1.0).abs() < 1e-12);
         assert!(intersect(&h, &h).is_none());
+    }
+
+    #[test]
+    fn a_straight_noisy_side_does_not_bend_and_one_following_an_occluder_at_its_end_does() {
+        // Edge points along y = 10 every 1.5 px, with a deterministic
+        // scatter of ±0.15 px.
+        let scatter = |i: usize| 0.15 * (((i * 7919) % 13) as f64 / 6.0 - 1.0);
+        let straight: Vec<Pt> = (0..30).map(|i| [1.5 * i as f64, 10.0 + scatter(i)]).collect();
+        let line = fit_line(&straight).unwrap();
+        assert!(end_bend(&straight, &line) < 0.1, "{}", end_bend(&straight, &line));
+        // The last third follows an occluder's outline, curving 0.4–4 px off
+        // (the corner then lands pixels off).
+        let bent: Vec<Pt> = straight
+            .iter()
+            .enumerate()
+            .map(|(i, p)| if i >= 20 { [p[0], p[1] + 0.4 * (i - 19) as f64] } else { *p })
+            .collect();
+        let line = fit_line(&bent).unwrap();
+        let bend = end_bend(&bent, &line);
+        assert!(bend > MAX_END_BEND_PX, "{bend}");
+        // Most points still lie within a pixel of the line: the straightness
+        // count alone lets this side through.
+        let on_edge = bent.iter().filter(|p| distance_to(&line, p) <= ON_EDGE_PX).count();
+        assert!(on_edge as f64 >= 0.6 * bent.len() as f64);
     }
 }
 
