@@ -61,7 +61,7 @@ impl Default for CemOptions {
             smoothing: 0.7,
             min_std_fraction: 0.02,
             seed: 0,
-            refine_fraction: 0.5,
+            refine_fraction: 0.3,
         }
     }
 }
@@ -123,35 +123,37 @@ pub fn minimise<E>(
     let half: Vec<f64> = bounds.iter().map(|b| 0.5 * (b[1] - b[0])).collect();
     let worst_index =
         |e: &[Evaluated]| (0..e.len()).min_by(|&i, &j| e[i].score.total_cmp(&e[j].score).then(i.cmp(&j))).unwrap_or(0);
-    // The refinement's step, set when the stage starts.
-    let mut step: Option<Vec<f64>> = None;
+    // The refinement's centre (index of its best run) and step, set when
+    // the stage begins.
+    let mut centre: Option<(usize, Vec<f64>)> = None;
     let mut b = 0;
     while evaluated.len() < options.budget {
-        let refine = evaluated.len() >= global_runs;
+        let refine = evaluated.len() >= global_runs && !evaluated.is_empty();
         let n =
             if refine { batch.min(options.budget - evaluated.len()) } else { batch.min(global_runs - evaluated.len()) };
-        let centre = evaluated.get(worst_index(&evaluated)).map(|e| e.point.clone());
-        let points: Vec<Vec<f64>> = match (refine, &centre) {
-            (true, Some(c)) => {
-                let st = step.get_or_insert_with(|| (0..dims).map(|d| std[d].clamp(floor[d], half[d])).collect());
-                let mut pts = Vec::with_capacity(n);
-                while pts.len() < n {
-                    let z: Vec<f64> = (0..dims).map(|_| StandardNormal.sample(&mut rng)).collect();
-                    for sign in [1.0, -1.0] {
-                        if pts.len() < n {
-                            pts.push(
-                                (0..dims)
-                                    .map(|d| {
-                                        (c[d] + sign * st[d] * z[d]).clamp(bounds[d][0], bounds[d][1].max(bounds[d][0]))
-                                    })
-                                    .collect(),
-                            );
-                        }
+        let points: Vec<Vec<f64>> = if refine {
+            let (c, step) = centre.get_or_insert_with(|| {
+                (worst_index(&evaluated), (0..dims).map(|d| std[d].clamp(floor[d], half[d])).collect())
+            });
+            let c = &evaluated[*c].point;
+            let mut pts = Vec::with_capacity(n);
+            while pts.len() < n {
+                let z: Vec<f64> = (0..dims).map(|_| StandardNormal.sample(&mut rng)).collect();
+                for sign in [1.0, -1.0] {
+                    if pts.len() < n {
+                        pts.push(
+                            (0..dims)
+                                .map(|d| {
+                                    (c[d] + sign * step[d] * z[d]).clamp(bounds[d][0], bounds[d][1].max(bounds[d][0]))
+                                })
+                                .collect(),
+                        );
                     }
                 }
-                pts
             }
-            _ => (0..n)
+            pts
+        } else {
+            (0..n)
                 .map(|_| {
                     (0..dims)
                         .map(|d| {
@@ -167,10 +169,10 @@ pub fn minimise<E>(
                         })
                         .collect()
                 })
-                .collect(),
+                .collect()
         };
-        let before = centre.as_ref().map(|_| evaluated[worst_index(&evaluated)].score);
         let scores = evaluate(b, &points)?;
+        let first_new = evaluated.len();
         for (point, score) in points.into_iter().zip(scores) {
             evaluated.push(Evaluated {
                 batch: b,
@@ -179,21 +181,41 @@ pub fn minimise<E>(
                 score: if score.is_nan() { f64::INFINITY } else { score },
             });
         }
-        if let (true, Some(st), Some(before)) = (refine, step.as_mut(), before) {
-            let found = evaluated[worst_index(&evaluated)].score < before;
-            for d in 0..dims {
-                st[d] = (st[d] * if found { 2.0 } else { 0.5 }).clamp(floor[d], half[d]);
+        if let (true, Some((best, step))) = (refine, centre.as_mut()) {
+            let new_best = (first_new..evaluated.len())
+                .min_by(|&i, &j| evaluated[i].score.total_cmp(&evaluated[j].score).then(i.cmp(&j)))
+                .unwrap_or(*best);
+            // A worse case for the robot doubles the step, a tie (a plateau
+            // of the score) moves the centre and keeps the step, else it
+            // halves.
+            let (new_score, old_score) = (evaluated[new_best].score, evaluated[*best].score);
+            let factor = if new_score < old_score {
+                2.0
+            } else if new_score == old_score {
+                1.0
+            } else {
+                0.5
+            };
+            if new_score <= old_score {
+                *best = new_best;
             }
-            means.push(evaluated[worst_index(&evaluated)].point.clone());
-            stds.push(st.clone());
+            for d in 0..dims {
+                step[d] = (step[d] * factor).clamp(floor[d], half[d]);
+            }
+            means.push(evaluated[*best].point.clone());
+            stds.push(step.clone());
             b += 1;
             continue;
         }
         // Refit to the elite of every run so far.
         let mut order: Vec<usize> = (0..evaluated.len()).collect();
         order.sort_by(|&i, &j| evaluated[i].score.total_cmp(&evaluated[j].score).then(i.cmp(&j)));
-        let elite = ((options.elite_fraction * evaluated.len() as f64).ceil() as usize).clamp(1, evaluated.len());
-        let elite = &order[..elite];
+        // The elite, with every run tied with its last one: a plateau of the
+        // score says nothing of where to go, so the fit keeps all of it.
+        let k = ((options.elite_fraction * evaluated.len() as f64).ceil() as usize).clamp(1, evaluated.len());
+        let last = evaluated[order[k - 1]].score;
+        let k = order.iter().take_while(|&&i| evaluated[i].score <= last).count();
+        let elite = &order[..k];
         for d in 0..dims {
             let m = elite.iter().map(|&i| evaluated[i].point[d]).sum::<f64>() / elite.len() as f64;
             let v = elite.iter().map(|&i| (evaluated[i].point[d] - m).powi(2)).sum::<f64>() / elite.len() as f64;
@@ -278,10 +300,48 @@ mod tests {
         );
     }
 
+    /// A plateau (every run scores the same) with a narrow slab below it,
+    /// like the arm's sensor latency: below 7 % of its range the operator is
+    /// seen late enough to come close, above it every run scores alike.
+    fn slab(p: &[f64]) -> f64 {
+        if p[0] < 0.07 { 0.5 + (p[0] - 0.05).abs() + 0.1 * p[1] } else { 1.0 }
+    }
+
+    #[test]
+    fn a_plateau_keeps_the_search_wide_and_moves_the_refinement() {
+        let bounds = [[0.0, 1.0]; 2];
+        // On a flat score every run is in the elite, so the fit stays as wide
+        // as the uniform runs (0.29 of the range) instead of
+        // shrinking onto one arbitrary run; the refinement walks the
+        // plateau with its step kept.
+        let options = CemOptions { budget: 30, batch: 5, refine_fraction: 0.5, ..CemOptions::default() };
+        let flat = minimise(&bounds, &options, |_, pts| Ok::<_, ()>(vec![1.0; pts.len()])).unwrap();
+        let cem_batches = flat.evaluated.iter().filter(|e| !e.refine).count() / 5;
+        assert_eq!(cem_batches, 3);
+        // (Refitted to one run, as without the ties, it would be about
+        // 0.3^3 · 0.5 ≈ 0.014 plus the elite's small spread.)
+        let std = &flat.stds[cem_batches - 1];
+        assert!(std.iter().all(|&s| s > 0.1), "CEM's spread on a plateau {std:?}");
+        let steps = &flat.stds[cem_batches..];
+        assert!(steps.windows(2).all(|w| w[0] == w[1]), "the refinement's step on a plateau {steps:?}");
+        let centres = &flat.means[cem_batches..];
+        assert!(centres.windows(2).all(|w| w[0] != w[1]), "the refinement's centre stays on a plateau");
+        // Below the plateau: the search finds the slab in most seeds.
+        let found = (0..20)
+            .filter(|&seed| {
+                let options = CemOptions { budget: 20, batch: 5, seed, ..CemOptions::default() };
+                let s =
+                    minimise(&bounds, &options, |_, pts| Ok::<_, ()>(pts.iter().map(|p| slab(p)).collect())).unwrap();
+                s.worst_case().score < 1.0
+            })
+            .count();
+        assert!(found >= 12, "the slab found in {found} of 20 seeds");
+    }
+
     #[test]
     fn points_stay_in_the_box_and_nan_scores_do_not_win() {
         let bounds = [[-1.0, 1.0], [2.0, 2.0]];
-        let options = CemOptions { budget: 25, batch: 10, ..CemOptions::default() };
+        let options = CemOptions { budget: 25, batch: 10, refine_fraction: 0.5, ..CemOptions::default() };
         let s = minimise(&bounds, &options, |b, pts| {
             Ok::<_, ()>(pts.iter().enumerate().map(|(k, p)| if b == 0 && k == 0 { f64::NAN } else { p[0] }).collect())
         })

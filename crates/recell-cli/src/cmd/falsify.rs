@@ -46,7 +46,7 @@ pub struct FalsifyArgs {
     #[arg(long, default_value_t = 0.2)]
     pub elite: f64,
     /// Fraction of the budget that refines the best case found (0: the cross-entropy method alone).
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.3)]
     pub refine: f64,
     /// Sensor noise of the search's runs: `common` (one noise seed for every run, so the
     /// score is a function of the searched values alone) or `per-run` (each run its own).
@@ -168,6 +168,7 @@ pub fn run(args: FalsifyArgs, out: &Output) -> anyhow::Result<()> {
     if !(0.0..=1.0).contains(&args.refine) {
         return Err(bad_input("--refine: expected a fraction in [0, 1]"));
     }
+
     super::sweep::set_threads(args.threads)?;
     let vary =
         || -> anyhow::Result<Vec<Vary>> { args.vary.iter().map(|v| Vary::parse(v).map_err(scenario_error)).collect() };
@@ -249,6 +250,7 @@ pub fn run(args: FalsifyArgs, out: &Output) -> anyhow::Result<()> {
         "worst": worst,
         "contact": worst.score_m <= 0.0,
         "batch_best_m": (0..search.means.len()).map(|b| search.evaluated.iter().filter(|e| e.batch == b).map(|e| e.score).fold(f64::INFINITY, f64::min)).collect::<Vec<_>>(),
+        "runs": search.evaluated.iter().map(|e| json!({"batch": e.batch, "refine": e.refine, "values": e.point, "score_m": e.score})).collect::<Vec<_>>(),
         "wall_s": secs,
     });
     if let Some(rw) = random_worst {
