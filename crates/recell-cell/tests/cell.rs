@@ -7,7 +7,7 @@ use std::collections::HashMap;
 use recell_cell::cell::{BUNDLED_CELL, Cell, CellError};
 use recell_cell::log::{CellLog, RecordingForm, TaskRecord};
 use recell_cell::run::{Faults, PoseJump, SimOptions, plan, simulate};
-use recell_cell::{Event, EventKind};
+use recell_cell::{CellRun, Event, EventKind};
 use recell_plan::Schedule;
 
 fn short_cell(n: usize) -> (Cell, Schedule) {
@@ -717,17 +717,17 @@ fn a_recording_cut_short_is_read_up_to_its_last_whole_record_and_the_report_says
 /// operator: the cycle completes with no contact at all.
 #[test]
 fn the_base_supervisor_watches_the_arm_it_carries() {
-    let m = run_case(&Cell::bundled().unwrap(), "campaign_drive_contact.json");
+    let m = run_case(&Cell::bundled().unwrap(), "campaign_drive_contact.json").metrics;
     assert!(m.completed, "{m:?}");
     assert_eq!((m.contacts, m.contacts_robot_approaching), (0, 0), "{m:?}");
 }
 
 /// Runs a campaign case file from `tests/data` on `cell`.
-fn run_case(cell: &Cell, file: &str) -> recell_cell::log::CellMetrics {
+fn run_case(cell: &Cell, file: &str) -> CellRun {
     let path = format!("{}/tests/data/{file}", env!("CARGO_MANIFEST_DIR"));
     let case: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
     let options: SimOptions = serde_json::from_value(case["options"].clone()).unwrap();
-    simulate(cell, &plan(cell), &options, None).unwrap().metrics
+    simulate(cell, &plan(cell), &options, None).unwrap()
 }
 
 /// Two of the campaign's samples, each with a contact the robot moved into
@@ -749,9 +749,9 @@ fn the_cell_supervisor_assumes_the_operator_can_move_and_stops_inside_the_protec
     lenient.file.safety.supervisor.stop_inside_protective = false;
     lenient.file.safety.supervisor.ssm.human_speed = recell_arm::HumanSpeedModel::Measured { min_m_s: 0.0 };
     for file in ["campaign_walk_out_contact.json", "campaign_retreat_contact.json"] {
-        let before = run_case(&lenient, file);
+        let before = run_case(&lenient, file).metrics;
         assert!(before.contacts_robot_approaching > 0, "{file}: {before:?}");
-        let now = run_case(&strict, file);
+        let now = run_case(&strict, file).metrics;
         assert!(now.completed, "{file}: {now:?}");
         assert!(now.contacts > 0, "{file}: the operator still walks into the standing arm");
         assert_eq!(now.contacts_robot_approaching, 0, "{file}: {now:?}");
@@ -770,20 +770,14 @@ fn the_cell_supervisor_assumes_the_operator_can_move_and_stops_inside_the_protec
 #[test]
 fn the_campaigns_hung_cycles_complete() {
     let cell = Cell::bundled().unwrap();
-    let path = |file: &str| format!("{}/tests/data/{file}", env!("CARGO_MANIFEST_DIR"));
-    let run = |file: &str| {
-        let case: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path(file)).unwrap()).unwrap();
-        let options: SimOptions = serde_json::from_value(case["options"].clone()).unwrap();
-        simulate(&cell, &plan(&cell), &options, None).unwrap()
-    };
-    let lift = run("campaign_lift_beyond_reach.json");
+    let lift = run_case(&cell, "campaign_lift_beyond_reach.json");
     assert!(lift.metrics.completed, "{:?}", lift.metrics);
     let cut = events(&lift.log, "lift_cut_short");
     assert!(!cut.is_empty());
     assert!(
         cut.iter().all(|e| matches!(e.kind, EventKind::LiftCutShort { short_m } if short_m > 0.01 && short_m < 0.05))
     );
-    let replanned = run("campaign_replan_deadlock.json");
+    let replanned = run_case(&cell, "campaign_replan_deadlock.json");
     assert!(replanned.metrics.completed, "{:?}", replanned.metrics);
     assert!(events(&replanned.log, "replanned").len() >= 3);
     assert_eq!(replanned.metrics.tasks_done, replanned.metrics.tasks_total);
