@@ -31,7 +31,7 @@ use serde::Deserialize;
 use crate::detect::Detection;
 use crate::dictionary::Dictionary;
 use crate::map::{MapMarker, MapPose, MapPoseParams, estimate_markers_pose};
-use crate::render::{RenderOptions, add_noise, gaussian_blur, light, marker_cells, sub_sample};
+use crate::render::{RenderOptions, apply_noise, gaussian_blur, light, marker_cells, sub_sample};
 use crate::{CameraModel, GrayImage, VisionError};
 
 /// Which board.
@@ -395,9 +395,7 @@ impl Board {
         if options.blur_sigma_px > 0.0 {
             gaussian_blur(&mut img, options.blur_sigma_px);
         }
-        if options.noise_sigma > 0.0 {
-            add_noise(&mut img, options.noise_sigma, options.seed);
-        }
+        apply_noise(&mut img, options);
         Ok(img)
     }
 

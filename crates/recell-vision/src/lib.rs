@@ -27,6 +27,7 @@ pub mod gray;
 pub mod homography;
 pub mod intrinsics;
 pub mod map;
+pub mod noise;
 pub mod opencv_params;
 pub mod opencv_yaml;
 pub mod pose;

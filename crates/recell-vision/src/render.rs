@@ -9,6 +9,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
 use crate::dictionary::Dictionary;
+use crate::noise::{GreyNoise, NoiseDraw};
 use crate::{CameraModel, GrayImage, VisionError};
 
 /// The marker's cells including `border_bits` black cells on each side:
@@ -121,6 +122,8 @@ pub struct RenderOptions {
     pub noise_sigma: f64,
     /// Seed of the noise.
     pub seed: u64,
+    /// How the noise is drawn (the same law either way).
+    pub noise_draw: NoiseDraw,
 }
 
 impl Default for RenderOptions {
@@ -134,6 +137,7 @@ impl Default for RenderOptions {
             blur_sigma_px: 0.0,
             noise_sigma: 0.0,
             seed: 1,
+            noise_draw: NoiseDraw::Normal,
         }
     }
 }
@@ -305,9 +309,7 @@ fn render(
             blur_region(&mut img, options.blur_sigma_px, drawn);
         }
     }
-    if options.noise_sigma > 0.0 {
-        add_noise(&mut img, options.noise_sigma, options.seed);
-    }
+    apply_noise(&mut img, options);
     Ok(img)
 }
 
@@ -500,6 +502,11 @@ impl MarkerView {
         let k = options.supersampling.max(1);
         let inv_k = 1.0 / k as f64;
         let total = k * k;
+        // A pixel of one colour sums its sub-samples' colour `total` times,
+        // one after the other: the same sum for every such pixel.
+        let full_sum = |colour: f64| (0..total).fold(0.0, |sum, _| sum + colour);
+        let (white_sum, black_sum) = (full_sum(options.white), full_sum(options.black));
+        let depth_kept = !paper_depth.is_empty();
         for y in y0..y1 {
             for x in x0..x1 {
                 let at = (y - y0) * columns + (x - x0);
@@ -507,12 +514,12 @@ impl MarkerView {
                 let (hits, sum, depth) = match self.cover(&quad) {
                     Cover::Empty => continue,
                     Cover::Full(white) => {
-                        let colour = if white { options.white } else { options.black };
-                        let mut sum = 0.0;
-                        for _ in 0..total {
-                            sum += colour;
-                        }
-                        let depth = quad.iter().flatten().map(|m| self.depth(*m)).fold(f64::INFINITY, f64::min);
+                        let sum = if white { white_sum } else { black_sum };
+                        let depth = if depth_kept {
+                            quad.iter().flatten().map(|m| self.depth(*m)).fold(f64::INFINITY, f64::min)
+                        } else {
+                            f64::INFINITY
+                        };
                         (total, sum, depth)
                     }
                     Cover::Mixed => {
@@ -535,7 +542,7 @@ impl MarkerView {
                 };
                 if hits > 0 {
                     let idx = y * w + x;
-                    if !paper_depth.is_empty() {
+                    if depth_kept {
                         paper_depth[idx] = paper_depth[idx].min(depth);
                     }
                     let old = f64::from(img.data[idx]);
@@ -750,26 +757,39 @@ fn blur_region(img: &mut GrayImage, sigma: f64, region: [usize; 4]) {
     if x0 >= x1 || y0 >= y1 {
         return;
     }
-    let tw = x1 - x0;
-    let mut tmp = vec![0.0f64; (tw * (t1 - t0)) as usize];
-    for y in t0..t1 {
-        for x in x0..x1 {
-            let mut acc = 0.0;
-            for (i, kv) in kernel.iter().enumerate() {
-                let xx = (x + i as i64 - radius).clamp(0, w - 1);
-                acc += kv * f64::from(img.data[(y * w + xx) as usize]);
+    // Each output sums its taps in kernel order, from 0, as a plain loop
+    // over the taps would; the loops run over a row at a time instead.
+    let (tw, r) = ((x1 - x0) as usize, radius as usize);
+    let mut tmp = vec![0.0f64; tw * (t1 - t0) as usize];
+    let mut padded = vec![0.0f64; tw + 2 * r];
+    let mut acc = vec![0.0f64; tw];
+    for (y, out) in (t0..t1).zip(tmp.chunks_exact_mut(tw)) {
+        for (j, p) in padded.iter_mut().enumerate() {
+            let xx = (x0 - radius + j as i64).clamp(0, w - 1);
+            *p = f64::from(img.data[(y * w + xx) as usize]);
+        }
+        acc.fill(0.0);
+        for (i, kv) in kernel.iter().enumerate() {
+            for (a, p) in acc.iter_mut().zip(&padded[i..i + tw]) {
+                *a += kv * p;
             }
-            tmp[((y - t0) * tw + x - x0) as usize] = acc / norm;
+        }
+        for (o, a) in out.iter_mut().zip(&acc) {
+            *o = a / norm;
         }
     }
     for y in y0..y1 {
-        for x in x0..x1 {
-            let mut acc = 0.0;
-            for (i, kv) in kernel.iter().enumerate() {
-                let yy = (y + i as i64 - radius).clamp(0, h - 1);
-                acc += kv * tmp[((yy - t0) * tw + x - x0) as usize];
+        acc.fill(0.0);
+        for (i, kv) in kernel.iter().enumerate() {
+            let yy = (y + i as i64 - radius).clamp(0, h - 1);
+            let row = &tmp[(yy - t0) as usize * tw..][..tw];
+            for (a, t) in acc.iter_mut().zip(row) {
+                *a += kv * t;
             }
-            img.data[(y * w + x) as usize] = grey_level(acc / norm);
+        }
+        let start = (y * w + x0) as usize;
+        for (v, a) in img.data[start..start + tw].iter_mut().zip(&acc) {
+            *v = grey_level(a / norm);
         }
     }
 }
@@ -792,6 +812,21 @@ pub(crate) fn grey_level(value: f64) -> u8 {
     whole + u8::from(value - f64::from(whole) >= 0.5)
 }
 
+/// Adds the noise `options` ask for (none when its sigma is not
+/// positive), drawn as `options.noise_draw` says.
+pub fn apply_noise(img: &mut GrayImage, options: &RenderOptions) {
+    if options.noise_sigma > 0.0 {
+        match options.noise_draw {
+            NoiseDraw::Normal => add_noise(img, options.noise_sigma, options.seed),
+            NoiseDraw::Table => {
+                if let Some(table) = GreyNoise::new(options.noise_sigma) {
+                    table.apply(img, options.seed);
+                }
+            }
+        }
+    }
+}
+
 /// Adds seeded Gaussian noise.
 pub fn add_noise(img: &mut GrayImage, sigma: f64, seed: u64) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -805,6 +840,61 @@ pub fn add_noise(img: &mut GrayImage, sigma: f64, seed: u64) {
 mod tests {
     use super::*;
     use crate::DictionaryName;
+
+    /// The blur as one loop over the taps per pixel, edges clamped.
+    fn plain_blur(img: &mut GrayImage, sigma: f64, region: [usize; 4]) {
+        let radius = (3.0 * sigma).ceil() as i64;
+        let kernel: Vec<f64> = (-radius..=radius).map(|i| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp()).collect();
+        let norm: f64 = kernel.iter().sum();
+        let (w, h) = (img.width as i64, img.height as i64);
+        let [rx0, ry0, rx1, ry1] = region.map(|v| v as i64);
+        let (x0, x1) = ((rx0 - radius).max(0), (rx1 + radius).min(w));
+        let (y0, y1) = ((ry0 - radius).max(0), (ry1 + radius).min(h));
+        let src = img.data.clone();
+        let at = |x: i64, y: i64| f64::from(src[(y.clamp(0, h - 1) * w + x.clamp(0, w - 1)) as usize]);
+        for y in y0..y1 {
+            for x in x0..x1 {
+                let mut acc = 0.0;
+                for (j, kj) in kernel.iter().enumerate() {
+                    let yy = y + j as i64 - radius;
+                    let mut row = 0.0;
+                    for (i, ki) in kernel.iter().enumerate() {
+                        row += ki * at(x + i as i64 - radius, yy);
+                    }
+                    acc += kj * (row / norm);
+                }
+                img.data[(y * w + x) as usize] = grey_level(acc / norm);
+            }
+        }
+    }
+
+    #[test]
+    fn the_blur_is_the_plain_tap_loops_bit_for_bit() {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move |n: usize| {
+            state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            ((state >> 33) as usize) % n
+        };
+        for sigma in [0.3, 0.7, 1.3, 2.6] {
+            for _ in 0..6 {
+                let (w, h) = (20 + next(90), 15 + next(60));
+                let mut img = GrayImage::filled(w, h, 0);
+                for v in img.data.iter_mut() {
+                    *v = next(256) as u8;
+                }
+                let (ax, ay) = (next(w), next(h));
+                let region = [ax, ay, (ax + 1 + next(w)).min(w), (ay + 1 + next(h)).min(h)];
+                let (mut fast, mut plain) = (img.clone(), img.clone());
+                blur_region(&mut fast, sigma, region);
+                plain_blur(&mut plain, sigma, region);
+                assert_eq!(fast.data, plain.data, "σ {sigma}, {w}×{h}, region {region:?}");
+                let (mut fast, mut plain) = (img.clone(), img);
+                gaussian_blur(&mut fast, sigma);
+                plain_blur(&mut plain, sigma, [0, 0, w, h]);
+                assert_eq!(fast.data, plain.data, "σ {sigma}, {w}×{h}, whole image");
+            }
+        }
+    }
 
     /// Where the cone's cosine test decides a side, the exact angle
     /// (`atan2`, as the renderer computes it) decides the same, on rays

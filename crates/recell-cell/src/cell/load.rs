@@ -10,6 +10,7 @@ use recell_plan::{CellSpec, Instance, TaskSpec};
 use recell_sim::camera::SyntheticCamera;
 use recell_vision::CameraModel;
 use recell_vision::map::MarkerMap;
+use recell_vision::noise::NoiseDraw;
 use recell_vision::render::RenderOptions;
 
 use super::validate::check_file;
@@ -246,6 +247,9 @@ impl Cell {
                 noise_sigma: c.noise,
                 light_gradient: 0.2,
                 seed,
+                // The cell renders a full image per localisation: the
+                // table draws the same noise law in a fifth of the time.
+                noise_draw: NoiseDraw::Table,
                 ..RenderOptions::default()
             },
             margin_cells: 1.5,
