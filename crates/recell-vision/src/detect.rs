@@ -48,6 +48,11 @@ const MIN_HULL_SIDE_COVERAGE: f64 = 0.75;
 /// a rounded corner less; overlapping rectangles of clutter more.
 const MAX_HULL_AREA_CHANGE: f64 = 0.12;
 
+/// The finest polygon tolerance (pixels) tried for a contour whose polygon
+/// has fewer than four vertices: a digitised straight edge strays up to
+/// about half a pixel from its line, so a finer one would keep stair steps.
+const THIN_MIN_EPSILON_PX: f64 = 1.0;
+
 /// The hull fallback multiplies the candidates; it is used only with a
 /// dictionary where a random code lands within the correction radius of a
 /// marker (any rotation) with at most this chance (DICT_6X6_100: 4.5e-5;
@@ -473,17 +478,32 @@ impl Detector {
         if (5..=6).contains(&self.keep.len()) && retry > epsilon {
             contour::approx_polygon(&self.contour, retry, &mut self.stack, &mut self.keep);
         }
+        // A marker seen steeply along a diagonal is a thin rhombus: its two
+        // obtuse corners lie within the tolerance of the long diagonal, and
+        // the polygon collapses to two or three vertices. Shrink the
+        // tolerance by 0.7 at a time until four appear (not below
+        // THIN_MIN_EPSILON_PX), and take them only if exactly four and the
+        // contour runs along them (no hull fallback for such thin outlines).
+        let mut thin = false;
+        let mut finer = epsilon;
+        while self.keep.len() < 4 && finer > THIN_MIN_EPSILON_PX {
+            finer = (0.7 * finer).max(THIN_MIN_EPSILON_PX);
+            contour::approx_polygon(&self.contour, finer, &mut self.stack, &mut self.keep);
+            thin = true;
+        }
         let mut quad = [[0.0; 2]; 4];
         if self.keep.len() == 4 {
             for (q, &i) in quad.iter_mut().zip(&self.keep) {
                 let p = self.contour[i];
                 *q = [f64::from(p.0), f64::from(p.1)];
             }
-            if self.quad_passes(image, &quad, length) {
+            if self.quad_passes(image, &quad, length)
+                && (!thin || contour::side_coverage(&self.contour, &quad, 0.0, 1.0) >= MIN_HULL_SIDE_COVERAGE)
+            {
                 return Some((quad, false));
             }
         }
-        if !self.hull_enabled {
+        if !self.hull_enabled || thin {
             return None;
         }
         self.hull_quad(image, length, false).map(|q| (q, true))

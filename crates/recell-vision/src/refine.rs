@@ -166,6 +166,26 @@ fn end_bend(points: &[Pt], line: &Line) -> f64 {
     head.abs().max(tail.abs())
 }
 
+fn distance(a: Pt, b: Pt) -> f64 {
+    ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt()
+}
+
+/// How far the search along side `k`'s normal reaches: 0.6 of a cell
+/// across that side, within 1–5 px. `cell` is the mean cell along the
+/// sides; on a marker seen obliquely along a diagonal (a rhombus) or
+/// foreshortened across one pair of sides, the cells across a side are
+/// narrower than that, by the quadrilateral's height over that side (the
+/// mean distance of the other two corners from it) against its mean side.
+/// A reach from the mean cell would then pass the black border into the
+/// next white cell, and the inner plateau would read white.
+fn side_reach(cell: f64, corners: &[Pt; 4], k: usize, outward: Pt, mean_side: f64) -> f64 {
+    let a = corners[k];
+    let depth = |p: Pt| (a[0] - p[0]) * outward[0] + (a[1] - p[1]) * outward[1];
+    let height = 0.5 * (depth(corners[(k + 2) % 4]) + depth(corners[(k + 3) % 4]));
+    let across = if mean_side > 0.0 && height > 0.0 { cell * (height / mean_side).min(1.0) } else { cell };
+    (0.6 * across).clamp(1.0, 5.0)
+}
+
 /// Refines clockwise quadrilateral corners whose dark side is inside. `cell`
 /// is the size of one marker cell in pixels (it bounds the search reach).
 /// In the last pass at least `min_on_edge` of the edge points found along
@@ -187,10 +207,10 @@ pub(crate) fn refine_corners(
     buffers: &mut RefineBuffers,
 ) -> Option<[Pt; 4]> {
     let mut current = *corners;
-    let reach = (0.6 * cell).clamp(1.0, 5.0);
     let passes = if rough { 4 } else { 2 };
     for pass in 0..passes {
         let mut lines = [Line { point: [0.0; 2], direction: [1.0, 0.0] }; 4];
+        let mean_side = (0..4).map(|k| distance(current[k], current[(k + 1) % 4])).sum::<f64>() / 4.0;
         for k in 0..4 {
             let (a, b) = (current[k], current[(k + 1) % 4]);
             let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
@@ -200,6 +220,7 @@ pub(crate) fn refine_corners(
             }
             let u = [dx / len, dy / len];
             let outward = [u[1], -u[0]];
+            let reach = side_reach(cell, &current, k, outward, mean_side);
             // The earlier passes only bring the sides near the edges: a third
             // of the points, and no widened profiles.
             let last = pass + 1 == passes;
