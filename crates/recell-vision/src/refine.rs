@@ -131,8 +131,8 @@ pub(crate) struct RefineBuffers {
     residuals: Vec<f64>,
 }
 
-/// The first pass retries a side half a reach further out only when the
-/// reach is below this (pixels): see `refine_corners`.
+/// The first pass retries a side half a reach and a reach further out only
+/// when the reach is below this (pixels): see `refine_corners`.
 const RETRY_BELOW_REACH_PX: f64 = 2.0;
 
 /// Largest distance (pixels) of an edge point from its side's final line
@@ -231,9 +231,11 @@ pub(crate) fn refine_corners(
             // under 2 px) that offset is comparable to the reach, and the
             // inner end of the profile may pass the black border into a
             // white cell, so no edge is found. There a side that finds under
-            // half of its edge points is searched again half a reach further
-            // out.
-            let shifts: &[f64] = if pass == 0 && reach < RETRY_BELOW_REACH_PX { &[0.0, 0.5] } else { &[0.0] };
+            // half of its edge points is searched again half a reach, and
+            // then a whole reach, further out (the reach is at least 1 px, so
+            // on cells of 1–2 px across a side the contour may lie a reach
+            // inside the edge).
+            let shifts: &[f64] = if pass == 0 && reach < RETRY_BELOW_REACH_PX { &[0.0, 0.5, 1.0] } else { &[0.0] };
             for &shift in shifts {
                 buffers.points.clear();
                 for i in 0..samples {
