@@ -853,6 +853,44 @@ mod tests {
     }
 
     #[test]
+    fn a_thin_rhombus_whose_polygon_collapses_is_retried_with_a_finer_tolerance() {
+        // A rhombus 60 px long and 6 px across (its diagonals), as a marker
+        // seen steeply along a diagonal: the obtuse corners lie 3 px from
+        // the long diagonal, within the first tolerance (3 % of the contour).
+        let (w, h) = (80usize, 60usize);
+        let truth = [[10.0, 30.0], [40.0, 27.0], [70.0, 30.0], [40.0, 33.0]];
+        let mut dark = vec![0u8; w * h];
+        for y in 0..h {
+            for x in 0..w {
+                let (dx, dy) = ((x as f64 - 40.0).abs() / 30.0, (y as f64 - 30.0).abs() / 3.0);
+                dark[y * w + x] = u8::from(dx + dy <= 1.0);
+            }
+        }
+        let image = GrayImage::filled(w, h, 128);
+        let mut detector = Detector::new(DictionaryName::Dict6x6_100, DetectorParams::default()).expect("detector");
+        let (quad, from_hull) = quad_of(&mut detector, &image, &dark).expect("a quadrilateral");
+        assert!(!from_hull);
+        for t in truth {
+            let nearest = quad.iter().map(|q| (q[0] - t[0]).hypot(q[1] - t[1])).fold(f64::INFINITY, f64::min);
+            assert!(nearest < 1.5, "{quad:?}");
+        }
+        // At the first tolerance alone the polygon has fewer than four vertices.
+        let length = detector.contour.len() as f64;
+        contour::approx_polygon(&detector.contour, 0.03 * length, &mut detector.stack, &mut detector.keep);
+        assert!(detector.keep.len() < 4, "{} vertices", detector.keep.len());
+        // A bar 60 × 3 px collapses too, and the finer polygon finds its
+        // four corners, but its short sides are under the least side
+        // (5 % of the perimeter): no candidate.
+        let mut bar = vec![0u8; w * h];
+        for y in 29..32 {
+            for x in 10..70 {
+                bar[y * w + x] = 1;
+            }
+        }
+        assert!(quad_of(&mut detector, &image, &bar).is_none());
+    }
+
+    #[test]
     fn a_rounded_corner_becomes_a_quadrilateral_only_with_the_coarser_retry() {
         let (image, dark) = chamfered_square(4);
         let mut without = Detector::new(

@@ -291,6 +291,34 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_reach_follows_the_cells_across_each_side() {
+        // A square of 8 cells of 4 px: 0.6 of a cell on every side.
+        let square = [[0.0, 0.0], [32.0, 0.0], [32.0, 32.0], [0.0, 32.0]];
+        let outward = |q: &[Pt; 4], k: usize| {
+            let (a, b) = (q[k], q[(k + 1) % 4]);
+            let len = distance(a, b);
+            [(b[1] - a[1]) / len, -(b[0] - a[0]) / len]
+        };
+        for k in 0..4 {
+            assert!((side_reach(4.0, &square, k, outward(&square, k), 32.0) - 2.4).abs() < 1e-12);
+        }
+        // A rhombus with diagonals 48 and 16 px (a square seen steeply along
+        // a diagonal): sides of 25.3 px, a height of 15.2 px over each, so
+        // the cells across a side are 1.9 px, not the 3.2 px along it.
+        let rhombus = [[0.0, 0.0], [24.0, -8.0], [48.0, 0.0], [24.0, 8.0]];
+        let side = distance(rhombus[0], rhombus[1]);
+        let cell = side / 8.0;
+        let height = 48.0 * 16.0 / 2.0 / side;
+        for k in 0..4 {
+            let reach = side_reach(cell, &rhombus, k, outward(&rhombus, k), side);
+            assert!((reach - 0.6 * height / 8.0).abs() < 1e-9, "{reach}");
+        }
+        // Never below a pixel, never above five.
+        assert_eq!(side_reach(0.5, &square, 0, outward(&square, 0), 32.0), 1.0);
+        assert_eq!(side_reach(20.0, &square, 0, outward(&square, 0), 32.0), 5.0);
+    }
+
+    #[test]
     fn lines_intersect_and_fit() {
         let h = fit_line(&[[0.0, 1.0], [1.0, 1.0], [2.0, 1.0]]).unwrap();
         let v = fit_line(&[[3.0, 0.0], [3.0, 1.0], [3.0, 5.0]]).unwrap();
