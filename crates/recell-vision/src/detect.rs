@@ -48,6 +48,11 @@ const MIN_HULL_SIDE_COVERAGE: f64 = 0.75;
 /// a rounded corner less; overlapping rectangles of clutter more.
 const MAX_HULL_AREA_CHANGE: f64 = 0.12;
 
+/// The finest polygon tolerance (pixels) tried for a contour whose polygon
+/// has fewer than four vertices: a digitised straight edge strays up to
+/// about half a pixel from its line, so a finer one would keep stair steps.
+const THIN_MIN_EPSILON_PX: f64 = 1.0;
+
 /// The hull fallback multiplies the candidates; it is used only with a
 /// dictionary where a random code lands within the correction radius of a
 /// marker (any rotation) with at most this chance (DICT_6X6_100: 4.5e-5;
@@ -473,17 +478,32 @@ impl Detector {
         if (5..=6).contains(&self.keep.len()) && retry > epsilon {
             contour::approx_polygon(&self.contour, retry, &mut self.stack, &mut self.keep);
         }
+        // A marker seen steeply along a diagonal is a thin rhombus: its two
+        // obtuse corners lie within the tolerance of the long diagonal, and
+        // the polygon collapses to two or three vertices. Shrink the
+        // tolerance by 0.7 at a time until four appear (not below
+        // THIN_MIN_EPSILON_PX), and take them only if exactly four and the
+        // contour runs along them (no hull fallback for such thin outlines).
+        let mut thin = false;
+        let mut finer = epsilon;
+        while self.keep.len() < 4 && finer > THIN_MIN_EPSILON_PX {
+            finer = (0.7 * finer).max(THIN_MIN_EPSILON_PX);
+            contour::approx_polygon(&self.contour, finer, &mut self.stack, &mut self.keep);
+            thin = true;
+        }
         let mut quad = [[0.0; 2]; 4];
         if self.keep.len() == 4 {
             for (q, &i) in quad.iter_mut().zip(&self.keep) {
                 let p = self.contour[i];
                 *q = [f64::from(p.0), f64::from(p.1)];
             }
-            if self.quad_passes(image, &quad, length) {
+            if self.quad_passes(image, &quad, length)
+                && (!thin || contour::side_coverage(&self.contour, &quad, 0.0, 1.0) >= MIN_HULL_SIDE_COVERAGE)
+            {
                 return Some((quad, false));
             }
         }
-        if !self.hull_enabled {
+        if !self.hull_enabled || thin {
             return None;
         }
         self.hull_quad(image, length, false).map(|q| (q, true))
@@ -830,6 +850,44 @@ mod tests {
         assert!(contour::trace_outer(dark, image.width, image.height, start?, 1000, &mut detector.contour));
         let length = detector.contour.len() as f64;
         detector.quad_from_contour(image, length)
+    }
+
+    #[test]
+    fn a_thin_rhombus_whose_polygon_collapses_is_retried_with_a_finer_tolerance() {
+        // A rhombus 60 px long and 6 px across (its diagonals), as a marker
+        // seen steeply along a diagonal: the obtuse corners lie 3 px from
+        // the long diagonal, within the first tolerance (3 % of the contour).
+        let (w, h) = (80usize, 60usize);
+        let truth = [[10.0, 30.0], [40.0, 27.0], [70.0, 30.0], [40.0, 33.0]];
+        let mut dark = vec![0u8; w * h];
+        for y in 0..h {
+            for x in 0..w {
+                let (dx, dy) = ((x as f64 - 40.0).abs() / 30.0, (y as f64 - 30.0).abs() / 3.0);
+                dark[y * w + x] = u8::from(dx + dy <= 1.0);
+            }
+        }
+        let image = GrayImage::filled(w, h, 128);
+        let mut detector = Detector::new(DictionaryName::Dict6x6_100, DetectorParams::default()).expect("detector");
+        let (quad, from_hull) = quad_of(&mut detector, &image, &dark).expect("a quadrilateral");
+        assert!(!from_hull);
+        for t in truth {
+            let nearest = quad.iter().map(|q| (q[0] - t[0]).hypot(q[1] - t[1])).fold(f64::INFINITY, f64::min);
+            assert!(nearest < 1.5, "{quad:?}");
+        }
+        // At the first tolerance alone the polygon has fewer than four vertices.
+        let length = detector.contour.len() as f64;
+        contour::approx_polygon(&detector.contour, 0.03 * length, &mut detector.stack, &mut detector.keep);
+        assert!(detector.keep.len() < 4, "{} vertices", detector.keep.len());
+        // A bar 60 × 3 px collapses too, and the finer polygon finds its
+        // four corners, but its short sides are under the least side
+        // (5 % of the perimeter): no candidate.
+        let mut bar = vec![0u8; w * h];
+        for y in 29..32 {
+            for x in 10..70 {
+                bar[y * w + x] = 1;
+            }
+        }
+        assert!(quad_of(&mut detector, &image, &bar).is_none());
     }
 
     #[test]

@@ -131,8 +131,8 @@ pub(crate) struct RefineBuffers {
     residuals: Vec<f64>,
 }
 
-/// The first pass retries a side half a reach further out only when the
-/// reach is below this (pixels): see `refine_corners`.
+/// The first pass retries a side half a reach and a reach further out only
+/// when the reach is below this (pixels): see `refine_corners`.
 const RETRY_BELOW_REACH_PX: f64 = 2.0;
 
 /// Largest distance (pixels) of an edge point from its side's final line
@@ -166,6 +166,26 @@ fn end_bend(points: &[Pt], line: &Line) -> f64 {
     head.abs().max(tail.abs())
 }
 
+fn distance(a: Pt, b: Pt) -> f64 {
+    ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt()
+}
+
+/// How far the search along side `k`'s normal reaches: 0.6 of a cell
+/// across that side, within 1–5 px. `cell` is the mean cell along the
+/// sides; on a marker seen obliquely along a diagonal (a rhombus) or
+/// foreshortened across one pair of sides, the cells across a side are
+/// narrower than that, by the quadrilateral's height over that side (the
+/// mean distance of the other two corners from it) against its mean side.
+/// A reach from the mean cell would then pass the black border into the
+/// next white cell, and the inner plateau would read white.
+fn side_reach(cell: f64, corners: &[Pt; 4], k: usize, outward: Pt, mean_side: f64) -> f64 {
+    let a = corners[k];
+    let depth = |p: Pt| (a[0] - p[0]) * outward[0] + (a[1] - p[1]) * outward[1];
+    let height = 0.5 * (depth(corners[(k + 2) % 4]) + depth(corners[(k + 3) % 4]));
+    let across = if mean_side > 0.0 && height > 0.0 { cell * (height / mean_side).min(1.0) } else { cell };
+    (0.6 * across).clamp(1.0, 5.0)
+}
+
 /// Refines clockwise quadrilateral corners whose dark side is inside. `cell`
 /// is the size of one marker cell in pixels (it bounds the search reach).
 /// In the last pass at least `min_on_edge` of the edge points found along
@@ -187,10 +207,10 @@ pub(crate) fn refine_corners(
     buffers: &mut RefineBuffers,
 ) -> Option<[Pt; 4]> {
     let mut current = *corners;
-    let reach = (0.6 * cell).clamp(1.0, 5.0);
     let passes = if rough { 4 } else { 2 };
     for pass in 0..passes {
         let mut lines = [Line { point: [0.0; 2], direction: [1.0, 0.0] }; 4];
+        let mean_side = (0..4).map(|k| distance(current[k], current[(k + 1) % 4])).sum::<f64>() / 4.0;
         for k in 0..4 {
             let (a, b) = (current[k], current[(k + 1) % 4]);
             let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
@@ -200,6 +220,7 @@ pub(crate) fn refine_corners(
             }
             let u = [dx / len, dy / len];
             let outward = [u[1], -u[0]];
+            let reach = side_reach(cell, &current, k, outward, mean_side);
             // The earlier passes only bring the sides near the edges: a third
             // of the points, and no widened profiles.
             let last = pass + 1 == passes;
@@ -210,9 +231,11 @@ pub(crate) fn refine_corners(
             // under 2 px) that offset is comparable to the reach, and the
             // inner end of the profile may pass the black border into a
             // white cell, so no edge is found. There a side that finds under
-            // half of its edge points is searched again half a reach further
-            // out.
-            let shifts: &[f64] = if pass == 0 && reach < RETRY_BELOW_REACH_PX { &[0.0, 0.5] } else { &[0.0] };
+            // half of its edge points is searched again half a reach, and
+            // then a whole reach, further out (the reach is at least 1 px, so
+            // on cells of 1–2 px across a side the contour may lie a reach
+            // inside the edge).
+            let shifts: &[f64] = if pass == 0 && reach < RETRY_BELOW_REACH_PX { &[0.0, 0.5, 1.0] } else { &[0.0] };
             for &shift in shifts {
                 buffers.points.clear();
                 for i in 0..samples {
@@ -266,6 +289,34 @@ pub(crate) fn refine_corners(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_reach_follows_the_cells_across_each_side() {
+        // A square of 8 cells of 4 px: 0.6 of a cell on every side.
+        let square = [[0.0, 0.0], [32.0, 0.0], [32.0, 32.0], [0.0, 32.0]];
+        let outward = |q: &[Pt; 4], k: usize| {
+            let (a, b) = (q[k], q[(k + 1) % 4]);
+            let len = distance(a, b);
+            [(b[1] - a[1]) / len, -(b[0] - a[0]) / len]
+        };
+        for k in 0..4 {
+            assert!((side_reach(4.0, &square, k, outward(&square, k), 32.0) - 2.4).abs() < 1e-12);
+        }
+        // A rhombus with diagonals 48 and 16 px (a square seen steeply along
+        // a diagonal): sides of 25.3 px, a height of 15.2 px over each, so
+        // the cells across a side are 1.9 px, not the 3.2 px along it.
+        let rhombus = [[0.0, 0.0], [24.0, -8.0], [48.0, 0.0], [24.0, 8.0]];
+        let side = distance(rhombus[0], rhombus[1]);
+        let cell = side / 8.0;
+        let height = 48.0 * 16.0 / 2.0 / side;
+        for k in 0..4 {
+            let reach = side_reach(cell, &rhombus, k, outward(&rhombus, k), side);
+            assert!((reach - 0.6 * height / 8.0).abs() < 1e-9, "{reach}");
+        }
+        // Never below a pixel, never above five.
+        assert_eq!(side_reach(0.5, &square, 0, outward(&square, 0), 32.0), 1.0);
+        assert_eq!(side_reach(20.0, &square, 0, outward(&square, 0), 32.0), 5.0);
+    }
 
     #[test]
     fn lines_intersect_and_fit() {
