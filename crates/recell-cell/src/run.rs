@@ -116,6 +116,11 @@ pub struct SimOptions {
     /// Keep every tick's inputs and outputs ([`CellRun::trace`]), for an
     /// offline replay.
     pub keep_inputs: bool,
+    /// Also measure the smallest separation while the robot approached
+    /// ([`crate::runtime::RuntimeOptions::approach_metric`]); written only
+    /// when on.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub approach_metric: bool,
 }
 
 impl Default for SimOptions {
@@ -130,6 +135,7 @@ impl Default for SimOptions {
             skeleton_noise_m: None,
             keep_samples: true,
             keep_inputs: false,
+            approach_metric: false,
         }
     }
 }
@@ -304,6 +310,7 @@ pub fn runtime_options(cell: &Cell, options: &SimOptions) -> RuntimeOptions {
     // Nothing reads a sweep's per-tick view but its metrics.
     o.metrics_only = !options.keep_samples;
     o.keep_inputs = options.keep_inputs;
+    o.approach_metric = options.approach_metric;
     let seed = options.seed.unwrap_or(cell.file.sim.seed);
     o.settings = json!({ "cell": cell.file, "source": cell.source, "options": options, "seed": seed });
     o

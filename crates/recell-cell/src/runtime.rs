@@ -212,6 +212,10 @@ pub struct RuntimeOptions {
     /// exact evaluation. Has no effect while samples are kept or a
     /// recorder is set.
     pub metrics_only: bool,
+    /// Also measure [`CellMetrics::min_separation_robot_approaching_m`]
+    /// (off in the campaign's sweeps: it measures the separation more
+    /// often and the robot's closing speed at the close ticks).
+    pub approach_metric: bool,
     /// Settings written at the head of the log.
     pub settings: Value,
 }
@@ -226,6 +230,7 @@ impl RuntimeOptions {
             keep_samples: true,
             keep_inputs: false,
             metrics_only: false,
+            approach_metric: false,
             settings: serde_json::json!({ "cell": cell.file, "source": cell.source }),
         }
     }
@@ -434,7 +439,10 @@ impl<'c> CellRuntime<'c> {
             keep_samples: options.keep_samples,
             metrics_only: options.metrics_only,
             reference: SeparationReference::new(n_spheres),
-            metrics: CellMetrics::start(&f.name, schedule.makespan_s, cell.instance.tasks.len()),
+            metrics: CellMetrics {
+                min_separation_robot_approaching_m: options.approach_metric.then_some(f64::INFINITY),
+                ..CellMetrics::start(&f.name, schedule.makespan_s, cell.instance.tasks.len())
+            },
             log,
             recorder: None,
             record_error: None,
@@ -900,8 +908,13 @@ impl<'c> CellRuntime<'c> {
         let measured = if lazy {
             let bound = self.reference.lower_bound(&pose, placed_now.then_some(&self.placed[..]), operator);
             // Above the running minimum and the near-miss distance (so above
-            // contact too), the separation changes no metric.
-            (bound <= self.metrics.min_separation_m.max(NEAR_MISS_M)).then(|| {
+            // contact too), the separation changes no metric; with the
+            // approach metric, none above its running minimum either.
+            let mut threshold = self.metrics.min_separation_m.max(NEAR_MISS_M);
+            if let Some(approaching) = self.metrics.min_separation_robot_approaching_m {
+                threshold = threshold.max(approaching);
+            }
+            (bound <= threshold).then(|| {
                 let placed = placed_now.then_some(&self.placed[..]);
                 if let Some(same) = self.reference.unchanged(&pose, placed, operator) {
                     return Some(same);
@@ -936,11 +949,21 @@ impl<'c> CellRuntime<'c> {
             m.contacts += 1;
         }
         self.in_contact = contact;
-        let robot_towards_m_s =
-            if new_contact { self.robot_closing_speed(&pose, operator, separation, t) } else { 0.0 };
+        // The closing speed at a new contact classifies it; below the
+        // approach metric's running minimum it may lower that.
+        let below_approaching = m.min_separation_robot_approaching_m.is_some_and(|a| separation < a);
+        let closing_m_s = if new_contact || below_approaching {
+            self.robot_closing_speed(&pose, operator, separation, t)
+        } else {
+            0.0
+        };
+        let robot_towards_m_s = if new_contact { closing_m_s } else { 0.0 };
         let m = &mut self.metrics;
         if robot_towards_m_s > self.approach_tolerance_m_s {
             m.contacts_robot_approaching += 1;
+        }
+        if below_approaching && closing_m_s > self.approach_tolerance_m_s {
+            m.min_separation_robot_approaching_m = Some(separation);
         }
         self.previous_q_free.copy_from_slice(&self.q_free);
         self.previous_robot = Some((pose, t));

@@ -110,6 +110,11 @@ pub struct SweepSample {
     pub stop_time_s: f64,
     /// Smallest separation, m.
     pub min_separation_m: f64,
+    /// Smallest separation while the robot approached, m (infinite: it
+    /// never did); only when the run measured it
+    /// ([`crate::run::SimOptions::approach_metric`]).
+    #[serde(default, skip_serializing_if = "Option::is_none", with = "crate::types::unbounded")]
+    pub min_separation_robot_approaching_m: Option<f64>,
     /// Cycle time, s.
     pub executed_makespan_s: f64,
     /// All tasks done.
@@ -397,7 +402,19 @@ pub fn run_draw(
     draw: &Draw,
     gaze: Option<GazeSection>,
 ) -> Result<SweepSample, RunError> {
-    let options = draw_options(draw, gaze);
+    run_draw_with(cell, schedule, draw, gaze, false)
+}
+
+/// Runs one draw (with the gaze cue when given), also measuring the
+/// smallest separation while the robot approached when `approach_metric`.
+pub fn run_draw_with(
+    cell: &Cell,
+    schedule: &Schedule,
+    draw: &Draw,
+    gaze: Option<GazeSection>,
+    approach_metric: bool,
+) -> Result<SweepSample, RunError> {
+    let options = SimOptions { approach_metric, ..draw_options(draw, gaze) };
     let run = simulate(cell, schedule, &options, None)?;
     let m = run.metrics;
     let stops = run
@@ -428,6 +445,7 @@ pub fn run_draw(
         protective_stops: m.protective_stops,
         stop_time_s: m.stop_time_s,
         min_separation_m: m.min_separation_m,
+        min_separation_robot_approaching_m: m.min_separation_robot_approaching_m,
         executed_makespan_s: m.executed_makespan_s,
         completed: m.completed,
         gaze_reorders: m.gaze_reorders,

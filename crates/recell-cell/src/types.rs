@@ -406,6 +406,26 @@ pub(crate) mod maybe {
     }
 }
 
+/// Optional numbers that may be infinite: absent or `null` for None, an
+/// infinite value as the string `"inf"` ([`recell_campaign::float`]).
+pub(crate) mod unbounded {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    #[derive(Deserialize)]
+    struct Value(#[serde(with = "recell_campaign::float")] f64);
+
+    pub fn serialize<S: Serializer>(v: &Option<f64>, s: S) -> Result<S::Ok, S::Error> {
+        match v {
+            Some(x) => recell_campaign::float::serialize(x, s),
+            None => s.serialize_none(),
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+        Ok(Option::<Value>::deserialize(d)?.map(|v| v.0))
+    }
+}
+
 /// The cell at one instant (the recording's `/cell/sample` channel).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CellSample {
@@ -478,6 +498,13 @@ pub struct CellMetrics {
     /// Smallest separation, m.
     #[serde(with = "maybe")]
     pub min_separation_m: f64,
+    /// Smallest separation over the ticks in which the robot's own motion
+    /// closed it faster than the approach tolerance (the rule that tells a
+    /// contact the robot moved into), m; infinite when it never did. Only
+    /// measured when [`crate::runtime::RuntimeOptions::approach_metric`]
+    /// asks for it (else None, and not written).
+    #[serde(default, skip_serializing_if = "Option::is_none", with = "unbounded")]
+    pub min_separation_robot_approaching_m: Option<f64>,
     /// Entries below the near-miss distance without contact.
     pub near_misses: usize,
     /// The near-miss distance, m.
@@ -527,6 +554,7 @@ impl CellMetrics {
             protective_stops: 0,
             stop_time_s: 0.0,
             min_separation_m: f64::INFINITY,
+            min_separation_robot_approaching_m: None,
             near_misses: 0,
             near_miss_m: NEAR_MISS_M,
             localisations: 0,

@@ -5,6 +5,8 @@
 //! sweeps; `--compare-random N` also runs the first N samples of the sweep
 //! with the same seed and reports whether the search did at least as badly
 //! for the robot. The worst case is written as a file that replays it.
+//! On the cell, `--objective robot-approaching` scores a run by the
+//! smallest separation while the robot moved towards the operator instead.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -14,7 +16,7 @@ use clap::Args;
 use rayon::prelude::*;
 use recell_campaign::cem::{CemOptions, Search, minimise};
 use recell_campaign::sample_seed;
-use recell_cell::sweep::{CellSweep, Draw, draw_options, run_draw};
+use recell_cell::sweep::{CellSweep, Draw, draw_options, run_draw_with};
 use recell_io::plot::{ChartSpec, Series, line_chart};
 use recell_sim::sweep::{Prepared, Vary};
 use recell_sim::{ScenarioError, Source};
@@ -52,6 +54,11 @@ pub struct FalsifyArgs {
     /// score is a function of the searched values alone) or `per-run` (each run its own).
     #[arg(long, value_enum, default_value_t = Noise::Common)]
     pub noise: Noise,
+    /// What a run scores: `min-separation` (its smallest separation) or, on
+    /// the cell, `robot-approaching` (its smallest separation while the
+    /// robot closed it faster than the supervisor's approach tolerance).
+    #[arg(long, value_enum, default_value_t = Objective::MinSeparation)]
+    pub objective: Objective,
     /// Seed of the search (and of the random samples it is compared with).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -76,11 +83,35 @@ pub enum Noise {
     PerRun,
 }
 
+/// What the search minimises.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Objective {
+    /// The run's smallest separation (at most zero with a contact).
+    MinSeparation,
+    /// The cell's smallest separation over the ticks in which the robot's
+    /// own motion closed it faster than the approach tolerance (at most
+    /// zero with a contact the robot moved into; infinite when it never
+    /// approached).
+    RobotApproaching,
+}
+
+impl Objective {
+    /// What the score is, for people.
+    fn label(self) -> &'static str {
+        match self {
+            Objective::MinSeparation => "min separation",
+            Objective::RobotApproaching => "min separation while the robot approached",
+        }
+    }
+}
+
 /// One run's parameters and score.
 #[derive(Debug, Clone, Serialize)]
 struct Case {
     seed: u64,
     values: Vec<f64>,
+    #[serde(serialize_with = "recell_campaign::float::serialize")]
     score_m: f64,
 }
 
@@ -123,9 +154,10 @@ impl Target {
         }
     }
 
-    /// The score of one run: its smallest separation, and at most zero when
-    /// it had a contact.
-    fn score(&self, seed: u64, values: &[f64]) -> anyhow::Result<f64> {
+    /// The score of one run by `objective`: its smallest separation (while
+    /// the robot approached), and at most zero when it had a contact (the
+    /// robot moved into).
+    fn score(&self, objective: Objective, seed: u64, values: &[f64]) -> anyhow::Result<f64> {
         Ok(match self {
             Target::Base(p) => p.run_at(seed, values.to_vec()).map_err(scenario_error)?.min_clearance_m,
             Target::Arm(p) => {
@@ -133,8 +165,14 @@ impl Target {
                 if o.contact { o.min_separation_m.min(0.0) } else { o.min_separation_m }
             }
             Target::Cell(cell, schedule, def) => {
-                let s = run_draw(cell, schedule, &Self::cell_draw(def, seed, values), None)?;
-                if s.contacts > 0 { s.min_separation_m.min(0.0) } else { s.min_separation_m }
+                let approaching = objective == Objective::RobotApproaching;
+                let s = run_draw_with(cell, schedule, &Self::cell_draw(def, seed, values), None, approaching)?;
+                cell_score(
+                    s.min_separation_robot_approaching_m.filter(|_| approaching),
+                    s.contacts_robot_approaching,
+                    s.contacts,
+                    s.min_separation_m,
+                )
             }
         })
     }
@@ -157,6 +195,18 @@ impl Target {
     }
 }
 
+/// A cell run's score: the smallest separation while the robot approached
+/// when measured (`approaching`; at most zero with a contact the robot moved
+/// into), else the smallest separation (at most zero with any contact).
+fn cell_score(approaching: Option<f64>, contacts_robot_approaching: usize, contacts: usize, min_m: f64) -> f64 {
+    match approaching {
+        Some(a) if contacts_robot_approaching > 0 => a.min(0.0),
+        Some(a) => a,
+        None if contacts > 0 => min_m.min(0.0),
+        None => min_m,
+    }
+}
+
 /// Runs `recell falsify`.
 pub fn run(args: FalsifyArgs, out: &Output) -> anyhow::Result<()> {
     if args.budget == 0 || args.batch == 0 {
@@ -169,10 +219,17 @@ pub fn run(args: FalsifyArgs, out: &Output) -> anyhow::Result<()> {
         return Err(bad_input("--refine: expected a fraction in [0, 1]"));
     }
 
+    let is_cell = args.scenario == "cell" || args.scenario.starts_with("cell:");
+    if args.objective == Objective::RobotApproaching && !is_cell {
+        return Err(bad_input(format!(
+            "--objective robot-approaching: only for the cell (`cell` or `cell:FILE.toml`), not '{}'",
+            args.scenario
+        )));
+    }
     super::sweep::set_threads(args.threads)?;
     let vary =
         || -> anyhow::Result<Vec<Vary>> { args.vary.iter().map(|v| Vary::parse(v).map_err(scenario_error)).collect() };
-    let target = if args.scenario == "cell" || args.scenario.starts_with("cell:") {
+    let target = if is_cell {
         let (cell, def) = super::sweep_cell::parse(&args.scenario, &args.vary, &args.set, 0, args.seed)?;
         let schedule = recell_cell::plan(&cell);
         Target::Cell(Box::new(cell), Box::new(schedule), Box::new(def))
@@ -215,7 +272,7 @@ pub fn run(args: FalsifyArgs, out: &Output) -> anyhow::Result<()> {
             .par_iter()
             .enumerate()
             .map(|(k, p)| {
-                let s = target.score(search_seed(b, k), p);
+                let s = target.score(args.objective, search_seed(b, k), p);
                 bar.tick();
                 s
             })
@@ -225,7 +282,7 @@ pub fn run(args: FalsifyArgs, out: &Output) -> anyhow::Result<()> {
         .into_par_iter()
         .map(|i| {
             let (seed, values) = target.random(args.seed, i);
-            let score_m = target.score(seed, &values)?;
+            let score_m = target.score(args.objective, seed, &values)?;
             bar.tick();
             Ok(Case { seed, values, score_m })
         })
@@ -247,6 +304,7 @@ pub fn run(args: FalsifyArgs, out: &Output) -> anyhow::Result<()> {
         "seed": args.seed,
         "refine": args.refine,
         "noise": args.noise,
+        "objective": args.objective,
         "worst": worst,
         "contact": worst.score_m <= 0.0,
         "batch_best_m": (0..search.means.len()).map(|b| search.evaluated.iter().filter(|e| e.batch == b).map(|e| e.score).fold(f64::INFINITY, f64::min)).collect::<Vec<_>>(),
@@ -259,17 +317,22 @@ pub fn run(args: FalsifyArgs, out: &Output) -> anyhow::Result<()> {
     }
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        let mut files = write_worst(&target, &args, &worst, dir, out)?;
-        files.push(plot_search(dir, &args.scenario, &search, &random)?);
+        let (mut files, replayed) = write_worst(&target, &args, &worst, dir, out)?;
+        if let Some(r) = replayed {
+            // The recorded replay's score, by the same rule as the search's.
+            doc["worst_replayed_m"] = json!(recell_campaign::float::serialize(&r, serde_json::value::Serializer)?);
+        }
+        files.push(plot_search(dir, &args.scenario, args.objective, &search, &random)?);
         doc["files"] = json!(files);
     }
     out.emit(&doc, || {
         let mut t = format!(
-            "{}: cross-entropy search, {} runs in batches of {} ({:.1} s)\n  worst case: min separation {:.4} m{} at ",
+            "{}: cross-entropy search, {} runs in batches of {} ({:.1} s)\n  worst case: {} {:.4} m{} at ",
             args.scenario,
             args.budget,
             args.batch,
             secs,
+            args.objective.label(),
             worst.score_m,
             if worst.score_m <= 0.0 { " (contact)" } else { "" }
         );
@@ -294,20 +357,21 @@ pub fn run(args: FalsifyArgs, out: &Output) -> anyhow::Result<()> {
 }
 
 /// Writes the file that replays the worst case (and, for the cell, runs it
-/// with its recording and report).
+/// with its recording and report, and gives the recorded run's score).
 fn write_worst(
     target: &Target,
     args: &FalsifyArgs,
     worst: &Case,
     dir: &Path,
     out: &Output,
-) -> anyhow::Result<Vec<String>> {
+) -> anyhow::Result<(Vec<String>, Option<f64>)> {
     let stem = args.scenario.rsplit('/').next().unwrap_or("scenario").trim_end_matches(".toml").replace(':', "_");
     let header = |file: &Path| {
         format!(
-            "# The worst case `recell falsify {}` found (seed {}): min separation {:.4} m.\n# Replay: recell sim {} --seed {}\n",
+            "# The worst case `recell falsify {}` found (seed {}): {} {:.4} m.\n# Replay: recell sim {} --seed {}\n",
             args.scenario,
             args.seed,
+            args.objective.label(),
             worst.score_m,
             file.display(),
             worst.seed
@@ -320,19 +384,22 @@ fn write_worst(
             let path = dir.join(format!("{stem}_worst.toml"));
             let text = header(&path) + &toml::to_string(&s).map_err(toml_err)?;
             std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
-            Ok(vec![path.display().to_string()])
+            Ok((vec![path.display().to_string()], None))
         }
         Target::Arm(p) => {
             let s = p.scenario_at(&worst.values).map_err(|e: ScenarioError| scenario_error(e))?;
             let path = dir.join(format!("{stem}_worst.toml"));
             let text = header(&path) + &toml::to_string(&s).map_err(toml_err)?;
             std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
-            Ok(vec![path.display().to_string()])
+            Ok((vec![path.display().to_string()], None))
         }
         Target::Cell(cell, _, def) => {
-            let options = draw_options(&Target::cell_draw(def, worst.seed, &worst.values), None);
+            let options = recell_cell::SimOptions {
+                approach_metric: args.objective == Objective::RobotApproaching,
+                ..draw_options(&Target::cell_draw(def, worst.seed, &worst.values), None)
+            };
             let case = json!({
-                "about": format!("the worst case `recell falsify {}` found: min separation {:.4} m; replay: recell demo --cell-only --case FILE", args.scenario, worst.score_m),
+                "about": format!("the worst case `recell falsify {}` found: {} {:.4} m; replay: recell demo --cell-only --case FILE", args.scenario, args.objective.label(), worst.score_m),
                 "cell": def.cell,
                 "tasks": def.tasks,
                 "options": options,
@@ -342,13 +409,26 @@ fn write_worst(
                 .with_context(|| format!("writing {}", path.display()))?;
             let run_dir = dir.join("cell_worst");
             let files = super::cell::run_cell(cell, &options, super::cell::RecordFormat::default(), &run_dir, out)?;
-            Ok(vec![path.display().to_string(), files.recording.display().to_string()])
+            let m = &files.metrics;
+            let score = cell_score(
+                m.min_separation_robot_approaching_m,
+                m.contacts_robot_approaching,
+                m.contacts,
+                m.min_separation_m,
+            );
+            Ok((vec![path.display().to_string(), files.recording.display().to_string()], Some(score)))
         }
     }
 }
 
 /// The search's scores run by run, with the best so far, beside random sampling's.
-fn plot_search(dir: &Path, name: &str, search: &Search, random: &[Case]) -> anyhow::Result<String> {
+fn plot_search(
+    dir: &Path,
+    name: &str,
+    objective: Objective,
+    search: &Search,
+    random: &[Case],
+) -> anyhow::Result<String> {
     let stem = name.rsplit('/').next().unwrap_or("scenario").trim_end_matches(".toml").replace(':', "_");
     let path = dir.join(format!("{stem}_falsify.svg"));
     let mut best = f64::INFINITY;
@@ -375,8 +455,11 @@ fn plot_search(dir: &Path, name: &str, search: &Search, random: &[Case]) -> anyh
             .collect();
         series.push(Series::line("random sampling: worst so far", line));
     }
-    let title = format!("{name}: smallest separation found");
-    line_chart(&path, &ChartSpec::new(&title, "runs", "min separation [m]"), &series)
+    let title = match objective {
+        Objective::MinSeparation => format!("{name}: smallest separation found"),
+        Objective::RobotApproaching => format!("{name}: smallest separation while the robot approached"),
+    };
+    line_chart(&path, &ChartSpec::new(&title, "runs", &format!("{} [m]", objective.label())), &series)
         .with_context(|| format!("writing {}", path.display()))?;
     Ok(path.display().to_string())
 }
