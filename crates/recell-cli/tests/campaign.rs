@@ -234,3 +234,49 @@ fn the_refined_search_beats_ten_times_the_random_samples_on_the_reaching_operato
     assert_eq!(replay["contact"], true);
     std::fs::remove_dir_all(&d).ok();
 }
+
+#[test]
+fn the_robot_approaching_objective_scores_the_cell_by_its_own_metric_and_the_file_replays_it() {
+    let d = dir("falsify-approach");
+    let vary = ["--vary", "intrude_at_s=20..200", "--vary", "intrude_s=0..15", "--vary", "reach_at_s=20..200"];
+    let mut args = vec!["falsify", "cell", "--set", "tasks=6", "--objective", "robot-approaching"];
+    args.extend(vary);
+    args.extend(["--budget", "4", "--batch", "2", "--compare-random", "2", "--seed", "1", "--threads", "1"]);
+    args.extend(["--json", "--out", s(&d)]);
+    let doc = ok_json(&args);
+    assert_eq!(doc["objective"], "robot-approaching");
+    let worst = doc["worst"]["score_m"].as_f64().unwrap();
+    let runs: Vec<f64> = doc["runs"].as_array().unwrap().iter().map(|r| r["score_m"].as_f64().unwrap()).collect();
+    assert_eq!(runs.len(), 4);
+    // The reported worst case is at least as low as every run the search evaluated.
+    assert!(runs.iter().all(|r| worst <= *r), "worst {worst}, runs {runs:?}");
+    assert!(runs.contains(&worst));
+    // The recorded replay of the written case scores the same.
+    assert_eq!(doc["worst_replayed_m"].as_f64().unwrap(), worst);
+    let case: Value = serde_json::from_str(&std::fs::read_to_string(d.join("cell_worst.json")).unwrap()).unwrap();
+    assert_eq!(case["options"]["approach_metric"], true);
+    assert!(d.join("cell_worst/run/run_0.mcap").exists());
+    // The random baseline runs the sweep's samples, scored by the same
+    // metric: never below their smallest separation.
+    let mut sweep = vec!["sweep", "cell", "--set", "tasks=6"];
+    sweep.extend(vary);
+    sweep.extend(["--samples", "2", "--seed", "1", "--json"]);
+    let samples = ok_json(&sweep)["samples"].as_array().unwrap().clone();
+    let rw = &doc["random"]["worst"];
+    let sample = &samples[doc["random"]["worst_index"].as_u64().unwrap() as usize];
+    assert_eq!(sample["seed"], rw["seed"], "the baseline's worst is that sample of the sweep");
+    assert!(sample.get("min_separation_robot_approaching_m").is_none(), "the sweep does not measure it");
+    assert!(rw["score_m"].as_f64().unwrap() >= sample["min_separation_m"].as_f64().unwrap(), "{rw} {sample}");
+    // Only the cell measures it.
+    let out = recell(&[
+        "falsify",
+        "tiago-person-1",
+        "--objective",
+        "robot-approaching",
+        "--vary",
+        "sensors.people.latency_s=0..0.3",
+        "--json",
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    std::fs::remove_dir_all(&d).ok();
+}

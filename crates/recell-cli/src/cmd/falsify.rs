@@ -65,6 +65,10 @@ pub struct FalsifyArgs {
     /// Also run the first N random samples of the sweep with this seed.
     #[arg(long, value_name = "N")]
     pub compare_random: Option<usize>,
+    /// The random samples start at this index of the sweep (a baseline split
+    /// into parts: `--random-from 50 --compare-random 50` runs samples 50–99).
+    #[arg(long, value_name = "K", default_value_t = 0, requires = "compare_random")]
+    pub random_from: usize,
     /// Worker threads (default: one per core).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -207,6 +211,12 @@ fn cell_score(approaching: Option<f64>, contacts_robot_approaching: usize, conta
     }
 }
 
+/// A score in the JSON document: a number, or `"inf"` for a run that never
+/// approached ([`recell_campaign::float`]).
+fn number(x: f64) -> serde_json::Value {
+    recell_campaign::float::serialize(&x, serde_json::value::Serializer).unwrap_or(serde_json::Value::Null)
+}
+
 /// Runs `recell falsify`.
 pub fn run(args: FalsifyArgs, out: &Output) -> anyhow::Result<()> {
     if args.budget == 0 || args.batch == 0 {
@@ -278,7 +288,7 @@ pub fn run(args: FalsifyArgs, out: &Output) -> anyhow::Result<()> {
             })
             .collect::<anyhow::Result<Vec<f64>>>()
     })?;
-    let random: Vec<Case> = (0..args.compare_random.unwrap_or(0))
+    let random: Vec<Case> = (args.random_from..args.random_from + args.compare_random.unwrap_or(0))
         .into_par_iter()
         .map(|i| {
             let (seed, values) = target.random(args.seed, i);
@@ -307,12 +317,13 @@ pub fn run(args: FalsifyArgs, out: &Output) -> anyhow::Result<()> {
         "objective": args.objective,
         "worst": worst,
         "contact": worst.score_m <= 0.0,
-        "batch_best_m": (0..search.means.len()).map(|b| search.evaluated.iter().filter(|e| e.batch == b).map(|e| e.score).fold(f64::INFINITY, f64::min)).collect::<Vec<_>>(),
-        "runs": search.evaluated.iter().map(|e| json!({"batch": e.batch, "refine": e.refine, "values": e.point, "score_m": e.score})).collect::<Vec<_>>(),
+        "batch_best_m": (0..search.means.len()).map(|b| number(search.evaluated.iter().filter(|e| e.batch == b).map(|e| e.score).fold(f64::INFINITY, f64::min))).collect::<Vec<_>>(),
+        "runs": search.evaluated.iter().map(|e| json!({"batch": e.batch, "refine": e.refine, "values": e.point, "score_m": number(e.score)})).collect::<Vec<_>>(),
         "wall_s": secs,
     });
     if let Some(rw) = random_worst {
-        doc["random"] = json!({"runs": random.len(), "worst": rw});
+        let index = args.random_from + random.iter().position(|c| std::ptr::eq(c, rw)).unwrap_or(0);
+        doc["random"] = json!({"runs": random.len(), "from": args.random_from, "worst": rw, "worst_index": index});
         doc["search_at_least_as_bad"] = json!(worst.score_m <= rw.score_m);
     }
     if let Some(dir) = &args.out {
@@ -320,7 +331,7 @@ pub fn run(args: FalsifyArgs, out: &Output) -> anyhow::Result<()> {
         let (mut files, replayed) = write_worst(&target, &args, &worst, dir, out)?;
         if let Some(r) = replayed {
             // The recorded replay's score, by the same rule as the search's.
-            doc["worst_replayed_m"] = json!(recell_campaign::float::serialize(&r, serde_json::value::Serializer)?);
+            doc["worst_replayed_m"] = number(r);
         }
         files.push(plot_search(dir, &args.scenario, args.objective, &search, &random)?);
         doc["files"] = json!(files);
