@@ -50,6 +50,24 @@ pub struct CemOptions {
     pub seed: u64,
     /// Fraction of the budget spent refining the best point (0: CEM alone).
     pub refine_fraction: f64,
+    /// How the first batch covers the box.
+    pub first_batch: FirstBatch,
+    /// Share of each CEM batch's runs that are bound probes: the run as
+    /// drawn, with each parameter snapped to its nearer bound with
+    /// probability ½ (0: none).
+    pub bound_probes: f64,
+}
+
+/// How the first batch of the search covers the box.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FirstBatch {
+    /// Each run uniform over the box, independently (as random sampling).
+    Uniform,
+    /// A Latin hypercube: each parameter's range cut into as many equal
+    /// strata as the batch has runs, one run in each, the strata paired
+    /// across parameters at random.
+    LatinHypercube,
 }
 
 impl Default for CemOptions {
@@ -62,6 +80,8 @@ impl Default for CemOptions {
             min_std_fraction: 0.02,
             seed: 0,
             refine_fraction: 0.3,
+            first_batch: FirstBatch::LatinHypercube,
+            bound_probes: 0.4,
         }
     }
 }
@@ -153,23 +173,32 @@ pub fn minimise<E>(
             }
             pts
         } else {
-            (0..n)
-                .map(|_| {
-                    (0..dims)
-                        .map(|d| {
-                            let [lo, hi] = bounds[d];
-                            if hi <= lo {
-                                lo
-                            } else if b == 0 {
-                                rng.random_range(lo..=hi)
-                            } else {
-                                let z: f64 = StandardNormal.sample(&mut rng);
-                                (mean[d] + std[d] * z).clamp(lo, hi)
-                            }
-                        })
-                        .collect()
-                })
-                .collect()
+            let mut pts: Vec<Vec<f64>> = if b == 0 && options.first_batch == FirstBatch::LatinHypercube {
+                latin_hypercube(bounds, n, &mut rng)
+            } else {
+                (0..n)
+                    .map(|_| {
+                        (0..dims)
+                            .map(|d| {
+                                let [lo, hi] = bounds[d];
+                                if hi <= lo {
+                                    lo
+                                } else if b == 0 {
+                                    rng.random_range(lo..=hi)
+                                } else {
+                                    let z: f64 = StandardNormal.sample(&mut rng);
+                                    (mean[d] + std[d] * z).clamp(lo, hi)
+                                }
+                            })
+                            .collect()
+                    })
+                    .collect()
+            };
+            let probes = ((options.bound_probes.clamp(0.0, 1.0) * n as f64).round() as usize).min(n);
+            for p in &mut pts[n - probes..] {
+                snap_to_bounds(p, bounds, &mut rng);
+            }
+            pts
         };
         let scores = evaluate(b, &points)?;
         let first_new = evaluated.len();
@@ -229,6 +258,34 @@ pub fn minimise<E>(
     }
     let best = worst_index(&evaluated);
     Ok(Search { evaluated, best, means, stds })
+}
+
+/// `n` points of a Latin hypercube over the box: along every parameter
+/// exactly one point in each of `n` equal strata, uniform within it, the
+/// strata of different parameters paired by independent random
+/// permutations (McKay, Beckman and Conover, 1979).
+fn latin_hypercube(bounds: &[[f64; 2]], n: usize, rng: &mut ChaCha8Rng) -> Vec<Vec<f64>> {
+    let mut pts = vec![Vec::with_capacity(bounds.len()); n];
+    for &[lo, hi] in bounds {
+        let mut strata: Vec<usize> = (0..n).collect();
+        for i in (1..n).rev() {
+            strata.swap(i, rng.random_range(0..=i));
+        }
+        for (p, k) in pts.iter_mut().zip(strata) {
+            p.push(if hi <= lo { lo } else { lo + (hi - lo) * (k as f64 + rng.random::<f64>()) / n as f64 });
+        }
+    }
+    pts
+}
+
+/// Makes `p` a bound probe: each parameter, with probability ½, moves to
+/// the bound of its range nearer to it.
+fn snap_to_bounds(p: &mut [f64], bounds: &[[f64; 2]], rng: &mut ChaCha8Rng) {
+    for (x, &[lo, hi]) in p.iter_mut().zip(bounds) {
+        if hi > lo && rng.random_bool(0.5) {
+            *x = if *x - lo <= hi - *x { lo } else { hi };
+        }
+    }
 }
 
 #[cfg(test)]
@@ -336,6 +393,98 @@ mod tests {
             })
             .count();
         assert!(found >= 12, "the slab found in {found} of 20 seeds");
+    }
+
+    /// The stratum (0..n) of each parameter of each point of a batch of n.
+    fn strata(points: &[&Evaluated], bounds: &[[f64; 2]]) -> Vec<Vec<usize>> {
+        let n = points.len() as f64;
+        (0..bounds.len())
+            .map(|d| {
+                let [lo, hi] = bounds[d];
+                let mut k: Vec<usize> = points
+                    .iter()
+                    .map(|e| (((e.point[d] - lo) / (hi - lo) * n) as usize).min(points.len() - 1))
+                    .collect();
+                k.sort();
+                k
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_latin_hypercube_first_batch_has_one_run_in_each_stratum_of_every_parameter() {
+        let bounds = [[0.0, 1.0], [-8.0, 4.0], [0.0, 0.15], [5.0, 5.0]];
+        let (mut uniform_stratified, mut spread) = (0, 0);
+        for seed in 0..20 {
+            for first_batch in [FirstBatch::LatinHypercube, FirstBatch::Uniform] {
+                let options =
+                    CemOptions { budget: 14, batch: 7, seed, first_batch, bound_probes: 0.0, ..CemOptions::default() };
+                let s = minimise(&bounds, &options, |_, pts| Ok::<_, ()>(pts.iter().map(|p| p[0]).collect())).unwrap();
+                let first: Vec<&Evaluated> = s.evaluated.iter().filter(|e| e.batch == 0).collect();
+                assert_eq!(first.len(), 7);
+                assert!(first.iter().all(|e| e.point[3] == 5.0));
+                let k = strata(&first, &bounds[..3]);
+                let stratified = k.iter().all(|k| *k == (0..7).collect::<Vec<_>>());
+                if first_batch == FirstBatch::LatinHypercube {
+                    assert!(stratified, "seed {seed}: strata {k:?}");
+                    // The strata are paired at random, not along the diagonal.
+                    spread += usize::from(first.iter().any(|e| {
+                        let a = (e.point[0] * 7.0) as usize;
+                        let b = ((e.point[1] + 8.0) / 12.0 * 7.0) as usize;
+                        a != b
+                    }));
+                } else {
+                    uniform_stratified += usize::from(stratified);
+                }
+            }
+        }
+        // Seven uniform runs fill the seven strata of one parameter with
+        // probability 7!/7^7 ≈ 0.6 %, of three at once almost never.
+        assert_eq!(uniform_stratified, 0);
+        assert!(spread >= 19, "the strata paired along the diagonal in {} of 20 seeds", 20 - spread);
+    }
+
+    #[test]
+    fn bound_probes_snap_about_half_the_parameters_to_the_nearer_bound() {
+        let bounds = [[0.0, 1.0], [-2.0, 3.0], [0.0, 0.15]];
+        // The score pulls CEM towards the low end of the first parameter, so
+        // a probe of a later batch snaps it to 0 and never to 1.
+        let score = |p: &[f64]| p[0] + 0.01 * (p[1] - 0.5).abs();
+        let (mut snapped, mut coordinates, mut far) = (0, 0, 0);
+        for seed in 0..20 {
+            let options = CemOptions {
+                budget: 20,
+                batch: 5,
+                seed,
+                bound_probes: 0.4,
+                refine_fraction: 0.0,
+                ..CemOptions::default()
+            };
+            let s = minimise(&bounds, &options, |_, pts| Ok::<_, ()>(pts.iter().map(|p| score(p)).collect())).unwrap();
+            for b in 0..4 {
+                let batch: Vec<&Evaluated> = s.evaluated.iter().filter(|e| e.batch == b).collect();
+                assert_eq!(batch.len(), 5);
+                // The first three of a batch are drawn, the last two probes.
+                for (i, e) in batch.iter().enumerate() {
+                    for (x, &[lo, hi]) in e.point.iter().zip(&bounds) {
+                        assert!((lo..=hi).contains(x));
+                        let on_bound = *x == lo || *x == hi;
+                        if i < 3 {
+                            assert!(!on_bound || b > 0, "a drawn run of the uniform batch on a bound: {x}");
+                        } else {
+                            snapped += usize::from(on_bound);
+                            coordinates += 1;
+                        }
+                    }
+                    if i >= 3 && b >= 2 {
+                        far += usize::from(e.point[0] == 1.0);
+                    }
+                }
+            }
+        }
+        let share = snapped as f64 / coordinates as f64;
+        assert!((0.4..0.75).contains(&share), "share of probe coordinates on a bound {share}");
+        assert_eq!(far, 0, "probes snapped to the far bound");
     }
 
     #[test]

@@ -14,7 +14,7 @@ use std::time::Instant;
 use anyhow::Context;
 use clap::Args;
 use rayon::prelude::*;
-use recell_campaign::cem::{CemOptions, Search, minimise};
+use recell_campaign::cem::{CemOptions, FirstBatch, Search, minimise};
 use recell_campaign::sample_seed;
 use recell_cell::sweep::{CellSweep, Draw, draw_options, run_draw_with};
 use recell_io::plot::{ChartSpec, Series, line_chart};
@@ -50,6 +50,16 @@ pub struct FalsifyArgs {
     /// Fraction of the budget that refines the best case found (0: the cross-entropy method alone).
     #[arg(long, default_value_t = 0.3)]
     pub refine: f64,
+    /// How the first batch covers the box: `uniform` (independent uniform
+    /// runs) or `latin-hypercube` (one run in each of `--batch` equal strata
+    /// of every parameter's range).
+    #[arg(long, value_enum, default_value_t = First::LatinHypercube)]
+    pub first_batch: First,
+    /// Share of each cross-entropy batch's runs that are bound probes: the
+    /// run as drawn with each parameter snapped to its nearer bound with
+    /// probability ½ (0: none).
+    #[arg(long, default_value_t = 0.4)]
+    pub bound_probes: f64,
     /// Sensor noise of the search's runs: `common` (one noise seed for every run, so the
     /// score is a function of the searched values alone) or `per-run` (each run its own).
     #[arg(long, value_enum, default_value_t = Noise::Common)]
@@ -75,6 +85,16 @@ pub struct FalsifyArgs {
     /// Folder for the worst case's replay file, its recording (cell) and the search plot.
     #[arg(long)]
     pub out: Option<PathBuf>,
+}
+
+/// How the first batch covers the box ([`FirstBatch`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum First {
+    /// Independent uniform runs.
+    Uniform,
+    /// A Latin hypercube.
+    LatinHypercube,
 }
 
 /// How the search's runs draw their sensor noise.
@@ -228,6 +248,9 @@ pub fn run(args: FalsifyArgs, out: &Output) -> anyhow::Result<()> {
     if !(0.0..=1.0).contains(&args.refine) {
         return Err(bad_input("--refine: expected a fraction in [0, 1]"));
     }
+    if !(0.0..=1.0).contains(&args.bound_probes) {
+        return Err(bad_input("--bound-probes: expected a fraction in [0, 1]"));
+    }
 
     let is_cell = args.scenario == "cell" || args.scenario.starts_with("cell:");
     if args.objective == Objective::RobotApproaching && !is_cell {
@@ -263,6 +286,11 @@ pub fn run(args: FalsifyArgs, out: &Output) -> anyhow::Result<()> {
         elite_fraction: args.elite,
         seed: args.seed,
         refine_fraction: args.refine,
+        first_batch: match args.first_batch {
+            First::Uniform => FirstBatch::Uniform,
+            First::LatinHypercube => FirstBatch::LatinHypercube,
+        },
+        bound_probes: args.bound_probes,
         ..CemOptions::default()
     };
     let total = args.budget + args.compare_random.unwrap_or(0);
@@ -313,6 +341,8 @@ pub fn run(args: FalsifyArgs, out: &Output) -> anyhow::Result<()> {
         "batch": args.batch,
         "seed": args.seed,
         "refine": args.refine,
+        "first_batch": args.first_batch,
+        "bound_probes": args.bound_probes,
         "noise": args.noise,
         "objective": args.objective,
         "worst": worst,
