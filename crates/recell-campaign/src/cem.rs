@@ -12,10 +12,18 @@
 //! 2004). CMA-ES learns correlations between parameters but needs more
 //! evaluations than these budgets allow to do so.
 //!
-//! The first batch is uniform over the box (the search starts as random
-//! sampling does); each later batch is drawn from per-parameter Gaussians
-//! fitted to the elite (the best `elite_fraction` of every run so far),
-//! smoothed with the previous fit and clamped to the box.
+//! The first batch is a Latin hypercube over the box (or uniform, as random
+//! sampling draws): every parameter's range cut into as many strata as the
+//! batch has runs, one run in each, so no fifth of a range that holds the
+//! worst cases is left out by chance. Each later batch is drawn from
+//! per-parameter Gaussians fitted to the elite (the best `elite_fraction`
+//! of every run so far), smoothed with the previous fit and clamped to the
+//! box. A share `bound_probes` of every batch are bound probes: the run as
+//! drawn, each parameter moved to its nearer bound with probability ½.
+//! Worst cases of faults and behaviours often sit on a bound (no latency,
+//! the fastest reach, the longest intrusion), where neither uniform draws
+//! nor Gaussians fitted to interior runs put any run; falsification tools
+//! sample the box's corners for the same reason (S-TaLiRo, Breach).
 //!
 //! The last `refine_fraction` of the budget refines the best point found
 //! with a (1+λ) evolution strategy: each batch is mirrored pairs
@@ -52,9 +60,11 @@ pub struct CemOptions {
     pub refine_fraction: f64,
     /// How the first batch covers the box.
     pub first_batch: FirstBatch,
-    /// Share of each CEM batch's runs that are bound probes: the run as
+    /// Share of the first batch's runs that are bound probes: the run as
     /// drawn, with each parameter snapped to its nearer bound with
-    /// probability ½ (0: none).
+    /// probability ½. Later batches put a parameter on a bound with the
+    /// chance refitted to the elite's share on it (0: no probes, and no
+    /// such refit).
     pub bound_probes: f64,
 }
 
@@ -134,6 +144,11 @@ pub fn minimise<E>(
     let mut mean: Vec<f64> = bounds.iter().map(|b| 0.5 * (b[0] + b[1])).collect();
     let mut std: Vec<f64> = bounds.iter().map(|b| 0.5 * (b[1] - b[0])).collect();
     let floor: Vec<f64> = bounds.iter().map(|b| options.min_std_fraction * (b[1] - b[0])).collect();
+    // The chance that a later batch's run has a parameter on its lower or
+    // upper bound: at first the first batch's share of probes on each
+    // bound, then refitted to the elite's share on it.
+    let probe_share = options.bound_probes.clamp(0.0, 1.0);
+    let mut at_bound: Vec<[f64; 2]> = vec![[0.25 * probe_share; 2]; dims];
     let batch = options.batch.max(1);
     let mut evaluated: Vec<Evaluated> = Vec::with_capacity(options.budget);
     let (mut means, mut stds) = (Vec::new(), Vec::new());
@@ -186,15 +201,23 @@ pub fn minimise<E>(
                                 } else if b == 0 {
                                     rng.random_range(lo..=hi)
                                 } else {
-                                    let z: f64 = StandardNormal.sample(&mut rng);
-                                    (mean[d] + std[d] * z).clamp(lo, hi)
+                                    let [p_lo, p_hi] = at_bound[d];
+                                    let u = if p_lo + p_hi > 0.0 { rng.random::<f64>() } else { 1.0 };
+                                    if u < p_lo {
+                                        lo
+                                    } else if u < p_lo + p_hi {
+                                        hi
+                                    } else {
+                                        let z: f64 = StandardNormal.sample(&mut rng);
+                                        (mean[d] + std[d] * z).clamp(lo, hi)
+                                    }
                                 }
                             })
                             .collect()
                     })
                     .collect()
             };
-            let probes = ((options.bound_probes.clamp(0.0, 1.0) * n as f64).round() as usize).min(n);
+            let probes = if b == 0 { ((probe_share * n as f64).round() as usize).min(n) } else { 0 };
             for p in &mut pts[n - probes..] {
                 snap_to_bounds(p, bounds, &mut rng);
             }
@@ -251,6 +274,12 @@ pub fn minimise<E>(
             let a = options.smoothing;
             mean[d] = a * m + (1.0 - a) * mean[d];
             std[d] = (a * v.sqrt() + (1.0 - a) * std[d]).max(floor[d]);
+            if probe_share > 0.0 {
+                for (side, bound) in bounds[d].iter().enumerate() {
+                    let share = elite.iter().filter(|&&i| evaluated[i].point[d] == *bound).count() as f64 / k as f64;
+                    at_bound[d][side] = a * share + (1.0 - a) * at_bound[d][side];
+                }
+            }
         }
         means.push(mean.clone());
         stds.push(std.clone());
@@ -445,12 +474,14 @@ mod tests {
     }
 
     #[test]
-    fn bound_probes_snap_about_half_the_parameters_to_the_nearer_bound() {
+    fn bound_probes_snap_half_the_parameters_and_later_batches_follow_the_elite_onto_a_bound() {
         let bounds = [[0.0, 1.0], [-2.0, 3.0], [0.0, 0.15]];
-        // The score pulls CEM towards the low end of the first parameter, so
-        // a probe of a later batch snaps it to 0 and never to 1.
-        let score = |p: &[f64]| p[0] + 0.01 * (p[1] - 0.5).abs();
-        let (mut snapped, mut coordinates, mut far) = (0, 0, 0);
+        let on_bound = |x: f64, d: usize| x == bounds[d][0] || x == bounds[d][1];
+        // The worst case on the low bound of the first parameter, or inside
+        // the box (`pit`).
+        let corner = |p: &[f64]| p[0] + 0.01 * (p[1] - 0.5).abs();
+        let (mut snapped, mut drawn_on_bound, mut probe_coordinates) = (0, 0, 0);
+        let (mut corner_last, mut pit_last, mut last_runs) = (0, 0, 0);
         for seed in 0..20 {
             let options = CemOptions {
                 budget: 20,
@@ -460,31 +491,34 @@ mod tests {
                 refine_fraction: 0.0,
                 ..CemOptions::default()
             };
-            let s = minimise(&bounds, &options, |_, pts| Ok::<_, ()>(pts.iter().map(|p| score(p)).collect())).unwrap();
-            for b in 0..4 {
-                let batch: Vec<&Evaluated> = s.evaluated.iter().filter(|e| e.batch == b).collect();
-                assert_eq!(batch.len(), 5);
-                // The first three of a batch are drawn, the last two probes.
-                for (i, e) in batch.iter().enumerate() {
-                    for (x, &[lo, hi]) in e.point.iter().zip(&bounds) {
-                        assert!((lo..=hi).contains(x));
-                        let on_bound = *x == lo || *x == hi;
-                        if i < 3 {
-                            assert!(!on_bound || b > 0, "a drawn run of the uniform batch on a bound: {x}");
-                        } else {
-                            snapped += usize::from(on_bound);
-                            coordinates += 1;
-                        }
-                    }
-                    if i >= 3 && b >= 2 {
-                        far += usize::from(e.point[0] == 1.0);
+            let s = minimise(&bounds, &options, |_, pts| Ok::<_, ()>(pts.iter().map(|p| corner(p)).collect())).unwrap();
+            // The first batch: three runs of the hypercube, two probes.
+            for (i, e) in s.evaluated.iter().take(5).enumerate() {
+                for (d, &x) in e.point.iter().enumerate() {
+                    assert!((bounds[d][0]..=bounds[d][1]).contains(&x));
+                    if i < 3 {
+                        drawn_on_bound += usize::from(on_bound(x, d));
+                    } else {
+                        snapped += usize::from(on_bound(x, d));
+                        probe_coordinates += 1;
                     }
                 }
             }
+            corner_last += s.evaluated[15..].iter().filter(|e| e.point[0] == 0.0).count();
+            let unit = [[0.0, 1.0]; 3];
+            let t = minimise(&unit, &options, |_, pts| Ok::<_, ()>(pts.iter().map(|p| pit(p)).collect())).unwrap();
+            pit_last += t.evaluated[15..].iter().flat_map(|e| &e.point).filter(|&&x| x == 0.0 || x == 1.0).count();
+            last_runs += 5;
         }
-        let share = snapped as f64 / coordinates as f64;
-        assert!((0.4..0.75).contains(&share), "share of probe coordinates on a bound {share}");
-        assert_eq!(far, 0, "probes snapped to the far bound");
+        assert_eq!(drawn_on_bound, 0);
+        let share = snapped as f64 / probe_coordinates as f64;
+        assert!((0.35..0.65).contains(&share), "share of the probes' parameters on a bound {share}");
+        // Where the elite is on a bound, most of the last batch is there too;
+        // where it is inside, few parameters of the last batch are on one.
+        let corner_share = corner_last as f64 / last_runs as f64;
+        let pit_share = pit_last as f64 / (3 * last_runs) as f64;
+        assert!(corner_share > 0.5, "last batch on the worst case's bound: {corner_share}");
+        assert!(pit_share < 0.1, "last batch's parameters on a bound with the worst case inside: {pit_share}");
     }
 
     #[test]

@@ -1,7 +1,8 @@
 //! `recell falsify`: search the varied parameters (operator behaviours,
 //! faults, any scenario key) for the smallest separation with the
-//! cross-entropy method ([`recell_campaign::cem`]) instead of sampling
-//! them. Each batch runs through the same per-sample engine as the sharded
+//! cross-entropy method ([`recell_campaign::cem`]: a Latin hypercube
+//! first batch, bound probes, and a refinement of the best case) instead
+//! of sampling them. Each batch runs through the same per-sample engine as the sharded
 //! sweeps; `--compare-random N` also runs the first N samples of the sweep
 //! with the same seed and reports whether the search did at least as badly
 //! for the robot. The worst case is written as a file that replays it.
@@ -55,9 +56,10 @@ pub struct FalsifyArgs {
     /// of every parameter's range).
     #[arg(long, value_enum, default_value_t = First::LatinHypercube)]
     pub first_batch: First,
-    /// Share of each cross-entropy batch's runs that are bound probes: the
-    /// run as drawn with each parameter snapped to its nearer bound with
-    /// probability ½ (0: none).
+    /// Share of the first batch's runs that are bound probes (the run as
+    /// drawn, each parameter snapped to its nearer bound with probability
+    /// ½); later batches put a parameter on a bound as often as the elite
+    /// has it there (0: no probes).
     #[arg(long, default_value_t = 0.4)]
     pub bound_probes: f64,
     /// Sensor noise of the search's runs: `common` (one noise seed for every run, so the
