@@ -91,7 +91,7 @@ impl Default for CemOptions {
             seed: 0,
             refine_fraction: 0.3,
             first_batch: FirstBatch::LatinHypercube,
-            bound_probes: 0.4,
+            bound_probes: 0.2,
         }
     }
 }

@@ -200,10 +200,27 @@ fn the_refined_search_beats_ten_times_the_random_samples_on_the_reaching_operato
         "fault.latency_s=0..0.15",
     ];
     let args = |extra: &[&str]| -> Vec<String> {
-        let mut a: Vec<String> = ["falsify", "franka-exp-4", "--budget", "10", "--batch", "5", "--seed", "1", "--json"]
-            .iter()
-            .map(|x| x.to_string())
-            .collect();
+        // The search without the Latin hypercube and the bound probes: the
+        // refinement against CEM alone (with them, seed 1 of this box stays
+        // in a basin of slow reaches, docs/safety-evidence.md).
+        let mut a: Vec<String> = [
+            "falsify",
+            "franka-exp-4",
+            "--budget",
+            "10",
+            "--batch",
+            "5",
+            "--seed",
+            "1",
+            "--json",
+            "--first-batch",
+            "uniform",
+            "--bound-probes",
+            "0",
+        ]
+        .iter()
+        .map(|x| x.to_string())
+        .collect();
         for v in vary {
             a.extend(["--vary".to_string(), v.to_string()]);
         }

@@ -60,7 +60,7 @@ pub struct FalsifyArgs {
     /// drawn, each parameter snapped to its nearer bound with probability
     /// ½); later batches put a parameter on a bound as often as the elite
     /// has it there (0: no probes).
-    #[arg(long, default_value_t = 0.4)]
+    #[arg(long, default_value_t = 0.2)]
     pub bound_probes: f64,
     /// Sensor noise of the search's runs: `common` (one noise seed for every run, so the
     /// score is a function of the searched values alone) or `per-run` (each run its own).
