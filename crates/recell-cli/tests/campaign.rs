@@ -201,8 +201,8 @@ fn the_refined_search_beats_ten_times_the_random_samples_on_the_reaching_operato
     ];
     let args = |extra: &[&str]| -> Vec<String> {
         // The search without the Latin hypercube and the bound probes: the
-        // refinement against CEM alone (with them, seed 1 of this box stays
-        // in a basin of slow reaches, docs/safety-evidence.md).
+        // refinement against CEM alone (with them, the 10 runs of seed 1
+        // find no contact, 0.091 m; docs/safety-evidence.md).
         let mut a: Vec<String> = [
             "falsify",
             "franka-exp-4",
