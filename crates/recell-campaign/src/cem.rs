@@ -12,10 +12,18 @@
 //! 2004). CMA-ES learns correlations between parameters but needs more
 //! evaluations than these budgets allow to do so.
 //!
-//! The first batch is uniform over the box (the search starts as random
-//! sampling does); each later batch is drawn from per-parameter Gaussians
-//! fitted to the elite (the best `elite_fraction` of every run so far),
-//! smoothed with the previous fit and clamped to the box.
+//! The first batch is a Latin hypercube over the box (or uniform, as random
+//! sampling draws): every parameter's range cut into as many strata as the
+//! batch has runs, one run in each, so no fifth of a range that holds the
+//! worst cases is left out by chance. Each later batch is drawn from
+//! per-parameter Gaussians fitted to the elite (the best `elite_fraction`
+//! of every run so far), smoothed with the previous fit and clamped to the
+//! box. A share `bound_probes` of every batch are bound probes: the run as
+//! drawn, each parameter moved to its nearer bound with probability ½.
+//! Worst cases of faults and behaviours often sit on a bound (no latency,
+//! the fastest reach, the longest intrusion), where neither uniform draws
+//! nor Gaussians fitted to interior runs put any run; falsification tools
+//! sample the box's corners for the same reason (S-TaLiRo, Breach).
 //!
 //! The last `refine_fraction` of the budget refines the best point found
 //! with a (1+λ) evolution strategy: each batch is mirrored pairs
@@ -50,6 +58,26 @@ pub struct CemOptions {
     pub seed: u64,
     /// Fraction of the budget spent refining the best point (0: CEM alone).
     pub refine_fraction: f64,
+    /// How the first batch covers the box.
+    pub first_batch: FirstBatch,
+    /// Share of the first batch's runs that are bound probes: the run as
+    /// drawn, with each parameter snapped to its nearer bound with
+    /// probability ½. Later batches put a parameter on a bound with the
+    /// chance refitted to the elite's share on it (0: no probes, and no
+    /// such refit).
+    pub bound_probes: f64,
+}
+
+/// How the first batch of the search covers the box.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FirstBatch {
+    /// Each run uniform over the box, independently (as random sampling).
+    Uniform,
+    /// A Latin hypercube: each parameter's range cut into as many equal
+    /// strata as the batch has runs, one run in each, the strata paired
+    /// across parameters at random.
+    LatinHypercube,
 }
 
 impl Default for CemOptions {
@@ -62,6 +90,8 @@ impl Default for CemOptions {
             min_std_fraction: 0.02,
             seed: 0,
             refine_fraction: 0.3,
+            first_batch: FirstBatch::LatinHypercube,
+            bound_probes: 0.2,
         }
     }
 }
@@ -114,6 +144,11 @@ pub fn minimise<E>(
     let mut mean: Vec<f64> = bounds.iter().map(|b| 0.5 * (b[0] + b[1])).collect();
     let mut std: Vec<f64> = bounds.iter().map(|b| 0.5 * (b[1] - b[0])).collect();
     let floor: Vec<f64> = bounds.iter().map(|b| options.min_std_fraction * (b[1] - b[0])).collect();
+    // The chance that a later batch's run has a parameter on its lower or
+    // upper bound: at first the first batch's share of probes on each
+    // bound, then refitted to the elite's share on it.
+    let probe_share = options.bound_probes.clamp(0.0, 1.0);
+    let mut at_bound: Vec<[f64; 2]> = vec![[0.25 * probe_share; 2]; dims];
     let batch = options.batch.max(1);
     let mut evaluated: Vec<Evaluated> = Vec::with_capacity(options.budget);
     let (mut means, mut stds) = (Vec::new(), Vec::new());
@@ -153,23 +188,40 @@ pub fn minimise<E>(
             }
             pts
         } else {
-            (0..n)
-                .map(|_| {
-                    (0..dims)
-                        .map(|d| {
-                            let [lo, hi] = bounds[d];
-                            if hi <= lo {
-                                lo
-                            } else if b == 0 {
-                                rng.random_range(lo..=hi)
-                            } else {
-                                let z: f64 = StandardNormal.sample(&mut rng);
-                                (mean[d] + std[d] * z).clamp(lo, hi)
-                            }
-                        })
-                        .collect()
-                })
-                .collect()
+            let mut pts: Vec<Vec<f64>> = if b == 0 && options.first_batch == FirstBatch::LatinHypercube {
+                latin_hypercube(bounds, n, &mut rng)
+            } else {
+                (0..n)
+                    .map(|_| {
+                        (0..dims)
+                            .map(|d| {
+                                let [lo, hi] = bounds[d];
+                                if hi <= lo {
+                                    lo
+                                } else if b == 0 {
+                                    rng.random_range(lo..=hi)
+                                } else {
+                                    let [p_lo, p_hi] = at_bound[d];
+                                    let u = if p_lo + p_hi > 0.0 { rng.random::<f64>() } else { 1.0 };
+                                    if u < p_lo {
+                                        lo
+                                    } else if u < p_lo + p_hi {
+                                        hi
+                                    } else {
+                                        let z: f64 = StandardNormal.sample(&mut rng);
+                                        (mean[d] + std[d] * z).clamp(lo, hi)
+                                    }
+                                }
+                            })
+                            .collect()
+                    })
+                    .collect()
+            };
+            let probes = if b == 0 { ((probe_share * n as f64).round() as usize).min(n) } else { 0 };
+            for p in &mut pts[n - probes..] {
+                snap_to_bounds(p, bounds, &mut rng);
+            }
+            pts
         };
         let scores = evaluate(b, &points)?;
         let first_new = evaluated.len();
@@ -222,6 +274,12 @@ pub fn minimise<E>(
             let a = options.smoothing;
             mean[d] = a * m + (1.0 - a) * mean[d];
             std[d] = (a * v.sqrt() + (1.0 - a) * std[d]).max(floor[d]);
+            if probe_share > 0.0 {
+                for (side, bound) in bounds[d].iter().enumerate() {
+                    let share = elite.iter().filter(|&&i| evaluated[i].point[d] == *bound).count() as f64 / k as f64;
+                    at_bound[d][side] = a * share + (1.0 - a) * at_bound[d][side];
+                }
+            }
         }
         means.push(mean.clone());
         stds.push(std.clone());
@@ -229,6 +287,34 @@ pub fn minimise<E>(
     }
     let best = worst_index(&evaluated);
     Ok(Search { evaluated, best, means, stds })
+}
+
+/// `n` points of a Latin hypercube over the box: along every parameter
+/// exactly one point in each of `n` equal strata, uniform within it, the
+/// strata of different parameters paired by independent random
+/// permutations (McKay, Beckman and Conover, 1979).
+fn latin_hypercube(bounds: &[[f64; 2]], n: usize, rng: &mut ChaCha8Rng) -> Vec<Vec<f64>> {
+    let mut pts = vec![Vec::with_capacity(bounds.len()); n];
+    for &[lo, hi] in bounds {
+        let mut strata: Vec<usize> = (0..n).collect();
+        for i in (1..n).rev() {
+            strata.swap(i, rng.random_range(0..=i));
+        }
+        for (p, k) in pts.iter_mut().zip(strata) {
+            p.push(if hi <= lo { lo } else { lo + (hi - lo) * (k as f64 + rng.random::<f64>()) / n as f64 });
+        }
+    }
+    pts
+}
+
+/// Makes `p` a bound probe: each parameter, with probability ½, moves to
+/// the bound of its range nearer to it.
+fn snap_to_bounds(p: &mut [f64], bounds: &[[f64; 2]], rng: &mut ChaCha8Rng) {
+    for (x, &[lo, hi]) in p.iter_mut().zip(bounds) {
+        if hi > lo && rng.random_bool(0.5) {
+            *x = if *x - lo <= hi - *x { lo } else { hi };
+        }
+    }
 }
 
 #[cfg(test)]
@@ -336,6 +422,103 @@ mod tests {
             })
             .count();
         assert!(found >= 12, "the slab found in {found} of 20 seeds");
+    }
+
+    /// The stratum (0..n) of each parameter of each point of a batch of n.
+    fn strata(points: &[&Evaluated], bounds: &[[f64; 2]]) -> Vec<Vec<usize>> {
+        let n = points.len() as f64;
+        (0..bounds.len())
+            .map(|d| {
+                let [lo, hi] = bounds[d];
+                let mut k: Vec<usize> = points
+                    .iter()
+                    .map(|e| (((e.point[d] - lo) / (hi - lo) * n) as usize).min(points.len() - 1))
+                    .collect();
+                k.sort();
+                k
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_latin_hypercube_first_batch_has_one_run_in_each_stratum_of_every_parameter() {
+        let bounds = [[0.0, 1.0], [-8.0, 4.0], [0.0, 0.15], [5.0, 5.0]];
+        let (mut uniform_stratified, mut spread) = (0, 0);
+        for seed in 0..20 {
+            for first_batch in [FirstBatch::LatinHypercube, FirstBatch::Uniform] {
+                let options =
+                    CemOptions { budget: 14, batch: 7, seed, first_batch, bound_probes: 0.0, ..CemOptions::default() };
+                let s = minimise(&bounds, &options, |_, pts| Ok::<_, ()>(pts.iter().map(|p| p[0]).collect())).unwrap();
+                let first: Vec<&Evaluated> = s.evaluated.iter().filter(|e| e.batch == 0).collect();
+                assert_eq!(first.len(), 7);
+                assert!(first.iter().all(|e| e.point[3] == 5.0));
+                let k = strata(&first, &bounds[..3]);
+                let stratified = k.iter().all(|k| *k == (0..7).collect::<Vec<_>>());
+                if first_batch == FirstBatch::LatinHypercube {
+                    assert!(stratified, "seed {seed}: strata {k:?}");
+                    // The strata are paired at random, not along the diagonal.
+                    spread += usize::from(first.iter().any(|e| {
+                        let a = (e.point[0] * 7.0) as usize;
+                        let b = ((e.point[1] + 8.0) / 12.0 * 7.0) as usize;
+                        a != b
+                    }));
+                } else {
+                    uniform_stratified += usize::from(stratified);
+                }
+            }
+        }
+        // Seven uniform runs fill the seven strata of one parameter with
+        // probability 7!/7^7 ≈ 0.6 %, of three at once almost never.
+        assert_eq!(uniform_stratified, 0);
+        assert!(spread >= 19, "the strata paired along the diagonal in {} of 20 seeds", 20 - spread);
+    }
+
+    #[test]
+    fn bound_probes_snap_half_the_parameters_and_later_batches_follow_the_elite_onto_a_bound() {
+        let bounds = [[0.0, 1.0], [-2.0, 3.0], [0.0, 0.15]];
+        let on_bound = |x: f64, d: usize| x == bounds[d][0] || x == bounds[d][1];
+        // The worst case on the low bound of the first parameter, or inside
+        // the box (`pit`).
+        let corner = |p: &[f64]| p[0] + 0.01 * (p[1] - 0.5).abs();
+        let (mut snapped, mut drawn_on_bound, mut probe_coordinates) = (0, 0, 0);
+        let (mut corner_last, mut pit_last, mut last_runs) = (0, 0, 0);
+        for seed in 0..20 {
+            let options = CemOptions {
+                budget: 20,
+                batch: 5,
+                seed,
+                bound_probes: 0.4,
+                refine_fraction: 0.0,
+                ..CemOptions::default()
+            };
+            let s = minimise(&bounds, &options, |_, pts| Ok::<_, ()>(pts.iter().map(|p| corner(p)).collect())).unwrap();
+            // The first batch: three runs of the hypercube, two probes.
+            for (i, e) in s.evaluated.iter().take(5).enumerate() {
+                for (d, &x) in e.point.iter().enumerate() {
+                    assert!((bounds[d][0]..=bounds[d][1]).contains(&x));
+                    if i < 3 {
+                        drawn_on_bound += usize::from(on_bound(x, d));
+                    } else {
+                        snapped += usize::from(on_bound(x, d));
+                        probe_coordinates += 1;
+                    }
+                }
+            }
+            corner_last += s.evaluated[15..].iter().filter(|e| e.point[0] == 0.0).count();
+            let unit = [[0.0, 1.0]; 3];
+            let t = minimise(&unit, &options, |_, pts| Ok::<_, ()>(pts.iter().map(|p| pit(p)).collect())).unwrap();
+            pit_last += t.evaluated[15..].iter().flat_map(|e| &e.point).filter(|&&x| x == 0.0 || x == 1.0).count();
+            last_runs += 5;
+        }
+        assert_eq!(drawn_on_bound, 0);
+        let share = snapped as f64 / probe_coordinates as f64;
+        assert!((0.35..0.65).contains(&share), "share of the probes' parameters on a bound {share}");
+        // Where the elite is on a bound, most of the last batch is there too;
+        // where it is inside, few parameters of the last batch are on one.
+        let corner_share = corner_last as f64 / last_runs as f64;
+        let pit_share = pit_last as f64 / (3 * last_runs) as f64;
+        assert!(corner_share > 0.5, "last batch on the worst case's bound: {corner_share}");
+        assert!(pit_share < 0.1, "last batch's parameters on a bound with the worst case inside: {pit_share}");
     }
 
     #[test]
