@@ -4,13 +4,13 @@
 //! every tick's robot and operator, and, when off, absent from the metrics
 //! and the sweep's rows, with every other figure unchanged.
 
+mod common;
+
 use recell_arm::distances::operator_distance;
 use recell_cell::cell::Cell;
 use recell_cell::executive::base_operator_distance;
-use recell_cell::replan::PlanReply;
 use recell_cell::run::{Intrusion, SimOptions, SuddenReach, plan, runtime_options};
 use recell_cell::runtime::{CellRun, CellRuntime};
-use recell_cell::sim_world::SimWorld;
 use recell_cell::sweep::{CellSweep, SweepRanges, SweepSample, run_draw_with};
 use recell_core::shapes::Sphere;
 use recell_nav::Pose2;
@@ -31,21 +31,7 @@ fn run(
     let mut runtime_options = runtime_options(cell, options);
     assert_eq!(runtime_options.approach_metric, options.approach_metric);
     runtime_options.metrics_only = metrics_only;
-    let mut runtime = CellRuntime::new(cell, schedule, runtime_options).unwrap();
-    let mut world = SimWorld::new(cell, options).unwrap();
-    let max_ticks = (cell.file.sim.max_time_s / world.dt_s()).ceil() as u64;
-    let mut reply: Option<PlanReply> = None;
-    for _ in 0..=max_ticks {
-        world.sense();
-        let out = runtime.tick(&world.input(reply.as_ref()));
-        observe(&runtime);
-        reply = if out.plan_request { runtime.plan_request().map(|r| r.solve()) } else { None };
-        world.apply(&out).unwrap();
-        if out.done && world.operator_done() {
-            break;
-        }
-    }
-    runtime.finish().unwrap()
+    common::run_cell(cell, schedule, options, runtime_options, observe)
 }
 
 /// A short cell run in which the operator walks up to the robot and

@@ -3,11 +3,11 @@
 //! bit for bit those of measuring it every tick, on ordinary runs and on
 //! runs with contacts and near misses.
 
+mod common;
+
 use recell_cell::cell::Cell;
-use recell_cell::replan::PlanReply;
 use recell_cell::run::{Intrusion, SimOptions, SuddenReach, plan, runtime_options};
-use recell_cell::runtime::{CellRun, CellRuntime};
-use recell_cell::sim_world::SimWorld;
+use recell_cell::runtime::CellRun;
 use recell_plan::Schedule;
 
 /// `recell_cell::simulate`'s loop, with the separation measured lazily or every tick.
@@ -15,20 +15,7 @@ fn run(cell: &Cell, schedule: &Schedule, options: &SimOptions, metrics_only: boo
     let mut runtime_options = runtime_options(cell, options);
     assert!(runtime_options.metrics_only, "a sweep run measures lazily by default");
     runtime_options.metrics_only = metrics_only;
-    let mut runtime = CellRuntime::new(cell, schedule, runtime_options).unwrap();
-    let mut world = SimWorld::new(cell, options).unwrap();
-    let max_ticks = (cell.file.sim.max_time_s / world.dt_s()).ceil() as u64;
-    let mut reply: Option<PlanReply> = None;
-    for _ in 0..=max_ticks {
-        world.sense();
-        let out = runtime.tick(&world.input(reply.as_ref()));
-        reply = if out.plan_request { runtime.plan_request().map(|r| r.solve()) } else { None };
-        world.apply(&out).unwrap();
-        if out.done && world.operator_done() {
-            break;
-        }
-    }
-    runtime.finish().unwrap()
+    common::run_cell(cell, schedule, options, runtime_options, &mut |_| {})
 }
 
 fn assert_same(cell: &Cell, schedule: &Schedule, options: &SimOptions) -> CellRun {
