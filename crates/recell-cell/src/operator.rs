@@ -234,14 +234,20 @@ impl SimOperator {
 
     /// The true skeleton at `t` (world frame).
     pub fn skeleton_at(&self, t: f64) -> SkeletonFrame {
+        self.motion_at(t).skeleton_at(t)
+    }
+
+    /// The reach whose skeleton [`skeleton_at`](Self::skeleton_at) draws
+    /// at `t`: a sudden reach under way, else the work's (or the rest's).
+    pub fn motion_at(&self, t: f64) -> ReachMotion {
         match self.sudden {
             Some(r) if t >= r.start_s && t <= r.end_s() => {
                 // The body moves on (a walk goes on); the arm reaches.
                 let mut r = r;
                 r.spine_base_m = [self.position.x, self.position.y, SPINE_BASE_HEIGHT_M];
-                r.skeleton_at(t)
+                r
             }
-            _ => self.reach_at(t).skeleton_at(t),
+            _ => self.reach_at(t),
         }
     }
 }

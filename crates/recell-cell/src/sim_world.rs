@@ -19,6 +19,7 @@ use recell_kin::{Chain, ChainData, forward_kinematics};
 use recell_nav::{PlanarTwist, Pose2};
 use recell_plan::AgentKind;
 use recell_sim::Sensor;
+use recell_sim::arm::operator::ReachPose;
 use recell_sim::base::{Base, BaseModel};
 use recell_sim::camera::{SyntheticCamera, occluding_balls};
 use recell_vision::GrayImage;
@@ -111,6 +112,10 @@ pub struct SimWorld<'c> {
     kinect_from_world: Vec<Isometry3<f64>>,
     last_frame_s: Vec<f64>,
     frames: Vec<SkeletonFrame>,
+    // The true skeleton and its capsules, and the pose they were drawn for
+    // (kept while the operator holds still: the same joints bit for bit).
+    truth: SkeletonFrame,
+    truth_pose: Option<ReachPose>,
     truth_caps: OperatorCapsules,
     gaze: Option<GazeSection>,
     gaze_misread: Vec<Option<usize>>,
@@ -216,6 +221,8 @@ impl<'c> SimWorld<'c> {
             kinect_from_world,
             last_frame_s: vec![f64::NEG_INFINITY; n_kinects],
             frames: Vec::with_capacity(n_kinects),
+            truth: SkeletonFrame::empty(0.0, 0),
+            truth_pose: None,
             truth_caps: OperatorCapsules::none(0.0),
             gaze,
             gaze_misread,
@@ -279,7 +286,18 @@ impl<'c> SimWorld<'c> {
                 self.operator.reach_suddenly(tool, t, r.extend_s, r.hold_s);
             }
         }
-        let truth = self.operator.skeleton_at(t);
+        // The true skeleton: drawn afresh only when the operator's pose changed.
+        let motion = self.operator.motion_at(t);
+        let extension = motion.extension(t);
+        let pose = ReachPose::new(&motion, extension);
+        if self.truth_pose != Some(pose) {
+            self.truth = motion.skeleton_extended(t, extension);
+            self.truth_caps = body_capsules(&FusedSkeleton::from_single(&self.truth), &self.cell.file.operator.body);
+            self.truth_pose = Some(pose);
+        }
+        self.truth.time_s = t;
+        self.truth_caps.time_s = t;
+        let truth = &self.truth;
         let dropout = inside(&self.options.faults.skeleton_dropouts, t);
         self.frames.clear();
         for (c, k) in self.kinects.iter_mut().enumerate() {
@@ -301,7 +319,6 @@ impl<'c> SimWorld<'c> {
                 }
             }
         }
-        self.truth_caps = body_capsules(&FusedSkeleton::from_single(&truth), &self.cell.file.operator.body);
 
         // The base pose estimate: the localisation bias of this drive
         // (AMCL-class error), plus any injected jump.

@@ -90,6 +90,15 @@ impl ReachMotion {
 
     /// The true skeleton at `t`, world frame, every joint tracked.
     pub fn skeleton_at(&self, t: f64) -> SkeletonFrame {
+        self.skeleton_extended(t, self.extension(t))
+    }
+
+    /// The skeleton at time `t` with the arm at extension `k` in [0, 1]
+    /// ([`skeleton_at`](Self::skeleton_at) is `k = extension(t)`). Its
+    /// joints depend on the body's placement, the arm, the target and `k`
+    /// alone (see [`ReachPose`]), so a caller whose pose did not change may
+    /// keep them.
+    pub fn skeleton_extended(&self, t: f64, k: f64) -> SkeletonFrame {
         let world_from_body = self.world_from_body();
         let mut f = standing_body(t);
         let (s, e, w, h, tip, thumb) = arm_joints(self.arm);
@@ -101,7 +110,6 @@ impl ReachMotion {
         let reach_dir = to_target.try_normalize(1e-9).unwrap_or(Vector3::x());
         let rest_len = 0.54;
         let reach_len = (to_target.norm() - WRIST_TO_TIP_M).clamp(0.1, UPPER_ARM_M + FOREARM_M - 1e-3);
-        let k = self.extension(t);
         let dir = (rest_dir * (1.0 - k) + reach_dir * k).try_normalize(1e-9).unwrap_or(reach_dir);
         let len = rest_len * (1.0 - k) + reach_len * k;
         let wrist = shoulder + dir * len;
@@ -117,6 +125,23 @@ impl ReachMotion {
         f.joints[tip.index()] = wrist + dir * WRIST_TO_TIP_M;
         f.joints[thumb.index()] = wrist + dir * WRIST_TO_HAND_M + perp * 0.03;
         f.transformed(&world_from_body)
+    }
+}
+
+/// Everything the joints of [`ReachMotion::skeleton_extended`] depend on,
+/// compared bit for bit: two equal poses give the same joints.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ReachPose {
+    bits: [u64; 8],
+    arm: Side,
+}
+
+impl ReachPose {
+    /// The pose of `motion` with the arm at extension `k`.
+    pub fn new(motion: &ReachMotion, k: f64) -> Self {
+        let [x, y, z] = motion.spine_base_m;
+        let [tx, ty, tz] = motion.target_m;
+        Self { bits: [x, y, z, motion.facing_deg, tx, ty, tz, k].map(f64::to_bits), arm: motion.arm }
     }
 }
 
@@ -237,6 +262,38 @@ mod tests {
             hold_s: 2.0,
             retract_s: 1.5,
         }
+    }
+
+    /// Equal poses give the same joints bit for bit at any time (what lets
+    /// the cell's world keep the truth while the operator holds still), and
+    /// every input of the joints is in the pose.
+    #[test]
+    fn equal_reach_poses_give_the_same_joints() {
+        let r = reach();
+        let joints_at = |m: &ReachMotion, t: f64| m.skeleton_at(t).joints.map(|p| p.coords.map(f64::to_bits));
+        // Held (extension 1), at rest before the start and after the end (0).
+        for (t1, t2) in [(2.6, 4.4), (0.1, 0.7), (7.0, 9.5)] {
+            assert_eq!(ReachPose::new(&r, r.extension(t1)), ReachPose::new(&r, r.extension(t2)));
+            assert_eq!(joints_at(&r, t1), joints_at(&r, t2), "{t1} {t2}");
+        }
+        // Extending: the pose and the joints change.
+        assert_ne!(ReachPose::new(&r, r.extension(1.5)), ReachPose::new(&r, r.extension(1.6)));
+        assert_ne!(joints_at(&r, 1.5), joints_at(&r, 1.6));
+        // Each input of the joints is in the pose.
+        let pose = ReachPose::new(&r, 1.0);
+        let moved = [
+            ReachMotion { spine_base_m: [1.3, 0.0, 1.0 + 1e-12], ..r },
+            ReachMotion { facing_deg: 180.0 + 1e-12, ..r },
+            ReachMotion { arm: Side::Right, ..r },
+            ReachMotion { target_m: [0.75, -0.1 + 1e-12, 1.1], ..r },
+        ];
+        for m in &moved {
+            assert_ne!(ReachPose::new(m, 1.0), pose, "{m:?}");
+            assert_ne!(joints_at(m, 3.0), joints_at(&r, 3.0), "{m:?}");
+        }
+        assert_ne!(ReachPose::new(&r, 1.0 - 1e-12), pose);
+        // A different timing with the same extension: the same pose.
+        assert_eq!(ReachPose::new(&ReachMotion { start_s: 40.0, hold_s: 9.0, ..r }, 1.0), pose);
     }
 
     #[test]
