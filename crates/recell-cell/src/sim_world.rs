@@ -110,6 +110,9 @@ pub struct SimWorld<'c> {
     reports: Vec<OperatorReport>,
     kinects: Vec<Sensor<[Point3<f64>; JOINT_COUNT]>>,
     kinect_from_world: Vec<Isometry3<f64>>,
+    // The true joints in each Kinect's frame, with the pose they were
+    // worked out for (reused while the operator holds still).
+    kinect_truth: Vec<Option<(ReachPose, [Point3<f64>; JOINT_COUNT])>>,
     last_frame_s: Vec<f64>,
     frames: Vec<SkeletonFrame>,
     // The true skeleton and its capsules, and the pose they were drawn for
@@ -218,6 +221,7 @@ impl<'c> SimWorld<'c> {
             display: OperatorDisplay::default(),
             reports: Vec::new(),
             kinects,
+            kinect_truth: vec![None; kinect_from_world.len()],
             kinect_from_world,
             last_frame_s: vec![f64::NEG_INFINITY; n_kinects],
             frames: Vec::with_capacity(n_kinects),
@@ -300,13 +304,21 @@ impl<'c> SimWorld<'c> {
         let truth = &self.truth;
         let dropout = inside(&self.options.faults.skeleton_dropouts, t);
         self.frames.clear();
-        for (c, k) in self.kinects.iter_mut().enumerate() {
+        for (c, (k, in_camera)) in self.kinects.iter_mut().zip(&mut self.kinect_truth).enumerate() {
             let camera_from_world = self.kinect_from_world[c];
-            k.update_with(t + WARMUP_S, || truth.joints.map(|p| camera_from_world * p), &mut self.rng);
+            let in_camera_now = || match in_camera {
+                Some((p, joints)) if *p == pose => *joints,
+                _ => {
+                    let joints = truth.joints.map(|p| camera_from_world * p);
+                    *in_camera = Some((pose, joints));
+                    joints
+                }
+            };
+            k.update_with(t + WARMUP_S, in_camera_now, &mut self.rng);
             if dropout {
                 continue;
             }
-            if let Some(r) = k.latest(t + WARMUP_S) {
+            if let Some(r) = k.latest_ref(t + WARMUP_S) {
                 let time_s = r.sampled_at_s - WARMUP_S;
                 if time_s > self.last_frame_s[c] {
                     self.last_frame_s[c] = time_s;

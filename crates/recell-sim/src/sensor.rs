@@ -295,7 +295,14 @@ impl<T: Noisy> Sensor<T> {
     /// is stale at `now_s`.
     #[inline]
     pub fn latest(&self, now_s: f64) -> Option<Reading<T>> {
-        self.latest.filter(|r| now_s - r.sampled_at_s <= self.stale_after_s + 1e-9)
+        self.latest_ref(now_s).copied()
+    }
+
+    /// [`Sensor::latest`] without copying the reading (a whole skeleton,
+    /// say, looked at every tick but taken only when it is new).
+    #[inline]
+    pub fn latest_ref(&self, now_s: f64) -> Option<&Reading<T>> {
+        self.latest.as_ref().filter(|r| now_s - r.sampled_at_s <= self.stale_after_s + 1e-9)
     }
 
     /// How many samples were lost to dropout so far.
