@@ -8,7 +8,7 @@ use recell_cell::cell::{BUNDLED_CELL, Cell, CellError};
 use recell_cell::log::{CellLog, RecordingForm, TaskRecord};
 use recell_cell::run::{Faults, PoseJump, SimOptions, plan, simulate};
 use recell_cell::{CellRun, Event, EventKind};
-use recell_plan::Schedule;
+use recell_plan::{AgentKind, Schedule};
 
 fn short_cell(n: usize) -> (Cell, Schedule) {
     let cell = Cell::bundled().unwrap().with_first_tasks(n).unwrap();
@@ -563,7 +563,6 @@ fn ros2_readers_decode_every_message_of_the_cell_bag() {
 fn the_operator_reports_progress_and_wrong_reports_are_refused() {
     use recell_cell::executive::TaskState;
     use recell_cell::{Dispatcher, HumanByReports};
-    use recell_plan::AgentKind;
     let (cell, schedule) = short_cell(6);
     let inst = &cell.instance;
     let mut dispatch = Dispatcher::new(inst, &schedule);
@@ -781,4 +780,29 @@ fn the_campaigns_hung_cycles_complete() {
     assert!(replanned.metrics.completed, "{:?}", replanned.metrics);
     assert!(events(&replanned.log, "replanned").len() >= 3);
     assert_eq!(replanned.metrics.tasks_done, replanned.metrics.tasks_total);
+}
+
+/// The campaign's one cycle of 10,000 that did not complete (sample 9470).
+/// The robot ran out of tasks at 1,925 s and stood done; at 1,972 s the
+/// operator's pace asked for a re-plan, which gave the robot D13 and D38,
+/// and a robot that was done never chose again: the operator waited for
+/// D38 for ever. A robot that is done now takes up the work a re-plan gives
+/// it.
+#[test]
+fn a_robot_that_is_done_takes_up_work_a_replan_gives_it() {
+    let run = run_case(&Cell::bundled().unwrap(), "campaign_work_after_done.json");
+    assert!(run.metrics.completed, "{:?}", run.metrics);
+    assert_eq!(run.metrics.tasks_done, run.metrics.tasks_total);
+    let done = events(&run.log, "robot_done");
+    assert!(done.len() >= 2, "done, then given work, then done again: {done:?}");
+    let first_done_s = done[0].t_s;
+    let handed = events(&run.log, "replanned")
+        .into_iter()
+        .any(|e| e.t_s > first_done_s && matches!(e.kind, EventKind::Replanned { reassigned, .. } if reassigned > 0));
+    assert!(handed, "a re-plan reassigned tasks after the robot was done");
+    let later_robot_tasks = events(&run.log, "task_start")
+        .into_iter()
+        .filter(|e| e.t_s > first_done_s && matches!(e.kind, EventKind::TaskStart { agent: AgentKind::Robot }))
+        .count();
+    assert!(later_robot_tasks >= 1, "the robot worked after it was first done");
 }

@@ -297,3 +297,81 @@ fn the_robot_approaching_objective_scores_the_cell_by_its_own_metric_and_the_fil
     assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
     std::fs::remove_dir_all(&d).ok();
 }
+
+/// The row of sample `i` in a result file.
+fn row(result: &Path, i: usize) -> Value {
+    let doc: Value = serde_json::from_str(&std::fs::read_to_string(result).unwrap()).unwrap();
+    doc["rows"].as_array().unwrap().iter().find(|r| r["index"] == i).expect("the sample's row")["outcome"].clone()
+}
+
+/// The seed in the `# Replay: recell sim FILE --seed S` line of a case file.
+fn replay_seed(file: &Path) -> String {
+    let text = std::fs::read_to_string(file).unwrap();
+    let line = text.lines().find(|l| l.starts_with("# Replay: recell sim ")).expect("a replay line");
+    line.rsplit(' ').next().unwrap().to_owned()
+}
+
+#[test]
+fn case_of_writes_the_file_that_replays_one_sample_of_a_sweep() {
+    let d = dir("case-of");
+    // A base sweep: the scenario with the sample's values, run with its seed.
+    let base = ["tiago-person-1", "--samples", "6", "--seed", "9", "--vary", "people.0.walk.speed_m_s=0.4..1.2"];
+    let result = d.join("base.json");
+    let mut args = vec!["sweep"];
+    args.extend(base);
+    args.extend(["--json", "--result", s(&result)]);
+    ok_json(&args);
+    let mut args = vec!["sweep"];
+    args.extend(base);
+    args.extend(["--case-of", "4", "--out", s(&d), "--json"]);
+    let written = ok_json(&args);
+    let file = d.join("tiago-person-1_sample-4.toml");
+    assert_eq!(written["file"], s(&file));
+    let sample = row(&result, 4);
+    assert_eq!(written["seed"], sample["seed"]);
+    let replay = ok_json(&["sim", s(&file), "--seed", &replay_seed(&file), "--json"]);
+    assert_eq!(replay["min_clearance_m"], sample["min_clearance_m"]);
+    // An arm campaign.
+    let arm = ["franka-exp-4", "--samples", "3", "--seed", "2", "--vary", "operator.start_s=4..8"];
+    let result = d.join("arm.json");
+    let mut args = vec!["sweep"];
+    args.extend(arm);
+    args.extend(["--json", "--result", s(&result)]);
+    ok_json(&args);
+    let mut args = vec!["sweep"];
+    args.extend(arm);
+    args.extend(["--case-of", "2", "--out", s(&d), "--json"]);
+    ok_json(&args);
+    let file = d.join("franka-exp-4_sample-2.toml");
+    let replay = ok_json(&["sim", s(&file), "--seed", &replay_seed(&file), "--json"]);
+    assert_eq!(replay["min_distance_m"], row(&result, 2)["min_separation_m"]);
+    // The whole cell: a case file for `recell demo --cell-only --case`.
+    let cell = ["cell", "--set", "tasks=3", "--samples", "3", "--seed", "1"];
+    let vary = ["--vary", "intrude_at_s=50..300", "--vary", "intrude_s=5..20"];
+    let result = d.join("cell.json");
+    let mut args = vec!["sweep"];
+    args.extend(cell);
+    args.extend(vary);
+    args.extend(["--json", "--result", s(&result)]);
+    ok_json(&args);
+    let mut args = vec!["sweep"];
+    args.extend(cell);
+    args.extend(vary);
+    args.extend(["--case-of", "1", "--out", s(&d), "--json"]);
+    ok_json(&args);
+    let file = d.join("cell_sample-1.json");
+    let case: Value = serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    assert_eq!(case["tasks"], 3);
+    assert_eq!(case["options"]["behaviours"]["intrusions"].as_array().unwrap().len(), 1);
+    let run_dir = d.join("cell-replay");
+    let replay = ok_json(&["demo", "--cell-only", "--case", s(&file), "--out", s(&run_dir), "--json"]);
+    let sample = row(&result, 1);
+    assert_eq!(replay["min_separation_m"], sample["min_separation_m"]);
+    assert_eq!(replay["executed_makespan_s"], sample["executed_makespan_s"]);
+    // A sample the sweep does not have is refused.
+    let out = recell(&["sweep", "cell", "--set", "tasks=3", "--samples", "3", "--case-of", "3"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("--case-of 3"), "{err}");
+    std::fs::remove_dir_all(&d).ok();
+}

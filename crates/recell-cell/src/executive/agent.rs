@@ -239,6 +239,10 @@ impl RobotAgent {
                         }
                     }
                 },
+                // A re-plan gave the robot work after it had run out of it.
+                RobotPhase::Done if !dispatch.remaining(AgentKind::Robot).is_empty() => {
+                    self.state.phase = RobotPhase::Select;
+                }
                 RobotPhase::ToolChange { task, until_s } if now >= until_s => {
                     self.state.tool = self.config.task_tool[task];
                     self.state.phase = RobotPhase::Localise { task, attempts: 0, next_s: now };

@@ -59,6 +59,12 @@ pub struct SweepArgs {
     /// Folder for the plots (SVG) and the samples (CSV).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Instead of running the sweep, write the file that replays its
+    /// sample I into `--out` (default: the current folder): a scenario TOML
+    /// for `recell sim`, or for the whole cell a case file for
+    /// `recell demo --cell-only --case`.
+    #[arg(long, value_name = "I")]
+    pub case_of: Option<usize>,
 }
 
 /// What a base sweep's result file says about its sweep.
@@ -132,6 +138,11 @@ pub fn run(args: SweepArgs, out: &Output) -> anyhow::Result<()> {
     let vary: Vec<Vary> =
         args.vary.iter().map(|v| Vary::parse(v).map_err(scenario_error)).collect::<anyhow::Result<_>>()?;
     let prepared = Prepared::new(&source, &args.set, &vary).map_err(scenario_error)?;
+    if let Some(i) = args.case_of {
+        let (seed, values) = prepared.draw(args.seed, sample_index(&args, i)?);
+        let scenario = prepared.scenario_at(&values).map_err(scenario_error)?;
+        return write_scenario_case(&args, i, seed, &scenario, out);
+    }
     let range = shard.samples(args.samples);
     let bar = super::progress::Ticker::new(range.len() as u64, "runs", 64);
     let started = Instant::now();
@@ -154,6 +165,41 @@ pub fn run(args: SweepArgs, out: &Output) -> anyhow::Result<()> {
     }
     let report = prepared.summarise(outcomes);
     emit_base(&report, Some(secs), shard, args.out.as_deref(), args.result.as_deref(), out)
+}
+
+/// Checks that sample `i` is one of the sweep's.
+pub fn sample_index(args: &SweepArgs, i: usize) -> anyhow::Result<usize> {
+    if i >= args.samples {
+        return Err(bad_input(format!("--case-of {i}: the sweep has samples 0 to {}", args.samples - 1)));
+    }
+    Ok(i)
+}
+
+/// The file `--case-of` writes: `NAME` in `--out` (or the current folder).
+pub fn case_path(args: &SweepArgs, name: &str) -> anyhow::Result<PathBuf> {
+    let dir = args.out.clone().unwrap_or_else(|| PathBuf::from("."));
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    Ok(dir.join(name))
+}
+
+/// Writes sample `i`'s scenario (base or arm) as a TOML file with the
+/// command that replays it.
+pub fn write_scenario_case<S: Serialize>(
+    args: &SweepArgs,
+    i: usize,
+    seed: u64,
+    scenario: &S,
+    out: &Output,
+) -> anyhow::Result<()> {
+    let stem = args.scenario.rsplit('/').next().unwrap_or("scenario").trim_end_matches(".toml").replace(':', "_");
+    let path = case_path(args, &format!("{stem}_sample-{i}.toml"))?;
+    let replay = format!("recell sim {} --seed {seed}", path.display());
+    let body = toml::to_string(scenario).map_err(|e| anyhow::anyhow!("writing sample {i}'s scenario: {e}"))?;
+    let text =
+        format!("# Sample {i} of `recell sweep {}` (seed {}).\n# Replay: {replay}\n{body}", args.scenario, args.seed);
+    std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+    let doc = json!({"sample": i, "seed": seed, "file": path.display().to_string(), "replay": replay});
+    out.emit(&doc, || format!("sample {i}: {}\n  replay: {replay}\n", path.display()))
 }
 
 /// Prints a base sweep's summary (with its timing when it ran here) and

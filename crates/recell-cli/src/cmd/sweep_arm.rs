@@ -47,6 +47,11 @@ pub fn run(args: &SweepArgs, shard: Shard, out: &Output) -> anyhow::Result<()> {
     let vary: Vec<Vary> =
         args.vary.iter().map(|v| Vary::parse(v).map_err(scenario_error)).collect::<anyhow::Result<_>>()?;
     let prepared = ArmPrepared::new(&source, &args.set, &vary).map_err(scenario_error)?;
+    if let Some(i) = args.case_of {
+        let (seed, values) = prepared.draw(args.seed, super::sweep::sample_index(args, i)?);
+        let scenario = prepared.scenario_at(&values).map_err(scenario_error)?;
+        return super::sweep::write_scenario_case(args, i, seed, &scenario, out);
+    }
     let range = shard.samples(args.samples);
     let bar = super::progress::Ticker::new(range.len() as u64, "arm runs", 1);
     let started = Instant::now();

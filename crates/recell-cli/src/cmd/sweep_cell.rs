@@ -13,7 +13,7 @@ use anyhow::Context;
 use recell_campaign::{ResultFile, Row, Shard};
 use recell_cell::cell::{Cell, GazeSection};
 use recell_cell::plan;
-use recell_cell::sweep::{CAMPAIGN_KEYS, CellSweep, CellSweepReport, SweepArm, SweepRanges, summarise};
+use recell_cell::sweep::{CAMPAIGN_KEYS, CellSweep, CellSweepReport, SweepArm, SweepRanges, draw_options, summarise};
 use recell_io::plot::{ChartSpec, histogram};
 use serde::{Deserialize, Serialize};
 use serde_json::json;
@@ -115,6 +115,9 @@ pub fn parse(
 /// Runs a cell sweep (or one shard of it).
 pub fn run(args: &SweepArgs, shard: Shard, out: &Output) -> anyhow::Result<()> {
     let (cell, def) = parse(&args.scenario, &args.vary, &args.set, args.samples, args.seed)?;
+    if let Some(i) = args.case_of {
+        return write_case(args, &def, i, out);
+    }
     let schedule = plan(&cell);
     let range = shard.samples(def.sweep.runs());
     let bar = super::progress::Ticker::new(range.len() as u64, "cell runs", 1);
@@ -130,6 +133,30 @@ pub fn run(args: &SweepArgs, shard: Shard, out: &Output) -> anyhow::Result<()> {
     }
     let report = summarise(def.planned_makespan_s, &def.sweep, rows);
     emit(&report, Some(secs), shard, args.out.as_deref(), out)
+}
+
+/// Writes the case file that replays run `i` of the sweep (draw `i /
+/// per_draw`, with the gaze cue on odd `i` when compared).
+fn write_case(args: &SweepArgs, def: &CellSweepDef, i: usize, out: &Output) -> anyhow::Result<()> {
+    let runs = def.sweep.runs();
+    if i >= runs {
+        return Err(bad_input(format!("--case-of {i}: the sweep has runs 0 to {}", runs - 1)));
+    }
+    let per = def.sweep.per_draw();
+    let gaze = if i % per == 1 { def.sweep.gaze.map(|g| GazeSection { enabled: true, ..g }) } else { None };
+    let options = draw_options(&def.sweep.draw(i / per), gaze);
+    let path = super::sweep::case_path(args, &format!("cell_sample-{i}.json"))?;
+    let replay = format!("recell demo --cell-only --case {}", path.display());
+    let case = json!({
+        "about": format!("run {i} of `recell sweep {}` (seed {}); replay: {replay}", args.scenario, args.seed),
+        "cell": def.cell,
+        "tasks": def.tasks,
+        "options": options,
+    });
+    std::fs::write(&path, serde_json::to_string_pretty(&case)?)
+        .with_context(|| format!("writing {}", path.display()))?;
+    let doc = json!({"sample": i, "seed": options.seed, "file": path.display().to_string(), "replay": replay});
+    out.emit(&doc, || format!("run {i}: {}\n  replay: {replay}\n", path.display()))
 }
 
 /// Prints a cell sweep's summary and writes its files.
