@@ -375,3 +375,45 @@ fn case_of_writes_the_file_that_replays_one_sample_of_a_sweep() {
     assert!(err.contains("--case-of 3"), "{err}");
     std::fs::remove_dir_all(&d).ok();
 }
+
+#[test]
+fn a_cell_sweep_charts_the_separation_by_each_varied_key() {
+    let d = dir("by-key");
+    let doc = ok_json(&[
+        "sweep",
+        "cell",
+        "--set",
+        "tasks=3",
+        "--samples",
+        "4",
+        "--seed",
+        "1",
+        "--vary",
+        "intrude_at_s=50..300",
+        "--vary",
+        "marker_loss_s=2..2",
+        "--json",
+        "--out",
+        s(&d),
+    ]);
+    let files: Vec<&str> = doc["files"].as_array().unwrap().iter().map(|f| f.as_str().unwrap()).collect();
+    let by: Vec<&str> =
+        files.iter().filter_map(|f| f.rsplit('/').next()?.strip_prefix("cell_separation_by_")).collect();
+    // The classic four (varied by default) and the one campaign key with a
+    // range; not the key held at one value.
+    assert_eq!(
+        by,
+        [
+            "operator_work_scale.svg",
+            "operator_speed_scale.svg",
+            "skeleton_noise_m.svg",
+            "skeleton_extra_latency_s.svg",
+            "intrude_at_s.svg"
+        ]
+    );
+    let svg = std::fs::read_to_string(d.join("cell_separation_by_intrude_at_s.svg")).unwrap();
+    for label in ["minimum", "10 % quantile", "median", "4 runs"] {
+        assert!(svg.contains(label), "{label}");
+    }
+    std::fs::remove_dir_all(&d).ok();
+}

@@ -13,7 +13,9 @@ use anyhow::Context;
 use recell_campaign::{ResultFile, Row, Shard};
 use recell_cell::cell::{Cell, GazeSection};
 use recell_cell::plan;
-use recell_cell::sweep::{CAMPAIGN_KEYS, CellSweep, CellSweepReport, SweepArm, SweepRanges, draw_options, summarise};
+use recell_cell::sweep::{
+    CAMPAIGN_KEYS, CellSweep, CellSweepReport, SweepArm, SweepRanges, SweepSample, draw_options, summarise,
+};
 use recell_io::plot::{ChartSpec, histogram};
 use serde::{Deserialize, Serialize};
 use serde_json::json;
@@ -231,7 +233,33 @@ fn write_files(report: &CellSweepReport, dir: &Path) -> anyhow::Result<Vec<Strin
     }
     let seps: Vec<f64> = report.samples.iter().filter(|s| !s.gaze).map(|s| s.min_separation_m).collect();
     files.extend(super::campaign_plots::separation(dir, "cell", &seps)?);
+    for (key, range, value) in varied_keys(report) {
+        let points: Vec<(f64, f64)> =
+            report.samples.iter().filter(|s| !s.gaze).filter_map(|s| Some((value(s)?, s.min_separation_m))).collect();
+        files.push(super::campaign_plots::separation_by(dir, "cell", &key, range, &points)?);
+    }
     Ok(files)
+}
+
+/// Reads one varied key's value from a run.
+type KeyReader = Box<dyn Fn(&SweepSample) -> Option<f64>>;
+
+/// Each varied key of a cell sweep (its range wider than a point), its
+/// range and how to read it from a run.
+fn varied_keys(report: &CellSweepReport) -> Vec<(String, [f64; 2], KeyReader)> {
+    let r = &report.ranges;
+    let mut keys: Vec<(String, [f64; 2], KeyReader)> = vec![
+        ("operator_work_scale".into(), r.operator_work_scale, Box::new(|s| Some(s.operator_work_scale))),
+        ("operator_speed_scale".into(), r.operator_speed_scale, Box::new(|s| Some(s.operator_speed_scale))),
+        ("skeleton_noise_m".into(), r.skeleton_noise_m, Box::new(|s| Some(s.skeleton_noise_m))),
+        ("skeleton_extra_latency_s".into(), r.skeleton_extra_latency_s, Box::new(|s| Some(s.skeleton_extra_latency_s))),
+    ];
+    for (k, range) in &r.campaign {
+        let key = k.clone();
+        keys.push((k.clone(), *range, Box::new(move |s| s.campaign.get(&key).copied())));
+    }
+    keys.retain(|(_, range, _)| range[1] > range[0]);
+    keys
 }
 
 fn text(r: &CellSweepReport, shard: Shard) -> String {
