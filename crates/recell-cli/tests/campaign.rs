@@ -184,7 +184,27 @@ fn the_search_beats_ten_times_the_random_samples_and_its_file_replays_it() {
     let seed = doc["worst"]["seed"].as_u64().unwrap().to_string();
     let replay = ok_json(&["sim", s(&file), "--seed", &seed, "--json"]);
     assert_eq!(replay["min_clearance_m"].as_f64().unwrap(), worst);
+    // And its recording: the same run, tick by tick.
+    assert_eq!(doc["worst_replayed_m"].as_f64().unwrap(), worst);
+    let recorded = recorded_topics(&d.join("tiago-person-1_worst.mcap"));
+    for topic in ["/tf", "/sim/scene", "/sim/sample", "/sim/metrics"] {
+        assert!(recorded.iter().any(|(t, _)| t == topic), "{topic}: {recorded:?}");
+    }
+    let metrics = &recorded.iter().find(|(t, _)| t == "/sim/metrics").unwrap().1;
+    assert_eq!(metrics["min_clearance_m"].as_f64().unwrap(), worst);
     std::fs::remove_dir_all(&d).ok();
+}
+
+/// The topics of a recording's messages, with each topic's last message.
+fn recorded_topics(path: &Path) -> Vec<(String, Value)> {
+    let mut topics: Vec<(String, Value)> = Vec::new();
+    for m in recell_io::recording::read_recording(path).expect("the recording reads") {
+        match topics.iter_mut().find(|(t, _)| *t == m.topic) {
+            Some(entry) => entry.1 = m.value,
+            None => topics.push((m.topic, m.value)),
+        }
+    }
+    topics
 }
 
 #[test]
@@ -249,6 +269,15 @@ fn the_refined_search_beats_ten_times_the_random_samples_on_the_reaching_operato
     let replay = ok_json(&["sim", s(&file), "--seed", &seed, "--json"]);
     assert_eq!(replay["min_distance_m"].as_f64().unwrap(), worst);
     assert_eq!(replay["contact"], true);
+    // And its recording: the robot's spheres and the operator's capsules.
+    assert_eq!(doc["worst_replayed_m"].as_f64().unwrap(), worst);
+    let recorded = recorded_topics(&d.join("franka-exp-4_worst.mcap"));
+    let scene = &recorded.iter().find(|(t, _)| t == "/sim/scene").expect("a scene").1;
+    let entities = scene["entities"].as_array().unwrap();
+    assert!(entities[0]["spheres"].as_array().unwrap().len() > 10, "{scene}");
+    assert!(!entities[1]["lines"].as_array().unwrap().is_empty(), "the operator's capsules");
+    let metrics = &recorded.iter().find(|(t, _)| t == "/sim/metrics").unwrap().1;
+    assert_eq!(metrics["min_distance_m"].as_f64().unwrap(), worst, "a contact scores its separation");
     std::fs::remove_dir_all(&d).ok();
 }
 

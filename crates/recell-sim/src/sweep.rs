@@ -209,6 +209,11 @@ impl Prepared {
         &self.vary
     }
 
+    /// The folder of the scenario's file (for the files it names), if it came from one.
+    pub fn dir(&self) -> Option<&std::path::Path> {
+        self.dir.as_deref()
+    }
+
     /// The seed and the drawn values of sample `i` of a sweep seeded with
     /// `seed`: seed `seed + i`, values drawn uniformly from a stream of that
     /// seed alone, so any shard draws the same sample.

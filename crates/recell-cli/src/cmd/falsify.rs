@@ -427,14 +427,28 @@ fn write_worst(
             let path = dir.join(format!("{stem}_worst.toml"));
             let text = header(&path) + &toml::to_string(&s).map_err(toml_err)?;
             std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
-            Ok((vec![path.display().to_string()], None))
+            // The run again, with its samples kept, as an MCAP recording.
+            let run = recell_sim::world::World::new(s.clone(), p.dir())
+                .map_err(scenario_error)?
+                .run(recell_sim::world::RunOptions { seed: worst.seed, record: true });
+            let mcap = dir.join(format!("{stem}_worst.mcap"));
+            super::sim_mcap::write_base(&mcap, &s, &run)?;
+            let files = vec![path.display().to_string(), mcap.display().to_string()];
+            Ok((files, Some(run.metrics.min_clearance_m)))
         }
         Target::Arm(p) => {
             let s = p.scenario_at(&worst.values).map_err(|e: ScenarioError| scenario_error(e))?;
             let path = dir.join(format!("{stem}_worst.toml"));
             let text = header(&path) + &toml::to_string(&s).map_err(toml_err)?;
             std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
-            Ok((vec![path.display().to_string()], None))
+            // The run again, with its trace, as an MCAP recording.
+            let run = recell_sim::arm::run(&s, worst.seed, p.dir())
+                .map_err(|e| anyhow::anyhow!("replaying the worst case: {e}"))?;
+            let mcap = dir.join(format!("{stem}_worst.mcap"));
+            super::sim_mcap::write_arm(&mcap, &run)?;
+            let m = &run.metrics;
+            let score = if m.contact { m.min_distance_m.min(0.0) } else { m.min_distance_m };
+            Ok((vec![path.display().to_string(), mcap.display().to_string()], Some(score)))
         }
         Target::Cell(cell, _, def) => {
             let options = recell_cell::SimOptions {

@@ -21,6 +21,7 @@ pub mod ros;
 pub mod ros_world;
 pub mod sim;
 pub mod sim_arm;
+pub mod sim_mcap;
 pub mod sweep;
 pub mod sweep_arm;
 pub mod sweep_cell;

@@ -264,5 +264,7 @@ pub fn write_outputs(dir: &Path, s: &Scenario, r: &RunResult, stem: &str) -> any
     path_plot(&path_svg, &format!("{}: base path, {when}", s.name), s, &r.samples, field)?;
     let clr_svg = dir.join(format!("{stem}_clearance.svg"));
     clearance_plot(&clr_svg, &format!("{}: clearance over time", s.name), r)?;
-    Ok([csv_path, path_svg, clr_svg].iter().map(|p| p.display().to_string()).collect())
+    let mcap = dir.join(format!("{stem}.mcap"));
+    super::sim_mcap::write_base(&mcap, s, r)?;
+    Ok([csv_path, path_svg, clr_svg, mcap].iter().map(|p| p.display().to_string()).collect())
 }

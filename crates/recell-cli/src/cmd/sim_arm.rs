@@ -373,5 +373,8 @@ pub fn write_outputs(dir: &Path, run: &ArmRun) -> anyhow::Result<Vec<String>> {
     let t = format!("{name}: repulsive speed per link group (eq. 5.12)");
     line_chart(&path, &ChartSpec::new(&t, "t [s]", "v_rep [m/s]"), &time_series(&|s, g| s.group_repulsion_m_s[g]))?;
     files.push(path.display().to_string());
+    let path = dir.join(format!("{name}.mcap"));
+    super::sim_mcap::write_arm(&path, run)?;
+    files.push(path.display().to_string());
     Ok(files)
 }

@@ -59,6 +59,14 @@ pub struct ArmSample {
     pub phase: Phase,
     /// Supervisor verdict (pass when off).
     pub verdict: Verdict,
+    /// The robot's spheres in the world: centre x, y, z and radius, m (for
+    /// the run's recording).
+    #[serde(skip)]
+    pub spheres_m: Vec<[f64; 4]>,
+    /// The people's true capsules in the world, the operator's first: ends
+    /// a and b and the mean radius, m (for the run's recording).
+    #[serde(skip)]
+    pub people_capsules_m: Vec<[f64; 7]>,
 }
 
 /// The metrics of an arm run.
@@ -780,6 +788,12 @@ fn run_inner(
                 min_distance_m: o.distance_m,
                 phase: task.phase(),
                 verdict,
+                spheres_m: ctl.spheres_world().iter().map(|b| [b.center.x, b.center.y, b.center.z, b.radius]).collect(),
+                people_capsules_m: std::iter::once(&truth_caps)
+                    .chain(&truth_people)
+                    .flat_map(|p| p.iter_valid())
+                    .map(|(_, c)| [c.a.x, c.a.y, c.a.z, c.b.x, c.b.y, c.b.z, 0.5 * (c.radius_a + c.radius_b)])
+                    .collect(),
             });
             q_samples.push(q.clone());
         }

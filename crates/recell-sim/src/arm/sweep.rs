@@ -120,6 +120,11 @@ impl ArmPrepared {
         &self.vary
     }
 
+    /// The folder of the scenario's file (for the files it names), if it came from one.
+    pub fn dir(&self) -> Option<&std::path::Path> {
+        self.dir.as_deref()
+    }
+
     /// Seed and values of sample `i` (seed `seed + i`, as base sweeps).
     pub fn draw(&self, seed: u64, i: usize) -> (u64, Vec<f64>) {
         let s = seed.wrapping_add(i as u64);
