@@ -12,7 +12,11 @@
 //! does not reach `lift_stall_s` after its time (the clock running) ends
 //! where the TCP got to: the lift is clearance above a finished bolt, and
 //! its end can lie beyond the arm's reach when the base stands a little off
-//! its station.
+//! its station. An approach whose end the TCP does not reach
+//! `approach_stall_s` after its time is abandoned: the TCP returns home from
+//! where it got to, no bolt is unscrewed, and the cycle ends
+//! [`TaskCycle::abandoned`] (the bolt is out of reach from where the base
+//! stands).
 
 use nalgebra::{Isometry3, Point3, Vector3, Vector6};
 use recell_kin::ik::straight_line;
@@ -43,6 +47,12 @@ pub struct TaskCycleParams {
     /// starts from where the TCP is. None: the lift waits for its end.
     #[serde(default)]
     pub lift_stall_s: Option<f64>,
+    /// How long an approach may stay short of its end after its time is
+    /// over, counting only the time the clock runs at full rate (nothing
+    /// holds the arm back), s; then the cycle is abandoned and the TCP
+    /// returns home from where it is. None: the approach waits for its end.
+    #[serde(default)]
+    pub approach_stall_s: Option<f64>,
 }
 
 /// Where in the cycle the robot is.
@@ -72,6 +82,8 @@ pub struct TaskCycle {
     overdue_s: f64,
     /// Where a lift cut short ended (the return starts there).
     lift_end: Option<Point3<f64>>,
+    /// Where an abandoned approach stopped (the return starts there).
+    abandoned_at: Option<Point3<f64>>,
     elapsed_s: f64,
     completed_at_s: Option<f64>,
 }
@@ -91,11 +103,10 @@ impl TaskCycle {
                 return Err(ArmError::Config(format!("task {what} must be a non-negative number, got {v}")));
             }
         }
-        if params.lift_stall_s.is_some_and(|v| !(v.is_finite() && v >= 0.0)) {
-            return Err(ArmError::Config(format!(
-                "task lift_stall_s must be a non-negative number, got {:?}",
-                params.lift_stall_s
-            )));
+        for (v, what) in [(params.lift_stall_s, "lift_stall_s"), (params.approach_stall_s, "approach_stall_s")] {
+            if v.is_some_and(|v| !(v.is_finite() && v >= 0.0)) {
+                return Err(ArmError::Config(format!("task {what} must be a non-negative number, got {v:?}")));
+            }
         }
         if !params.above_bolt_m.iter().all(|v| v.is_finite()) || !params.lift_m.is_finite() {
             return Err(ArmError::Config("task positions must be finite".into()));
@@ -107,6 +118,7 @@ impl TaskCycle {
             phase_clock_s: 0.0,
             overdue_s: 0.0,
             lift_end: None,
+            abandoned_at: None,
             elapsed_s: 0.0,
             completed_at_s: None,
         })
@@ -138,6 +150,19 @@ impl TaskCycle {
         self.lift_end.map(|p| (self.planned_lift_point() - p).norm())
     }
 
+    /// Whether the approach was abandoned (see
+    /// [`TaskCycleParams::approach_stall_s`]): the cycle ends without its
+    /// work done.
+    pub fn abandoned(&self) -> bool {
+        self.abandoned_at.is_some()
+    }
+
+    /// How far short of the position above the bolt an abandoned approach
+    /// stopped, m.
+    pub fn approach_short_by_m(&self) -> Option<f64> {
+        self.abandoned_at.map(|p| (self.bolt_point() - p).norm())
+    }
+
     /// The cycle's duration with perfect tracking and no interruption, s.
     pub fn nominal_duration_s(&self) -> f64 {
         self.params.approach_s + self.params.wait_s + self.params.lift_s + self.params.return_s
@@ -156,9 +181,10 @@ impl TaskCycle {
         self.bolt_point() + Vector3::new(0.0, 0.0, self.params.lift_m)
     }
 
-    /// The lift's end: as planned, or where a lift cut short stopped.
-    fn lifted_point(&self) -> Point3<f64> {
-        self.lift_end.unwrap_or_else(|| self.planned_lift_point())
+    /// Where the return starts: where an abandoned approach or a lift cut
+    /// short stopped, else the lift's planned end.
+    fn return_start(&self) -> Point3<f64> {
+        self.abandoned_at.or(self.lift_end).unwrap_or_else(|| self.planned_lift_point())
     }
 
     /// Start, end and duration of the current move (a zero-length move for the wait).
@@ -167,7 +193,7 @@ impl TaskCycle {
             Phase::Approach => (self.home_point(), self.bolt_point(), self.params.approach_s),
             Phase::Wait => (self.bolt_point(), self.bolt_point(), self.params.wait_s),
             Phase::Lift => (self.bolt_point(), self.planned_lift_point(), self.params.lift_s),
-            Phase::Return | Phase::Done => (self.lifted_point(), self.home_point(), self.params.return_s),
+            Phase::Return | Phase::Done => (self.return_start(), self.home_point(), self.params.return_s),
         }
     }
 
@@ -204,16 +230,28 @@ impl TaskCycle {
             self.phase_clock_s = (self.phase_clock_s + dt * rate).min(duration);
         }
         let mut cut_short = false;
-        if self.phase == Phase::Lift && self.phase_clock_s >= duration && !at_end {
+        let overdue = self.phase_clock_s >= duration && !at_end;
+        if self.phase == Phase::Lift && overdue {
             self.overdue_s += dt * rate;
             if self.params.lift_stall_s.is_some_and(|limit| self.overdue_s >= limit) {
                 self.lift_end = Some(*tcp_in_base);
                 cut_short = true;
             }
         }
+        // An approach held back (the clock slowed by the repulsion or the
+        // supervisor: someone is near) is not stalled; only one the arm
+        // cannot finish unhindered is.
+        if self.phase == Phase::Approach && overdue && rate >= 1.0 {
+            self.overdue_s += dt;
+            if self.params.approach_stall_s.is_some_and(|limit| self.overdue_s >= limit) {
+                self.abandoned_at = Some(*tcp_in_base);
+                cut_short = true;
+            }
+        }
         if self.phase_clock_s >= duration && (at_end || cut_short) {
             self.overdue_s = 0.0;
             self.phase = match self.phase {
+                Phase::Approach if self.abandoned_at.is_some() => Phase::Return,
                 Phase::Approach => Phase::Wait,
                 Phase::Wait => Phase::Lift,
                 Phase::Lift => Phase::Return,
@@ -241,7 +279,67 @@ mod tests {
             return_s: 3.0,
             position_tolerance_m: 0.005,
             lift_stall_s: None,
+            approach_stall_s: None,
         }
+    }
+
+    /// Follows the reference perfectly, except that the TCP cannot go past
+    /// `wall_x`; returns the cycle, the phases seen and the TCP at the end.
+    fn run_behind_wall(params: TaskCycleParams, wall_x: f64, steps: usize) -> (TaskCycle, Vec<Phase>, Point3<f64>) {
+        run_behind_wall_at(params, wall_x, steps, 1.0)
+    }
+
+    /// [`run_behind_wall`] with the clock at `rate`.
+    fn run_behind_wall_at(
+        params: TaskCycleParams,
+        wall_x: f64,
+        steps: usize,
+        rate: f64,
+    ) -> (TaskCycle, Vec<Phase>, Point3<f64>) {
+        let home = Isometry3::translation(0.3, 0.0, 0.25);
+        let mut task = TaskCycle::new(params, home).unwrap();
+        let mut phases = vec![task.phase()];
+        let mut tcp = Point3::new(0.3, 0.0, 0.25);
+        for _ in 0..steps {
+            let (target, _) = task.reference(1.0);
+            tcp = Point3::from(target.translation.vector);
+            tcp.x = tcp.x.min(wall_x);
+            task.advance(1e-3, &tcp, rate);
+            if *phases.last().unwrap() != task.phase() {
+                phases.push(task.phase());
+            }
+        }
+        (task, phases, tcp)
+    }
+
+    #[test]
+    fn an_approach_beyond_reach_is_abandoned_after_its_stall_time_and_the_return_goes_home() {
+        // The position above the bolt (x = 0.5) lies 5 cm beyond what the arm reaches (0.45).
+        let (waiting, phases, _) = run_behind_wall(params(), 0.45, 40_000);
+        assert_eq!(phases, [Phase::Approach], "without a stall time it waits");
+        assert!(!waiting.abandoned());
+        let give_up = TaskCycleParams { approach_stall_s: Some(2.0), ..params() };
+        let (task, phases, tcp) = run_behind_wall(give_up, 0.45, 40_000);
+        assert_eq!(phases, [Phase::Approach, Phase::Return, Phase::Done], "no wait and no lift");
+        assert!(task.abandoned());
+        assert!((task.approach_short_by_m().unwrap() - 0.05).abs() < 1e-9);
+        assert_eq!(task.lift_short_by_m(), None);
+        // Approach 3 s plus the 2 s stall, return 3 s, home again.
+        let done = task.completed_at_s().unwrap();
+        assert!((done - 8.0).abs() < 0.01, "{done}");
+        assert!((tcp - Point3::new(0.3, 0.0, 0.25)).norm() < 1e-9);
+        // Nor is one held back: with the clock slowed it waits.
+        let (held, phases, _) = run_behind_wall_at(give_up, 0.45, 40_000, 0.5);
+        assert_eq!(phases, [Phase::Approach]);
+        assert!(!held.abandoned());
+        // A reachable approach is not affected by the stall time.
+        let (task, _, _) = run_behind_wall(give_up, 1.0, 40_000);
+        assert!(!task.abandoned());
+        assert!((task.completed_at_s().unwrap() - 19.0).abs() < 0.01);
+        assert!(
+            TaskCycle::new(TaskCycleParams { approach_stall_s: Some(-1.0), ..params() }, Isometry3::identity())
+                .is_err()
+        );
     }
 
     /// Follows the reference perfectly, except that the TCP cannot rise

@@ -27,6 +27,10 @@ use crate::cell::{Cell, ReplanSection};
 use crate::executive::{Dispatcher, RobotAgent, RobotPhase, TaskState};
 use crate::types::{ReplanCause, TaskRecord};
 
+/// Failed approaches to a task (its target out of reach) after which it
+/// goes to the operator.
+const OUT_OF_REACH_ATTEMPTS: u32 = 2;
+
 /// A residual planning problem for the driver to solve.
 #[derive(Debug, Clone)]
 pub struct PlanRequest {
@@ -167,6 +171,15 @@ impl Replanner {
         if self.enabled && attempts >= self.settings.localisation_attempts && self.lost.is_none() {
             self.lost = Some(task);
             self.cause = Some(ReplanCause::LocalisationLost { attempts });
+        }
+    }
+
+    /// The arm's approach to `task` has failed `attempts` times (its target
+    /// out of reach): from the second, the task goes to the operator.
+    pub fn out_of_reach(&mut self, task: usize, attempts: u32) {
+        if self.enabled && attempts >= OUT_OF_REACH_ATTEMPTS && self.lost.is_none() {
+            self.lost = Some(task);
+            self.cause = Some(ReplanCause::OutOfReach { attempts });
         }
     }
 

@@ -568,6 +568,11 @@ impl<'c> CellRuntime<'c> {
             EventKind::TaskError { .. } | EventKind::ArmError { .. } => {
                 self.replanner.request(ReplanCause::RobotTaskFailed);
             }
+            EventKind::ApproachAbandoned { attempt, .. } => {
+                if let Some(k) = e.task.as_deref().and_then(|id| inst.task_index(id)) {
+                    self.replanner.out_of_reach(k, *attempt);
+                }
+            }
             EventKind::ProtectiveStop { .. } => self.last_stop = Some(e.clone()),
             _ => {}
         }

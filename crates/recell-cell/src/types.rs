@@ -48,6 +48,12 @@ pub enum ReplanCause {
         /// Attempts made.
         attempts: u32,
     },
+    /// The arm could not reach a task's target in this many attempts: the
+    /// task goes to the operator.
+    OutOfReach {
+        /// Attempts made.
+        attempts: u32,
+    },
 }
 
 /// What happened, with its data.
@@ -150,6 +156,15 @@ pub enum EventKind {
         /// Distance left to the lift's end, m.
         short_m: f64,
     },
+    /// The arm's approach to a task's target stalled short of it (beyond
+    /// the arm's reach from where the base stands); the arm returned home
+    /// with the task not done, and the robot localises again.
+    ApproachAbandoned {
+        /// Distance left to the target, m.
+        short_m: f64,
+        /// Failed approaches to this task so far.
+        attempt: u32,
+    },
     /// The robot has no tasks left.
     RobotDone,
     /// The robot touched the operator (true separation reached zero).
@@ -220,6 +235,7 @@ impl EventKind {
             EventKind::TaskError { .. } => "task_error",
             EventKind::ArmError { .. } => "arm_error",
             EventKind::LiftCutShort { .. } => "lift_cut_short",
+            EventKind::ApproachAbandoned { .. } => "approach_abandoned",
             EventKind::RobotDone => "robot_done",
             EventKind::Contact { .. } => "contact",
             EventKind::OperatorReportRefused { .. } => "operator_report_refused",
@@ -262,6 +278,9 @@ impl std::fmt::Display for EventKind {
             | EventKind::ArmError { reason }
             | EventKind::OperatorReportRefused { reason } => write!(f, "{reason}"),
             EventKind::LiftCutShort { short_m } => write!(f, "lift stopped {short_m:.3} m short of its end"),
+            EventKind::ApproachAbandoned { short_m, attempt } => {
+                write!(f, "approach {attempt} stalled {short_m:.3} m short of its target (out of reach)")
+            }
             EventKind::RobotDone => write!(f, "no robot tasks left"),
             EventKind::Contact { separation_m, robot_towards_m_s } => {
                 write!(f, "separation {separation_m:.3} m, robot closing at {robot_towards_m_s:.3} m/s")

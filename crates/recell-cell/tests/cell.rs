@@ -806,3 +806,43 @@ fn a_robot_that_is_done_takes_up_work_a_replan_gives_it() {
         .count();
     assert!(later_robot_tasks >= 1, "the robot worked after it was first done");
 }
+
+/// A target the arm cannot reach from its station (here 1.5 m above the
+/// bolt) made the approach wait for ever. The approach is abandoned 5 s
+/// after its time, the arm returns home with the task not done, the robot
+/// localises and tries again, and after the second attempt a re-plan gives
+/// the task to the operator: the cycle completes.
+#[test]
+fn a_target_out_of_reach_is_abandoned_and_goes_to_the_operator() {
+    let (mut cell, schedule, log) = baseline(6);
+    let first = robot_tasks(&log)[0].task.clone();
+    let inst = &cell.instance;
+    let k = inst.task_index(&first).unwrap();
+    assert!(inst.tasks[k].mode(AgentKind::Human).is_some(), "the operator can do {first}");
+    let zone = inst.tasks[k].zone;
+    let target = cell.zones[zone].robot_target_in_pack.unwrap();
+    cell.zones[zone].robot_target_in_pack = Some(target + nalgebra::Vector3::new(0.0, 0.0, 1.5));
+    cell.file.sim.max_time_s = 1500.0;
+    // Without the stall time the approach waits to the end of the run.
+    let mut waiting = cell.clone();
+    waiting.file.robot.task.approach_stall_s = 1e5;
+    let before = simulate(&waiting, &schedule, &SimOptions::default(), None).unwrap();
+    assert!(!before.metrics.completed, "{:?}", before.metrics);
+    assert!(events(&before.log, "approach_abandoned").is_empty());
+    let run = simulate(&cell, &schedule, &SimOptions::default(), None).unwrap();
+    assert!(run.metrics.completed, "{:?}", run.metrics);
+    let abandoned: Vec<_> =
+        events(&run.log, "approach_abandoned").into_iter().filter(|e| e.task == Some(first.clone())).collect();
+    assert_eq!(abandoned.len(), 2, "{abandoned:?}");
+    assert!(abandoned.iter().all(|e| matches!(e.kind, EventKind::ApproachAbandoned { short_m, .. } if short_m > 0.3)));
+    let requested = events(&run.log, "replan_requested");
+    assert!(
+        requested.iter().any(|e| matches!(
+            &e.kind,
+            EventKind::ReplanRequested { cause: recell_cell::types::ReplanCause::OutOfReach { attempts: 2 }, .. }
+        )),
+        "{requested:?}"
+    );
+    assert!(run.log.executed.iter().any(|t| t.task == first && t.agent == "human"), "{first} went to the operator");
+    assert!(!run.log.executed.iter().any(|t| t.task == first && t.agent == "robot"));
+}

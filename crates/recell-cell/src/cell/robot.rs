@@ -82,11 +82,17 @@ pub struct ArmTaskSection {
     /// A lift still short of its end this long after its time ends where
     /// the arm got to, and the arm returns from there, s (its end can be
     /// beyond reach when the base stands a little off its station).
-    #[serde(default = "lift_stall_s")]
+    #[serde(default = "stall_s")]
     pub lift_stall_s: f64,
+    /// An approach still short of its target this long after its time is
+    /// abandoned: the arm returns home, the task is not done, and the robot
+    /// localises again (after two such attempts a re-plan gives the task to
+    /// the operator), s.
+    #[serde(default = "stall_s")]
+    pub approach_stall_s: f64,
 }
 
-fn lift_stall_s() -> f64 {
+fn stall_s() -> f64 {
     5.0
 }
 

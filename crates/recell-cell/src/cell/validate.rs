@@ -117,6 +117,7 @@ pub(super) fn check_file(f: &CellFile, field: &FieldErr) -> Result<(), CellError
     range("robot.task.lift_m", Range::closed(0.0, 10.0, "m"), t.lift_m)?;
     range("robot.task.hover_m", Range::closed(0.0, 10.0, "m"), t.hover_m)?;
     range("robot.task.lift_stall_s", limits::DURATION_OR_ZERO_S, t.lift_stall_s)?;
+    range("robot.task.approach_stall_s", limits::DURATION_OR_ZERO_S, t.approach_stall_s)?;
     r.control.validate().map_err(|e| field("robot.control", e.to_string()))?;
     let o = &f.operator;
     positions("operator.start", &o.start)?;

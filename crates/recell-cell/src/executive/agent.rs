@@ -349,12 +349,25 @@ impl RobotAgent {
                 cycle.advance(dt, &tcp, clock);
                 out.arm_qdot[..dof].copy_from_slice(&cmd.qdot[..dof]);
                 let done = cycle.phase() == recell_arm::Phase::Done;
+                let abandoned = cycle.approach_short_by_m();
                 let cut_short = cycle.lift_short_by_m().filter(|_| lifting && cycle.phase() != recell_arm::Phase::Lift);
                 self.note_decision(&d, false, now);
                 if let Some(short_m) = cut_short {
                     self.event(now, EventKind::LiftCutShort { short_m }, Some(task));
                 }
-                if done {
+                if done && let Some(short_m) = abandoned {
+                    // The target is out of reach from where the base
+                    // stands: the task is not done. The robot localises
+                    // again; after two attempts a re-plan gives the task
+                    // to the operator.
+                    dispatch.release(task, AgentKind::Robot);
+                    self.state.approach_failures[task] += 1;
+                    let attempt = self.state.approach_failures[task];
+                    self.event(now, EventKind::ApproachAbandoned { short_m, attempt }, Some(task));
+                    self.state.arm = None;
+                    self.state.localisation = None;
+                    self.state.phase = RobotPhase::Localise { task, attempts: 0, next_s: now + LOCALISE_RETRY_S };
+                } else if done {
                     dispatch.finish(task, now);
                     self.event(now, EventKind::TaskEnd { agent: AgentKind::Robot }, Some(task));
                     self.state.arm = None;

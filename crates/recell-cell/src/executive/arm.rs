@@ -50,6 +50,7 @@ impl RobotAgent {
             return_s: t.return_s,
             position_tolerance_m: 0.01,
             lift_stall_s: Some(t.lift_stall_s),
+            approach_stall_s: Some(t.approach_stall_s),
         };
         let cycle = TaskCycle::new(params, home).map_err(|e| arm_error(&e))?;
         let world_from_arm = world_from_base(pose) * self.config.base_from_arm;

@@ -83,6 +83,15 @@ impl Dispatcher {
         self.states[task] = TaskState::Running { agent: kind, start_s: now_s };
     }
 
+    /// Puts a running task back first in the agent's list, waiting (its
+    /// work was not done).
+    pub fn release(&mut self, task: usize, kind: AgentKind) {
+        if matches!(self.states[task], TaskState::Running { .. }) {
+            self.states[task] = TaskState::Waiting;
+            self.remaining[kind.index()].insert(0, task);
+        }
+    }
+
     /// Marks a running task done.
     pub fn finish(&mut self, task: usize, now_s: f64) {
         if let TaskState::Running { agent, start_s } = self.states[task] {

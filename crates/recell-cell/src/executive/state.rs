@@ -66,6 +66,8 @@ pub(super) struct AgentState {
     pub(super) arm_in_stop: bool,
     /// Entries into a protective stop, arm and base.
     pub(super) stop_events: usize,
+    /// Abandoned approaches (target out of reach), by task.
+    pub(super) approach_failures: Vec<u32>,
 }
 
 impl AgentState {
@@ -97,6 +99,7 @@ impl AgentState {
             base_in_stop: false,
             arm_in_stop: false,
             stop_events: 0,
+            approach_failures: vec![0; config.task_ids.len()],
         })
     }
 }
