@@ -283,43 +283,24 @@ mod tests {
         }
     }
 
-    /// Follows the reference perfectly, except that the TCP cannot go past
-    /// `wall_x`; returns the cycle, the phases seen and the TCP at the end.
-    fn run_behind_wall(params: TaskCycleParams, wall_x: f64, steps: usize) -> (TaskCycle, Vec<Phase>, Point3<f64>) {
-        run_behind_wall_at(params, wall_x, steps, 1.0)
-    }
-
-    /// [`run_behind_wall`] with the clock at `rate`.
-    fn run_behind_wall_at(
+    /// The TCP cannot go past `wall_x`, the clock at `rate`.
+    fn run_behind_wall(
         params: TaskCycleParams,
         wall_x: f64,
         steps: usize,
         rate: f64,
     ) -> (TaskCycle, Vec<Phase>, Point3<f64>) {
-        let home = Isometry3::translation(0.3, 0.0, 0.25);
-        let mut task = TaskCycle::new(params, home).unwrap();
-        let mut phases = vec![task.phase()];
-        let mut tcp = Point3::new(0.3, 0.0, 0.25);
-        for _ in 0..steps {
-            let (target, _) = task.reference(1.0);
-            tcp = Point3::from(target.translation.vector);
-            tcp.x = tcp.x.min(wall_x);
-            task.advance(1e-3, &tcp, rate);
-            if *phases.last().unwrap() != task.phase() {
-                phases.push(task.phase());
-            }
-        }
-        (task, phases, tcp)
+        run_limited(params, steps, rate, |tcp| tcp.x = tcp.x.min(wall_x))
     }
 
     #[test]
     fn an_approach_beyond_reach_is_abandoned_after_its_stall_time_and_the_return_goes_home() {
         // The position above the bolt (x = 0.5) lies 5 cm beyond what the arm reaches (0.45).
-        let (waiting, phases, _) = run_behind_wall(params(), 0.45, 40_000);
+        let (waiting, phases, _) = run_behind_wall(params(), 0.45, 40_000, 1.0);
         assert_eq!(phases, [Phase::Approach], "without a stall time it waits");
         assert!(!waiting.abandoned());
         let give_up = TaskCycleParams { approach_stall_s: Some(2.0), ..params() };
-        let (task, phases, tcp) = run_behind_wall(give_up, 0.45, 40_000);
+        let (task, phases, tcp) = run_behind_wall(give_up, 0.45, 40_000, 1.0);
         assert_eq!(phases, [Phase::Approach, Phase::Return, Phase::Done], "no wait and no lift");
         assert!(task.abandoned());
         assert!((task.approach_short_by_m().unwrap() - 0.05).abs() < 1e-9);
@@ -329,11 +310,11 @@ mod tests {
         assert!((done - 8.0).abs() < 0.01, "{done}");
         assert!((tcp - Point3::new(0.3, 0.0, 0.25)).norm() < 1e-9);
         // Nor is one held back: with the clock slowed it waits.
-        let (held, phases, _) = run_behind_wall_at(give_up, 0.45, 40_000, 0.5);
+        let (held, phases, _) = run_behind_wall(give_up, 0.45, 40_000, 0.5);
         assert_eq!(phases, [Phase::Approach]);
         assert!(!held.abandoned());
         // A reachable approach is not affected by the stall time.
-        let (task, _, _) = run_behind_wall(give_up, 1.0, 40_000);
+        let (task, _, _) = run_behind_wall(give_up, 1.0, 40_000, 1.0);
         assert!(!task.abandoned());
         assert!((task.completed_at_s().unwrap() - 19.0).abs() < 0.01);
         assert!(
@@ -342,12 +323,14 @@ mod tests {
         );
     }
 
-    /// Follows the reference perfectly, except that the TCP cannot rise
-    /// above `ceiling_z`; returns the phases seen and the TCP at the end.
-    fn run_under_ceiling(
+    /// Follows the reference perfectly with the clock at `rate`, except
+    /// that `limit` keeps the TCP out of what the arm cannot reach; returns
+    /// the cycle, the phases seen and the TCP at the end.
+    fn run_limited(
         params: TaskCycleParams,
-        ceiling_z: f64,
         steps: usize,
+        rate: f64,
+        limit: impl Fn(&mut Point3<f64>),
     ) -> (TaskCycle, Vec<Phase>, Point3<f64>) {
         let home = Isometry3::translation(0.3, 0.0, 0.25);
         let mut task = TaskCycle::new(params, home).unwrap();
@@ -356,13 +339,22 @@ mod tests {
         for _ in 0..steps {
             let (target, _) = task.reference(1.0);
             tcp = Point3::from(target.translation.vector);
-            tcp.z = tcp.z.min(ceiling_z);
-            task.advance(1e-3, &tcp, 1.0);
+            limit(&mut tcp);
+            task.advance(1e-3, &tcp, rate);
             if *phases.last().unwrap() != task.phase() {
                 phases.push(task.phase());
             }
         }
         (task, phases, tcp)
+    }
+
+    /// The TCP cannot rise above `ceiling_z`.
+    fn run_under_ceiling(
+        params: TaskCycleParams,
+        ceiling_z: f64,
+        steps: usize,
+    ) -> (TaskCycle, Vec<Phase>, Point3<f64>) {
+        run_limited(params, steps, 1.0, |tcp| tcp.z = tcp.z.min(ceiling_z))
     }
 
     #[test]

@@ -333,6 +333,14 @@ fn row(result: &Path, i: usize) -> Value {
     doc["rows"].as_array().unwrap().iter().find(|r| r["index"] == i).expect("the sample's row")["outcome"].clone()
 }
 
+/// Runs `recell sweep` with the sweep's arguments and `extra`.
+fn sweep(sweep: &[&str], extra: &[&str]) -> Value {
+    let mut args = vec!["sweep"];
+    args.extend(sweep);
+    args.extend(extra);
+    ok_json(&args)
+}
+
 /// The seed in the `# Replay: recell sim FILE --seed S` line of a case file.
 fn replay_seed(file: &Path) -> String {
     let text = std::fs::read_to_string(file).unwrap();
@@ -346,14 +354,8 @@ fn case_of_writes_the_file_that_replays_one_sample_of_a_sweep() {
     // A base sweep: the scenario with the sample's values, run with its seed.
     let base = ["tiago-person-1", "--samples", "6", "--seed", "9", "--vary", "people.0.walk.speed_m_s=0.4..1.2"];
     let result = d.join("base.json");
-    let mut args = vec!["sweep"];
-    args.extend(base);
-    args.extend(["--json", "--result", s(&result)]);
-    ok_json(&args);
-    let mut args = vec!["sweep"];
-    args.extend(base);
-    args.extend(["--case-of", "4", "--out", s(&d), "--json"]);
-    let written = ok_json(&args);
+    sweep(&base, &["--json", "--result", s(&result)]);
+    let written = sweep(&base, &["--case-of", "4", "--out", s(&d), "--json"]);
     let file = d.join("tiago-person-1_sample-4.toml");
     assert_eq!(written["file"], s(&file));
     let sample = row(&result, 4);
@@ -363,31 +365,28 @@ fn case_of_writes_the_file_that_replays_one_sample_of_a_sweep() {
     // An arm campaign.
     let arm = ["franka-exp-4", "--samples", "3", "--seed", "2", "--vary", "operator.start_s=4..8"];
     let result = d.join("arm.json");
-    let mut args = vec!["sweep"];
-    args.extend(arm);
-    args.extend(["--json", "--result", s(&result)]);
-    ok_json(&args);
-    let mut args = vec!["sweep"];
-    args.extend(arm);
-    args.extend(["--case-of", "2", "--out", s(&d), "--json"]);
-    ok_json(&args);
+    sweep(&arm, &["--json", "--result", s(&result)]);
+    sweep(&arm, &["--case-of", "2", "--out", s(&d), "--json"]);
     let file = d.join("franka-exp-4_sample-2.toml");
     let replay = ok_json(&["sim", s(&file), "--seed", &replay_seed(&file), "--json"]);
     assert_eq!(replay["min_distance_m"], row(&result, 2)["min_separation_m"]);
     // The whole cell: a case file for `recell demo --cell-only --case`.
-    let cell = ["cell", "--set", "tasks=3", "--samples", "3", "--seed", "1"];
-    let vary = ["--vary", "intrude_at_s=50..300", "--vary", "intrude_s=5..20"];
+    let cell = [
+        "cell",
+        "--set",
+        "tasks=3",
+        "--samples",
+        "3",
+        "--seed",
+        "1",
+        "--vary",
+        "intrude_at_s=50..300",
+        "--vary",
+        "intrude_s=5..20",
+    ];
     let result = d.join("cell.json");
-    let mut args = vec!["sweep"];
-    args.extend(cell);
-    args.extend(vary);
-    args.extend(["--json", "--result", s(&result)]);
-    ok_json(&args);
-    let mut args = vec!["sweep"];
-    args.extend(cell);
-    args.extend(vary);
-    args.extend(["--case-of", "1", "--out", s(&d), "--json"]);
-    ok_json(&args);
+    sweep(&cell, &["--json", "--result", s(&result)]);
+    sweep(&cell, &["--case-of", "1", "--out", s(&d), "--json"]);
     let file = d.join("cell_sample-1.json");
     let case: Value = serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
     assert_eq!(case["tasks"], 3);

@@ -4,6 +4,8 @@
 //! `/sim/scene`, the trace's samples on `/sim/sample`, the run's metrics on
 //! `/sim/metrics`, and for the base its pose on `/tf`.
 
+use std::fs::File;
+use std::io::BufWriter;
 use std::path::Path;
 
 use anyhow::Context;
@@ -12,10 +14,11 @@ use recell_io::foxglove::{
     Color, CubePrimitive, CylinderPrimitive, FrameTransform, FrameTransforms, LinePrimitive, Pose, Quaternion,
     SceneEntity, SceneUpdate, SpherePrimitive, Timestamp, Vector3,
 };
-use recell_io::recording::Recorder;
+use recell_io::recording::{Recorder, RecordingError};
 use recell_sim::Scenario;
 use recell_sim::arm::ArmRun;
 use recell_sim::world::RunResult;
+use serde::Serialize;
 
 /// Height of a person's cylinder, m.
 const PERSON_HEIGHT_M: f64 = 1.7;
@@ -120,13 +123,27 @@ pub fn write_base(path: &Path, s: &Scenario, result: &RunResult) -> anyhow::Resu
                 color: rgba(0.9, 0.62, 0.0, 1.0),
             });
         }
-        rec.foxglove("/sim/scene", p.t_s, &SceneUpdate { deletions: Vec::new(), entities: vec![base, moving] })
-            .with_context(context)?;
-        rec.json("/sim/sample", p.t_s, p).with_context(context)?;
+        write_sample(&mut rec, p.t_s, vec![base, moving], p).with_context(context)?;
     }
     let end_s = result.samples.last().map_or(0.0, |p| p.t_s);
-    rec.json("/sim/metrics", end_s, &result.metrics).with_context(context)?;
-    rec.finish().with_context(context)?;
+    finish(rec, end_s, &result.metrics).with_context(context)
+}
+
+/// Records one sample: its scene entities and the sample itself.
+fn write_sample(
+    rec: &mut Recorder<BufWriter<File>>,
+    t_s: f64,
+    entities: Vec<SceneEntity>,
+    sample: &impl Serialize,
+) -> Result<(), RecordingError> {
+    rec.foxglove("/sim/scene", t_s, &SceneUpdate { deletions: Vec::new(), entities })?;
+    rec.json("/sim/sample", t_s, sample)
+}
+
+/// Records the run's metrics at its end and closes the recording.
+fn finish(mut rec: Recorder<BufWriter<File>>, end_s: f64, metrics: &impl Serialize) -> Result<(), RecordingError> {
+    rec.json("/sim/metrics", end_s, metrics)?;
+    rec.finish()?;
     Ok(())
 }
 
@@ -177,12 +194,8 @@ pub fn write_arm(path: &Path, run: &ArmRun) -> anyhow::Result<()> {
                 });
             }
         }
-        rec.foxglove("/sim/scene", p.t_s, &SceneUpdate { deletions: Vec::new(), entities: vec![robot, people] })
-            .with_context(context)?;
-        rec.json("/sim/sample", p.t_s, p).with_context(context)?;
+        write_sample(&mut rec, p.t_s, vec![robot, people], p).with_context(context)?;
     }
     let end_s = run.samples.last().map_or(0.0, |p| p.t_s);
-    rec.json("/sim/metrics", end_s, &run.metrics).with_context(context)?;
-    rec.finish().with_context(context)?;
-    Ok(())
+    finish(rec, end_s, &run.metrics).with_context(context)
 }
