@@ -2,8 +2,8 @@
 //! once). [`Replanner`] watches the execution for drift from the plan in
 //! force: the operator's pace (executed over planned duration of the
 //! finished operator tasks) off the planned one by more than
-//! `replan.pace_margin`, a robot task that fails to start or whose arm
-//! fails, or a zone's markers not seen after `replan.localisation_attempts`.
+//! `replan.pace_margin`, a robot task that fails to start, a zone's markers
+//! not seen after `replan.localisation_attempts`, or a target out of reach.
 //! It then builds the *residual* problem from the cell's state — the tasks
 //! not done, with done predecessors dropped; a running task kept on its
 //! agent with its remaining time; the task each agent is committed to kept

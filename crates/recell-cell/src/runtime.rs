@@ -565,7 +565,7 @@ impl<'c> CellRuntime<'c> {
                     self.log.executed.push(rec);
                 }
             }
-            EventKind::TaskError { .. } | EventKind::ArmError { .. } => {
+            EventKind::TaskError { .. } => {
                 self.replanner.request(ReplanCause::RobotTaskFailed);
             }
             EventKind::ApproachAbandoned { attempt, .. } => {

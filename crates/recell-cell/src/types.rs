@@ -145,10 +145,17 @@ pub enum EventKind {
         /// Why.
         reason: String,
     },
-    /// The arm controller failed during a task.
+    /// The arm controller failed during a task: the arm holds still until
+    /// it works again ([`EventKind::ArmRecovered`]). Told once per fault.
     ArmError {
         /// Why.
         reason: String,
+    },
+    /// The arm controller works again after an [`EventKind::ArmError`]; the
+    /// task goes on.
+    ArmRecovered {
+        /// How long the arm held still, s.
+        after_s: f64,
     },
     /// The lift after a task stopped short of its end (beyond the arm's
     /// reach from where the base stands); the arm returned from there.
@@ -234,6 +241,7 @@ impl EventKind {
             EventKind::GazeReorder { .. } => "gaze_reorder",
             EventKind::TaskError { .. } => "task_error",
             EventKind::ArmError { .. } => "arm_error",
+            EventKind::ArmRecovered { .. } => "arm_recovered",
             EventKind::LiftCutShort { .. } => "lift_cut_short",
             EventKind::ApproachAbandoned { .. } => "approach_abandoned",
             EventKind::RobotDone => "robot_done",
@@ -277,6 +285,7 @@ impl std::fmt::Display for EventKind {
             EventKind::TaskError { reason }
             | EventKind::ArmError { reason }
             | EventKind::OperatorReportRefused { reason } => write!(f, "{reason}"),
+            EventKind::ArmRecovered { after_s } => write!(f, "the arm controller works again after {after_s:.2} s"),
             EventKind::LiftCutShort { short_m } => write!(f, "lift stopped {short_m:.3} m short of its end"),
             EventKind::ApproachAbandoned { short_m, attempt } => {
                 write!(f, "approach {attempt} stalled {short_m:.3} m short of its target (out of reach)")

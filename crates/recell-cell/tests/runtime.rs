@@ -238,3 +238,54 @@ fn a_contact_the_robot_moves_into_is_told_from_one_the_operator_walks_into() {
     assert_eq!(walked_into.contacts_robot_approaching, 0, "{walked_into:?}");
     assert!(closing.len() == 1 && closing[0].abs() < 1e-9, "closing speed {closing:?} m/s for a standing robot");
 }
+
+/// A clock that stands still during an arm task leaves the arm's controller
+/// without a time step: the arm holds still, the fault is told once when it
+/// begins and once when it ends (not on every tick), and with the clock
+/// going again the run goes on exactly as it would have.
+#[test]
+fn an_arm_fault_holds_the_arm_is_told_once_and_the_task_goes_on() {
+    use recell_cell::types::EventKind;
+
+    let cell = Cell::bundled().unwrap().with_first_tasks(6).unwrap();
+    let schedule = plan(&cell);
+    let options = SimOptions { keep_inputs: true, ..SimOptions::default() };
+    let run = simulate(&cell, &schedule, &options, None).unwrap();
+    let (inputs, outputs) = run.trace.expect("the trace was kept");
+    // A tick in the middle of an arm task: the arm moves there.
+    let moving: Vec<usize> = (0..outputs.len()).filter(|&k| outputs[k].arm().iter().any(|v| v.abs() > 1e-3)).collect();
+    let k = moving[moving.len() / 2];
+    // The clock stands at tick k's time for 150 more ticks.
+    let frozen = 150;
+    let mut stalled = inputs[..=k].to_vec();
+    stalled.extend(std::iter::repeat_n(inputs[k].clone(), frozen));
+    stalled.extend_from_slice(&inputs[k + 1..]);
+
+    let mut runtime = CellRuntime::new(&cell, &schedule, runtime_options(&cell, &options)).unwrap();
+    let replayed: Vec<CellOutput> = stalled.iter().map(|r| runtime.tick(&r.input())).collect();
+    let events = runtime.take_new_events();
+    let named = |name: &str| events.iter().filter(|e| e.name() == name).collect::<Vec<_>>();
+    let (errors, recovered) = (named("arm_error"), named("arm_recovered"));
+    assert_eq!(errors.len(), 1, "one arm_error for {frozen} ticks without a time step, not {}", errors.len());
+    assert_eq!(recovered.len(), 1, "{recovered:?}");
+    assert!(errors[0].kind.to_string().contains("time step"), "{}", errors[0].kind);
+    assert_eq!(errors[0].t_s, inputs[k].t_s);
+    assert_eq!(recovered[0].t_s, inputs[k + 1].t_s);
+    let EventKind::ArmRecovered { after_s } = recovered[0].kind else { unreachable!() };
+    assert!((after_s - (inputs[k + 1].t_s - inputs[k].t_s)).abs() < 1e-9, "{after_s}");
+    assert_eq!(errors[0].task, recovered[0].task);
+    // The arm held still while the clock stood, and nothing else moved.
+    for out in &replayed[k + 1..=k + frozen] {
+        assert!(out.arm().iter().all(|v| *v == 0.0), "{:?}", out.arm());
+        assert_eq!((out.base_v_m_s, out.base_omega_rad_s), (0.0, 0.0));
+    }
+    // Before and after, the commands are those of the run without the fault.
+    for (a, b) in outputs[..=k].iter().zip(&replayed[..=k]) {
+        assert_eq!(bits(a), bits(b));
+    }
+    for (j, (a, b)) in outputs[k + 1..].iter().zip(&replayed[k + 1 + frozen..]).enumerate() {
+        assert_eq!(bits(a), bits(b), "tick {} after the fault", j + 1);
+    }
+    assert!(replayed.last().unwrap().done);
+    assert!(!runtime.take_new_events().iter().any(|e| e.name() == "replan_requested"));
+}

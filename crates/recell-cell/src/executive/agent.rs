@@ -331,10 +331,22 @@ impl RobotAgent {
                 let mut cmd = match ctl.step(&input, dt) {
                     Ok(c) => c,
                     Err(e) => {
-                        self.event(now, EventKind::ArmError { reason: e.to_string() }, Some(task));
+                        // The arm holds still for as long as its controller
+                        // fails (a clock that does not advance, a skeleton
+                        // that breaks the distance arithmetic); the fault is
+                        // told once, when it begins, not on every tick.
+                        if self.state.arm_fault_since_s.is_none() {
+                            self.state.arm_fault_since_s = Some(now);
+                            self.event(now, EventKind::ArmError { reason: e.to_string() }, Some(task));
+                        }
                         return out;
                     }
                 };
+                if let Some(since) = self.state.arm_fault_since_s.take() {
+                    // (`self.event` would borrow the controller's owner too.)
+                    let kind = EventKind::ArmRecovered { after_s: now - since };
+                    self.state.events.push(Event { t_s: now, task: Some(self.config.task_ids[task].clone()), kind });
+                }
                 let d = self.state.arm_sup.check_arm(ctl, p.operator, now, q, &mut cmd);
                 out.verdict = d.verdict;
                 out.protective_distance_m = d.terms.protective_m;

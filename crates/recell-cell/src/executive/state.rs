@@ -68,6 +68,9 @@ pub(super) struct AgentState {
     pub(super) stop_events: usize,
     /// Abandoned approaches (target out of reach), by task.
     pub(super) approach_failures: Vec<u32>,
+    /// Since when the arm's controller has failed on every tick, s (None:
+    /// it works).
+    pub(super) arm_fault_since_s: Option<f64>,
 }
 
 impl AgentState {
@@ -100,6 +103,7 @@ impl AgentState {
             arm_in_stop: false,
             stop_events: 0,
             approach_failures: vec![0; config.task_ids.len()],
+            arm_fault_since_s: None,
         })
     }
 }
