@@ -146,7 +146,11 @@ impl<W: Write + Seek> Recorder<W> {
             RecordingForm::Ros2 => "ros2",
             RecordingForm::FoxgloveJson => "",
         };
-        let writer = mcap::WriteOptions::new().profile(profile).create(sink)?;
+        // lz4 chunks: a tenth of the size of the plain JSON and CDR (the
+        // JSON scenes repeat themselves), read by rosbag2, Foxglove and the
+        // Python `mcap` and `rosbags` readers alike.
+        let writer =
+            mcap::WriteOptions::new().profile(profile).compression(Some(mcap::Compression::Lz4)).create(sink)?;
         Ok(Self {
             writer,
             form,
@@ -554,6 +558,24 @@ mod tests {
         }
         rec.finish().unwrap();
         buf.into_inner()
+    }
+
+    #[test]
+    fn chunks_are_lz4_compressed_and_read_back_whole() {
+        let whole = small_recording(2000);
+        let summary = mcap::read::Summary::read(&whole).unwrap().expect("a summary");
+        assert!(!summary.chunk_indexes.is_empty());
+        let (mut packed, mut plain) = (0, 0);
+        for c in &summary.chunk_indexes {
+            assert_eq!(c.compression, "lz4");
+            packed += c.compressed_size;
+            plain += c.uncompressed_size;
+        }
+        // Repetitive JSON packs to well under half its size.
+        assert!(packed * 2 < plain, "{packed} of {plain} bytes");
+        let back = parse_recording(&whole, "run.mcap").unwrap();
+        assert_eq!(back.messages.len(), 2000);
+        assert_eq!(back.messages[1234].value["k"], 1234);
     }
 
     #[test]
