@@ -110,9 +110,9 @@ pub struct SimWorld<'c> {
     reports: Vec<OperatorReport>,
     kinects: Vec<Sensor<[Point3<f64>; JOINT_COUNT]>>,
     kinect_from_world: Vec<Isometry3<f64>>,
-    // The true joints in each Kinect's frame, with the pose they were
-    // worked out for (reused while the operator holds still).
-    kinect_truth: Vec<Option<(ReachPose, [Point3<f64>; JOINT_COUNT])>>,
+    // The true joints in each Kinect's frame, worked out for `truth_pose`
+    // on the first tick that Kinect samples it (None: not yet).
+    kinect_truth: Vec<Option<[Point3<f64>; JOINT_COUNT]>>,
     last_frame_s: Vec<f64>,
     frames: Vec<SkeletonFrame>,
     // The true skeleton and its capsules, and the pose they were drawn for
@@ -298,6 +298,7 @@ impl<'c> SimWorld<'c> {
             self.truth = motion.skeleton_extended(t, extension);
             self.truth_caps = body_capsules(&FusedSkeleton::from_single(&self.truth), &self.cell.file.operator.body);
             self.truth_pose = Some(pose);
+            self.kinect_truth.fill(None);
         }
         self.truth.time_s = t;
         self.truth_caps.time_s = t;
@@ -306,14 +307,7 @@ impl<'c> SimWorld<'c> {
         self.frames.clear();
         for (c, (k, in_camera)) in self.kinects.iter_mut().zip(&mut self.kinect_truth).enumerate() {
             let camera_from_world = self.kinect_from_world[c];
-            let in_camera_now = || match in_camera {
-                Some((p, joints)) if *p == pose => *joints,
-                _ => {
-                    let joints = truth.joints.map(|p| camera_from_world * p);
-                    *in_camera = Some((pose, joints));
-                    joints
-                }
-            };
+            let in_camera_now = || *in_camera.get_or_insert_with(|| truth.joints.map(|p| camera_from_world * p));
             k.update_with(t + WARMUP_S, in_camera_now, &mut self.rng);
             if dropout {
                 continue;
