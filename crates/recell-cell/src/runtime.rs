@@ -338,6 +338,9 @@ pub struct CellRuntime<'c> {
     approach_tolerance_m_s: f64,
     locked_joint: usize,
     arm_joints: usize,
+    // Each joint's range of believable readings, rad: its limits widened by
+    // JOINT_READING_TOLERANCE_RAD.
+    joint_readings_rad: Vec<(f64, f64)>,
     base_radius_m: f64,
     // Skeletons.
     skeleton_cameras: Vec<Isometry3<f64>>,
@@ -418,6 +421,12 @@ impl<'c> CellRuntime<'c> {
             q_free: q_home,
             locked_joint: f.robot.lock_joint,
             arm_joints: arm.home().len(),
+            joint_readings_rad: arm
+                .chain()
+                .joints()
+                .iter()
+                .map(|j| (j.limits.lower - JOINT_READING_TOLERANCE_RAD, j.limits.upper + JOINT_READING_TOLERANCE_RAD))
+                .collect(),
             base_radius_m: base.radius_m,
             latest: vec![None; options.skeleton_cameras.len()],
             skeleton_cameras: options.skeleton_cameras,
@@ -602,9 +611,9 @@ impl<'c> CellRuntime<'c> {
         // Staleness of the base pose and the joints.
         let fresh = |stamp: f64| t - stamp <= self.max_input_age_s && stamp <= t + 1e-9;
         let base_pose = input.base_pose.filter(|p| fresh(p.t_s) && pose_is_finite(&p.value)).map(|p| p.value);
-        let joints = input
-            .joint_positions
-            .filter(|j| fresh(j.t_s) && j.value.len() == self.arm_joints && j.value.iter().all(|v| v.is_finite()));
+        let joints = input.joint_positions.filter(|j| {
+            fresh(j.t_s) && j.value.len() == self.arm_joints && believable(j.value, &self.joint_readings_rad)
+        });
         if let Some(j) = joints {
             let mut k = 0;
             for (i, v) in j.value.iter().enumerate() {
@@ -1135,6 +1144,17 @@ impl<'c> CellRuntime<'c> {
         let mut runtime = CellRuntime::new(cell, schedule, RuntimeOptions { keep_inputs: false, ..options })?;
         Ok(inputs.iter().map(|r| runtime.tick(&r.input())).collect())
     }
+}
+
+/// How far past its limits a joint's reading may be and still be believed,
+/// rad (encoders and drivers report a little past the limits; much more is
+/// a broken reading, on which the robot holds).
+const JOINT_READING_TOLERANCE_RAD: f64 = 0.05;
+
+/// Whether every joint reading is finite and within its believable range.
+fn believable(q: &[f64], ranges: &[(f64, f64)]) -> bool {
+    // A range holds no NaN or infinity.
+    q.len() == ranges.len() && q.iter().zip(ranges).all(|(v, (lo, hi))| (*lo..=*hi).contains(v))
 }
 
 fn pose_is_finite(p: &Pose2) -> bool {

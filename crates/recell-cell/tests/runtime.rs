@@ -104,6 +104,19 @@ fn stale_or_missing_base_pose_and_joints_hold_the_robot() {
     let out = runtime
         .tick(&CellInput { base_pose: Some(Stamped { t_s: 0.07, value: bad }), ..input(0.07, Some(0.07), Some(0.07)) });
     assert!(out.held);
+    // A joint read a little past its limit is believed; far past it, not.
+    let upper = recell_kin::Robot::Fr3.chain().joints()[0].limits.upper;
+    let mut reading = |t: f64, q0: f64| {
+        let mut q = q_full.clone();
+        q[0] = q0;
+        let stamped = Stamped { t_s: t, value: q.as_slice() };
+        let out = runtime.tick(&CellInput { joint_positions: Some(stamped), ..input(t, Some(t), None) });
+        out.held
+    };
+    assert!(!reading(0.08, upper + 0.01));
+    assert!(reading(0.09, upper + 0.2));
+    assert!(!reading(0.10, upper));
+    assert!(reading(0.11, 1e300));
 }
 
 #[test]
@@ -288,4 +301,114 @@ fn an_arm_fault_holds_the_arm_is_told_once_and_the_task_goes_on() {
     }
     assert!(replayed.last().unwrap().done);
     assert!(!runtime.take_new_events().iter().any(|e| e.name() == "replan_requested"));
+}
+
+/// Hostile inputs, as a broken driver or clock might send them, spread over
+/// a whole run: clocks that are not finite, run backwards or leap ahead;
+/// poses, joints, skeletons and images that are not finite, absurd or
+/// stamped in the future; the wrong number of joints. The runtime never
+/// panics, never commands anything that is not finite, and holds the robot
+/// still on every tick whose clock, pose or joints are unusable.
+#[test]
+fn hostile_inputs_never_panic_never_give_a_non_finite_command_and_hold_the_robot() {
+    use rand::{Rng, SeedableRng};
+    use recell_cell::runtime::InputRecord;
+
+    let cell = Cell::bundled().unwrap().with_first_tasks(6).unwrap();
+    let schedule = plan(&cell);
+    let options = SimOptions { keep_inputs: true, ..SimOptions::default() };
+    let run = simulate(&cell, &schedule, &options, None).unwrap();
+    let (inputs, _) = run.trace.expect("the trace was kept");
+    let junk = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e300, -1e300];
+    for seed in 0..3u64 {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut hostile: Vec<(InputRecord, bool)> = Vec::with_capacity(inputs.len());
+        for r in &inputs {
+            let mut r = r.clone();
+            let mut unusable = false;
+            let pick = |rng: &mut rand_chacha::ChaCha8Rng| junk[rng.random_range(0..junk.len())];
+            if rng.random_bool(0.01) {
+                let t = pick(&mut rng);
+                unusable |= !t.is_finite();
+                r.t_s = t;
+            } else if rng.random_bool(0.01) {
+                r.t_s -= rng.random_range(0.0..10.0);
+            } else if rng.random_bool(0.005) {
+                r.t_s += rng.random_range(1.0..100.0);
+            }
+            if rng.random_bool(0.01)
+                && let Some(p) = r.base_pose.as_mut()
+            {
+                let v = pick(&mut rng);
+                match rng.random_range(0..4) {
+                    0 => p.value.position.x = v,
+                    1 => p.value.position.y = v,
+                    2 => p.value.heading_rad = v,
+                    _ => {
+                        p.t_s = v;
+                        unusable = true;
+                    }
+                }
+                // A finite pose far away is a pose jump: the base holds,
+                // the arm need not.
+                unusable |= !v.is_finite();
+            }
+            if rng.random_bool(0.01)
+                && let Some(j) = r.joint_positions.as_mut()
+            {
+                let k = rng.random_range(0..j.value.len());
+                let v = pick(&mut rng);
+                match rng.random_range(0..3) {
+                    0 => {
+                        // Not finite, or far beyond the joint's limits.
+                        j.value[k] = v;
+                        unusable = true;
+                    }
+                    1 => {
+                        j.value.pop();
+                        unusable = true;
+                    }
+                    _ => {
+                        // Not finite, or far older or newer than the clock.
+                        j.t_s = v;
+                        unusable = true;
+                    }
+                }
+            }
+            for f in &mut r.skeletons {
+                if rng.random_bool(0.05) {
+                    let k = rng.random_range(0..f.joints.len());
+                    let v = pick(&mut rng);
+                    match rng.random_range(0..3) {
+                        0 => f.joints[k].x = v,
+                        1 => f.time_s = v,
+                        _ => f.joints = [recell_core::Point3::new(v, v, v); recell_core::skeleton::JOINT_COUNT],
+                    }
+                }
+            }
+            if let Some((t, _, _)) = r.image.as_mut()
+                && rng.random_bool(0.2)
+            {
+                *t = pick(&mut rng);
+            }
+            hostile.push((r, unusable));
+        }
+        let mut runtime = CellRuntime::new(&cell, &schedule, runtime_options(&cell, &options)).unwrap();
+        let mut held_unusable = 0;
+        for (k, (r, unusable)) in hostile.iter().enumerate() {
+            let out = runtime.tick(&r.input());
+            let finite = out.base_v_m_s.is_finite()
+                && out.base_omega_rad_s.is_finite()
+                && out.arm().iter().all(|v| v.is_finite());
+            assert!(finite, "seed {seed}, tick {k} at {} s: {out:?}", r.t_s);
+            if *unusable {
+                assert!(out.held, "seed {seed}, tick {k} at {} s: not held on unusable input", r.t_s);
+                assert_eq!((out.base_v_m_s, out.base_omega_rad_s), (0.0, 0.0), "seed {seed}, tick {k}");
+                assert!(out.arm().iter().all(|v| *v == 0.0), "seed {seed}, tick {k}: {:?}", out.arm());
+                held_unusable += 1;
+            }
+        }
+        assert!(held_unusable > 100, "seed {seed}: {held_unusable} unusable ticks");
+        runtime.finish().unwrap();
+    }
 }
