@@ -379,6 +379,11 @@ pub fn read_recording_checked(path: &Path) -> Result<Recording, RecordingError> 
     parse_recording(&bytes, &path.display().to_string())
 }
 
+/// The largest record, or decompressed chunk content, a recording may hold
+/// beyond its file's size, bytes: writers cut chunks near 1 MiB, and one
+/// message (an image, a point cloud) may be larger.
+const MAX_CHUNK_CONTENT_BYTES: usize = 64 << 20;
+
 /// Parses the bytes of a recording; `name` names the file in errors.
 ///
 /// Record lengths are checked against the bytes there are before anything is
@@ -387,8 +392,10 @@ pub fn read_recording_checked(path: &Path) -> Result<Recording, RecordingError> 
 pub fn parse_recording(bytes: &[u8], name: &str) -> Result<Recording, RecordingError> {
     use mcap::sans_io::{LinearReaderOptions, MessageReadEvent, MessageReader};
     let fail = |message: String| RecordingError::Read { path: name.to_string(), message };
-    let mut reader =
-        MessageReader::new_with_options(LinearReaderOptions::default().with_record_length_limit(bytes.len()));
+    // The limit also bounds a compressed chunk's content, which may be far
+    // larger than the file (a small recording of repetitive messages).
+    let limit = bytes.len().max(MAX_CHUNK_CONTENT_BYTES);
+    let mut reader = MessageReader::new_with_options(LinearReaderOptions::default().with_record_length_limit(limit));
     let mut fed = 0usize;
     let mut out: Vec<RecordedMessage> = Vec::new();
     let mut truncated = None;
@@ -576,6 +583,20 @@ mod tests {
         let back = parse_recording(&whole, "run.mcap").unwrap();
         assert_eq!(back.messages.len(), 2000);
         assert_eq!(back.messages[1234].value["k"], 1234);
+        assert_eq!(back.truncated, None);
+        // A small file whose chunk holds more than the file's size.
+        let mut buf = std::io::Cursor::new(Vec::new());
+        let mut rec = Recorder::new(&mut buf).unwrap();
+        let text = "the same words again and again ".repeat(400);
+        for k in 0..20 {
+            rec.json("/notes", k as f64, &serde_json::json!({ "k": k, "text": text })).unwrap();
+        }
+        rec.finish().unwrap();
+        let small = buf.into_inner();
+        let summary = mcap::read::Summary::read(&small).unwrap().expect("a summary");
+        assert!(summary.chunk_indexes.iter().any(|c| c.uncompressed_size as usize > small.len()));
+        let back = parse_recording(&small, "notes.mcap").unwrap();
+        assert_eq!((back.messages.len(), back.truncated), (20, None));
     }
 
     #[test]
