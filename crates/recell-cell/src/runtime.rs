@@ -341,6 +341,9 @@ pub struct CellRuntime<'c> {
     // Each joint's range of believable readings, rad: its limits widened by
     // JOINT_READING_TOLERANCE_RAD.
     joint_readings_rad: Vec<(f64, f64)>,
+    // The floor a believable base pose lies on (world, m): lowest x and y,
+    // highest x and y.
+    floor_m: [f64; 4],
     base_radius_m: f64,
     // Skeletons.
     skeleton_cameras: Vec<Isometry3<f64>>,
@@ -427,6 +430,7 @@ impl<'c> CellRuntime<'c> {
                 .iter()
                 .map(|j| (j.limits.lower - JOINT_READING_TOLERANCE_RAD, j.limits.upper + JOINT_READING_TOLERANCE_RAD))
                 .collect(),
+            floor_m: believable_floor_m(cell),
             base_radius_m: base.radius_m,
             latest: vec![None; options.skeleton_cameras.len()],
             skeleton_cameras: options.skeleton_cameras,
@@ -610,7 +614,8 @@ impl<'c> CellRuntime<'c> {
 
         // Staleness of the base pose and the joints.
         let fresh = |stamp: f64| t - stamp <= self.max_input_age_s && stamp <= t + 1e-9;
-        let base_pose = input.base_pose.filter(|p| fresh(p.t_s) && pose_is_finite(&p.value)).map(|p| p.value);
+        let base_pose =
+            input.base_pose.filter(|p| fresh(p.t_s) && pose_on_floor(&p.value, &self.floor_m)).map(|p| p.value);
         let joints = input.joint_positions.filter(|j| {
             fresh(j.t_s) && j.value.len() == self.arm_joints && believable(j.value, &self.joint_readings_rad)
         });
@@ -1151,14 +1156,51 @@ impl<'c> CellRuntime<'c> {
 /// a broken reading, on which the robot holds).
 const JOINT_READING_TOLERANCE_RAD: f64 = 0.05;
 
-/// Whether every joint reading is finite and within its believable range.
+/// Whether every joint reading is within its believable range (a range
+/// holds no NaN or infinity).
 fn believable(q: &[f64], ranges: &[(f64, f64)]) -> bool {
-    // A range holds no NaN or infinity.
-    q.len() == ranges.len() && q.iter().zip(ranges).all(|(v, (lo, hi))| (*lo..=*hi).contains(v))
+    q.iter().zip(ranges).all(|(v, (lo, hi))| (*lo..=*hi).contains(v))
 }
 
-fn pose_is_finite(p: &Pose2) -> bool {
-    p.position.x.is_finite() && p.position.y.is_finite() && p.heading_rad.is_finite()
+/// How far outside everything the cell file places a base pose may be and
+/// still be believed, m.
+const POSE_OUTSIDE_CELL_M: f64 = 10.0;
+
+/// The floor of believable base poses (lowest x, y, highest x, y; world,
+/// m): the box around the robot's start, the stations, the table, and the
+/// operator's start, spots, corners and tool board, widened by
+/// [`POSE_OUTSIDE_CELL_M`]. A pose beyond it is a broken reading (a
+/// localisation gone wild), on which the robot holds.
+fn believable_floor_m(cell: &Cell) -> [f64; 4] {
+    let f = &cell.file;
+    let start = cell.robot_start().position;
+    let (w, c) = (&f.workbench.size_m, &f.workbench.center_m);
+    let mut points = vec![
+        [start.x, start.y],
+        [c[0] - w[0] / 2.0, c[1] - w[1] / 2.0],
+        [c[0] + w[0] / 2.0, c[1] + w[1] / 2.0],
+        f.operator.start,
+    ];
+    for z in &cell.zones {
+        points.extend(z.robot_station.map(|s| [s.position.x, s.position.y]));
+        points.extend(z.operator_spot.map(|p| [p.x, p.y]));
+    }
+    points.extend(f.operator.corners.iter().copied());
+    points.extend(f.operator.tool_board);
+    let mut floor = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+    for [x, y] in points {
+        floor = [floor[0].min(x), floor[1].min(y), floor[2].max(x), floor[3].max(y)];
+    }
+    let m = POSE_OUTSIDE_CELL_M;
+    [floor[0] - m, floor[1] - m, floor[2] + m, floor[3] + m]
+}
+
+/// Whether `p` is a believable base pose: a finite heading and a position
+/// on `floor_m` (see [`believable_floor_m`]).
+fn pose_on_floor(p: &Pose2, floor_m: &[f64; 4]) -> bool {
+    p.heading_rad.is_finite()
+        && (floor_m[0]..=floor_m[2]).contains(&p.position.x)
+        && (floor_m[1]..=floor_m[3]).contains(&p.position.y)
 }
 
 /// Signed distance from the base footprint (disc) to the table's rectangle, m.

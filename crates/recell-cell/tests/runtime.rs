@@ -117,6 +117,18 @@ fn stale_or_missing_base_pose_and_joints_hold_the_robot() {
     assert!(reading(0.09, upper + 0.2));
     assert!(!reading(0.10, upper));
     assert!(reading(0.11, 1e300));
+    // A pose on the cell's floor is believed; one far off it, not.
+    let mut pose_at = |t: f64, dx: f64| {
+        let mut pose = start;
+        pose.position.x += dx;
+        let out =
+            runtime.tick(&CellInput { base_pose: Some(Stamped { t_s: t, value: pose }), ..input(t, None, Some(t)) });
+        out.held
+    };
+    assert!(!pose_at(0.12, 1.0));
+    assert!(pose_at(0.13, 1e3));
+    assert!(pose_at(0.14, -1e300));
+    assert!(!pose_at(0.15, 0.0));
 }
 
 #[test]
@@ -328,9 +340,10 @@ fn hostile_inputs_never_panic_never_give_a_non_finite_command_and_hold_the_robot
             let mut unusable = false;
             let pick = |rng: &mut rand_chacha::ChaCha8Rng| junk[rng.random_range(0..junk.len())];
             if rng.random_bool(0.01) {
-                let t = pick(&mut rng);
-                unusable |= !t.is_finite();
-                r.t_s = t;
+                // Not finite, or so far off that every stamp is too old or
+                // from the future.
+                r.t_s = pick(&mut rng);
+                unusable = true;
             } else if rng.random_bool(0.01) {
                 r.t_s -= rng.random_range(0.0..10.0);
             } else if rng.random_bool(0.005) {
@@ -340,18 +353,26 @@ fn hostile_inputs_never_panic_never_give_a_non_finite_command_and_hold_the_robot
                 && let Some(p) = r.base_pose.as_mut()
             {
                 let v = pick(&mut rng);
-                match rng.random_range(0..4) {
-                    0 => p.value.position.x = v,
-                    1 => p.value.position.y = v,
-                    2 => p.value.heading_rad = v,
+                // Not finite, far off the cell's floor, or stamped far from
+                // the clock; a finite heading is an angle, whatever its size.
+                unusable |= match rng.random_range(0..4) {
+                    0 => {
+                        p.value.position.x = v;
+                        true
+                    }
+                    1 => {
+                        p.value.position.y = v;
+                        true
+                    }
+                    2 => {
+                        p.value.heading_rad = v;
+                        !v.is_finite()
+                    }
                     _ => {
                         p.t_s = v;
-                        unusable = true;
+                        true
                     }
-                }
-                // A finite pose far away is a pose jump: the base holds,
-                // the arm need not.
-                unusable |= !v.is_finite();
+                };
             }
             if rng.random_bool(0.01)
                 && let Some(j) = r.joint_positions.as_mut()
