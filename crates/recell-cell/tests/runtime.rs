@@ -3,8 +3,11 @@
 
 use recell_cell::cell::Cell;
 use recell_cell::run::{SimOptions, plan, runtime_options, simulate};
-use recell_cell::runtime::{CellInput, CellOutput, CellRuntime, OperatorInterface, RuntimeOptions, Stamped};
+use recell_cell::runtime::{
+    CellInput, CellOutput, CellRuntime, InputRecord, OperatorInterface, RuntimeOptions, Stamped,
+};
 use recell_nav::Pose2;
+use recell_plan::Schedule;
 
 /// Every number of an output, as bits.
 fn bits(o: &CellOutput) -> Vec<u64> {
@@ -24,13 +27,20 @@ fn bits(o: &CellOutput) -> Vec<u64> {
     v
 }
 
-#[test]
-fn the_recorded_inputs_replay_to_the_same_commands_bit_for_bit() {
+/// The bundled cell cut to its first six tasks, its plan, and the inputs
+/// and commands of its simulated run with `options` (which keep the inputs).
+fn six_task_run(options: &SimOptions) -> (Cell, Schedule, Vec<InputRecord>, Vec<CellOutput>) {
     let cell = Cell::bundled().unwrap().with_first_tasks(6).unwrap();
     let schedule = plan(&cell);
-    let options = SimOptions { keep_inputs: true, operator_work_scale: 1.3, ..SimOptions::default() };
-    let run = simulate(&cell, &schedule, &options, None).unwrap();
+    let run = simulate(&cell, &schedule, options, None).unwrap();
     let (inputs, outputs) = run.trace.expect("the trace was kept");
+    (cell, schedule, inputs, outputs)
+}
+
+#[test]
+fn the_recorded_inputs_replay_to_the_same_commands_bit_for_bit() {
+    let options = SimOptions { keep_inputs: true, operator_work_scale: 1.3, ..SimOptions::default() };
+    let (cell, schedule, inputs, outputs) = six_task_run(&options);
     assert_eq!(inputs.len(), outputs.len());
     assert!(outputs.len() > 10_000, "{} ticks", outputs.len());
     // The run moved the base and the arm, asked for images, and finished.
@@ -272,11 +282,8 @@ fn a_contact_the_robot_moves_into_is_told_from_one_the_operator_walks_into() {
 fn an_arm_fault_holds_the_arm_is_told_once_and_the_task_goes_on() {
     use recell_cell::types::EventKind;
 
-    let cell = Cell::bundled().unwrap().with_first_tasks(6).unwrap();
-    let schedule = plan(&cell);
     let options = SimOptions { keep_inputs: true, ..SimOptions::default() };
-    let run = simulate(&cell, &schedule, &options, None).unwrap();
-    let (inputs, outputs) = run.trace.expect("the trace was kept");
+    let (cell, schedule, inputs, outputs) = six_task_run(&options);
     // A tick in the middle of an arm task: the arm moves there.
     let moving: Vec<usize> = (0..outputs.len()).filter(|&k| outputs[k].arm().iter().any(|v| v.abs() > 1e-3)).collect();
     let k = moving[moving.len() / 2];
@@ -324,13 +331,9 @@ fn an_arm_fault_holds_the_arm_is_told_once_and_the_task_goes_on() {
 #[test]
 fn hostile_inputs_never_panic_never_give_a_non_finite_command_and_hold_the_robot() {
     use rand::{Rng, SeedableRng};
-    use recell_cell::runtime::InputRecord;
 
-    let cell = Cell::bundled().unwrap().with_first_tasks(6).unwrap();
-    let schedule = plan(&cell);
     let options = SimOptions { keep_inputs: true, ..SimOptions::default() };
-    let run = simulate(&cell, &schedule, &options, None).unwrap();
-    let (inputs, _) = run.trace.expect("the trace was kept");
+    let (cell, schedule, inputs, _) = six_task_run(&options);
     let junk = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e300, -1e300];
     for seed in 0..3u64 {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
