@@ -6,6 +6,7 @@
 pub mod contour;
 pub mod foxglove;
 pub mod gantt;
+mod mcap_sink;
 pub mod plot;
 pub mod recording;
 pub mod report;

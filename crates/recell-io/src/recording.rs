@@ -22,6 +22,7 @@ use serde_json::Value;
 use thiserror::Error;
 
 use crate::foxglove::{FoxgloveSchema, Timestamp};
+use crate::mcap_sink::{Background, Sink};
 use crate::rosbag::{Qos, TopicSummary};
 
 /// A recording could not be written or read.
@@ -83,9 +84,13 @@ pub enum RecordingForm {
     FoxgloveJson,
 }
 
-/// Writes an MCAP file: one channel per topic.
+/// Writes an MCAP file: one channel per topic. A recorder made by
+/// [`Recorder::create`], [`Recorder::create_ros2`] or [`Recorder::create_bag`]
+/// compresses and writes on a thread of its own (the caller only encodes
+/// each message); one made by [`Recorder::with_form`] on the caller's
+/// thread. Both write the same bytes.
 pub struct Recorder<W: Write + Seek> {
-    writer: mcap::Writer<W>,
+    writer: Sink<W>,
     form: RecordingForm,
     channels: HashMap<String, u16>,
     topics: Vec<TopicSummary>,
@@ -128,10 +133,23 @@ impl Recorder<BufWriter<File>> {
     }
 
     fn open(path: &Path, form: RecordingForm) -> Result<Self, RecordingError> {
-        let file =
-            File::create(path).map_err(|source| RecordingError::Io { path: path.display().to_string(), source })?;
-        Self::with_form(BufWriter::new(file), form)
+        let io = |source| RecordingError::Io { path: path.display().to_string(), source };
+        let file = File::create(path).map_err(io)?;
+        let writer = mcap_writer(BufWriter::new(file), form)?;
+        Ok(Self::with_sink(Sink::Background(Background::spawn(writer, path.display().to_string()).map_err(io)?), form))
     }
+}
+
+/// The MCAP writer of a recording of `form`: its profile, lz4 chunks (a
+/// tenth of the size of the plain JSON and CDR, whose scenes repeat
+/// themselves, read by rosbag2, Foxglove and the Python `mcap` and
+/// `rosbags` readers alike).
+fn mcap_writer<W: Write + Seek>(sink: W, form: RecordingForm) -> Result<mcap::Writer<W>, RecordingError> {
+    let profile = match form {
+        RecordingForm::Ros2 => "ros2",
+        RecordingForm::FoxgloveJson => "",
+    };
+    Ok(mcap::WriteOptions::new().profile(profile).compression(Some(mcap::Compression::Lz4)).create(sink)?)
 }
 
 impl<W: Write + Seek> Recorder<W> {
@@ -142,16 +160,11 @@ impl<W: Write + Seek> Recorder<W> {
 
     /// A recorder of the given form writing to any seekable sink.
     pub fn with_form(sink: W, form: RecordingForm) -> Result<Self, RecordingError> {
-        let profile = match form {
-            RecordingForm::Ros2 => "ros2",
-            RecordingForm::FoxgloveJson => "",
-        };
-        // lz4 chunks: a tenth of the size of the plain JSON and CDR (the
-        // JSON scenes repeat themselves), read by rosbag2, Foxglove and the
-        // Python `mcap` and `rosbags` readers alike.
-        let writer =
-            mcap::WriteOptions::new().profile(profile).compression(Some(mcap::Compression::Lz4)).create(sink)?;
-        Ok(Self {
+        Ok(Self::with_sink(Sink::Direct(Box::new(mcap_writer(sink, form)?)), form))
+    }
+
+    fn with_sink(writer: Sink<W>, form: RecordingForm) -> Self {
+        Self {
             writer,
             form,
             channels: HashMap::new(),
@@ -160,7 +173,7 @@ impl<W: Write + Seek> Recorder<W> {
             sequence: 0,
             buffer: Vec::with_capacity(4096),
             bag: None,
-        })
+        }
     }
 
     /// The recording's form.
@@ -206,7 +219,7 @@ impl<W: Write + Seek> Recorder<W> {
         self.sequence = self.sequence.wrapping_add(1);
         let header =
             mcap::records::MessageHeader { channel_id, sequence: self.sequence, log_time: time, publish_time: time };
-        self.writer.write_to_known_channel(&header, &self.buffer)?;
+        self.writer.write(&header, &self.buffer)?;
         if let Some(t) = self.topic_of_channel.get(&channel_id).and_then(|&k| self.topics.get_mut(k)) {
             t.message_count += 1;
             t.first_ns = t.first_ns.min(time);
@@ -300,9 +313,8 @@ impl<W: Write + Seek> Recorder<W> {
     /// Writes the summary and footer (and a bag directory's
     /// `metadata.yaml`); the recording is complete after this. Returns
     /// what each topic holds.
-    pub fn finish(mut self) -> Result<Vec<TopicSummary>, RecordingError> {
+    pub fn finish(self) -> Result<Vec<TopicSummary>, RecordingError> {
         self.writer.finish()?;
-        drop(self.writer);
         if let Some((dir, file)) = &self.bag {
             crate::rosbag::write_metadata(dir, file, &self.topics)?;
         }
@@ -597,6 +609,96 @@ mod tests {
         assert!(summary.chunk_indexes.iter().any(|c| c.uncompressed_size as usize > small.len()));
         let back = parse_recording(&small, "notes.mcap").unwrap();
         assert_eq!((back.messages.len(), back.truncated), (20, None));
+    }
+
+    /// Records the same messages of every kind (Foxglove schemas, plain
+    /// JSON, CDR) into `rec`, enough for several chunks.
+    fn record_many<W: Write + Seek>(mut rec: Recorder<W>) -> Vec<TopicSummary> {
+        use recell_msgs::{Header, TFMessage, Time, Transform, TransformStamped, Vector3 as V3};
+        let text = "a scene that repeats itself ".repeat(40);
+        for k in 0..6000 {
+            let t = k as f64 * 0.01;
+            match rec.form() {
+                RecordingForm::FoxgloveJson => {
+                    rec.foxglove("/scene", t, &SceneUpdate::default()).unwrap();
+                }
+                RecordingForm::Ros2 => {
+                    let tf = TFMessage {
+                        transforms: vec![TransformStamped {
+                            header: Header { stamp: Time::from_secs(t), frame_id: "map".into() },
+                            child_frame_id: "base_link".into(),
+                            transform: Transform {
+                                translation: V3 { x: k as f64, y: 0.0, z: 0.0 },
+                                ..Default::default()
+                            },
+                        }],
+                    };
+                    rec.ros("/tf", t, &tf, Qos::DEFAULT).unwrap();
+                }
+            }
+            rec.json("/cell/sample", t, &serde_json::json!({ "k": k, "text": text })).unwrap();
+        }
+        rec.finish().unwrap()
+    }
+
+    /// A file recorder compresses and writes on its own thread; the file is
+    /// byte for byte the one the caller's thread writes, in both forms.
+    #[test]
+    fn a_file_is_written_on_the_recorders_thread_byte_for_byte_as_on_the_callers() {
+        let dir = std::env::temp_dir().join(format!("recell-rec-thread-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for form in [RecordingForm::FoxgloveJson, RecordingForm::Ros2] {
+            let threaded = dir.join("threaded.mcap");
+            let rec = match form {
+                RecordingForm::FoxgloveJson => Recorder::create(&threaded).unwrap(),
+                RecordingForm::Ros2 => Recorder::create_ros2(&threaded).unwrap(),
+            };
+            assert!(matches!(rec.writer, Sink::Background(_)));
+            let summary_threaded = record_many(rec);
+            let mut here = std::io::Cursor::new(Vec::new());
+            let rec = Recorder::with_form(&mut here, form).unwrap();
+            assert!(matches!(rec.writer, Sink::Direct(_)));
+            let summary_here = record_many(rec);
+            let bytes = std::fs::read(&threaded).unwrap();
+            let chunks = mcap::read::Summary::read(&bytes).unwrap().expect("a summary").chunk_indexes.len();
+            assert!(chunks > 1, "{form:?}: {chunks} chunk");
+            assert!(bytes == here.into_inner(), "{form:?}: the files differ");
+            assert_eq!(summary_threaded, summary_here);
+            assert_eq!(read_recording(&threaded).unwrap().len(), 12_000);
+        }
+        // Dropped without `finish` (an error on the way), the file is still
+        // whole when the recorder is gone.
+        let dropped = dir.join("dropped.mcap");
+        let mut rec = Recorder::create(&dropped).unwrap();
+        for k in 0..10 {
+            rec.json("/notes", k as f64, &serde_json::json!({ "k": k })).unwrap();
+        }
+        drop(rec);
+        let back = read_recording_checked(&dropped).unwrap();
+        assert_eq!((back.messages.len(), back.truncated), (10, None));
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    /// A disk that fails under the recorder's thread is an error of a
+    /// later write or of `finish`, and nothing panics or hangs.
+    #[test]
+    fn a_write_failing_on_the_recorders_thread_is_reported() {
+        let Ok(mut rec) = Recorder::create(Path::new("/dev/full")) else {
+            return; // no /dev/full on this system
+        };
+        let text = "x".repeat(1000);
+        let mut failed = false;
+        for k in 0..20_000 {
+            if rec.json("/notes", k as f64, &serde_json::json!({ "k": k, "text": text })).is_err() {
+                failed = true;
+                break;
+            }
+        }
+        let finished = rec.finish();
+        assert!(failed || finished.is_err(), "writing to /dev/full succeeded");
+        if let Err(e) = finished {
+            assert!(e.to_string().contains("/dev/full"), "{e}");
+        }
     }
 
     #[test]
