@@ -511,6 +511,13 @@ impl<'c> CellRuntime<'c> {
         &self.log
     }
 
+    /// Whether a tick has measured the cell yet: the first sample (kept,
+    /// recorded or neither) falls on that tick, and then one every
+    /// `sim.record_every_s`.
+    pub fn sampled(&self) -> bool {
+        self.next_record_s.is_finite()
+    }
+
     /// The robot's executive.
     pub fn agent(&self) -> &RobotAgent {
         &self.agent

@@ -1,6 +1,8 @@
 //! The cell runtime on its own: a run's inputs fed back reproduce its
 //! commands bit for bit, and the staleness rules hold whoever drives it.
 
+mod common;
+
 use recell_cell::cell::Cell;
 use recell_cell::run::{SimOptions, plan, runtime_options, simulate};
 use recell_cell::runtime::{
@@ -189,6 +191,31 @@ fn a_driver_stop_holds_the_robot_and_is_logged() {
     assert_eq!(events.iter().filter(|(n, _)| n == "driver_running").count(), 1, "{events:?}");
     // Held by the driver is not stale input.
     assert_eq!(runtime.metrics().stale_ticks, 0);
+}
+
+/// `CellRuntime::sampled` turns true on the tick of the first sample
+/// whether the samples are kept or not: the live view aligns its scenes on
+/// it, and the ROS 2 executive keeps no samples.
+#[test]
+fn the_first_sample_is_seen_whether_or_not_the_samples_are_kept() {
+    let cell = Cell::bundled().unwrap().with_first_tasks(2).unwrap();
+    let schedule = plan(&cell);
+    let options = SimOptions { seed: Some(5), ..SimOptions::default() };
+    let trace = |keep: bool| {
+        let mut runtime = runtime_options(&cell, &options);
+        (runtime.keep_samples, runtime.metrics_only) = (keep, false);
+        let mut seen = Vec::new();
+        let run = common::run_cell(&cell, &schedule, &options, runtime, &mut |r| {
+            seen.push((r.sampled(), r.log().samples.len()));
+        });
+        (seen, run.log.samples.len())
+    };
+    let (kept, kept_samples) = trace(true);
+    let (not_kept, no_samples) = trace(false);
+    assert!(kept.iter().all(|&(sampled, n)| sampled == (n > 0)), "sampled() is not 'a sample was taken'");
+    assert!(kept_samples > 10 && no_samples == 0 && not_kept.iter().all(|&(_, n)| n == 0));
+    let sampled = |t: &[(bool, usize)]| t.iter().map(|x| x.0).collect::<Vec<_>>();
+    assert_eq!(sampled(&kept), sampled(&not_kept));
 }
 
 #[test]

@@ -75,6 +75,10 @@ fn the_cell_runs_over_ros2_with_cyclonedds() {
     assert!(peer["silent"].as_u64().unwrap() > 0 && peer["silent_moving"].as_u64().unwrap() == 0, "{peer}");
     assert_eq!(peer["jump_moving"].as_u64().unwrap(), 0, "{peer}");
     assert!(stats["stale_stops"].as_u64().unwrap() > 0, "{stats}");
+    // The loop timed its ticks, recording included (on its own thread).
+    let (mean, longest) = (stats["tick_mean_s"].as_f64().unwrap(), stats["tick_max_s"].as_f64().unwrap());
+    assert!(mean > 0.0 && mean <= longest && longest < 30.0, "{stats}");
+    assert!(stats["overruns"].as_u64().unwrap() <= stats["published"].as_u64().unwrap(), "{stats}");
     // What ROS tools see: the robot's frames, the fixed frames (transient
     // local), the markers, and the stop with its reason in /diagnostics.
     let has = |key: &str, item: &str| peer[key].as_array().unwrap().iter().any(|f| f == item);

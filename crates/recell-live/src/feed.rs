@@ -70,7 +70,7 @@ impl LiveFeed {
         // Scenes from the first tick; the grid starts again at the first
         // tick that measured the cell (its first sample), so that the
         // scenes fall on the recorder's instants.
-        if !self.aligned && !runtime.log().samples.is_empty() {
+        if !self.aligned && runtime.sampled() {
             self.aligned = true;
             self.next_s = f64::NEG_INFINITY;
         }

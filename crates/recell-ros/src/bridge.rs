@@ -1131,6 +1131,13 @@ pub struct LoopStats {
     /// Of the published, zero commands because the arm's driver was not
     /// running normally ([`RosBridge::driver_fault`]).
     pub driver_stops: u64,
+    /// The longest a tick took, from its inputs read to its command and
+    /// acknowledgement published, s.
+    pub tick_max_s: f64,
+    /// The mean of that time over the ticks, s.
+    pub tick_mean_s: f64,
+    /// Ticks that took longer than the loop's period.
+    pub overruns: u64,
 }
 
 /// Installs SIGINT and SIGTERM handlers that raise the returned flag.
@@ -1212,6 +1219,7 @@ where
     }
     let mut events = Events::with_capacity(16);
     let mut stats = LoopStats::default();
+    let mut tick_total = Duration::ZERO;
     let zero = Commands::zero(arm_joints);
     let mut next_tick = Instant::now();
     while !stop.load(Ordering::Relaxed) {
@@ -1286,7 +1294,12 @@ where
             bridge.acknowledge(t)?;
         }
         stats.published += 1;
+        let took = now.elapsed();
+        stats.tick_max_s = stats.tick_max_s.max(took.as_secs_f64());
+        tick_total += took;
+        stats.overruns += u64::from(took > period);
     }
+    stats.tick_mean_s = if stats.published > 0 { tick_total.as_secs_f64() / stats.published as f64 } else { 0.0 };
     bridge.publish(&zero)?;
     stats.published += 1;
     stats.rejected = bridge.rejected().0;

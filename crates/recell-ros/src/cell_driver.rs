@@ -163,7 +163,8 @@ pub struct RosRunReport {
     pub wall_time_s: f64,
     /// Why the arm's driver held the robot at the end, if it did.
     pub driver_stop: Option<String>,
-    /// The log (events, tasks, detections; samples).
+    /// The log: events, tasks and detections (the samples are only in the
+    /// recording).
     #[serde(skip)]
     pub log: CellLog,
 }
@@ -229,6 +230,10 @@ pub fn run_cell(
         &with_camera_info
     };
     let mut options = RuntimeOptions::for_cell(cell, operator_interface(cell));
+    // A shift on the robot lasts hours: the samples go to the recording
+    // (`--record`), not into memory, where the log would grow all day and
+    // each growth of its buffer would copy it within one tick.
+    options.keep_samples = false;
     // The cell's Kinects, then the world frame for trackers that publish in it.
     options.skeleton_cameras.push(Isometry3::identity());
     let kinects = cell.file.kinects.len();

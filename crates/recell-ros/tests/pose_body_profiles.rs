@@ -217,6 +217,8 @@ fn amcl_pose_and_azure_bodies_with_cyclonedds() {
         });
     assert!(pose_stale.count() >= 2, "{:?}", report.log.events);
     assert_eq!(report.stats.rejected, 0, "{:?}", report.stats);
+    // Nothing of the run's samples stays in memory (a shift lasts hours).
+    assert!(report.log.samples.is_empty(), "{} samples kept", report.log.samples.len());
     println!("amcl_pose_and_azure_bodies_with_cyclonedds ok");
 }
 

@@ -92,6 +92,9 @@ pub fn run(args: RosArgs, out: &Output) -> anyhow::Result<()> {
         "controller_stops": report.stats.controller_stops,
         "rejected": report.stats.rejected,
         "driver_stops": report.stats.driver_stops,
+        "tick_max_s": report.stats.tick_max_s,
+        "tick_mean_s": report.stats.tick_mean_s,
+        "overruns": report.stats.overruns,
         "driver_stop": report.driver_stop,
         "protective_stops": m.protective_stops,
         "tasks_done": m.tasks_done,
@@ -108,10 +111,13 @@ pub fn run(args: RosArgs, out: &Output) -> anyhow::Result<()> {
     });
     out.emit(&doc, || {
         format!(
-            "ros: {:.1} s, {} commands published ({} ticks held for stale input), {} messages rejected, {} tasks done; {}\n",
+            "ros: {:.1} s, {} commands published ({} ticks held for stale input), ticks {:.2} ms mean, {:.2} ms longest ({} over the period), {} messages rejected, {} tasks done; {}\n",
             report.wall_time_s,
             report.stats.published,
             m.stale_ticks,
+            report.stats.tick_mean_s * 1e3,
+            report.stats.tick_max_s * 1e3,
+            report.stats.overruns,
             report.stats.rejected,
             m.tasks_done,
             report.status
